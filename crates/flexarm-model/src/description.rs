@@ -1,0 +1,94 @@
+//! The RON side of a model: what URDF cannot say.
+//!
+//! A description names its URDF and adds the fictitious joints (with `K_s`, `K_d`),
+//! the actuators' reflected inertia and viscous damping, the end point and its task space,
+//! and gravity. See `docs/models.md` for the format.
+
+use serde::{Deserialize, Serialize};
+
+/// A fictitious (spring) joint of eq. (2.2): `tau_delta = -K_s delta - K_d delta_dot`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FictitiousJoint {
+    /// URDF joint name (a revolute, continuous or prismatic joint).
+    pub joint: String,
+    /// Spring constant `K_s` (N m/rad, or N/m for a prismatic joint).
+    pub stiffness: f64,
+    /// Viscous damping `K_d` (N m s/rad, or N s/m).
+    #[serde(default)]
+    pub damping: f64,
+}
+
+/// An actuated joint's drive: reflected rotor inertia (added to the diagonal of `A_qq`) and viscous damping (`B_qq`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Actuator {
+    /// URDF joint name.
+    pub joint: String,
+    /// Reflected actuator inertia at the joint (kg m^2, or kg for a prismatic joint).
+    #[serde(default)]
+    pub reflected_inertia: f64,
+    /// Viscous damping at the joint (N m s/rad); `None` takes URDF `<dynamics damping>` (0 if absent).
+    #[serde(default)]
+    pub damping: Option<f64>,
+}
+
+/// The task-space coordinates of the end point, `p = f(q, delta)` of eq. (2.3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TaskSpace {
+    /// Planar `(x, y)` of the end point in the base frame (dimension 2).
+    PlanarXY,
+    /// Planar `(x, y, theta)`: position and the rotation angle of the end frame about base z (dimension 3).
+    PlanarXYTheta,
+    /// Position `(x, y, z)` in the base frame (dimension 3).
+    Position,
+    /// Position and yaw-pitch-roll `(x, y, z, alpha, beta, gamma)`, `R = Rz(gamma) Ry(beta) Rx(alpha)`, Fu et al. eq. (5.7-2) (dimension 6).
+    PositionYawPitchRoll,
+}
+
+impl TaskSpace {
+    /// Number of task coordinates.
+    pub fn dim(self) -> usize {
+        match self {
+            TaskSpace::PlanarXY => 2,
+            TaskSpace::PlanarXYTheta | TaskSpace::Position => 3,
+            TaskSpace::PositionYawPitchRoll => 6,
+        }
+    }
+}
+
+/// Where the end point sits: a point fixed in a link.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EndPointSpec {
+    /// URDF link that carries the end point.
+    pub link: String,
+    /// Offset of the end point in that link's frame (m).
+    #[serde(default)]
+    pub offset: (f64, f64, f64),
+}
+
+/// A model description as written in RON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelDescription {
+    /// Model name.
+    pub name: String,
+    /// Path of the URDF, relative to the RON file.
+    pub urdf: String,
+    /// The fictitious joints `delta` (the rest of the moving joints are the actual joints `q`).
+    #[serde(default)]
+    pub fictitious: Vec<FictitiousJoint>,
+    /// Drives of the actual joints; joints not listed have no reflected inertia and URDF damping.
+    #[serde(default)]
+    pub actuators: Vec<Actuator>,
+    /// The end point.
+    pub end_point: EndPointSpec,
+    /// Its task-space coordinates.
+    pub task_space: TaskSpace,
+    /// Gravity in the base frame (m/s^2).
+    pub gravity: (f64, f64, f64),
+    /// Links allowed to have zero mass (an idealisation, e.g. PUMA 560 link 1 in Corke's parameters).
+    #[serde(default)]
+    pub massless_links: Vec<String>,
+    /// Links whose published inertia tensor violates the triangle inequality and is kept as published
+    /// (its principal moments must still be >= 0). Each entry is a deliberate, documented exception.
+    #[serde(default)]
+    pub unchecked_inertia_links: Vec<String>,
+}

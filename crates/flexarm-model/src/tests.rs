@@ -1,0 +1,175 @@
+//! Unit tests of model loading: the shipped models' structure and every bad-input path.
+
+use crate::sample::shipped_text;
+use crate::*;
+
+fn load(ron: &str, urdf: &str) -> Result<Model, ModelError> {
+    Model::from_strs(ron, urdf, Sources { ron: "test.ron", urdf: "test.urdf" })
+}
+
+fn two_link() -> (String, String) {
+    let (r, u) = shipped_text("bodur_sezer_2link").unwrap();
+    (r.to_string(), u.to_string())
+}
+
+#[test]
+fn reference_arm_coordinate_order() {
+    let m = sample::bodur_sezer_2link();
+    assert_eq!((m.n(), m.m()), (2, 1));
+    let joints: Vec<&str> = m.bodies().iter().map(|b| b.joint.as_str()).collect();
+    assert_eq!(joints, ["q1", "delta1", "q2"], "chain order from the base");
+    // Coordinates [q1, q2, delta1] as in eq. (2.1).
+    assert_eq!(m.coords().coord_of(BodyIdx(0)), CoordIdx(0));
+    assert_eq!(m.coords().coord_of(BodyIdx(1)), CoordIdx(2));
+    assert_eq!(m.coords().coord_of(BodyIdx(2)), CoordIdx(1));
+    assert_eq!(m.coords().body_of(CoordIdx(2)), BodyIdx(1));
+    assert_eq!(m.coords().kind(CoordIdx(2)), CoordKind::Fictitious);
+    assert_eq!(m.armature(), &[6.35, 1.30, 0.0]);
+    assert_eq!(m.damping(), &[2.12, 0.43], "damping from URDF <dynamics>");
+    assert_eq!(m.stiffness(), &[400.0]);
+    assert!((m.total_mass() - 20.0).abs() < 1e-12);
+    // The fixed tip joint is folded into link 2: end point 0.5 m along its x axis.
+    assert_eq!(m.end_point().body, BodyIdx(2));
+    assert!((m.end_point().offset - nalgebra::Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+    // Uniform rod: Izz about the COM = m l^2 / 12.
+    assert!((m.bodies()[2].inertia_com[(2, 2)] - 10.0 * 0.25 / 12.0).abs() < 1e-15);
+}
+
+#[test]
+fn shipped_models_load() {
+    assert_eq!(sample::planar_3r().nv(), 3);
+    let p = sample::puma560();
+    assert_eq!((p.n(), p.m()), (6, 0));
+    assert!((p.total_mass() - (17.4 + 4.8 + 0.82 + 0.34 + 0.09)).abs() < 1e-12);
+    let f = sample::puma560_flex();
+    assert_eq!((f.n(), f.m()), (6, 6));
+    assert!((f.total_mass() - p.total_mass()).abs() < 1e-12, "split halves the mass");
+}
+
+#[test]
+fn fixed_joint_merges_inertia() {
+    let (ron, urdf) = two_link();
+    // Give the tip a 1 kg point mass: link 2 body gets 11 kg, COM moves out.
+    let urdf = urdf.replace(
+        "<link name=\"tip\"/>",
+        "<link name=\"tip\"><inertial><mass value=\"1\"/><inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"/></inertial></link>",
+    );
+    let m = load(&ron, &urdf).unwrap();
+    let b = &m.bodies()[2];
+    assert!((b.mass - 11.0).abs() < 1e-12);
+    let c = (10.0 * 0.25 + 1.0 * 0.5) / 11.0;
+    assert!((b.com.x - c).abs() < 1e-12);
+    // Parallel axis: 10/12*0.25 + 10 (0.25-c)^2 + 1 (0.5-c)^2.
+    let izz = 10.0 * 0.25 / 12.0 + 10.0 * (0.25 - c).powi(2) + (0.5 - c).powi(2);
+    assert!((b.inertia_com[(2, 2)] - izz).abs() < 1e-12);
+}
+
+#[test]
+fn missing_file_names_the_path() {
+    let e = Model::from_file("/nonexistent/arm.ron").unwrap_err();
+    assert!(matches!(e, ModelError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/arm.ron"), "{e}");
+}
+
+#[test]
+fn malformed_ron_gives_line() {
+    let (ron, urdf) = two_link();
+    let bad = ron.replace("task_space: PlanarXY,", "task_space: PlanarXY\n    gravity_typo: 3,");
+    match load(&bad, &urdf).unwrap_err() {
+        ModelError::Ron { line, file, .. } => {
+            assert_eq!(file, "test.ron");
+            assert!(line > 1);
+        }
+        e => panic!("wrong error {e}"),
+    }
+}
+
+#[test]
+fn malformed_urdf() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron, &urdf.replace("</robot>", "")).unwrap_err();
+    assert!(matches!(e, ModelError::Urdf { .. }), "{e}");
+    assert!(e.to_string().contains("test.urdf"));
+}
+
+#[test]
+fn unknown_joint_and_link() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron.replace("joint: \"delta1\"", "joint: \"delta9\""), &urdf).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownJoint { ref joint, .. } if joint == "delta9"), "{e}");
+    let e = load(&ron.replace("link: \"tip\"", "link: \"tip2\""), &urdf).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownLink { ref link, .. } if link == "tip2"), "{e}");
+    let e = load(&ron.replace("joint: \"q2\"", "joint: \"tip_joint\""), &urdf).unwrap_err();
+    assert!(matches!(e, ModelError::BadJointRole { .. }), "{e}");
+}
+
+#[test]
+fn branching_and_closed_chains() {
+    let (ron, urdf) = two_link();
+    let branch = urdf.replace(
+        "</robot>",
+        "<link name=\"extra\"/><joint name=\"x\" type=\"fixed\"><parent link=\"link1a\"/><child link=\"extra\"/></joint></robot>",
+    );
+    let e = load(&ron, &branch).unwrap_err();
+    assert!(matches!(e, ModelError::Branching { ref link, children: 2 } if link == "link1a"), "{e}");
+    let closed = urdf.replace(
+        "</robot>",
+        "<joint name=\"x\" type=\"fixed\"><parent link=\"tip\"/><child link=\"link1b\"/></joint></robot>",
+    );
+    let e = load(&ron, &closed).unwrap_err();
+    assert!(matches!(e, ModelError::ClosedChain { ref link, parents: 2 } if link == "link1b"), "{e}");
+}
+
+#[test]
+fn unsupported_joint_type() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron, &urdf.replace("name=\"q2\" type=\"revolute\"", "name=\"q2\" type=\"floating\"")).unwrap_err();
+    assert!(matches!(e, ModelError::UnsupportedJoint { ref joint, .. } if joint == "q2"), "{e}");
+}
+
+#[test]
+fn non_positive_mass() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron, &urdf.replace("<mass value=\"8.0\"/>", "<mass value=\"-8.0\"/>")).unwrap_err();
+    assert!(matches!(e, ModelError::NonPositiveMass { ref link, .. } if link == "link1b"), "{e}");
+    let e = load(&ron, &urdf.replace("<mass value=\"8.0\"/>", "<mass value=\"0.0\"/>")).unwrap_err();
+    assert!(matches!(e, ModelError::NonPositiveMass { ref link, mass } if link == "link1b" && mass == 0.0), "{e}");
+    // Declared massless, it loads.
+    let ok = ron.replace("gravity:", "massless_links: [\"link1b\"],\n    gravity:");
+    let zero = urdf.replace("<mass value=\"8.0\"/>", "<mass value=\"0.0\"/>");
+    assert!(load(&ok, &zero).is_ok());
+}
+
+#[test]
+fn inconsistent_inertia() {
+    let (ron, urdf) = two_link();
+    // Link 2's rod: izz = iyy = 0.2083; a negative principal moment:
+    let neg = urdf.replacen("ixx=\"0\"", "ixx=\"-0.1\"", 3);
+    let e = load(&ron, &neg).unwrap_err();
+    assert!(matches!(e, ModelError::InconsistentInertia { .. }), "{e}");
+    assert!(e.to_string().contains("negative principal moment"), "{e}");
+    // Triangle inequality: ixx = 1 > iyy + izz.
+    let tri = urdf.replacen("ixx=\"0\"", "ixx=\"1.0\"", 3);
+    let e = load(&ron, &tri).unwrap_err();
+    assert!(e.to_string().contains("triangle inequality"), "{e}");
+    assert!(e.to_string().contains("link1a"), "the first offending link is named: {e}");
+}
+
+#[test]
+fn negative_stiffness_and_damping() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron.replace("stiffness: 400.0", "stiffness: -400.0"), &urdf).unwrap_err();
+    assert!(matches!(e, ModelError::NegativeStiffness { ref joint, value } if joint == "delta1" && value == -400.0), "{e}");
+    let e = load(&ron.replace("reflected_inertia: 6.35", "reflected_inertia: -1.0"), &urdf).unwrap_err();
+    assert!(matches!(e, ModelError::NegativeParameter { field: "reflected_inertia", .. }), "{e}");
+    let m = sample::bodur_sezer_2link();
+    assert!(matches!(m.with_stiffness(&[-1.0]), Err(ModelError::NegativeStiffness { .. })));
+    assert_eq!(m.with_stiffness(&[1e6]).unwrap().stiffness(), &[1e6]);
+}
+
+#[test]
+fn degenerate_axis() {
+    let (ron, urdf) = two_link();
+    let e = load(&ron, &urdf.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1)).unwrap_err();
+    assert!(matches!(e, ModelError::BadAxis { ref joint, .. } if joint == "q1"), "{e}");
+}
