@@ -69,7 +69,9 @@ pub enum ModelError {
         children: usize,
     },
     /// A link is the child of more than one joint, or the chain has no root: a closed chain.
-    #[error("link `{link}` closes a loop (it is the child of {parents} joints, or the chain has no root): closed chains are not supported")]
+    #[error(
+        "link `{link}` closes a loop (it is the child of {parents} joints, or the chain has no root): closed chains are not supported"
+    )]
     ClosedChain {
         /// The link.
         link: String,
@@ -101,7 +103,9 @@ pub enum ModelError {
         axis: [f64; 3],
     },
     /// A moving body with mass <= 0 (not declared massless).
-    #[error("link `{link}` has mass {mass} kg: masses must be positive (declare it in `massless_links` for an idealised massless link)")]
+    #[error(
+        "link `{link}` has mass {mass} kg: masses must be positive (declare it in `massless_links` for an idealised massless link)"
+    )]
     NonPositiveMass {
         /// The link.
         link: String,

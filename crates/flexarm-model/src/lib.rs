@@ -263,7 +263,11 @@ impl Model {
     }
 
     /// Builds a model from a parsed description and URDF text (no IO).
-    pub fn from_description(desc: &ModelDescription, urdf_text: &str, sources: Sources<'_>) -> Result<Model, ModelError> {
+    pub fn from_description(
+        desc: &ModelDescription,
+        urdf_text: &str,
+        sources: Sources<'_>,
+    ) -> Result<Model, ModelError> {
         let robot = urdf_rs::read_from_string(urdf_text)
             .map_err(|e| ModelError::Urdf { file: sources.urdf.to_string(), msg: e.to_string() })?;
         build(desc, &robot, sources)
@@ -616,7 +620,8 @@ fn build(desc: &ModelDescription, robot: &urdf_rs::Robot, sources: Sources<'_>) 
         _ => return Err(ModelError::BadEndPoint { link: desc.end_point.link.clone() }),
     };
     let (ox, oy, oz) = desc.end_point.offset;
-    let end_point = EndPoint { body: BodyIdx(body), offset: frame.p + frame.r * Vector3::new(ox, oy, oz), rot: frame.r };
+    let end_point =
+        EndPoint { body: BodyIdx(body), offset: frame.p + frame.r * Vector3::new(ox, oy, oz), rot: frame.r };
     let (gx, gy, gz) = desc.gravity;
     let gravity = Vector3::new(gx, gy, gz);
     if gravity.iter().any(|g| !g.is_finite()) {

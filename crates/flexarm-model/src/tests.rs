@@ -159,7 +159,10 @@ fn inconsistent_inertia() {
 fn negative_stiffness_and_damping() {
     let (ron, urdf) = two_link();
     let e = load(&ron.replace("stiffness: 400.0", "stiffness: -400.0"), &urdf).unwrap_err();
-    assert!(matches!(e, ModelError::NegativeStiffness { ref joint, value } if joint == "delta1" && value == -400.0), "{e}");
+    assert!(
+        matches!(e, ModelError::NegativeStiffness { ref joint, value } if joint == "delta1" && value == -400.0),
+        "{e}"
+    );
     let e = load(&ron.replace("reflected_inertia: 6.35", "reflected_inertia: -1.0"), &urdf).unwrap_err();
     assert!(matches!(e, ModelError::NegativeParameter { field: "reflected_inertia", .. }), "{e}");
     let m = sample::bodur_sezer_2link();

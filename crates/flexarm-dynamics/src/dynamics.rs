@@ -1,0 +1,350 @@
+//! Joint-space dynamics (2.1)+(2.2): RNEA, CRBA, Coriolis matrix, forward and inverse dynamics.
+//!
+//! The recursions run in body frames (Luh, Walker & Paul's Newton-Euler; Featherstone's CRBA).
+//! Gravity enters as a base acceleration `-g`.
+
+use crate::kinematics::local_placements;
+use crate::{Data, Real, check_sizes};
+use flexarm_model::Model;
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// Recursive Newton-Euler: `tau = A(x) a + C(x, v)` of eq. (2.1), into `data.tau`.
+///
+/// Includes the reflected actuator inertias (`armature * a`) and gravity; excludes the damping
+/// `B x_dot` and the springs of (2.2), which [`inverse_dynamics`] adds.
+pub fn rnea<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    a: &DVector<T>,
+) -> &'a DVector<T> {
+    check_sizes(model, data, x);
+    check_sizes(model, data, v);
+    check_sizes(model, data, a);
+    local_placements(data, x);
+    rnea_local(data, Some(v), Some(a), true);
+    &data.tau
+}
+
+/// Newton-Euler over the local placements already in `data`; `a = None` means zero acceleration.
+pub(crate) fn rnea_local<T: Real>(
+    data: &mut Data<T>,
+    v: Option<&DVector<T>>,
+    a: Option<&DVector<T>>,
+    with_gravity: bool,
+) {
+    let nb = data.bodies.len();
+    let two = T::one() + T::one();
+    let mut w_p = Vector3::zeros();
+    let mut wd_p = Vector3::zeros();
+    let mut a_p = if with_gravity { -data.gravity } else { Vector3::zeros() };
+    for i in 0..nb {
+        let b = &data.bodies[i];
+        let Rt = data.R_local[i].transpose();
+        let p = data.p_local[i];
+        let qd = v.map_or(T::zero(), |v| v[b.coord]);
+        let qdd = a.map_or(T::zero(), |a| a[b.coord]);
+        let mut ai = Rt * (a_p + wd_p.cross(&p) + w_p.cross(&w_p.cross(&p)));
+        let mut wi = Rt * w_p;
+        let mut wdi = Rt * wd_p;
+        let z = b.axis;
+        if b.revolute {
+            wdi += wi.cross(&z) * qd + z * qdd;
+            wi += z * qd;
+        } else {
+            ai += wi.cross(&z) * (two * qd) + z * qdd;
+        }
+        let h = b.h;
+        let f = ai * b.mass + wdi.cross(&h) + wi.cross(&wi.cross(&h));
+        let Iw = b.I_o * wi;
+        let n = b.I_o * wdi + wi.cross(&Iw) + h.cross(&ai);
+        data.w[i] = wi;
+        data.wd[i] = wdi;
+        data.a[i] = ai;
+        data.f[i] = f;
+        data.n[i] = n;
+        w_p = wi;
+        wd_p = wdi;
+        a_p = ai;
+    }
+    for i in (0..nb).rev() {
+        let b = &data.bodies[i];
+        let z = b.axis;
+        let tq = if b.revolute { z.dot(&data.n[i]) } else { z.dot(&data.f[i]) };
+        let arm = data.armature[b.coord];
+        data.tau[b.coord] = tq + a.map_or(T::zero(), |a| arm * a[b.coord]);
+        if i > 0 {
+            let R = data.R_local[i];
+            let fp = R * data.f[i];
+            let np = R * data.n[i] + data.p_local[i].cross(&fp);
+            data.f[i - 1] += fp;
+            data.n[i - 1] += np;
+        }
+    }
+}
+
+/// Bias vector `C(x, x_dot)` of eq. (2.1): Coriolis, centrifugal and gravitational forces, into `data.C`.
+pub fn bias<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>, v: &DVector<T>) -> &'a DVector<T> {
+    check_sizes(model, data, x);
+    check_sizes(model, data, v);
+    local_placements(data, x);
+    rnea_local(data, Some(v), None, true);
+    data.C.copy_from(&data.tau);
+    &data.C
+}
+
+/// Gravity forces `g(x)` (the bias at zero velocity), into `data.tau`.
+pub fn gravity<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DVector<T> {
+    check_sizes(model, data, x);
+    local_placements(data, x);
+    rnea_local(data, None, None, true);
+    &data.tau
+}
+
+/// Inertia matrix `A(q, delta)` of eq. (2.1) by the composite-rigid-body algorithm, into `data.A`.
+///
+/// The reflected actuator inertias are added to the diagonal of `A_qq`.
+pub fn inertia<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DMatrix<T> {
+    check_sizes(model, data, x);
+    local_placements(data, x);
+    crba_local(data);
+    &data.A
+}
+
+pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
+    let nb = data.bodies.len();
+    let two = T::one() + T::one();
+    for i in 0..nb {
+        data.comp_m[i] = data.bodies[i].mass;
+        data.comp_h[i] = data.bodies[i].h;
+        data.comp_I[i] = data.bodies[i].I_o;
+    }
+    for j in (0..nb).rev() {
+        let bj = &data.bodies[j];
+        let z = bj.axis;
+        let (mut f, mut n) = if bj.revolute {
+            (z.cross(&data.comp_h[j]), data.comp_I[j] * z)
+        } else {
+            (z * data.comp_m[j], data.comp_h[j].cross(&z))
+        };
+        let cj = bj.coord;
+        data.A[(cj, cj)] = if bj.revolute { z.dot(&n) } else { z.dot(&f) } + data.armature[cj];
+        for i in (0..j).rev() {
+            let R = data.R_local[i + 1];
+            f = R * f;
+            n = R * n + data.p_local[i + 1].cross(&f);
+            let bi = &data.bodies[i];
+            let val = if bi.revolute { bi.axis.dot(&n) } else { bi.axis.dot(&f) };
+            data.A[(bi.coord, cj)] = val;
+            data.A[(cj, bi.coord)] = val;
+        }
+        if j > 0 {
+            // Add composite j into its parent j-1 (parallel-axis theorem with first moments).
+            let R = data.R_local[j];
+            let p = data.p_local[j];
+            let mc = data.comp_m[j];
+            let hr = R * data.comp_h[j];
+            let Ir = R * data.comp_I[j] * R.transpose();
+            let pp = p.dot(&p);
+            let ph = p.dot(&hr);
+            let shift = Matrix3::identity() * (two * ph + mc * pp)
+                - hr * p.transpose()
+                - p * hr.transpose()
+                - p * p.transpose() * mc;
+            data.comp_m[j - 1] += mc;
+            data.comp_h[j - 1] += hr + p * mc;
+            data.comp_I[j - 1] += Ir + shift;
+        }
+    }
+}
+
+/// Left side of (2.1)+(2.2): `A a + B v + C + [0; K_s delta + K_d delta_dot]`, into `data.tau`.
+///
+/// For a motion of the free model its first `n` entries are the actuator torques `tau_q` and
+/// the last `m` are zero; a non-zero `delta` entry is the external torque the motion would need.
+pub fn inverse_dynamics<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    a: &DVector<T>,
+) -> &'a DVector<T> {
+    rnea(model, data, x, v, a);
+    add_damping_and_springs(model, data, x, v, T::one());
+    &data.tau
+}
+
+/// `tau += sign * (B v + [0; K_s delta + K_d delta_dot])`.
+fn add_damping_and_springs<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>, v: &DVector<T>, sign: T) {
+    let n = model.n();
+    for i in 0..n {
+        data.tau[i] += sign * crate::c::<T>(model.damping()[i]) * v[i];
+    }
+    for k in 0..model.m() {
+        let i = n + k;
+        let ks: T = crate::c(model.stiffness()[k]);
+        let kd: T = crate::c(model.spring_damping()[k]);
+        data.tau[i] += sign * (ks * x[i] + kd * v[i]);
+    }
+}
+
+/// Forward dynamics of (2.1)+(2.2): `x_ddot = A^-1 ([tau_q; -K_s delta - K_d delta_dot] - B x_dot - C)`, into `data.ddq`.
+///
+/// `tau_q` has `n` entries (the actual joints). Computed as CRBA + RNEA bias + an in-place Cholesky
+/// solve; `data.A` and `data.C` hold the inertia matrix and bias afterwards.
+pub fn forward_dynamics<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    tau_q: &DVector<T>,
+) -> &'a DVector<T> {
+    check_sizes(model, data, x);
+    check_sizes(model, data, v);
+    assert_eq!(tau_q.len(), model.n(), "tau_q must have n = {} entries", model.n());
+    local_placements(data, x);
+    crba_local(data);
+    rnea_local(data, Some(v), None, true);
+    data.C.copy_from(&data.tau);
+    // tau <- B v + C + [0; K_s delta + K_d delta_dot]; rhs = [tau_q; 0] - tau.
+    add_damping_and_springs(model, data, x, v, T::one());
+    let nv = model.nv();
+    for i in 0..nv {
+        let t = if i < model.n() { tau_q[i] } else { T::zero() };
+        data.rhs[i] = t - data.tau[i];
+    }
+    cholesky_solve(&data.A, &mut data.L, &mut data.rhs);
+    data.ddq.copy_from(&data.rhs);
+    &data.ddq
+}
+
+/// Solves `A y = b` in place (`b <- y`) for symmetric positive definite `A`, using `L` as scratch.
+///
+/// A non-positive pivot (a singular `A`, or NaN input) propagates NaN into the result, which the
+/// simulator reports as divergence; it never panics.
+pub(crate) fn cholesky_solve<T: Real>(A: &DMatrix<T>, L: &mut DMatrix<T>, b: &mut DVector<T>) {
+    let n = A.nrows();
+    for j in 0..n {
+        let mut d = A[(j, j)];
+        for k in 0..j {
+            d -= L[(j, k)] * L[(j, k)];
+        }
+        let d = if d > T::zero() { d.sqrt() } else { T::zero() / T::zero() };
+        L[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = A[(i, j)];
+            for k in 0..j {
+                s -= L[(i, k)] * L[(j, k)];
+            }
+            L[(i, j)] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= L[(i, k)] * b[k];
+        }
+        b[i] = s / L[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= L[(k, i)] * b[k];
+        }
+        b[i] = s / L[(i, i)];
+    }
+}
+
+/// Kinetic energy `1/2 x_dot^T A x_dot` (J), including the actuator rotors.
+pub fn kinetic_energy<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>, v: &DVector<T>) -> T {
+    inertia(model, data, x);
+    let Av = &data.A * v;
+    Av.dot(v) * nalgebra::convert::<f64, T>(0.5)
+}
+
+/// Potential energy: gravity `-sum m_i g . c_i` plus springs `1/2 delta^T K_s delta` (J).
+pub fn potential_energy<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>) -> T {
+    crate::forward_kinematics(model, data, x);
+    let mut u = T::zero();
+    for (i, b) in data.bodies.iter().enumerate() {
+        let c_w = data.p_world[i] + data.R_world[i] * b.com;
+        u -= b.mass * data.gravity.dot(&c_w);
+    }
+    for k in 0..model.m() {
+        let d = x[model.n() + k];
+        u += crate::c::<T>(0.5 * model.stiffness()[k]) * d * d;
+    }
+    u
+}
+
+/// Coriolis matrix `C(x, x_dot)` with `C(x, x_dot) x_dot` = the velocity part of the bias and
+/// `A_dot - 2 C` skew-symmetric, into `data.C_mat`.
+///
+/// Uses the body-level factorisation `C = sum_i J_i^T (I_i J_dot_i + B_i J_i)`,
+/// `B_i = 1/2 [ (V_i x*) I_i - I_i (V_i x) + (I_i V_i) xbar* ]` (Echeverria Garofalo et al. 2013),
+/// with spatial quantities in the base frame at the base origin. `O((n+m)^3)`; not a hot-path kernel.
+pub fn coriolis_matrix<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+) -> &'a DMatrix<T> {
+    check_sizes(model, data, v);
+    crate::forward_kinematics(model, data, x);
+    let nb = data.bodies.len();
+    let half: T = crate::c(0.5);
+    // Joint motion vectors S_j (angular, linear at base origin), body velocities V_j, S_dot_j = V_j x S_j.
+    let mut V = [Vector3::zeros(), Vector3::zeros()];
+    for j in 0..nb {
+        let b = &data.bodies[j];
+        let z = data.R_world[j] * b.axis;
+        let s = if b.revolute { [z, data.p_world[j].cross(&z)] } else { [Vector3::zeros(), z] };
+        let qd = v[b.coord];
+        V = [V[0] + s[0] * qd, V[1] + s[1] * qd];
+        data.sw[j] = s;
+        data.vw[j] = V;
+        data.swd[j] = motion_cross(&V, &s);
+    }
+    data.C_mat.fill(T::zero());
+    for i in 0..nb {
+        let b = &data.bodies[i];
+        let m = b.mass;
+        let c_w = data.p_world[i] + data.R_world[i] * b.com;
+        let Ibar = data.R_world[i] * b.I_c * data.R_world[i].transpose();
+        let I_O = Ibar + (Matrix3::identity() * c_w.dot(&c_w) - c_w * c_w.transpose()) * m;
+        let inertia = |u: &[Vector3<T>; 2]| -> [Vector3<T>; 2] {
+            [I_O * u[0] + c_w.cross(&u[1]) * m, u[1] * m - c_w.cross(&u[0]) * m]
+        };
+        let Vi = data.vw[i];
+        let IV = inertia(&Vi);
+        for k in 0..=i {
+            // y = I_i S_dot_k + B_i S_k
+            let s = data.sw[k];
+            let t1 = inertia(&data.swd[k]);
+            let a1 = force_cross(&Vi, &inertia(&s));
+            let a2 = inertia(&motion_cross(&Vi, &s));
+            let a3 = force_cross(&s, &IV);
+            let y = [t1[0] + (a1[0] - a2[0] + a3[0]) * half, t1[1] + (a1[1] - a2[1] + a3[1]) * half];
+            let ck = data.bodies[k].coord;
+            for l in 0..=i {
+                let sl = data.sw[l];
+                let cl = data.bodies[l].coord;
+                data.C_mat[(cl, ck)] += sl[0].dot(&y[0]) + sl[1].dot(&y[1]);
+            }
+        }
+    }
+    &data.C_mat
+}
+
+/// Spatial motion cross product `V x S` (angular, linear).
+#[inline]
+fn motion_cross<T: Real>(V: &[Vector3<T>; 2], s: &[Vector3<T>; 2]) -> [Vector3<T>; 2] {
+    [V[0].cross(&s[0]), V[0].cross(&s[1]) + V[1].cross(&s[0])]
+}
+
+/// Spatial force cross product `V x* F` (moment, force).
+#[inline]
+fn force_cross<T: Real>(V: &[Vector3<T>; 2], F: &[Vector3<T>; 2]) -> [Vector3<T>; 2] {
+    [V[0].cross(&F[0]) + V[1].cross(&F[1]), V[0].cross(&F[1])]
+}

@@ -1,0 +1,213 @@
+//! Forward kinematics, the end-point map (2.3), its Jacobian and `J_dot x_dot` (2.4).
+//!
+//! World-frame (base-frame) quantities; the end-point Jacobian is the classical one, the
+//! derivative of the task coordinates `p`, not a spatial or body Jacobian.
+
+use crate::{Data, Real, axis_angle, check_sizes};
+use flexarm_model::{Model, TaskSpace};
+use nalgebra::{DVector, Matrix3, Vector3};
+
+/// Placements of every body frame, local and in the base frame, at `x = [q; delta]`.
+///
+/// Writes `R_local`, `p_local`, `R_world`, `p_world`, `end_pos`, `end_rot_world`.
+pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>) {
+    check_sizes(model, data, x);
+    local_placements(data, x);
+    let mut R_p = Matrix3::identity();
+    let mut p_p = Vector3::zeros();
+    for i in 0..data.bodies.len() {
+        p_p += R_p * data.p_local[i];
+        R_p *= data.R_local[i];
+        data.R_world[i] = R_p;
+        data.p_world[i] = p_p;
+    }
+    let b = data.end_body;
+    data.end_pos = data.p_world[b] + data.R_world[b] * data.end_offset;
+    data.end_rot_world = data.R_world[b] * data.end_rot;
+}
+
+/// Local placements only (used by the dynamics recursions, which work in body frames).
+#[inline]
+pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
+    for (i, b) in data.bodies.iter().enumerate() {
+        let qi = x[b.coord];
+        if b.revolute {
+            data.R_local[i] = b.origin_rot * axis_angle(&b.axis, qi);
+            data.p_local[i] = b.origin_pos;
+        } else {
+            data.R_local[i] = b.origin_rot;
+            data.p_local[i] = b.origin_pos + b.origin_rot * (b.axis * qi);
+        }
+    }
+}
+
+/// Yaw-pitch-roll `(alpha, beta, gamma)` of `R = Rz(gamma) Ry(beta) Rx(alpha)`, Fu et al. eq. (5.7-2).
+pub fn yaw_pitch_roll<T: Real>(R: &Matrix3<T>) -> Vector3<T> {
+    let alpha = R[(2, 1)].atan2(R[(2, 2)]);
+    let beta = (-R[(2, 0)]).atan2((R[(0, 0)] * R[(0, 0)] + R[(1, 0)] * R[(1, 0)]).sqrt());
+    let gamma = R[(1, 0)].atan2(R[(0, 0)]);
+    Vector3::new(alpha, beta, gamma)
+}
+
+/// `S(Phi)` of Fu et al. eq. (5.7-7): `Phi_dot = S(Phi) Omega`.
+pub fn ypr_rate_map<T: Real>(phi: &Vector3<T>) -> Matrix3<T> {
+    let (sb, cb) = phi.y.sin_cos();
+    let (sg, cg) = phi.z.sin_cos();
+    let z = T::zero();
+    #[rustfmt::skip]
+    let m = Matrix3::new(
+        cg,       sg,       z,
+        -sg * cb, cg * cb,  z,
+        cg * sb,  sg * sb,  cb,
+    ) / cb;
+    m
+}
+
+/// Task coordinates of the end point, `p = f(q, delta)` of eq. (2.3), into `data.p`.
+pub fn end_point<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DVector<T> {
+    forward_kinematics(model, data, x);
+    write_task_point(model, data);
+    &data.p
+}
+
+fn write_task_point<T: Real>(model: &Model, data: &mut Data<T>) {
+    let e = data.end_pos;
+    match model.task_space() {
+        TaskSpace::PlanarXY => {
+            data.p[0] = e.x;
+            data.p[1] = e.y;
+        }
+        TaskSpace::PlanarXYTheta => {
+            data.p[0] = e.x;
+            data.p[1] = e.y;
+            data.p[2] = data.end_rot_world[(1, 0)].atan2(data.end_rot_world[(0, 0)]);
+        }
+        TaskSpace::Position => {
+            data.p.fixed_rows_mut::<3>(0).copy_from(&e);
+        }
+        TaskSpace::PositionYawPitchRoll => {
+            data.p.fixed_rows_mut::<3>(0).copy_from(&e);
+            let phi = yaw_pitch_roll(&data.end_rot_world);
+            data.p.fixed_rows_mut::<3>(3).copy_from(&phi);
+        }
+    }
+}
+
+/// End-point Jacobian `[J_q J_delta] = d p / d x` of eq. (2.4), into `data.J` (also computes `data.p`).
+///
+/// Columns are in coordinate order `[q; delta]`; bodies beyond the end point give zero columns.
+pub fn jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a nalgebra::DMatrix<T> {
+    end_point(model, data, x);
+    let e = data.end_pos;
+    let ts = model.task_space();
+    let S = if ts == TaskSpace::PositionYawPitchRoll {
+        ypr_rate_map(&Vector3::new(data.p[3], data.p[4], data.p[5]))
+    } else {
+        Matrix3::identity()
+    };
+    data.J.fill(T::zero());
+    for i in 0..=data.end_body {
+        let b = &data.bodies[i];
+        let z = data.R_world[i] * b.axis;
+        let (lin, ang) = if b.revolute { (z.cross(&(e - data.p_world[i])), z) } else { (z, Vector3::zeros()) };
+        let col = b.coord;
+        write_task_column(ts, &mut data.J, col, &lin, &ang, &S);
+    }
+    &data.J
+}
+
+#[inline]
+fn write_task_column<T: Real>(
+    ts: TaskSpace,
+    J: &mut nalgebra::DMatrix<T>,
+    col: usize,
+    lin: &Vector3<T>,
+    ang: &Vector3<T>,
+    S: &Matrix3<T>,
+) {
+    match ts {
+        TaskSpace::PlanarXY => {
+            J[(0, col)] = lin.x;
+            J[(1, col)] = lin.y;
+        }
+        TaskSpace::PlanarXYTheta => {
+            J[(0, col)] = lin.x;
+            J[(1, col)] = lin.y;
+            J[(2, col)] = ang.z;
+        }
+        TaskSpace::Position => {
+            for r in 0..3 {
+                J[(r, col)] = lin[r];
+            }
+        }
+        TaskSpace::PositionYawPitchRoll => {
+            let a = S * ang;
+            for r in 0..3 {
+                J[(r, col)] = lin[r];
+                J[(r + 3, col)] = a[r];
+            }
+        }
+    }
+}
+
+/// Velocity-product term `J_dot x_dot` of eq. (2.4): the task acceleration at `x_ddot = 0`, into `data.Jdv`.
+///
+/// Computed by the classical acceleration recursion (world frame), not by differentiating `J`.
+pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>, v: &DVector<T>) -> &'a DVector<T> {
+    check_sizes(model, data, v);
+    end_point(model, data, x);
+    let mut w_p = Vector3::zeros();
+    let mut al_p = Vector3::zeros();
+    let mut a_p = Vector3::zeros();
+    let mut o_p = Vector3::zeros();
+    for i in 0..=data.end_body {
+        let b = &data.bodies[i];
+        let qd = v[b.coord];
+        let z = data.R_world[i] * b.axis;
+        let r = data.p_world[i] - o_p;
+        let mut a_i = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+        if b.revolute {
+            let zq = z * qd;
+            al_p += w_p.cross(&zq);
+            w_p += zq;
+        } else {
+            a_i += w_p.cross(&(z * qd)) * (T::one() + T::one());
+        }
+        a_p = a_i;
+        o_p = data.p_world[i];
+    }
+    let r = data.end_pos - o_p;
+    let a_e = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+    match model.task_space() {
+        TaskSpace::PlanarXY => {
+            data.Jdv[0] = a_e.x;
+            data.Jdv[1] = a_e.y;
+        }
+        TaskSpace::PlanarXYTheta => {
+            data.Jdv[0] = a_e.x;
+            data.Jdv[1] = a_e.y;
+            data.Jdv[2] = al_p.z;
+        }
+        TaskSpace::Position => data.Jdv.fixed_rows_mut::<3>(0).copy_from(&a_e),
+        TaskSpace::PositionYawPitchRoll => {
+            // Phi_ddot = S (Omega_dot - B_dot Phi_dot), with Omega = B(Phi) Phi_dot (Fu eq. 5.7-6).
+            let phi = Vector3::new(data.p[3], data.p[4], data.p[5]);
+            let S = ypr_rate_map(&phi);
+            let phid = S * w_p;
+            let (sb, cb) = phi.y.sin_cos();
+            let (sg, cg) = phi.z.sin_cos();
+            let (bd, gd) = (phid.y, phid.z);
+            let z = T::zero();
+            #[rustfmt::skip]
+            let Bdot = Matrix3::new(
+                -cg * sb * bd - sg * cb * gd, -cg * gd, z,
+                -sg * sb * bd + cg * cb * gd, -sg * gd, z,
+                -cb * bd,                     z,        z,
+            );
+            data.Jdv.fixed_rows_mut::<3>(0).copy_from(&a_e);
+            let ang = S * (al_p - Bdot * phid);
+            data.Jdv.fixed_rows_mut::<3>(3).copy_from(&ang);
+        }
+    }
+    &data.Jdv
+}
