@@ -31,7 +31,16 @@ pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVecto
 pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
     for (i, b) in data.bodies.iter().enumerate() {
         let qi = x[b.coord];
-        if b.revolute {
+        if b.revolute && b.axis_z {
+            // origin_rot * Rz(q): mix the first two columns.
+            let (s, co) = qi.sin_cos();
+            let (c0, c1) = (b.origin_rot.column(0), b.origin_rot.column(1));
+            let R = &mut data.R_local[i];
+            R.set_column(0, &(c0 * co + c1 * s));
+            R.set_column(1, &(c1 * co - c0 * s));
+            R.set_column(2, &b.origin_rot.column(2));
+            data.p_local[i] = b.origin_pos;
+        } else if b.revolute {
             data.R_local[i] = b.origin_rot * axis_angle(&b.axis, qi);
             data.p_local[i] = b.origin_pos;
         } else {
@@ -93,24 +102,44 @@ fn write_task_point<T: Real>(model: &Model, data: &mut Data<T>) {
     }
 }
 
+/// Geometric Jacobian of the end frame, into `data.J6` (also computes the placements).
+///
+/// Column `k` holds the end point's linear velocity (rows 0..3) and the end frame's angular
+/// velocity (rows 3..6), in base axes, per unit rate of coordinate `k`.
+pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a nalgebra::DMatrix<T> {
+    forward_kinematics(model, data, x);
+    let e = data.end_pos;
+    data.J6.fill(T::zero());
+    for i in 0..=data.end_body {
+        let b = &data.bodies[i];
+        let z = data.R_world[i] * b.axis;
+        let col = b.coord;
+        if b.revolute {
+            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&z.cross(&(e - data.p_world[i])));
+            data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&z);
+        } else {
+            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&z);
+        }
+    }
+    &data.J6
+}
+
 /// End-point Jacobian `[J_q J_delta] = d p / d x` of eq. (2.4), into `data.J` (also computes `data.p`).
 ///
 /// Columns are in coordinate order `[q; delta]`; bodies beyond the end point give zero columns.
+/// Built from [`frame_jacobian`]; the yaw-pitch-roll rows are `S(Phi)` times the angular rows.
 pub fn jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a nalgebra::DMatrix<T> {
-    end_point(model, data, x);
-    let e = data.end_pos;
+    frame_jacobian(model, data, x);
+    write_task_point(model, data);
     let ts = model.task_space();
     let S = if ts == TaskSpace::PositionYawPitchRoll {
         ypr_rate_map(&Vector3::new(data.p[3], data.p[4], data.p[5]))
     } else {
         Matrix3::identity()
     };
-    data.J.fill(T::zero());
-    for i in 0..=data.end_body {
-        let b = &data.bodies[i];
-        let z = data.R_world[i] * b.axis;
-        let (lin, ang) = if b.revolute { (z.cross(&(e - data.p_world[i])), z) } else { (z, Vector3::zeros()) };
-        let col = b.coord;
+    for col in 0..data.J6.ncols() {
+        let lin: Vector3<T> = data.J6.fixed_view::<3, 1>(0, col).into_owned();
+        let ang: Vector3<T> = data.J6.fixed_view::<3, 1>(3, col).into_owned();
         write_task_column(ts, &mut data.J, col, &lin, &ang, &S);
     }
     &data.J

@@ -13,7 +13,8 @@
 //! |---|---|---|
 //! | [`forward_kinematics`] | body placements | `forwardKinematics` |
 //! | [`end_point`] | `p = f(q, delta)`, eq. (2.3) | `framesForwardKinematics` |
-//! | [`jacobian`] | `[J_q J_delta]`, eq. (2.4) | `computeFrameJacobian` |
+//! | [`frame_jacobian`] | geometric 6-row end-frame Jacobian | `computeFrameJacobian` |
+//! | [`jacobian`] | task Jacobian `[J_q J_delta]`, eq. (2.4) | |
 //! | [`jdot_v`] | `J_dot x_dot`, eq. (2.4) | `getFrameClassicalAcceleration` at `x_ddot = 0` |
 //! | [`rnea`] | `A x_ddot + C`, eq. (2.1) | `rnea` |
 //! | [`bias`] | `C` (Coriolis, centrifugal, gravity) | `nonLinearEffects` |
@@ -42,7 +43,7 @@ pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
     bias, coriolis_matrix, forward_dynamics, gravity, inertia, inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
-pub use kinematics::{end_point, forward_kinematics, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
+pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
 
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, RealField, Vector3};
@@ -61,6 +62,8 @@ pub fn c<T: Real>(x: f64) -> T {
 #[derive(Clone, Debug)]
 pub(crate) struct BodyConst<T: Real> {
     pub(crate) revolute: bool,
+    /// The axis is exactly +z: the joint rotation takes the cheap `Rz` path.
+    pub(crate) axis_z: bool,
     pub(crate) coord: usize,
     pub(crate) origin_rot: Matrix3<T>,
     pub(crate) origin_pos: Vector3<T>,
@@ -100,6 +103,9 @@ pub struct Data<T: Real = f64> {
     pub p: DVector<T>,
     /// End-point Jacobian `[J_q J_delta]` (task dim x (n+m)), columns in coordinate order.
     pub J: DMatrix<T>,
+    /// Geometric Jacobian of the end frame (6 x (n+m)): rows 0..3 the end point's linear velocity,
+    /// rows 3..6 the angular velocity, both in base axes (Pinocchio's `LOCAL_WORLD_ALIGNED`).
+    pub J6: DMatrix<T>,
     /// `J_dot x_dot` (task dim).
     pub Jdv: DVector<T>,
     /// Inertia matrix `A` (CRBA).
@@ -147,6 +153,7 @@ impl<T: Real> Data<T> {
                 let I_o = I_c + (Matrix3::identity() * com.dot(&com) - com * com.transpose()) * b.mass;
                 BodyConst {
                     revolute: b.kind == JointKind::Revolute,
+                    axis_z: b.axis == Vector3::z(),
                     coord: b.coord.0,
                     origin_rot: m3(&b.origin_rot),
                     origin_pos: v3(&b.origin_pos),
@@ -177,6 +184,7 @@ impl<T: Real> Data<T> {
             end_rot_world: zm,
             p: DVector::zeros(d),
             J: DMatrix::zeros(d, nv),
+            J6: DMatrix::zeros(6, nv),
             Jdv: DVector::zeros(d),
             A: DMatrix::zeros(nv, nv),
             tau: DVector::zeros(nv),
