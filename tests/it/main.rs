@@ -3,3 +3,4 @@
 
 mod common;
 mod dynamics;
+mod sim;

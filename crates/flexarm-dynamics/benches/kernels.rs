@@ -30,8 +30,12 @@ fn bench_model(c: &mut Criterion, label: &str, model: &Model, urdf: &str, tip: &
         })
     });
     g.bench_function("flexarm/task_point", |b| b.iter(|| black_box(dy::end_point(model, &mut data, black_box(&x)))[0]));
-    g.bench_function("flexarm/jacobian", |b| b.iter(|| black_box(dy::frame_jacobian(model, &mut data, black_box(&x)))[0]));
-    g.bench_function("flexarm/task_jacobian", |b| b.iter(|| black_box(dy::jacobian(model, &mut data, black_box(&x)))[0]));
+    g.bench_function("flexarm/jacobian", |b| {
+        b.iter(|| black_box(dy::frame_jacobian(model, &mut data, black_box(&x)))[0])
+    });
+    g.bench_function("flexarm/task_jacobian", |b| {
+        b.iter(|| black_box(dy::jacobian(model, &mut data, black_box(&x)))[0])
+    });
     g.bench_function("flexarm/rnea", |b| {
         b.iter(|| black_box(dy::rnea(model, &mut data, black_box(&x), black_box(&v), black_box(&a)))[0])
     });
@@ -64,17 +68,24 @@ fn bench_model(c: &mut Criterion, label: &str, model: &Model, urdf: &str, tip: &
     let tipid = rb.link_id(tip).expect("tip link");
     let ng = rb.generalized_count();
     assert_eq!(ng, nv);
-    let (q, qd, qdd): (Vec<f64>, Vec<f64>, Vec<f64>) = (x.iter().copied().collect(), v.iter().copied().collect(), a.iter().copied().collect());
+    let (q, qd, qdd): (Vec<f64>, Vec<f64>, Vec<f64>) =
+        (x.iter().copied().collect(), v.iter().copied().collect(), a.iter().copied().collect());
     let tau_full: Vec<f64> = (0..ng).map(|i| (i as f64 * 0.3).cos()).collect();
     let zero = vec![0.0; ng];
     let mut out = vec![0.0; ng];
     let mut jac = vec![0.0; 6 * ng];
     let mut mm = vec![0.0; ng * ng];
-    g.bench_function("dynibo/fk_end_point", |b| b.iter(|| black_box(rb.forward_kinematics(black_box(&q), tipid).unwrap())));
+    g.bench_function("dynibo/fk_end_point", |b| {
+        b.iter(|| black_box(rb.forward_kinematics(black_box(&q), tipid).unwrap()))
+    });
     g.bench_function("dynibo/jacobian", |b| b.iter(|| rb.jacobian(black_box(&q), tipid, &mut jac).unwrap()));
-    g.bench_function("dynibo/rnea", |b| b.iter(|| rb.inverse_dynamics(black_box(&q), &qd, &qdd, &[], &mut out).unwrap()));
+    g.bench_function("dynibo/rnea", |b| {
+        b.iter(|| rb.inverse_dynamics(black_box(&q), &qd, &qdd, &[], &mut out).unwrap())
+    });
     g.bench_function("dynibo/crba", |b| b.iter(|| rb.mass_matrix(black_box(&q), &mut mm).unwrap()));
-    g.bench_function("dynibo/bias", |b| b.iter(|| rb.inverse_dynamics(black_box(&q), &qd, &zero, &[], &mut out).unwrap()));
+    g.bench_function("dynibo/bias", |b| {
+        b.iter(|| rb.inverse_dynamics(black_box(&q), &qd, &zero, &[], &mut out).unwrap())
+    });
     g.bench_function("dynibo/forward_dynamics", |b| {
         b.iter(|| rb.forward_dynamics(black_box(&q), &qd, &tau_full, &[], &mut out).unwrap())
     });

@@ -7,6 +7,7 @@
 //! `[c_p; c_eps] = C - [A_pp; A_ep] J_dot x_dot`.
 
 use crate::dynamics::{crba_local, rnea_local};
+use crate::linalg::{lu_factor, lu_solve, one_norm};
 use crate::{Data, Real, c, jdot_v};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
@@ -38,6 +39,8 @@ pub struct CartesianModel<T: Real> {
     pub cond: T,
     lu: DMatrix<T>,
     perm: Vec<usize>,
+    col: DVector<T>,
+    scratch: DVector<T>,
 }
 
 impl<T: Real> CartesianModel<T> {
@@ -57,6 +60,8 @@ impl<T: Real> CartesianModel<T> {
             cond: T::zero(),
             lu: DMatrix::zeros(n, n),
             perm: vec![0; n],
+            col: DVector::zeros(n),
+            scratch: DVector::zeros(n),
         }
     }
 }
@@ -114,54 +119,14 @@ pub fn cartesian_model<'a, T: Real>(
     let cm = &mut *cart;
     cm.lu.copy_from(&J.columns(0, n));
     let norm_J = one_norm(&cm.lu);
-    let mut singular = false;
-    for i in 0..n {
-        cm.perm[i] = i;
-    }
-    for k in 0..n {
-        let mut piv = k;
-        for i in k + 1..n {
-            if cm.lu[(i, k)].abs() > cm.lu[(piv, k)].abs() {
-                piv = i;
-            }
-        }
-        if piv != k {
-            cm.lu.swap_rows(k, piv);
-            cm.perm.swap(k, piv);
-        }
-        let d = cm.lu[(k, k)];
-        if d == T::zero() || !d.is_finite() {
-            singular = true;
-            break;
-        }
-        for i in k + 1..n {
-            let l = cm.lu[(i, k)] / d;
-            cm.lu[(i, k)] = l;
-            for j in k + 1..n {
-                let u = cm.lu[(k, j)];
-                cm.lu[(i, j)] -= l * u;
-            }
-        }
-    }
-    if singular {
+    if !lu_factor(&mut cm.lu, &mut cm.perm) {
         return Err(CartesianError::IllConditioned { cond: f64::INFINITY, max: max_cond });
     }
     for col in 0..n {
-        // Solve L U y = P e_col.
-        for i in 0..n {
-            let mut s = if cm.perm[i] == col { T::one() } else { T::zero() };
-            for k in 0..i {
-                s -= cm.lu[(i, k)] * cm.J_q_inv[(k, col)];
-            }
-            cm.J_q_inv[(i, col)] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = cm.J_q_inv[(i, col)];
-            for k in i + 1..n {
-                s -= cm.lu[(i, k)] * cm.J_q_inv[(k, col)];
-            }
-            cm.J_q_inv[(i, col)] = s / cm.lu[(i, i)];
-        }
+        cm.col.fill(T::zero());
+        cm.col[col] = T::one();
+        lu_solve(&cm.lu, &cm.perm, &mut cm.col, &mut cm.scratch);
+        cm.J_q_inv.set_column(col, &cm.col);
     }
     let cond = norm_J * one_norm(&cm.J_q_inv);
     cm.cond = cond;
@@ -195,18 +160,4 @@ pub fn cartesian_model<'a, T: Real>(
     cm.c_e.copy_from(&C.rows(n, m));
     cm.c_e.gemv(-T::one(), &cm.A_ep, Jdv, T::one());
     Ok(&data.cart)
-}
-
-fn one_norm<T: Real>(M: &DMatrix<T>) -> T {
-    let mut best = T::zero();
-    for j in 0..M.ncols() {
-        let mut s = T::zero();
-        for i in 0..M.nrows() {
-            s += M[(i, j)].abs();
-        }
-        if s > best {
-            best = s;
-        }
-    }
-    best
 }

@@ -33,7 +33,9 @@
 
 mod cartesian;
 mod dynamics;
+mod ik;
 mod kinematics;
+pub mod linalg;
 pub mod reference;
 
 #[cfg(test)]
@@ -43,6 +45,7 @@ pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
     bias, coriolis_matrix, forward_dynamics, gravity, inertia, inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
+pub use ik::{IkError, IkOptions, IkWorkspace, inverse_kinematics};
 pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
 
 use flexarm_model::{JointKind, Model};

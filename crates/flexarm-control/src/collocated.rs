@@ -1,0 +1,244 @@
+//! Collocated control designed on the rigid model, eqs. (5.1)-(5.5), and its variant with static
+//! compensation of the deflection (§5.2, second simulation).
+//!
+//! `tau_k = T^-2 A_qq Delta^2 q^d_k + T^-1 B_qq Delta q^d_k + c_q + K_q1 e^q_(k-1) + K_q2 e^q_(k-2)` (5.3),
+//! `K_q1 = T^-2 [A_qq + (A_qq + T B_qq)(Z_q1 + I)]`, `K_q2 = T^-1 B_qq + T^-2 (A_qq + T B_qq)(Z_q2 - I)` (5.4),
+//! so that `e^q_k + Z_q1 e^q_(k-1) + Z_q2 e^q_(k-2) = 0` (5.5) on the discrete rigid model (5.2).
+//!
+//! Without compensation the parameters are computed along the measured `q_k` with `delta = 0`,
+//! and `q^d` comes from `p^d` by inverse kinematics with `delta = 0`.
+//! With compensation they are computed at the measured `(q_k, delta_k)` with `Delta delta_k = 0`,
+//! and `q^d` comes from `p^d` with `delta` held at the quasi-constant deflection
+//! `delta_bar = -K_s^-1 c_delta`. The paper prints `delta_bar = K_s^-1 c_delta`; the static row of
+//! (2.1)+(2.2), `c_delta = -K_s delta`, and (3.5) both give the minus sign (an erratum, see docs/reproduction.md).
+//! Joint velocities are backward differences `Delta q_k / T` of the measurements.
+
+use crate::poles::Pole;
+use crate::{Controller, Desired, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
+use flexarm_model::Model;
+use nalgebra::{DMatrix, DVector};
+
+/// Settings of [`Collocated`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollocatedConfig {
+    /// Sampling period `T` (s).
+    pub T: f64,
+    /// The double pole of (5.5) for every joint.
+    pub pole: Pole,
+    /// Static compensation of the deflection (§5.2, Fig. 5).
+    pub static_compensation: bool,
+    /// Inverse-kinematics settings.
+    pub ik: IkOptions,
+    /// Initial guess of `q` for the first inverse kinematics: it chooses the branch (the paper's arm: elbow `q2 > 0`).
+    pub ik_seed: Vec<f64>,
+}
+
+impl CollocatedConfig {
+    /// §5.2: `T = 0.005 s`, poles from `s = -20` by `z = 1/(1 - sT)`, elbow-up seed `(0, 1)` for the paper's arm.
+    pub fn bodur_sezer_1993(static_compensation: bool) -> CollocatedConfig {
+        CollocatedConfig {
+            T: 0.005,
+            pole: Pole::bodur_sezer_slow(),
+            static_compensation,
+            ik: IkOptions::standard(),
+            ik_seed: vec![0.0, 1.0],
+        }
+    }
+}
+
+/// The collocated controller (5.3)-(5.4).
+#[derive(Clone, Debug)]
+pub struct Collocated {
+    model: Model,
+    config: CollocatedConfig,
+    data: Data<f64>,
+    ik_ws: IkWorkspace<f64>,
+    seed: DVector<f64>,
+    Z1: f64,
+    Z2: f64,
+    started: bool,
+    report: StepReport,
+    // State and history.
+    x: DVector<f64>,
+    v: DVector<f64>,
+    x_ik: DVector<f64>,
+    q_prev: DVector<f64>,
+    qd_now: DVector<f64>,
+    qd_prev: DVector<f64>,
+    qd_next: DVector<f64>,
+    e_prev: DVector<f64>,
+    e_now: DVector<f64>,
+    delta_bar: DVector<f64>,
+    // Scratch.
+    A: DMatrix<f64>,
+    APB: DMatrix<f64>,
+    K1: DMatrix<f64>,
+    K2: DMatrix<f64>,
+    w: DVector<f64>,
+    tau: DVector<f64>,
+}
+
+impl Collocated {
+    /// A controller for `model` (its rigid part is used as the design model). Panics on an
+    /// inconsistent configuration (a programmer error): `T <= 0` or a seed of the wrong length.
+    #[track_caller]
+    pub fn new(model: &Model, config: &CollocatedConfig) -> Collocated {
+        assert!(config.T > 0.0, "T must be positive");
+        let (n, m, nv) = (model.n(), model.m(), model.nv());
+        assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
+        let (Z1, Z2) = config.pole.double(config.T);
+        Collocated {
+            model: model.clone(),
+            config: config.clone(),
+            data: Data::new(model),
+            ik_ws: IkWorkspace::new(model),
+            seed: DVector::from_column_slice(&config.ik_seed),
+            Z1,
+            Z2,
+            started: false,
+            report: StepReport::default(),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            x_ik: DVector::zeros(nv),
+            q_prev: DVector::zeros(n),
+            qd_now: DVector::zeros(n),
+            qd_prev: DVector::zeros(n),
+            qd_next: DVector::zeros(n),
+            e_prev: DVector::zeros(n),
+            e_now: DVector::zeros(n),
+            delta_bar: DVector::zeros(m),
+            A: DMatrix::zeros(n, n),
+            APB: DMatrix::zeros(n, n),
+            K1: DMatrix::zeros(n, n),
+            K2: DMatrix::zeros(n, n),
+            w: DVector::zeros(n),
+            tau: DVector::zeros(n),
+        }
+    }
+
+    /// The discrete double pole in use.
+    pub fn z(&self) -> f64 {
+        self.config.pole.z(self.config.T)
+    }
+
+    /// Inverse kinematics of `p` with `delta` held at `delta_bar` (0 without compensation),
+    /// warm-started from the seed (first sample, into `qd_now`) or from `qd_now` (into `qd_next`).
+    /// Returns false on failure (the output untouched).
+    fn ik(&mut self, p: &DVector<f64>, out_next: bool) -> bool {
+        let n = self.model.n();
+        if out_next {
+            self.x_ik.rows_mut(0, n).copy_from(&self.qd_now);
+        } else {
+            self.x_ik.rows_mut(0, n).copy_from(&self.seed);
+        }
+        self.x_ik.rows_mut(n, self.model.m()).copy_from(&self.delta_bar);
+        let ok =
+            dy::inverse_kinematics(&self.model, &mut self.data, &mut self.ik_ws, p, &mut self.x_ik, &self.config.ik)
+                .is_ok();
+        if ok {
+            let target = if out_next { &mut self.qd_next } else { &mut self.qd_now };
+            target.copy_from(&self.x_ik.rows(0, n));
+        }
+        ok
+    }
+}
+
+impl Controller for Collocated {
+    fn name(&self) -> &str {
+        if self.config.static_compensation { "collocated_static" } else { "collocated" }
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+        self.report = StepReport::default();
+    }
+
+    /// One sample of (5.3), with the timing convention of the crate docs.
+    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        let (n, m) = (self.model.n(), self.model.m());
+        let T = self.config.T;
+        self.report = StepReport::default();
+        if y.q.iter().chain(y.delta.iter()).any(|v| !v.is_finite()) {
+            // Nothing sensible can be computed from a bad sample: hold the last torque.
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        if !self.started {
+            self.q_prev.copy_from(&y.q);
+        }
+        // State for the parameters: measured q, rate Delta q / T; delta = 0 (rigid) or measured with Delta delta = 0.
+        self.x.rows_mut(0, n).copy_from(&y.q);
+        for i in 0..n {
+            self.v[i] = (y.q[i] - self.q_prev[i]) / T;
+        }
+        if self.config.static_compensation {
+            self.x.rows_mut(n, m).copy_from(&y.delta);
+        } else {
+            self.x.rows_mut(n, m).fill(0.0);
+        }
+        self.v.rows_mut(n, m).fill(0.0);
+        dy::inertia(&self.model, &mut self.data, &self.x);
+        self.A.copy_from(&self.data.A.view((0, 0), (n, n)));
+        dy::bias(&self.model, &mut self.data, &self.x, &self.v);
+        if self.config.static_compensation {
+            // delta_bar = -K_s^-1 c_delta (sign corrected, see module docs).
+            for j in 0..m {
+                self.delta_bar[j] = -self.data.C[n + j] / self.model.stiffness()[j];
+            }
+        }
+        if !self.started {
+            let ok_now = self.ik(d.now, false);
+            if !ok_now {
+                self.qd_now.copy_from(&y.q);
+                self.report.degraded = true;
+            }
+            self.qd_prev.copy_from(&self.qd_now);
+            self.e_prev.copy_from(&self.qd_prev);
+            self.e_prev -= &y.q;
+            self.started = true;
+        }
+        if !self.ik(d.next, true) {
+            // Extrapolate the joint path; report.
+            for i in 0..n {
+                self.qd_next[i] = 2.0 * self.qd_now[i] - self.qd_prev[i];
+            }
+            self.report.degraded = true;
+        }
+        // Gains (5.4) with Z1 = -2 z0 I, Z2 = z0^2 I.
+        let (Z1, Z2) = (self.Z1, self.Z2);
+        let T2 = 1.0 / (T * T);
+        for i in 0..n {
+            for j in 0..n {
+                let b = if i == j { self.model.damping()[i] } else { 0.0 };
+                let a = self.A[(i, j)];
+                let apb = a + T * b;
+                self.APB[(i, j)] = apb;
+                self.K1[(i, j)] = T2 * (a + apb * (Z1 + 1.0));
+                self.K2[(i, j)] = b / T + T2 * apb * (Z2 - 1.0);
+            }
+        }
+        // tau = T^-2 A D2qd + T^-1 B Dqd + c_q + K1 e_k + K2 e_(k-1).
+        for i in 0..n {
+            self.w[i] = (self.qd_next[i] - 2.0 * self.qd_now[i] + self.qd_prev[i]) * T2;
+            self.e_now[i] = self.qd_now[i] - y.q[i];
+        }
+        self.tau.copy_from(&self.data.C.rows(0, n));
+        self.tau.gemv(1.0, &self.A, &self.w, 1.0);
+        for i in 0..n {
+            self.tau[i] += self.model.damping()[i] * (self.qd_next[i] - self.qd_now[i]) / T;
+        }
+        self.tau.gemv(1.0, &self.K1, &self.e_now, 1.0);
+        self.tau.gemv(1.0, &self.K2, &self.e_prev, 1.0);
+        // Shift the history.
+        self.qd_prev.copy_from(&self.qd_now);
+        self.qd_now.copy_from(&self.qd_next);
+        self.e_prev.copy_from(&self.e_now);
+        self.q_prev.copy_from(&y.q);
+        &self.tau
+    }
+
+    fn report(&self) -> StepReport {
+        self.report
+    }
+}

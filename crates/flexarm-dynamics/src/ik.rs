@@ -1,0 +1,145 @@
+//! Inverse kinematics of the end-point map (2.3) with the fictitious joints held: Newton on `q`.
+
+use crate::linalg::{lu_factor, lu_solve, one_norm};
+use crate::{Data, Real, end_point, jacobian};
+use flexarm_model::Model;
+use nalgebra::{DMatrix, DVector};
+
+/// Why inverse kinematics failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum IkError {
+    /// The task space has another dimension than `n`.
+    #[error("inverse kinematics needs dim p = n: task dimension {dim}, n = {n}")]
+    TaskDimension {
+        /// Task dimension.
+        dim: usize,
+        /// Actual joints.
+        n: usize,
+    },
+    /// Newton did not reach the target: it is out of reach (or the iteration left the branch).
+    #[error("target {target:?} not reached (residual {residual:e} m after {iterations} iterations): out of reach?")]
+    OutOfReach {
+        /// Target end point.
+        target: Vec<f64>,
+        /// Remaining residual norm.
+        residual: f64,
+        /// Iterations done.
+        iterations: usize,
+    },
+    /// `J_q` became singular or too ill-conditioned.
+    #[error("target {target:?}: J_q singular or ill-conditioned (condition number {cond:e}) during inverse kinematics")]
+    Singular {
+        /// Target end point.
+        target: Vec<f64>,
+        /// 1-norm condition number reached.
+        cond: f64,
+    },
+}
+
+/// Options of [`inverse_kinematics`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkOptions {
+    /// Residual tolerance on `|f(q, delta) - p|` (task units).
+    pub tol: f64,
+    /// Iteration limit.
+    pub max_iter: usize,
+    /// Largest acceptable 1-norm condition number of `J_q`.
+    pub max_cond: f64,
+    /// Largest Newton step norm per iteration (rad or m): keeps the iteration on the seed's branch.
+    pub max_step: f64,
+}
+
+impl IkOptions {
+    /// Tolerances for the paper-sized arms: 1e-12 m, 50 iterations, condition 1e8, steps of 0.5.
+    pub fn standard() -> IkOptions {
+        IkOptions { tol: 1e-12, max_iter: 50, max_cond: 1e8, max_step: 0.5 }
+    }
+}
+
+/// Workspace of [`inverse_kinematics`], sized once.
+#[derive(Clone, Debug)]
+pub struct IkWorkspace<T: Real> {
+    lu: DMatrix<T>,
+    perm: Vec<usize>,
+    r: DVector<T>,
+    scratch: DVector<T>,
+    inv_col: DVector<T>,
+}
+
+impl<T: Real> IkWorkspace<T> {
+    /// Buffers for `model`.
+    pub fn new(model: &Model) -> IkWorkspace<T> {
+        let n = model.n();
+        IkWorkspace {
+            lu: DMatrix::zeros(n, n),
+            perm: vec![0; n],
+            r: DVector::zeros(n),
+            scratch: DVector::zeros(n),
+            inv_col: DVector::zeros(n),
+        }
+    }
+}
+
+/// Solves `f(q, delta) = target` for `q` with `delta` held at its value in `x`, by Newton's method
+/// from the `q` in `x` (the seed chooses the branch, e.g. elbow `q2 > 0`). `x` holds the solution.
+///
+/// Allocation-free after [`IkWorkspace::new`]; returns the number of iterations.
+pub fn inverse_kinematics<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    ws: &mut IkWorkspace<T>,
+    target: &DVector<T>,
+    x: &mut DVector<T>,
+    opts: &IkOptions,
+) -> Result<usize, IkError> {
+    let n = model.n();
+    let dim = model.task_space().dim();
+    if dim != n {
+        return Err(IkError::TaskDimension { dim, n });
+    }
+    let to_f64 = |v: T| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN);
+    let target_vec = || target.iter().map(|&v| to_f64(v)).collect::<Vec<f64>>();
+    let mut residual = f64::INFINITY;
+    for it in 0..=opts.max_iter {
+        end_point(model, data, x);
+        ws.r.copy_from(target);
+        ws.r -= &data.p;
+        residual = to_f64(ws.r.norm());
+        if residual <= opts.tol {
+            return Ok(it);
+        }
+        if it == opts.max_iter || !residual.is_finite() {
+            break;
+        }
+        jacobian(model, data, x);
+        ws.lu.copy_from(&data.J.columns(0, n));
+        let norm = one_norm(&ws.lu);
+        if !lu_factor(&mut ws.lu, &mut ws.perm) {
+            return Err(IkError::Singular { target: target_vec(), cond: f64::INFINITY });
+        }
+        // Condition number from the inverse's 1-norm (n solves; n is small).
+        let mut inv_norm = T::zero();
+        for col in 0..n {
+            ws.inv_col.fill(T::zero());
+            ws.inv_col[col] = T::one();
+            lu_solve(&ws.lu, &ws.perm, &mut ws.inv_col, &mut ws.scratch);
+            let s = ws.inv_col.iter().fold(T::zero(), |a, v| a + v.abs());
+            if s > inv_norm {
+                inv_norm = s;
+            }
+        }
+        let cond = to_f64(norm * inv_norm);
+        if !(cond <= opts.max_cond) {
+            return Err(IkError::Singular { target: target_vec(), cond });
+        }
+        lu_solve(&ws.lu, &ws.perm, &mut ws.r, &mut ws.scratch);
+        let step = to_f64(ws.r.norm());
+        if step > opts.max_step {
+            ws.r *= nalgebra::convert::<f64, T>(opts.max_step / step);
+        }
+        for i in 0..n {
+            x[i] += ws.r[i];
+        }
+    }
+    Err(IkError::OutOfReach { target: target_vec(), residual, iterations: opts.max_iter })
+}

@@ -1,0 +1,98 @@
+//! The default initial state: at rest in static equilibrium under the controller's first torque.
+//!
+//! Solves `g(x) + [0; K_s delta] = [tau_0(x); 0]` for `x = [q; delta]`, where `tau_0(x)` is the
+//! torque the (freshly reset) controller commands when it measures the arm at rest at `x`, by
+//! Newton's method with a finite-difference Jacobian, from the inverse kinematics of `p^d_0`.
+
+use crate::scenario::{ControllerSpec, Scenario, SimError};
+use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
+use flexarm_model::Model;
+use nalgebra::{DMatrix, DVector};
+
+fn residual(
+    model: &Model,
+    data: &mut Data<f64>,
+    controller: &mut dyn Controller,
+    d: &Desired<'_, f64>,
+    x: &DVector<f64>,
+    out: &mut DVector<f64>,
+) {
+    let (n, m) = (model.n(), model.m());
+    let p = dy::end_point(model, data, x).clone_owned();
+    let y = Measurement { q: x.rows(0, n).into_owned(), delta: x.rows(n, m).into_owned(), p };
+    controller.reset();
+    let tau = controller.step(0, &y, d).clone_owned();
+    out.copy_from(dy::gravity(model, data, x));
+    for i in 0..n {
+        out[i] -= tau[i];
+    }
+    for j in 0..m {
+        out[n + j] += model.stiffness()[j] * x[n + j];
+    }
+}
+
+/// The equilibrium state `x` (see the module docs). The controller is left reset.
+pub fn static_equilibrium(
+    model: &Model,
+    scenario: &Scenario,
+    controller: &mut dyn Controller,
+    pd_prev: &DVector<f64>,
+    pd_now: &DVector<f64>,
+    pd_next: &DVector<f64>,
+) -> Result<DVector<f64>, SimError> {
+    let (n, nv) = (model.n(), model.nv());
+    let mut data = Data::<f64>::new(model);
+    let mut x = DVector::zeros(nv);
+    let ControllerSpec::Collocated { ik_seed, .. } = &scenario.controller;
+    x.rows_mut(0, n).copy_from_slice(ik_seed);
+    let mut ws = IkWorkspace::new(model);
+    dy::inverse_kinematics(model, &mut data, &mut ws, pd_now, &mut x, &IkOptions::standard())
+        .map_err(|e| SimError::Initial(format!("start of the trajectory: {e}")))?;
+    let d = Desired { next: pd_next, now: pd_now, prev: pd_prev };
+    let mut r = DVector::zeros(nv);
+    let mut rp = DVector::zeros(nv);
+    let mut rm = DVector::zeros(nv);
+    let mut Jm = DMatrix::zeros(nv, nv);
+    let mut perm = vec![0; nv];
+    let mut scratch = DVector::zeros(nv);
+    residual(model, &mut data, controller, &d, &x, &mut r);
+    let scale = 1.0 + r.abs().max();
+    for _ in 0..50 {
+        let rn = r.norm();
+        if rn < 1e-10 * scale {
+            controller.reset();
+            return Ok(x);
+        }
+        let hstep = 1e-6;
+        for j in 0..nv {
+            let mut xp = x.clone();
+            xp[j] += hstep;
+            residual(model, &mut data, controller, &d, &xp, &mut rp);
+            xp[j] -= 2.0 * hstep;
+            residual(model, &mut data, controller, &d, &xp, &mut rm);
+            Jm.set_column(j, &((&rp - &rm) / (2.0 * hstep)));
+        }
+        if !dy::linalg::lu_factor(&mut Jm, &mut perm) {
+            break;
+        }
+        let mut dx = -r.clone();
+        dy::linalg::lu_solve(&Jm, &perm, &mut dx, &mut scratch);
+        // Backtracking on the residual norm.
+        let mut alpha = 1.0;
+        loop {
+            let xt = &x + &dx * alpha;
+            residual(model, &mut data, controller, &d, &xt, &mut rp);
+            if rp.norm() < rn || alpha < 1e-4 {
+                x = xt;
+                r.copy_from(&rp);
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+    Err(SimError::Initial(format!(
+        "no static equilibrium under the controller's first torque (residual {:e}); give Initial::Given",
+        r.norm()
+    )))
+}

@@ -1,0 +1,119 @@
+//! The plant: the full model (2.1)+(2.2) integrated by classical RK4 with the torque held.
+
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_model::Model;
+use nalgebra::DVector;
+
+/// The simulated arm ("truth"). Its state is `x = [q; delta]`, `v = x_dot`.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    model: Model,
+    data: Data<f64>,
+    /// Generalised coordinates `[q; delta]`.
+    pub x: DVector<f64>,
+    /// Their rates.
+    pub v: DVector<f64>,
+    k1x: DVector<f64>,
+    k1v: DVector<f64>,
+    k2x: DVector<f64>,
+    k2v: DVector<f64>,
+    k3x: DVector<f64>,
+    k3v: DVector<f64>,
+    k4v: DVector<f64>,
+    xt: DVector<f64>,
+    vt: DVector<f64>,
+}
+
+impl Plant {
+    /// A plant at `x = 0`, `v = 0`.
+    pub fn new(model: &Model) -> Plant {
+        let nv = model.nv();
+        let z = || DVector::zeros(nv);
+        Plant {
+            model: model.clone(),
+            data: Data::new(model),
+            x: z(),
+            v: z(),
+            k1x: z(),
+            k1v: z(),
+            k2x: z(),
+            k2v: z(),
+            k3x: z(),
+            k3v: z(),
+            k4v: z(),
+            xt: z(),
+            vt: z(),
+        }
+    }
+
+    /// The model simulated.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The dynamics workspace (for reading end points after a step).
+    pub fn data_mut(&mut self) -> &mut Data<f64> {
+        &mut self.data
+    }
+
+    fn accel(
+        model: &Model,
+        data: &mut Data<f64>,
+        x: &DVector<f64>,
+        v: &DVector<f64>,
+        tau: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) {
+        out.copy_from(dy::forward_dynamics(model, data, x, v, tau));
+    }
+
+    /// One classical RK4 step of length `h` with `tau_q` constant. Allocation-free.
+    pub fn rk4_step(&mut self, tau_q: &DVector<f64>, h: f64) {
+        let (m, d) = (&self.model, &mut self.data);
+        let h2 = 0.5 * h;
+        // k1
+        self.k1x.copy_from(&self.v);
+        Self::accel(m, d, &self.x, &self.v, tau_q, &mut self.k1v);
+        // k2
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k1x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k1v, 1.0);
+        self.k2x.copy_from(&self.vt);
+        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k2v);
+        // k3
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k2x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k2v, 1.0);
+        self.k3x.copy_from(&self.vt);
+        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k3v);
+        // k4 (k4x = vt)
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h, &self.k3x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h, &self.k3v, 1.0);
+        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k4v);
+        let h6 = h / 6.0;
+        self.x.axpy(h6, &self.k1x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k2x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k3x, 1.0);
+        self.x.axpy(h6, &self.vt, 1.0);
+        self.v.axpy(h6, &self.k1v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k2v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k3v, 1.0);
+        self.v.axpy(h6, &self.k4v, 1.0);
+    }
+
+    /// Holds `tau_q` over one sampling period: `substeps` RK4 steps of `h`. Allocation-free.
+    pub fn hold(&mut self, tau_q: &DVector<f64>, h: f64, substeps: usize) {
+        for _ in 0..substeps {
+            self.rk4_step(tau_q, h);
+        }
+    }
+
+    /// Task-space end point of the current state.
+    pub fn end_point(&mut self) -> &DVector<f64> {
+        dy::end_point(&self.model, &mut self.data, &self.x)
+    }
+}

@@ -1,0 +1,206 @@
+//! Scenarios in RON: model, trajectory, controller and its parameters, `T`, `h`, duration, noise, seed.
+
+use crate::sensors::SensorConfig;
+use crate::trajectory::Trajectory;
+use flexarm_control::Controller;
+use flexarm_control::collocated::{Collocated, CollocatedConfig};
+use flexarm_control::poles::Pole;
+use flexarm_dynamics::IkOptions;
+use flexarm_model::{Model, ModelError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The controller of a scenario and its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ControllerSpec {
+    /// Collocated rigid-model control (5.3)-(5.4), optionally with static compensation.
+    Collocated {
+        /// Double pole of (5.5).
+        pole: Pole,
+        /// Static compensation of the deflection (Fig. 5).
+        static_compensation: bool,
+        /// Initial IK guess of `q` (chooses the branch).
+        ik_seed: Vec<f64>,
+    },
+}
+
+/// Initial state of the plant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Initial {
+    /// At rest in static equilibrium under the controller's first torque (the default): the end
+    /// point starts where the static deflection puts it.
+    StaticEquilibrium,
+    /// A given state `x = [q; delta]`, `v`.
+    Given {
+        /// Coordinates.
+        x: Vec<f64>,
+        /// Rates.
+        v: Vec<f64>,
+    },
+}
+
+/// Bounds that stop a run as diverged.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DivergenceBounds {
+    /// Largest `|delta_j|` (rad).
+    pub max_abs_delta: f64,
+    /// Largest `|p_i|` (task units).
+    pub max_abs_p: f64,
+}
+
+/// A simulation scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// Name (used for output files).
+    pub name: String,
+    /// Model description (RON), relative to the scenario file.
+    pub model: String,
+    /// Desired end-point trajectory.
+    pub trajectory: Trajectory,
+    /// Controller.
+    pub controller: ControllerSpec,
+    /// Sampling period `T` (s).
+    pub T: f64,
+    /// RK4 step `h` (s); `T / h` must be whole.
+    pub h: f64,
+    /// Simulated time after the trajectory ends (s).
+    pub hold_after: f64,
+    /// Sensors.
+    pub sensors: SensorConfig,
+    /// Initial state.
+    pub initial: Initial,
+    /// Divergence bounds.
+    pub divergence: DivergenceBounds,
+}
+
+/// Why a scenario cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The scenario RON does not parse.
+    #[error("{file}:{line}:{col}: malformed scenario: {msg}")]
+    Ron {
+        /// File.
+        file: String,
+        /// Line.
+        line: usize,
+        /// Column.
+        col: usize,
+        /// Message.
+        msg: String,
+    },
+    /// The model failed to load.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// `T` is not a whole multiple of `h`, or either is not positive.
+    #[error("sampling period T = {T} s and RK4 step h = {h} s: {reason}")]
+    BadTiming {
+        /// Sampling period.
+        T: f64,
+        /// Step.
+        h: f64,
+        /// Why.
+        reason: String,
+    },
+    /// A field of the scenario is inconsistent with itself or the model.
+    #[error("scenario field {field}: {reason}")]
+    BadField {
+        /// The field.
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// The trajectory's start cannot be reached, or the equilibrium not found.
+    #[error("initial state: {0}")]
+    Initial(String),
+}
+
+impl Scenario {
+    /// Parses a scenario from RON text.
+    pub fn from_ron(text: &str, file: &str) -> Result<Scenario, SimError> {
+        ron::from_str(text).map_err(|e: ron::error::SpannedError| SimError::Ron {
+            file: file.to_string(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            msg: e.code.to_string(),
+        })
+    }
+
+    /// RON text of this scenario (round-trips through [`Scenario::from_ron`]).
+    pub fn to_ron(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::new().struct_names(true))
+            .expect("a scenario always serialises")
+    }
+
+    /// Reads a scenario file and the model it names (relative to the scenario file).
+    pub fn load(path: impl AsRef<Path>) -> Result<(Scenario, Model), SimError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+        let sc = Scenario::from_ron(&text, &path.display().to_string())?;
+        let model_path = path.parent().unwrap_or(Path::new(".")).join(&sc.model);
+        let model = Model::from_file(&model_path)?;
+        sc.validate(&model)?;
+        Ok((sc, model))
+    }
+
+    /// Checks the scenario against itself and the model.
+    pub fn validate(&self, model: &Model) -> Result<(), SimError> {
+        crate::substeps(self.T, self.h)?;
+        let bad = |field: &str, reason: String| Err(SimError::BadField { field: field.into(), reason });
+        if let Err(reason) = self.trajectory.validate() {
+            return bad("trajectory", reason);
+        }
+        let dim = model.task_space().dim();
+        if self.trajectory.dim() != dim {
+            return bad(
+                "trajectory",
+                format!(
+                    "has dimension {}, the model's task space {:?} has {dim}",
+                    self.trajectory.dim(),
+                    model.task_space()
+                ),
+            );
+        }
+        if !(self.hold_after >= 0.0) {
+            return bad("hold_after", format!("{} must be >= 0", self.hold_after));
+        }
+        if let Initial::Given { x, v } = &self.initial {
+            if x.len() != model.nv() || v.len() != model.nv() {
+                return bad("initial", format!("x and v need {} entries", model.nv()));
+            }
+        }
+        match &self.controller {
+            ControllerSpec::Collocated { ik_seed, .. } => {
+                if ik_seed.len() != model.n() {
+                    return bad("controller.ik_seed", format!("needs {} entries (one per actual joint)", model.n()));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Builds the scenario's controller for `model`.
+pub fn build_controller(model: &Model, scenario: &Scenario) -> Result<Box<dyn Controller>, SimError> {
+    scenario.validate(model)?;
+    Ok(match &scenario.controller {
+        ControllerSpec::Collocated { pole, static_compensation, ik_seed } => {
+            let config = CollocatedConfig {
+                T: scenario.T,
+                pole: *pole,
+                static_compensation: *static_compensation,
+                ik: IkOptions::standard(),
+                ik_seed: ik_seed.clone(),
+            };
+            Box::new(Collocated::new(model, &config))
+        }
+    })
+}

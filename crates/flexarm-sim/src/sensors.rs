@@ -1,0 +1,103 @@
+//! Sensors: the measurement `(q, delta, p)` with optional seeded Gaussian noise and quantisation.
+
+use flexarm_control::Measurement;
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+/// Noise standard deviation and quantisation step of one signal (0 = off).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Channel {
+    /// Standard deviation of additive Gaussian noise.
+    #[serde(default)]
+    pub noise_std: f64,
+    /// Quantisation step (rounding to the nearest multiple).
+    #[serde(default)]
+    pub quantum: f64,
+}
+
+impl Channel {
+    /// A perfect channel.
+    pub fn ideal() -> Channel {
+        Channel { noise_std: 0.0, quantum: 0.0 }
+    }
+}
+
+/// Sensor settings for the three measured signals.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorConfig {
+    /// Joint encoders.
+    pub q: Channel,
+    /// Deflection sensors (strain gauges).
+    pub delta: Channel,
+    /// End-point sensor.
+    pub p: Channel,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl SensorConfig {
+    /// Noise-free, unquantised sensors (the paper's simulations).
+    pub fn ideal() -> SensorConfig {
+        SensorConfig { q: Channel::ideal(), delta: Channel::ideal(), p: Channel::ideal(), seed: 0 }
+    }
+}
+
+/// A seeded Gaussian generator (xorshift64* and Box-Muller), allocation-free.
+#[derive(Clone, Debug)]
+pub struct Rng {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Rng {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Rng {
+        Rng { state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1, spare: None }
+    }
+    /// Uniform in (0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        let r = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        ((r >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    /// Standard normal.
+    pub fn normal(&mut self) -> f64 {
+        if let Some(s) = self.spare.take() {
+            return s;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+fn apply(ch: &Channel, rng: &mut Rng, truth: &[f64], out: &mut DVector<f64>) {
+    for (o, &t) in out.iter_mut().zip(truth) {
+        let mut v = t;
+        if ch.noise_std > 0.0 {
+            v += ch.noise_std * rng.normal();
+        }
+        if ch.quantum > 0.0 {
+            v = (v / ch.quantum).round() * ch.quantum;
+        }
+        *o = v;
+    }
+}
+
+/// Writes the measurement of the true `(q, delta, p)` into `y`.
+pub fn measure(
+    config: &SensorConfig,
+    rng: &mut Rng,
+    n: usize,
+    x: &DVector<f64>,
+    p: &DVector<f64>,
+    y: &mut Measurement<f64>,
+) {
+    apply(&config.q, rng, &x.as_slice()[..n], &mut y.q);
+    apply(&config.delta, rng, &x.as_slice()[n..], &mut y.delta);
+    apply(&config.p, rng, p.as_slice(), &mut y.p);
+}
