@@ -1,0 +1,41 @@
+//! flexarm's task runner.
+//!
+//! - `cargo xtask reproduce [--out DIR]`: runs the paper's scenarios and writes figures (SVG, PNG),
+//!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
+//! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` into the
+//!   tables of `docs/benchmarks.md` (printed; paste or redirect).
+
+#![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
+
+mod plot;
+mod reproduce;
+
+use anyhow::{Context, Result, bail};
+use std::path::PathBuf;
+
+pub fn project_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("reproduce") => {
+            let mut out = project_root().join("target/reproduce");
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--out" => out = PathBuf::from(it.next().context("--out needs a directory")?),
+                    other => bail!("unknown option {other}; usage: cargo xtask reproduce [--out DIR]"),
+                }
+            }
+            reproduce::run(&out)
+        }
+        Some("bench-report") => reproduce::bench_report(),
+        _ => {
+            println!("usage: cargo xtask reproduce [--out DIR]   regenerate the paper's figures and tables");
+            println!("       cargo xtask bench-report            summarise target/criterion as markdown");
+            Ok(())
+        }
+    }
+}
