@@ -1,29 +1,336 @@
 //! Pins the simulator, trajectories and the collocated controllers (§5.2): closed-loop behaviour
-//! with assertions that can fail, RK4's order, scenario round trips and bad-input errors.
+//! with assertions that can fail, RK4's order, scenario round trips, allocation-free steps and
+//! bad-input errors.
 
+use crate::alloc::allocations;
 use crate::common::*;
-use flexarm_sim::{self as sim, Scenario};
+use flexarm_control::collocated::{Collocated, CollocatedConfig};
+use flexarm_control::poles::Pole;
+use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_model::{Model, Sources};
+use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Scenario, SimError, Trajectory};
+use nalgebra::DVector;
 use std::path::PathBuf;
 
 pub(crate) fn scenario_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios").join(format!("{name}.ron"))
 }
 
-/// Max |e_i| in % of the radius over [t0, t1).
+pub(crate) fn load(name: &str) -> (Scenario, Model) {
+    Scenario::load(scenario_path(name)).unwrap()
+}
+
+/// Max |e_i| in % of the radius over [t0, t1].
 pub(crate) fn max_err_pct(tr: &sim::Trace, i: usize, t0: f64, t1: f64, radius: f64) -> f64 {
-    (0..tr.len()).filter(|&k| tr.t[k] >= t0 && tr.t[k] < t1).map(|k| tr.error(k, i).abs()).fold(0.0, f64::max) / radius
+    (0..tr.len()).filter(|&k| tr.t[k] >= t0 && tr.t[k] <= t1).map(|k| tr.error(k, i).abs()).fold(0.0, f64::max) / radius
         * 100.0
 }
 
+/// The paper's arm with the fictitious joint welded (a fixed joint): the rigid arm (n = 2, m = 0).
+pub(crate) fn rigid_two_link() -> Model {
+    let (ron, urdf) = flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap();
+    let urdf = urdf.replace("name=\"delta1\" type=\"revolute\"", "name=\"delta1\" type=\"fixed\"");
+    let ron = ron.replace("fictitious: [(joint: \"delta1\", stiffness: 400.0, damping: 0.0)],", "");
+    Model::from_strs(&ron, &urdf, Sources { ron: "rigid.ron", urdf: "rigid.urdf" }).unwrap()
+}
+
 #[test]
-fn paper_collocated_runs() {
-    for name in ["collocated", "collocated_static"] {
-        let (sc, model) = Scenario::load(scenario_path(name)).unwrap();
+fn static_compensation_cuts_the_collocated_error() {
+    let runs: Vec<(f64, f64)> = ["collocated", "collocated_static"]
+        .iter()
+        .map(|name| {
+            let (sc, model) = load(name);
+            let tr = sim::run_scenario(&model, &sc).unwrap();
+            assert!(tr.divergence.is_none(), "{name}: {:?}", tr.divergence);
+            (max_err_pct(&tr, 0, 0.0, 4.0, 0.2), max_err_pct(&tr, 1, 0.0, 4.0, 0.2))
+        })
+        .collect();
+    let (plain, comp) = (runs[0], runs[1]);
+    // The uncompensated y error is dominated by the static sag of the flexible link (> 20 % of the radius).
+    assert!(plain.1 > 20.0, "collocated e_y {:.2} %", plain.1);
+    assert!(comp.0.max(comp.1) * 3.0 < plain.0.max(plain.1), "compensated {comp:?} vs plain {plain:?}");
+    assert!(comp.1 * 5.0 < plain.1, "y error several times smaller: {comp:?} vs {plain:?}");
+}
+
+/// On the rigid arm, the collocated law (5.3)-(5.4) with exact parameters tracks the circle with
+/// a small error that shrinks with T (the design model (5.2) is a discretisation of the plant).
+#[test]
+fn collocated_tracks_the_rigid_arm() {
+    let model = rigid_two_link();
+    let (mut sc, _) = load("collocated");
+    let mut errs = Vec::new();
+    for T in [0.01, 0.005, 0.0025] {
+        sc.T = T;
+        sc.h = T / 5.0;
         let tr = sim::run_scenario(&model, &sc).unwrap();
-        assert!(tr.divergence.is_none(), "{name}: {:?}", tr.divergence);
-        let ex = max_err_pct(&tr, 0, 0.0, 4.0, 0.2);
-        let ey = max_err_pct(&tr, 1, 0.0, 4.0, 0.2);
-        println!("{name}: ex {ex:.2}% ey {ey:.2}% len {}", tr.len());
+        assert!(tr.divergence.is_none());
+        let e = max_err_pct(&tr, 0, 0.0, 6.0, 0.2).max(max_err_pct(&tr, 1, 0.0, 6.0, 0.2));
+        errs.push(e);
     }
-    let _ = dv(&[0.0]);
+    assert!(errs[1] < 1.0, "rigid arm tracks within 1 % of the radius at T = 5 ms: {errs:?}");
+    assert!(errs[2] < errs[1] * 0.7 && errs[1] < errs[0] * 0.7, "error shrinks with T: {errs:?}");
+    // The flexible arm under the same law does far worse: the test separates the two.
+    let (sc, flex) = load("collocated");
+    let tr = sim::run_scenario(&flex, &sc).unwrap();
+    assert!(max_err_pct(&tr, 1, 0.0, 4.0, 0.2) > 20.0 * errs[1]);
+}
+
+/// Least-squares fit of `e_k + a e_(k-1) + b e_(k-2) = 0` over `e[3..]`.
+fn fit_second_order(e: &[f64]) -> (f64, f64) {
+    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 3..e.len() {
+        let (a, b, y) = (e[k - 1], e[k - 2], -e[k]);
+        s11 += a * a;
+        s12 += a * b;
+        s22 += b * b;
+        r1 += a * y;
+        r2 += b * y;
+    }
+    let det = s11 * s22 - s12 * s12;
+    ((r1 * s22 - r2 * s12) / det, (s11 * r2 - s12 * r1) / det)
+}
+
+/// On the design model (5.2) itself, a discrete rigid plant, the collocated joint error obeys
+/// (5.5) with the placed double pole to round-off: this checks the gains (5.4) exactly.
+#[test]
+fn collocated_error_obeys_5_5_on_the_design_model() {
+    let model = rigid_two_link();
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let target = dv(&[0.6, 0.1]);
+    for pole in [Pole::Continuous(-20.0), Pole::Discrete(0.8), Pole::Discrete(0.5)] {
+        let T = 0.005;
+        let config = CollocatedConfig { pole, ..CollocatedConfig::bodur_sezer_1993(false) };
+        let mut c = Collocated::new(&model, &config);
+        let mut ws = flexarm_dynamics::IkWorkspace::new(&model);
+        let mut qd = dv(&[0.0, 1.0]);
+        flexarm_dynamics::inverse_kinematics(
+            &model,
+            &mut data,
+            &mut ws,
+            &target,
+            &mut qd,
+            &flexarm_dynamics::IkOptions::standard(),
+        )
+        .unwrap();
+        // The discrete plant: (A + T B)(q_(k+1) - q_k) = T^2 (tau - c(q_k, Delta q_k / T)) + A (q_k - q_(k-1)).
+        let B = nalgebra::DMatrix::from_diagonal(&DVector::from_column_slice(model.damping()));
+        let mut q_prev = &qd + dv(&[0.02, -0.03]);
+        let mut q = q_prev.clone();
+        let mut e = vec![Vec::new(), Vec::new()];
+        for k in 0..120 {
+            let y = Measurement { q: q.clone(), delta: DVector::zeros(0), p: DVector::zeros(2) };
+            let tau = c.step(k, &y, &Desired { next: &target, now: &target, prev: &target }).clone();
+            let A = flexarm_dynamics::inertia(&model, &mut data, &q).clone();
+            let cq = flexarm_dynamics::bias(&model, &mut data, &q, &((&q - &q_prev) / T)).clone();
+            let rhs = (tau - cq) * (T * T) + &A * (&q - &q_prev);
+            let dq = (&A + &B * T).lu().solve(&rhs).unwrap();
+            q_prev = q.clone();
+            q += dq;
+            for j in 0..2 {
+                e[j].push(qd[j] - q[j]);
+            }
+        }
+        for j in 0..2 {
+            let (a, b) = fit_second_order(&e[j][..60]);
+            let z0 = pole.z(T);
+            assert!(
+                (a + 2.0 * z0).abs() < 1e-7 && (b - z0 * z0).abs() < 1e-7,
+                "joint {j}, pole {z0}: a = {a}, b = {b}"
+            );
+        }
+    }
+}
+
+/// On the continuous rigid arm (RK4, zero-order hold) the fitted poles sit near the placed ones.
+#[test]
+fn collocated_error_dynamics_have_the_placed_poles() {
+    let model = rigid_two_link();
+    let (mut sc, _) = load("collocated");
+    sc.trajectory = Trajectory {
+        path: TPath::Line { from: vec![0.6, 0.1], to: vec![0.6, 0.1] },
+        duration: 0.01,
+        profile: sim::Profile::Quintic,
+    };
+    sc.hold_after = 0.6;
+    // Start 0.02 rad off the joint-space target.
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let mut ws = flexarm_dynamics::IkWorkspace::new(&model);
+    let mut qd = dv(&[0.0, 1.0]);
+    flexarm_dynamics::inverse_kinematics(
+        &model,
+        &mut data,
+        &mut ws,
+        &dv(&[0.6, 0.1]),
+        &mut qd,
+        &flexarm_dynamics::IkOptions::standard(),
+    )
+    .unwrap();
+    for T in [0.005, 0.002] {
+        let pole = Pole::Continuous(-20.0);
+        sc.T = T;
+        sc.h = T / 5.0;
+        sc.controller = ControllerSpec::Collocated { pole, static_compensation: false, ik_seed: vec![0.0, 1.0] };
+        sc.initial = Initial::Given { x: vec![qd[0] + 0.02, qd[1] - 0.02], v: vec![0.0, 0.0] };
+        let tr = sim::run_scenario(&model, &sc).unwrap();
+        for joint in 0..2 {
+            let e: Vec<f64> = (0..tr.len()).map(|k| qd[joint] - tr.coord(k, joint)).collect();
+            // Fit over the first 0.3 s, where the error is well above round-off.
+            let (a, b) = fit_second_order(&e[..(0.3 / T) as usize]);
+            let z0 = pole.z(T);
+            // Double pole: a = -2 z0, b = z0^2, i.e. mean root -a/2 = z0 and root magnitude sqrt(b) = z0.
+            // The plant is the continuous arm under a zero-order hold, not the Euler model (5.2): the
+            // torque acts on Delta^2 q with weights 1/2, 1/2 over two periods, which shifts the fitted
+            // poles by O(T) (about 0.008 at T = 5 ms). 0.015 still separates 0.909 from e.g. 0.88.
+            let (mean_root, magnitude) = (-a / 2.0, b.sqrt());
+            assert!(
+                (mean_root - z0).abs() < 0.015 && (magnitude - z0).abs() < 0.015,
+                "pole {z0} at T = {T}: fitted a = {a}, b = {b} (mean root {mean_root}, |z| {magnitude})"
+            );
+        }
+    }
+}
+
+/// RK4 on a spring-mass system (a prismatic fictitious joint, no gravity): x = x0 cos(w t).
+#[test]
+fn rk4_error_falls_16x_when_h_halves() {
+    let urdf = r#"<robot name="sm"><link name="base"/>
+      <joint name="s" type="prismatic"><parent link="base"/><child link="mass"/><axis xyz="1 0 0"/></joint>
+      <link name="mass"><inertial><mass value="2"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+    </robot>"#;
+    let ron = r#"ModelDescription(name: "sm", urdf: "sm.urdf", fictitious: [(joint: "s", stiffness: 50.0)],
+        end_point: (link: "mass"), task_space: Position, gravity: (0.0, 0.0, 0.0))"#;
+    let model = Model::from_strs(ron, urdf, Sources { ron: "sm.ron", urdf: "sm.urdf" }).unwrap();
+    let w = (50.0f64 / 2.0).sqrt();
+    let err = |h: f64| {
+        let mut plant = sim::Plant::new(&model);
+        plant.x[0] = 0.1;
+        let steps = (1.0 / h).round() as usize;
+        plant.hold(&DVector::zeros(0), h, steps);
+        (plant.x[0] - 0.1 * w.cos()).abs()
+    };
+    let (e1, e2) = (err(0.02), err(0.01));
+    let ratio = e1 / e2;
+    assert!((13.0..19.0).contains(&ratio), "RK4 error ratio {ratio} (errors {e1:e}, {e2:e})");
+}
+
+#[test]
+fn scenario_files_round_trip() {
+    for name in ["collocated", "collocated_static"] {
+        let (sc, _) = load(name);
+        let back = Scenario::from_ron(&sc.to_ron(), "roundtrip").unwrap();
+        assert_eq!(back, sc);
+    }
+}
+
+#[test]
+fn bad_scenarios_give_their_errors() {
+    let (sc, model) = load("collocated");
+    // T not a whole multiple of h.
+    let mut s = sc.clone();
+    s.h = 0.0015;
+    let e = sim::run_scenario(&model, &s).unwrap_err();
+    assert!(matches!(e, SimError::BadTiming { .. }), "{e}");
+    assert!(e.to_string().contains("not a whole number"), "{e}");
+    // Unreachable start (the arm reaches 1 m).
+    let mut s = sc.clone();
+    s.trajectory.path =
+        TPath::Circle { center: (1.5, 0.0), radius: 0.2, start_angle: 0.0, turns: 1.0, counter_clockwise: true };
+    let e = sim::run_scenario(&model, &s).unwrap_err();
+    assert!(matches!(e, SimError::Initial(_)), "{e}");
+    assert!(e.to_string().contains("out of reach") || e.to_string().contains("singular"), "{e}");
+    // Malformed RON reports the line.
+    let text = std::fs::read_to_string(scenario_path("collocated")).unwrap().replace("T: 0.005,", "T: 0.005,,");
+    match Scenario::from_ron(&text, "bad.ron").unwrap_err() {
+        SimError::Ron { line, file, .. } => assert!(line > 10 && file == "bad.ron"),
+        e => panic!("{e}"),
+    }
+    // A trajectory of the wrong dimension for the model.
+    let mut s = sc.clone();
+    s.trajectory.path = TPath::Line { from: vec![0.5, 0.0, 0.0], to: vec![0.6, 0.0, 0.0] };
+    assert!(matches!(sim::run_scenario(&model, &s).unwrap_err(), SimError::BadField { .. }));
+    // A missing model file names the path.
+    let dir = std::env::temp_dir().join("flexarm-bad-scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("s.ron");
+    std::fs::write(&f, sc.to_ron().replace("../bodur_sezer_2link.ron", "nope.ron")).unwrap();
+    let e = Scenario::load(&f).unwrap_err();
+    assert!(e.to_string().contains("nope.ron"), "{e}");
+}
+
+/// IK reports an unreachable target and a singular one, without panicking.
+#[test]
+fn inverse_kinematics_errors() {
+    let model = flexarm_model::sample::bodur_sezer_2link();
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let mut ws = flexarm_dynamics::IkWorkspace::new(&model);
+    let opts = flexarm_dynamics::IkOptions::standard();
+    let mut x = dv(&[0.0, 1.0, 0.0]);
+    let e =
+        flexarm_dynamics::inverse_kinematics(&model, &mut data, &mut ws, &dv(&[1.2, 0.3]), &mut x, &opts).unwrap_err();
+    assert!(
+        matches!(e, flexarm_dynamics::IkError::OutOfReach { .. } | flexarm_dynamics::IkError::Singular { .. }),
+        "{e}"
+    );
+    let mut x = dv(&[0.3, 0.0, 0.0]);
+    let e =
+        flexarm_dynamics::inverse_kinematics(&model, &mut data, &mut ws, &dv(&[0.5, 0.5]), &mut x, &opts).unwrap_err();
+    assert!(matches!(e, flexarm_dynamics::IkError::Singular { .. }), "{e}");
+    // And a reachable one converges to the elbow q2 > 0 branch.
+    let mut x = dv(&[0.0, 1.0, 0.0]);
+    flexarm_dynamics::inverse_kinematics(&model, &mut data, &mut ws, &dv(&[0.7, 0.0]), &mut x, &opts).unwrap();
+    assert!(x[1] > 0.0);
+    let p = flexarm_dynamics::end_point(&model, &mut data, &x);
+    assert!((p[0] - 0.7).abs() < 1e-12 && p[1].abs() < 1e-12);
+}
+
+/// At rest in static equilibrium under the controller's first torque: the run's first sample has
+/// zero velocity and the deflection sags under gravity with the sign of -K_s^-1 c_delta.
+#[test]
+fn default_initial_state_is_static_equilibrium() {
+    let (sc, model) = load("collocated");
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    assert!(tr.v[..3].iter().all(|v| *v == 0.0));
+    // After one period the arm has barely moved: equilibrium, not a free fall.
+    let dx = (0..3).map(|i| (tr.coord(1, i) - tr.coord(0, i)).abs()).fold(0.0, f64::max);
+    assert!(dx < 1e-6, "moved {dx:e} rad in the first period");
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let x0 = DVector::from_column_slice(&tr.x[..3]);
+    let g = flexarm_dynamics::gravity(&model, &mut data, &x0).clone();
+    let expect = -g[2] / 400.0;
+    assert!((tr.delta(0, 0) - expect).abs() < 1e-9, "delta0 {} vs -c_delta/K_s {expect}", tr.delta(0, 0));
+    assert!(tr.delta(0, 0) < 0.0, "the link sags (negative rotation about z under -y gravity)");
+}
+
+#[test]
+fn collocated_step_and_plant_step_allocate_nothing() {
+    let model = flexarm_model::sample::bodur_sezer_2link();
+    for static_compensation in [false, true] {
+        let mut c = Collocated::new(&model, &CollocatedConfig::bodur_sezer_1993(static_compensation));
+        let mut y = Measurement::zeros(2, 1, 2);
+        y.q.copy_from(&dv(&[-0.8, 1.6]));
+        let (p0, p1, p2) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]), dv(&[0.7, 0.002]));
+        let _ = c.step(0, &y, &Desired { next: &p1, now: &p0, prev: &p0 });
+        let (count, _) = allocations(|| {
+            for k in 1..1000 {
+                y.q[0] += 1e-4;
+                let _ = c.step(k, &y, &Desired { next: &p2, now: &p1, prev: &p0 });
+            }
+        });
+        assert_eq!(count, 0, "collocated step allocated {count} times");
+        // reset + first step also allocate nothing.
+        let (count, _) = allocations(|| {
+            c.reset();
+            let _ = c.step(0, &y, &Desired { next: &p1, now: &p0, prev: &p0 });
+        });
+        assert_eq!(count, 0);
+    }
+    let mut plant = sim::Plant::new(&model);
+    plant.x.copy_from(&dv(&[-0.8, 1.6, 0.0]));
+    let tau = dv(&[10.0, 5.0]);
+    let (count, _) = allocations(|| {
+        for _ in 0..1000 {
+            plant.hold(&tau, 0.001, 5);
+        }
+    });
+    assert_eq!(count, 0, "plant step allocated {count} times");
 }

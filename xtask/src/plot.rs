@@ -58,7 +58,8 @@ fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
     let span = (hi - lo).max(1e-12);
     let raw = span / target as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| span / s <= target as f64).unwrap_or(10.0 * mag);
+    let step =
+        [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| span / s <= target as f64).unwrap_or(10.0 * mag);
     let start = (lo / step).ceil() * step;
     let mut t = Vec::new();
     let mut v = start;
@@ -86,7 +87,8 @@ pub fn svg(title: &str, panels: &[Panel], width: f64, panel_height: f64) -> Stri
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="DejaVu Sans, Arial, sans-serif">"#
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="{}" y="20" font-size="15" text-anchor="middle">{}</text>"#, width / 2.0, esc(title));
+    let _ =
+        writeln!(s, r#"<text x="{}" y="20" font-size="15" text-anchor="middle">{}</text>"#, width / 2.0, esc(title));
     for (pi, p) in panels.iter().enumerate() {
         let y0 = head + pi as f64 * panel_height;
         let (px0, px1, py0, py1) = (ml, width - mr, y0 + mt, y0 + panel_height - mb);
@@ -96,7 +98,12 @@ pub fn svg(title: &str, panels: &[Panel], width: f64, panel_height: f64) -> Stri
             xs.extend([a, c]);
             ys.extend([b, d]);
         }
-        let fin = |v: &Vec<f64>| v.iter().copied().filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        let fin = |v: &Vec<f64>| {
+            v.iter()
+                .copied()
+                .filter(|x| x.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
+        };
         let (mut xl, mut xh) = fin(&xs);
         let (mut yl, mut yh) = fin(&ys);
         if !xl.is_finite() {
@@ -127,30 +134,76 @@ pub fn svg(title: &str, panels: &[Panel], width: f64, panel_height: f64) -> Stri
         }
         let X = |x: f64| px0 + (x - xl) / (xh - xl) * (px1 - px0);
         let Y = |y: f64| py1 - (y - yl) / (yh - yl) * (py1 - py0);
-        let _ = writeln!(s, r#"<text x="{}" y="{}" font-size="13" text-anchor="middle">{}</text>"#, (px0 + px1) / 2.0, y0 + 25.0, esc(&p.title));
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" font-size="13" text-anchor="middle">{}</text>"#,
+            (px0 + px1) / 2.0,
+            y0 + 25.0,
+            esc(&p.title)
+        );
         for t in nice_ticks(xl, xh, 8) {
             let x = X(t);
-            let _ = writeln!(s, r##"<line x1="{x:.2}" y1="{py0:.2}" x2="{x:.2}" y2="{py1:.2}" stroke="#e4e4e4"/><text x="{x:.2}" y="{:.2}" font-size="11" text-anchor="middle">{}</text>"##, py1 + 15.0, fmt_tick(t));
+            let _ = writeln!(
+                s,
+                r##"<line x1="{x:.2}" y1="{py0:.2}" x2="{x:.2}" y2="{py1:.2}" stroke="#e4e4e4"/><text x="{x:.2}" y="{:.2}" font-size="11" text-anchor="middle">{}</text>"##,
+                py1 + 15.0,
+                fmt_tick(t)
+            );
         }
         for t in nice_ticks(yl, yh, 6) {
             let y = Y(t);
-            let _ = writeln!(s, r##"<line x1="{px0:.2}" y1="{y:.2}" x2="{px1:.2}" y2="{y:.2}" stroke="#e4e4e4"/><text x="{:.2}" y="{:.2}" font-size="11" text-anchor="end">{}</text>"##, px0 - 5.0, y + 4.0, fmt_tick(t));
+            let _ = writeln!(
+                s,
+                r##"<line x1="{px0:.2}" y1="{y:.2}" x2="{px1:.2}" y2="{y:.2}" stroke="#e4e4e4"/><text x="{:.2}" y="{:.2}" font-size="11" text-anchor="end">{}</text>"##,
+                px0 - 5.0,
+                y + 4.0,
+                fmt_tick(t)
+            );
         }
         if yl < 0.0 && yh > 0.0 {
             let y = Y(0.0);
             let _ = writeln!(s, r##"<line x1="{px0:.2}" y1="{y:.2}" x2="{px1:.2}" y2="{y:.2}" stroke="#999"/>"##);
         }
-        let _ = writeln!(s, r#"<rect x="{px0}" y="{py0}" width="{}" height="{}" fill="none" stroke="black"/>"#, px1 - px0, py1 - py0);
-        let _ = writeln!(s, r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">{}</text>"#, (px0 + px1) / 2.0, py1 + 35.0, esc(&p.xlabel));
-        let _ = writeln!(s, r#"<text x="{}" y="{}" font-size="12" text-anchor="middle" transform="rotate(-90 {} {})">{}</text>"#, px0 - 55.0, (py0 + py1) / 2.0, px0 - 55.0, (py0 + py1) / 2.0, esc(&p.ylabel));
+        let _ = writeln!(
+            s,
+            r#"<rect x="{px0}" y="{py0}" width="{}" height="{}" fill="none" stroke="black"/>"#,
+            px1 - px0,
+            py1 - py0
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">{}</text>"#,
+            (px0 + px1) / 2.0,
+            py1 + 35.0,
+            esc(&p.xlabel)
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" font-size="12" text-anchor="middle" transform="rotate(-90 {} {})">{}</text>"#,
+            px0 - 55.0,
+            (py0 + py1) / 2.0,
+            px0 - 55.0,
+            (py0 + py1) / 2.0,
+            esc(&p.ylabel)
+        );
         for &v in &p.vlines {
             if v >= xl && v <= xh {
                 let x = X(v);
-                let _ = writeln!(s, r##"<line x1="{x:.2}" y1="{py0:.2}" x2="{x:.2}" y2="{py1:.2}" stroke="#888" stroke-dasharray="6 4"/>"##);
+                let _ = writeln!(
+                    s,
+                    r##"<line x1="{x:.2}" y1="{py0:.2}" x2="{x:.2}" y2="{py1:.2}" stroke="#888" stroke-dasharray="6 4"/>"##
+                );
             }
         }
         for &(a, b, c, d, w, col) in &p.segments {
-            let _ = writeln!(s, r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke="{col}" stroke-width="{w}" stroke-linecap="round"/>"#, X(a), Y(b), X(c), Y(d));
+            let _ = writeln!(
+                s,
+                r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke="{col}" stroke-width="{w}" stroke-linecap="round"/>"#,
+                X(a),
+                Y(b),
+                X(c),
+                Y(d)
+            );
         }
         for &(a, b, r, col) in &p.dots {
             let _ = writeln!(s, r#"<circle cx="{:.2}" cy="{:.2}" r="{r}" fill="{col}"/>"#, X(a), Y(b));
@@ -176,7 +229,17 @@ pub fn svg(title: &str, panels: &[Panel], width: f64, panel_height: f64) -> Stri
             if !se.label.is_empty() {
                 let ly = py0 + 16.0 + 16.0 * si as f64;
                 let lx = px1 - 170.0;
-                let _ = writeln!(s, r#"<line x1="{lx}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{w}"{dash}/><text x="{}" y="{}" font-size="11">{}</text>"#, ly - 4.0, lx + 30.0, ly - 4.0, se.color, lx + 36.0, ly, esc(&se.label));
+                let _ = writeln!(
+                    s,
+                    r#"<line x1="{lx}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{w}"{dash}/><text x="{}" y="{}" font-size="11">{}</text>"#,
+                    ly - 4.0,
+                    lx + 30.0,
+                    ly - 4.0,
+                    se.color,
+                    lx + 36.0,
+                    ly,
+                    esc(&se.label)
+                );
             }
         }
     }
@@ -196,8 +259,9 @@ pub fn png(svg_text: &str) -> anyhow::Result<Vec<u8>> {
     let tree = usvg::Tree::from_str(svg_text, &opt)?;
     let size = tree.size().to_int_size();
     let scale = 1.5;
-    let mut pixmap = tiny_skia::Pixmap::new((size.width() as f32 * scale) as u32, (size.height() as f32 * scale) as u32)
-        .ok_or_else(|| anyhow::anyhow!("empty figure"))?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new((size.width() as f32 * scale) as u32, (size.height() as f32 * scale) as u32)
+            .ok_or_else(|| anyhow::anyhow!("empty figure"))?;
     resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
     Ok(pixmap.encode_png()?)
 }
