@@ -5,3 +5,4 @@ mod alloc;
 mod common;
 mod dynamics;
 mod sim;
+mod timescale;

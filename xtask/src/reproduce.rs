@@ -37,6 +37,20 @@ const CASES: &[Case] = &[
         paper: Some((1.0, 4.0)),
         paper_note: "approximately 1 % in x and 4 % in y (§5.2)",
     },
+    Case {
+        name: "noncollocated",
+        figure: "fig6",
+        caption: "Fig. 6. Response to non-collocated control based on calculated parameters",
+        paper: Some((2.0, 2.0)),
+        paper_note: "approximately 2 % in both directions, no long-lasting oscillation after the trajectory (§5.3)",
+    },
+    Case {
+        name: "noncollocated_quoted_poles",
+        figure: "fig6_quoted_poles",
+        caption: "Fig. 6 with the paper's printed z values (0.8333, 0.6250) at T = 0.005",
+        paper: None,
+        paper_note: "the paper's printed pole values; the paper does not run this reading separately",
+    },
 ];
 
 /// Metrics of a run, as in summary.json.
@@ -252,6 +266,7 @@ pub fn run(out: &Path) -> Result<()> {
     report.push_str("## Tracking errors (§5.2-5.3)\n\nMaximum absolute tracking error in % of the circle's radius, over the 4-s trajectory and over the 2 s after it.\n\n");
     report.push_str("| case | figure | max e_x (ours) | max e_y (ours) | paper | after: max e_x | after: max e_y | initial e_x, e_y | peak abs delta (rad) | std delta after (rad) | diverged |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut drawing: Option<(Model, Scenario, Trace)> = None;
+    let mut composite_run: Option<(Model, Scenario, Trace)> = None;
     for (i, case) in CASES.iter().enumerate() {
         let file = root.join("models/scenarios").join(format!("{}.ron", case.name));
         eprint!("[{}/{}] {:<28}", i + 1, CASES.len(), case.name);
@@ -304,11 +319,16 @@ pub fn run(out: &Path) -> Result<()> {
         );
         if case.name == "collocated_static" {
             drawing = Some((model, sc, tr));
+        } else if case.name == "noncollocated" {
+            composite_run = Some((model, sc, tr));
         }
     }
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;
+    }
+    if let Some((model, _, tr)) = &composite_run {
+        report.push_str(&eigen_table(model, tr, &mut cases_json)?);
     }
     report.push_str("\nPaper values are read from the text of §5 (the figures give no tabulated numbers).\n");
     report.push_str("Errors are `e = p^d - p` of the true end point. The arm starts at rest in static equilibrium under the controller's first torque, so the initial error is the static deflection the controller leaves (column *initial*).\n");
@@ -320,6 +340,51 @@ pub fn run(out: &Path) -> Result<()> {
     fs::write(out.join("report.md"), &report)?;
     eprintln!("wrote {}", out.display());
     Ok(())
+}
+
+/// The closed-loop eigen-analysis of §3's decomposition along the composite run, for both pole readings.
+fn eigen_table(model: &Model, tr: &Trace, cases: &mut serde_json::Map<String, Value>) -> Result<String> {
+    use flexarm_timescale::analysis::analyse_state;
+    let T = tr.T;
+    let readings = [
+        ("formula z = 1/(1 - sT): 0.9091 / 0.7692", 1.0 / (1.0 + 20.0 * T), 1.0 / (1.0 + 60.0 * T)),
+        ("printed z: 0.8333 / 0.6250", 0.8333, 0.6250),
+    ];
+    let mut s = String::from(
+        "\n## Time-scale separation (§3, Appendix)\n\nClosed-loop eigenvalues of the composite control at points of the `noncollocated` run, coefficients frozen there. *(2.7)*: the full discrete model (2.7) under (3.10)+(3.15); *sampled*: the continuous arm (2.5) with the same coefficients, exact zero-order hold over T. Ratio: slowest fast-group decay rate over fastest slow-group rate (`-ln|z|`).\n\n",
+    );
+    s.push_str("| poles | t (s) | spectral radius (2.7) | spectral radius (sampled) | decay-rate ratio | max dist. slow / fast from placed | verdict |\n|---|---|---|---|---|---|---|\n");
+    let nv = tr.n + tr.m;
+    let mut rows = Vec::new();
+    for (label, zs, zf) in readings {
+        for t in [0.0, 1.0, 2.0, 3.0, 4.0] {
+            let k = ((t / T).round() as usize).min(tr.len() - 1);
+            let x = nalgebra::DVector::from_column_slice(&tr.x[k * nv..(k + 1) * nv]);
+            let v = nalgebra::DVector::from_column_slice(&tr.v[k * nv..(k + 1) * nv]);
+            match analyse_state(model, &x, &v, T, zs, zf) {
+                Ok(a) => {
+                    let _ = writeln!(
+                        s,
+                        "| {label} | {t:.1} | {:.4} | {:.4} | {:.2} | {:.3} / {:.3} | {} |",
+                        a.spectral_radius,
+                        a.sampled_spectral_radius,
+                        a.separation_ratio,
+                        a.slow_deviation,
+                        a.fast_deviation,
+                        a.verdict
+                    );
+                    rows.push(json!({"poles": label, "t": t, "spectral_radius_discrete": a.spectral_radius,
+                        "spectral_radius_sampled": a.sampled_spectral_radius, "separation_ratio": a.separation_ratio,
+                        "eigenvalues_discrete": a.eigenvalues, "eigenvalues_sampled": a.sampled_eigenvalues, "verdict": a.verdict}));
+                }
+                Err(e) => {
+                    let _ = writeln!(s, "| {label} | {t:.1} | - | - | - | - | analysis failed: {e} |");
+                }
+            }
+        }
+    }
+    cases.insert("eigen_analysis".into(), Value::Array(rows));
+    Ok(s)
 }
 
 /// Prints markdown tables of the criterion medians found under `target/criterion`.

@@ -11,11 +11,13 @@
 //! recursions (3.13), (5.5) then hold with the placed poles.
 //!
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
+//! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
 
 #![allow(non_snake_case)]
 
 pub mod collocated;
+pub mod composite;
 pub mod poles;
 
 pub use flexarm_dynamics::Real;

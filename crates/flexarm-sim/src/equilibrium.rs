@@ -4,7 +4,7 @@
 //! torque the (freshly reset) controller commands when it measures the arm at rest at `x`, by
 //! Newton's method with a finite-difference Jacobian, from the inverse kinematics of `p^d_0`.
 
-use crate::scenario::{ControllerSpec, Scenario, SimError};
+use crate::scenario::{Scenario, SimError};
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
@@ -44,8 +44,7 @@ pub fn static_equilibrium(
     let (n, nv) = (model.n(), model.nv());
     let mut data = Data::<f64>::new(model);
     let mut x = DVector::zeros(nv);
-    let ControllerSpec::Collocated { ik_seed, .. } = &scenario.controller;
-    x.rows_mut(0, n).copy_from_slice(ik_seed);
+    x.rows_mut(0, n).copy_from_slice(scenario.controller.ik_seed());
     let mut ws = IkWorkspace::new(model);
     dy::inverse_kinematics(model, &mut data, &mut ws, pd_now, &mut x, &IkOptions::standard())
         .map_err(|e| SimError::Initial(format!("start of the trajectory: {e}")))?;

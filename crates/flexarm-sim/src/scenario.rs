@@ -4,6 +4,7 @@ use crate::sensors::SensorConfig;
 use crate::trajectory::Trajectory;
 use flexarm_control::Controller;
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
+use flexarm_control::composite::{Composite, CompositeConfig, ParameterSource};
 use flexarm_control::poles::Pole;
 use flexarm_dynamics::IkOptions;
 use flexarm_model::{Model, ModelError};
@@ -22,6 +23,26 @@ pub enum ControllerSpec {
         /// Initial IK guess of `q` (chooses the branch).
         ik_seed: Vec<f64>,
     },
+    /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
+    Composite {
+        /// Slow double pole of (3.13).
+        slow: Pole,
+        /// Fast double pole of (3.9).
+        fast: Pole,
+        /// Where the parameters are computed.
+        parameters: ParameterSource,
+        /// Initial IK guess of `q` (chooses the branch).
+        ik_seed: Vec<f64>,
+    },
+}
+
+impl ControllerSpec {
+    /// The IK seed that chooses the arm's branch.
+    pub fn ik_seed(&self) -> &[f64] {
+        match self {
+            ControllerSpec::Collocated { ik_seed, .. } | ControllerSpec::Composite { ik_seed, .. } => ik_seed,
+        }
+    }
 }
 
 /// Initial state of the plant.
@@ -118,6 +139,9 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// The controller cannot be designed for this model (e.g. `m > n`, an unstable pole).
+    #[error("controller design: {0}")]
+    Design(#[from] flexarm_timescale::TimescaleError),
     /// The trajectory's start cannot be reached, or the equilibrium not found.
     #[error("initial state: {0}")]
     Initial(String),
@@ -177,12 +201,8 @@ impl Scenario {
                 return bad("initial", format!("x and v need {} entries", model.nv()));
             }
         }
-        match &self.controller {
-            ControllerSpec::Collocated { ik_seed, .. } => {
-                if ik_seed.len() != model.n() {
-                    return bad("controller.ik_seed", format!("needs {} entries (one per actual joint)", model.n()));
-                }
-            }
+        if self.controller.ik_seed().len() != model.n() {
+            return bad("controller.ik_seed", format!("needs {} entries (one per actual joint)", model.n()));
         }
         Ok(())
     }
@@ -201,6 +221,17 @@ pub fn build_controller(model: &Model, scenario: &Scenario) -> Result<Box<dyn Co
                 ik_seed: ik_seed.clone(),
             };
             Box::new(Collocated::new(model, &config))
+        }
+        ControllerSpec::Composite { slow, fast, parameters, ik_seed } => {
+            let config = CompositeConfig {
+                T: scenario.T,
+                slow: *slow,
+                fast: *fast,
+                parameters: *parameters,
+                ik: IkOptions::standard(),
+                ik_seed: ik_seed.clone(),
+            };
+            Box::new(Composite::new(model, &config)?)
         }
     })
 }

@@ -1,0 +1,312 @@
+//! The non-collocated composite control (3.10) + (3.15) with calculated parameters (§3, Fig. 6).
+//!
+//! Slow part (3.10): `tau_bar = T^-2 A_pp D2p^d + T^-1 B_pp Dp^d + c_p + K1_bar e_(k-1) + K2_bar e_(k-2)`,
+//! gains (3.12) placing the slow poles of (3.13). Fast part (3.15):
+//! `tau_hat = K1_hat eps_(k-1) + K2_hat eps_(k-2) - (K1_hat + K2_hat) eps_bar`, with the
+//! quasi-constant deflection `eps_bar` of (3.5) and gains (3.8) placing the fast poles of (3.9).
+//! The slow velocity `Delta p_bar` in (3.5) is the measured `Delta p` (measurable, as the paper requires).
+//!
+//! Parameters `A_pp ... c_eps` come from the model (2.6) either along the desired trajectory (the
+//! paper's choice for Fig. 6: the end point at `p^d_k`, the deflection at its quasi-static value
+//! `-K_s^-1 (T^-2 A_ep D2p^d + c_eps)` of §4, joint rates from `J_q^-1 Dp^d / T`), or along the
+//! measured state (`q_k`, `delta_k` and their backward differences).
+
+use crate::poles::Pole;
+use crate::{Controller, Desired, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
+use flexarm_model::Model;
+use flexarm_timescale::{self as ts, DiscreteModel, FastWorkspace, SlowWorkspace, TimescaleError};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// Where the model parameters are evaluated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ParameterSource {
+    /// Along the desired trajectory, with the quasi-static deflection (the paper's Fig. 6).
+    DesiredTrajectory,
+    /// Along the measured state.
+    MeasuredState,
+}
+
+/// Settings of [`Composite`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompositeConfig {
+    /// Sampling period (s).
+    pub T: f64,
+    /// Slow double pole of (3.13).
+    pub slow: Pole,
+    /// Fast double pole of (3.9).
+    pub fast: Pole,
+    /// Where the parameters come from.
+    pub parameters: ParameterSource,
+    /// Inverse kinematics (desired-trajectory parameters).
+    pub ik: IkOptions,
+    /// Initial IK guess of `q` (chooses the branch).
+    pub ik_seed: Vec<f64>,
+}
+
+impl CompositeConfig {
+    /// §5.3: T = 5 ms, slow `s = -20`, fast `s = -60` mapped by `z = 1/(1 - sT)`, parameters along the desired trajectory.
+    pub fn bodur_sezer_1993() -> CompositeConfig {
+        CompositeConfig {
+            T: 0.005,
+            slow: Pole::bodur_sezer_slow(),
+            fast: Pole::bodur_sezer_fast(),
+            parameters: ParameterSource::DesiredTrajectory,
+            ik: IkOptions::standard(),
+            ik_seed: vec![0.0, 1.0],
+        }
+    }
+}
+
+/// The composite controller.
+#[derive(Clone, Debug)]
+pub struct Composite {
+    model: Model,
+    config: CompositeConfig,
+    data: Data<f64>,
+    ik_ws: IkWorkspace<f64>,
+    dm: DiscreteModel<f64>,
+    slow_ws: SlowWorkspace<f64>,
+    fast_ws: FastWorkspace<f64>,
+    zs: (f64, f64),
+    zf: (f64, f64),
+    started: bool,
+    report: StepReport,
+    /// The last valid gains.
+    pub K1_bar: DMatrix<f64>,
+    /// Slow gain `K2_bar`.
+    pub K2_bar: DMatrix<f64>,
+    /// Fast gain `K1_hat`.
+    pub K1_hat: DMatrix<f64>,
+    /// Fast gain `K2_hat`.
+    pub K2_hat: DMatrix<f64>,
+    x: DVector<f64>,
+    v: DVector<f64>,
+    x_des: DVector<f64>,
+    x_seed: DVector<f64>,
+    q_prev: DVector<f64>,
+    d_prev: DVector<f64>,
+    p_prev: DVector<f64>,
+    e_prev: DVector<f64>,
+    e_now: DVector<f64>,
+    eps_prev: DVector<f64>,
+    d2pd: DVector<f64>,
+    dpd: DVector<f64>,
+    dp: DVector<f64>,
+    tau_bar: DVector<f64>,
+    eps_bar: DVector<f64>,
+    tmp_m: DVector<f64>,
+    qdot: DVector<f64>,
+    pd_rate: DVector<f64>,
+    tau: DVector<f64>,
+}
+
+impl Composite {
+    /// A composite controller for `model`. Fails for `m > n` or a pole outside the unit circle.
+    pub fn new(model: &Model, config: &CompositeConfig) -> Result<Composite, TimescaleError> {
+        let (n, m, nv) = (model.n(), model.m(), model.nv());
+        assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
+        assert!(config.T > 0.0, "T must be positive");
+        if m > n {
+            return Err(TimescaleError::Underactuated { n, m });
+        }
+        ts::check_pole("slow", config.slow.z(config.T))?;
+        ts::check_pole("fast", config.fast.z(config.T))?;
+        let mut x_seed = DVector::zeros(nv);
+        x_seed.rows_mut(0, n).copy_from_slice(&config.ik_seed);
+        Ok(Composite {
+            model: model.clone(),
+            config: config.clone(),
+            data: Data::new(model),
+            ik_ws: IkWorkspace::new(model),
+            dm: DiscreteModel::new(model, config.T),
+            slow_ws: SlowWorkspace::new(n),
+            fast_ws: FastWorkspace::new(n, m),
+            zs: config.slow.double(config.T),
+            zf: config.fast.double(config.T),
+            started: false,
+            report: StepReport::default(),
+            K1_bar: DMatrix::zeros(n, n),
+            K2_bar: DMatrix::zeros(n, n),
+            K1_hat: DMatrix::zeros(n, m),
+            K2_hat: DMatrix::zeros(n, m),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            x_des: x_seed.clone(),
+            x_seed,
+            q_prev: DVector::zeros(n),
+            d_prev: DVector::zeros(m),
+            p_prev: DVector::zeros(n),
+            e_prev: DVector::zeros(n),
+            e_now: DVector::zeros(n),
+            eps_prev: DVector::zeros(m),
+            d2pd: DVector::zeros(n),
+            dpd: DVector::zeros(n),
+            dp: DVector::zeros(n),
+            tau_bar: DVector::zeros(n),
+            eps_bar: DVector::zeros(m),
+            tmp_m: DVector::zeros(m),
+            qdot: DVector::zeros(n),
+            pd_rate: DVector::zeros(n),
+            tau: DVector::zeros(n),
+        })
+    }
+
+    /// The discrete model (2.7) of the last step (for analysis and tests).
+    pub fn discrete_model(&self) -> &DiscreteModel<f64> {
+        &self.dm
+    }
+
+    /// Discrete slow and fast poles in use.
+    pub fn poles(&self) -> (f64, f64) {
+        (self.config.slow.z(self.config.T), self.config.fast.z(self.config.T))
+    }
+
+    /// Parameters along the desired trajectory: end point at `p^d_k`, quasi-static deflection.
+    fn desired_parameters(&mut self, d: &Desired<'_, f64>) -> bool {
+        let (n, m, T) = (self.model.n(), self.model.m(), self.config.T);
+        for _ in 0..3 {
+            if dy::inverse_kinematics(
+                &self.model,
+                &mut self.data,
+                &mut self.ik_ws,
+                d.now,
+                &mut self.x_des,
+                &self.config.ik,
+            )
+            .is_err()
+            {
+                return false;
+            }
+            // Joint rates from the desired end-point rate (central difference), delta_dot = 0.
+            self.v.fill(0.0);
+            let cm = match dy::cartesian_model(&self.model, &mut self.data, &self.x_des, &self.v, 1e8) {
+                Ok(cm) => cm,
+                Err(_) => return false,
+            };
+            for i in 0..n {
+                self.pd_rate[i] = (d.next[i] - d.prev[i]) / (2.0 * T);
+            }
+            self.qdot.gemv(1.0, &cm.J_q_inv, &self.pd_rate, 0.0);
+            self.v.rows_mut(0, n).copy_from(&self.qdot);
+            let cm = match dy::cartesian_model(&self.model, &mut self.data, &self.x_des, &self.v, 1e8) {
+                Ok(cm) => cm,
+                Err(_) => return false,
+            };
+            // eps = -K_s^-1 (T^-2 A_ep D2p^d + c_eps), §4.
+            self.tmp_m.copy_from(&cm.c_e);
+            self.tmp_m.gemv(1.0 / (T * T), &cm.A_ep, &self.d2pd, 1.0);
+            for j in 0..m {
+                self.x_des[n + j] = -self.tmp_m[j] / self.model.stiffness()[j];
+            }
+        }
+        self.x.copy_from(&self.x_des);
+        true
+    }
+}
+
+impl Controller for Composite {
+    fn name(&self) -> &str {
+        "noncollocated"
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+        self.report = StepReport::default();
+        self.x_des.copy_from(&self.x_seed);
+        self.tau.fill(0.0);
+    }
+
+    /// One sample of (3.10) + (3.15), with the timing convention of the crate docs.
+    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        let (n, m, T) = (self.model.n(), self.model.m(), self.config.T);
+        self.report = StepReport::default();
+        if y.p.iter().chain(y.delta.iter()).chain(y.q.iter()).any(|v| !v.is_finite()) {
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        if !self.started {
+            self.q_prev.copy_from(&y.q);
+            self.d_prev.copy_from(&y.delta);
+            self.p_prev.copy_from(&y.p);
+            self.eps_prev.copy_from(&y.delta);
+            for i in 0..n {
+                self.e_prev[i] = d.now[i] - y.p[i];
+            }
+        }
+        for i in 0..n {
+            self.d2pd[i] = d.next[i] - 2.0 * d.now[i] + d.prev[i];
+            self.dpd[i] = d.next[i] - d.now[i];
+            self.dp[i] = y.p[i] - self.p_prev[i];
+            self.e_now[i] = d.now[i] - y.p[i];
+        }
+        // Parameters of (2.7).
+        let ok = match self.config.parameters {
+            ParameterSource::DesiredTrajectory => self.desired_parameters(d),
+            ParameterSource::MeasuredState => {
+                self.x.rows_mut(0, n).copy_from(&y.q);
+                self.x.rows_mut(n, m).copy_from(&y.delta);
+                for i in 0..n {
+                    self.v[i] = (y.q[i] - self.q_prev[i]) / T;
+                }
+                for j in 0..m {
+                    self.v[n + j] = (y.delta[j] - self.d_prev[j]) / T;
+                }
+                true
+            }
+        };
+        let designed =
+            ok && match dy::cartesian_model(&self.model, &mut self.data, &self.x, &self.v, 1e8) {
+                Ok(cm) => self.dm.update(cm).is_ok(),
+                Err(_) => false,
+            } && {
+                let A_pp = self.dm.A.view((0, 0), (n, n));
+                ts::slow_gains(&A_pp, &self.dm.B_pp, T, self.zs.0, self.zs.1, &mut self.K1_bar, &mut self.K2_bar);
+                ts::fast_gains(&self.dm, self.zf.0, self.zf.1, &mut self.fast_ws, &mut self.K1_hat, &mut self.K2_hat)
+                    .is_ok()
+            };
+        if !designed {
+            // Keep the previous parameters and gains (the first step has none: zero torque).
+            self.report.degraded = true;
+            if !self.started {
+                self.started = true;
+                return &self.tau;
+            }
+        }
+        self.started = true;
+        // Slow control (3.10).
+        let A_pp = self.dm.A.view((0, 0), (n, n));
+        self.tau_bar.copy_from(&self.dm.c_p);
+        self.tau_bar.gemv(1.0 / (T * T), &A_pp, &self.d2pd, 1.0);
+        self.tau_bar.gemv(1.0 / T, &self.dm.B_pp, &self.dpd, 1.0);
+        self.tau_bar.gemv(1.0, &self.K1_bar, &self.e_now, 1.0);
+        self.tau_bar.gemv(1.0, &self.K2_bar, &self.e_prev, 1.0);
+        // Quasi-constant deflection (3.5) and fast control (3.14)/(3.15).
+        if ts::quasi_static_deflection(&self.dm, &self.tau_bar, &self.dp, &mut self.slow_ws, &mut self.eps_bar).is_err()
+        {
+            self.report.degraded = true;
+            self.eps_bar.copy_from(&y.delta);
+        }
+        self.tau.copy_from(&self.tau_bar);
+        for j in 0..m {
+            self.tmp_m[j] = y.delta[j] - self.eps_bar[j];
+        }
+        self.tau.gemv(1.0, &self.K1_hat, &self.tmp_m, 1.0);
+        for j in 0..m {
+            self.tmp_m[j] = self.eps_prev[j] - self.eps_bar[j];
+        }
+        self.tau.gemv(1.0, &self.K2_hat, &self.tmp_m, 1.0);
+        // History.
+        self.q_prev.copy_from(&y.q);
+        self.d_prev.copy_from(&y.delta);
+        self.p_prev.copy_from(&y.p);
+        self.eps_prev.copy_from(&y.delta);
+        self.e_prev.copy_from(&self.e_now);
+        &self.tau
+    }
+
+    fn report(&self) -> StepReport {
+        self.report
+    }
+}
