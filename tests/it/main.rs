@@ -4,5 +4,6 @@
 mod alloc;
 mod common;
 mod dynamics;
+mod estimation;
 mod sim;
 mod timescale;

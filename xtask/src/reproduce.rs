@@ -51,6 +51,27 @@ const CASES: &[Case] = &[
         paper: None,
         paper_note: "the paper's printed pole values; the paper does not run this reading separately",
     },
+    Case {
+        name: "adaptive",
+        figure: "fig7",
+        caption: "Fig. 7. Response to adaptive non-collocated control",
+        paper: None,
+        paper_note: "\"as good as the one based on calculated parameters\" (§5.3; no number given)",
+    },
+    Case {
+        name: "adaptive_literal",
+        figure: "fig7_literal_pairing",
+        caption: "Fig. 7 with the literal regression pairing of (4.3)",
+        paper: None,
+        paper_note: "the literal reading of (4.3); not run separately in the paper",
+    },
+    Case {
+        name: "adaptive_f32",
+        figure: "fig7_f32",
+        caption: "Fig. 7 with the controller in single precision (f32)",
+        paper: None,
+        paper_note: "f32 controller arithmetic; not in the paper",
+    },
 ];
 
 /// Metrics of a run, as in summary.json.
@@ -172,6 +193,52 @@ fn response_figure(out: &Path, stem: &str, caption: &str, tr: &Trace, radius: f6
     write_figure(out, stem, caption, &[a, b], 760.0, 300.0)
 }
 
+/// The estimates of the adaptive run against the model's true `E` along the actual motion.
+fn estimates_figure(out: &Path, model: &Model, tr: &Trace) -> Result<(usize, f64)> {
+    let N = tr.n + tr.m;
+    let cols = N + 1;
+    let ndiag = tr.diag_names.len();
+    let entries =
+        [(0usize, 0usize, "#1f4e9c"), (1, 1, "#b22222"), (2, 2, "#2e8b57"), (2, 0, "#8a2be2"), (2, 1, "#e07b00")];
+    let mut pa =
+        Panel::new("(a) estimated E (solid) and the model's E along the motion (dotted)", "t (s)", "entry of E");
+    let mut worst_rel: f64 = 0.0;
+    let mut truth: Vec<Vec<f64>> = vec![Vec::new(); entries.len()];
+    for k in 0..tr.len() {
+        let x = nalgebra::DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
+        let v = nalgebra::DVector::from_column_slice(&tr.v[k * N..(k + 1) * N]);
+        let th = flexarm_control::adaptive::model_theta(model, &x, &v, tr.T);
+        for (i, &(r, c, _)) in entries.iter().enumerate() {
+            truth[i].push(th.as_ref().map_or(f64::NAN, |t| t[(r, c)]));
+        }
+    }
+    for (i, &(r, c, col)) in entries.iter().enumerate() {
+        let est: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + r * cols + c]).collect();
+        // Relative error after the first second (transient of the estimator excluded).
+        let scale = truth[i].iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-9);
+        for k in 0..tr.len() {
+            if tr.t[k] > 1.0 {
+                worst_rel = worst_rel.max((est[k] - truth[i][k]).abs() / scale);
+            }
+        }
+        pa = pa.line(&format!("E_{}{} estimated", r + 1, c + 1), &tr.t, &est, Style::Solid, col).line(
+            "",
+            &tr.t,
+            &truth[i],
+            Style::Dotted,
+            col,
+        );
+    }
+    pa.vlines.push(tr.trajectory_duration);
+    let resets: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + N * cols + 1]).collect();
+    let pe: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + N * cols]).collect();
+    let pb = Panel::new("(b) a-priori prediction error |y - Theta phi| and covariance resets (/100)", "t (s)", "")
+        .line("prediction error", &tr.t, &pe, Style::Solid, "black")
+        .line("resets / 100", &tr.t, &resets.iter().map(|r| r / 100.0).collect::<Vec<_>>(), Style::Dashed, "#b22222");
+    write_figure(out, "fig7_estimates", "Adaptive run: RLS estimates against the model", &[pa, pb], 760.0, 320.0)?;
+    Ok((resets.last().copied().unwrap_or(0.0) as usize, worst_rel))
+}
+
 /// Fig. 2: the arm at several instants along the desired circle, first link's deflection magnified.
 fn fig2(out: &Path, model: &Model, sc: &Scenario, tr: &Trace) -> Result<()> {
     let mut data = dy::Data::<f64>::new(model);
@@ -266,6 +333,7 @@ pub fn run(out: &Path) -> Result<()> {
     report.push_str("## Tracking errors (§5.2-5.3)\n\nMaximum absolute tracking error in % of the circle's radius, over the 4-s trajectory and over the 2 s after it.\n\n");
     report.push_str("| case | figure | max e_x (ours) | max e_y (ours) | paper | after: max e_x | after: max e_y | initial e_x, e_y | peak abs delta (rad) | std delta after (rad) | diverged |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut drawing: Option<(Model, Scenario, Trace)> = None;
+    let mut notes = String::new();
     let mut composite_run: Option<(Model, Scenario, Trace)> = None;
     for (i, case) in CASES.iter().enumerate() {
         let file = root.join("models/scenarios").join(format!("{}.ron", case.name));
@@ -317,6 +385,18 @@ pub fn run(out: &Path) -> Result<()> {
                 "paper_note": case.paper_note,
             }),
         );
+        if case.name == "adaptive" {
+            let (resets, worst_rel) = estimates_figure(out, &model, &tr)?;
+            let _ = writeln!(
+                notes,
+                "- `adaptive`: {resets} covariance resets; after t = 1 s the estimated entries of E shown in fig7_estimates stay within {:.1} % (of each entry's range) of the model's E along the motion.",
+                worst_rel * 100.0
+            );
+            if let Some(Value::Object(o)) = cases_json.get_mut("adaptive") {
+                o.insert("rls_resets".into(), json!(resets));
+                o.insert("max_rel_error_E_after_1s".into(), json!(worst_rel));
+            }
+        }
         if case.name == "collocated_static" {
             drawing = Some((model, sc, tr));
         } else if case.name == "noncollocated" {
@@ -326,6 +406,10 @@ pub fn run(out: &Path) -> Result<()> {
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;
+    }
+    if !notes.is_empty() {
+        report.push_str("\n");
+        report.push_str(&notes);
     }
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut cases_json)?);

@@ -12,10 +12,12 @@
 //!
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
 //! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
+//! - [`adaptive`]: the self-tuning law (4.7) + (4.8) with recursive least squares (§4).
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
 
 #![allow(non_snake_case)]
 
+pub mod adaptive;
 pub mod collocated;
 pub mod composite;
 pub mod poles;
@@ -74,4 +76,12 @@ pub trait Controller {
     fn step(&mut self, k: usize, y: &Measurement<f64>, desired: &Desired<'_, f64>) -> &DVector<f64>;
     /// What happened in the last step.
     fn report(&self) -> StepReport;
+    /// Names of the controller's diagnostic values (called once, outside the loop).
+    fn diagnostic_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Diagnostic values of the last step, in the order of [`Controller::diagnostic_names`] (e.g. estimates).
+    fn diagnostics(&self) -> &[f64] {
+        &[]
+    }
 }

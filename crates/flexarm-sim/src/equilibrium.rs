@@ -90,6 +90,12 @@ pub fn static_equilibrium(
             alpha *= 0.5;
         }
     }
+    // A controller computing in single precision cannot reach 1e-10: accept the converged residual
+    // when it is within 1e-6 of the torque scale (a 1e-6 N m imbalance moves the arm by nanometres).
+    if r.norm() < 1e-6 * scale {
+        controller.reset();
+        return Ok(x);
+    }
     Err(SimError::Initial(format!(
         "no static equilibrium under the controller's first torque (residual {:e}); give Initial::Given",
         r.norm()

@@ -17,7 +17,7 @@ pub mod trajectory;
 
 pub use equilibrium::static_equilibrium;
 pub use plant::Plant;
-pub use scenario::{ControllerSpec, Initial, Scenario, SimError, build_controller};
+pub use scenario::{ControllerSpec, Initial, Precision, Scenario, SimError, build_controller};
 pub use sensors::{Channel, SensorConfig};
 pub use trajectory::{Path, Profile, Trajectory};
 
@@ -65,6 +65,10 @@ pub struct Trace {
     pub degraded: Vec<bool>,
     /// Estimator covariance reset this step.
     pub estimator_reset: Vec<bool>,
+    /// Names of the controller's diagnostics.
+    pub diag_names: Vec<String>,
+    /// Controller diagnostics (diag_names.len() per row).
+    pub diag: Vec<f64>,
     /// Length of the trajectory (s): samples after it are the "after" window.
     pub trajectory_duration: f64,
     /// Set when the run stopped early.
@@ -151,9 +155,12 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
         tau: Vec::with_capacity(n_samples * n),
         degraded: Vec::with_capacity(n_samples),
         estimator_reset: Vec::with_capacity(n_samples),
+        diag_names: controller.diagnostic_names(),
+        diag: Vec::new(),
         trajectory_duration: scenario.trajectory.duration,
         divergence: None,
     };
+    trace.diag.reserve(n_samples * trace.diag_names.len());
     let div = &scenario.divergence;
     let mut p_true = DVector::zeros(dim);
     let mut tau_buf = DVector::zeros(n);
@@ -189,6 +196,7 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
         trace.tau.extend_from_slice(tau_buf.as_slice());
         trace.degraded.push(report.degraded);
         trace.estimator_reset.push(report.estimator_reset);
+        trace.diag.extend_from_slice(controller.diagnostics());
         if tau_buf.iter().any(|v| !v.is_finite()) {
             trace.divergence = Some(Divergence { t, k, what: "controller returned a non-finite torque".into() });
             break;

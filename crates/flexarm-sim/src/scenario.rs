@@ -3,10 +3,12 @@
 use crate::sensors::SensorConfig;
 use crate::trajectory::Trajectory;
 use flexarm_control::Controller;
+use flexarm_control::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::composite::{Composite, CompositeConfig, ParameterSource};
 use flexarm_control::poles::Pole;
 use flexarm_dynamics::IkOptions;
+use flexarm_estimation::{ResetRule, RlsConfig, RlsForm};
 use flexarm_model::{Model, ModelError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -34,13 +36,45 @@ pub enum ControllerSpec {
         /// Initial IK guess of `q` (chooses the branch).
         ik_seed: Vec<f64>,
     },
+    /// Adaptive self-tuning control (4.7) + (4.8) with RLS (4.5)-(4.6).
+    Adaptive {
+        /// Slow double pole.
+        slow: Pole,
+        /// Fast double pole.
+        fast: Pole,
+        /// Forgetting factor gamma.
+        forgetting: f64,
+        /// Initial covariance P_0 = p0 I.
+        p0: f64,
+        /// Reset P to P_0 when a diagonal element exceeds this.
+        reset_above: f64,
+        /// Regression pairing.
+        pairing: Pairing,
+        /// Persistent-excitation amplitude (N m); None for none.
+        excitation: Option<f64>,
+        /// Scalar of the controller's arithmetic.
+        precision: Precision,
+        /// Initial IK guess of `q` (chooses the branch of the start).
+        ik_seed: Vec<f64>,
+    },
+}
+
+/// Arithmetic of a controller that supports several scalars.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Precision {
+    /// Double precision.
+    F64,
+    /// Single precision, as on an embedded target.
+    F32,
 }
 
 impl ControllerSpec {
     /// The IK seed that chooses the arm's branch.
     pub fn ik_seed(&self) -> &[f64] {
         match self {
-            ControllerSpec::Collocated { ik_seed, .. } | ControllerSpec::Composite { ik_seed, .. } => ik_seed,
+            ControllerSpec::Collocated { ik_seed, .. }
+            | ControllerSpec::Composite { ik_seed, .. }
+            | ControllerSpec::Adaptive { ik_seed, .. } => ik_seed,
         }
     }
 }
@@ -232,6 +266,39 @@ pub fn build_controller(model: &Model, scenario: &Scenario) -> Result<Box<dyn Co
                 ik_seed: ik_seed.clone(),
             };
             Box::new(Composite::new(model, &config)?)
+        }
+        ControllerSpec::Adaptive {
+            slow, fast, forgetting, p0, reset_above, pairing, excitation, precision, ..
+        } => {
+            if !(*forgetting > 0.0 && *forgetting <= 1.0) {
+                return Err(SimError::BadField {
+                    field: "controller.forgetting".into(),
+                    reason: format!("{forgetting} must be in (0, 1]"),
+                });
+            }
+            if !(*p0 > 0.0) {
+                return Err(SimError::BadField {
+                    field: "controller.p0".into(),
+                    reason: format!("{p0} must be positive"),
+                });
+            }
+            let config = AdaptiveConfig {
+                T: scenario.T,
+                slow: *slow,
+                fast: *fast,
+                rls: RlsConfig {
+                    forgetting: *forgetting,
+                    p0: *p0,
+                    reset: ResetRule::DiagonalAbove(*reset_above),
+                    form: RlsForm::BodurSezer,
+                },
+                pairing: *pairing,
+                excitation: excitation.map(|amplitude| Excitation { amplitude }),
+            };
+            match precision {
+                Precision::F64 => Box::new(Adaptive::<f64>::new(model, &config, None)?),
+                Precision::F32 => Box::new(Adaptive::<f32>::new(model, &config, None)?),
+            }
         }
     })
 }

@@ -276,17 +276,34 @@ pub fn fast_gains<T: Real>(
     K2: &mut DMatrix<T>,
 ) -> Result<(), TimescaleError> {
     let (n, m) = (dm.n, dm.m);
+    let E_ep = dm.E.view((n, 0), (m, n));
+    let E_ee = dm.E.view((n, n), (m, m));
+    fast_gains_from(&E_ep, &E_ee, &dm.K_s, dm.T, Z1, Z2, ws, K1, K2)
+}
+
+/// [`fast_gains`] from the blocks `E_ep` (m x n), `E_ee` (m x m) and the diagonal of `K_s` directly,
+/// e.g. from an estimated `E` (4.4) without forming `A`.
+pub fn fast_gains_from<T: Real>(
+    E_ep: &nalgebra::DMatrixView<'_, T>,
+    E_ee: &nalgebra::DMatrixView<'_, T>,
+    K_s: &DVector<T>,
+    Tp: T,
+    Z1: T,
+    Z2: T,
+    ws: &mut FastWorkspace<T>,
+    K1: &mut DMatrix<T>,
+    K2: &mut DMatrix<T>,
+) -> Result<(), TimescaleError> {
+    let (m, n) = E_ep.shape();
     if m > n {
         return Err(TimescaleError::Underactuated { n, m });
     }
-    let T2 = T::one() / (dm.T * dm.T);
+    let T2 = T::one() / (Tp * Tp);
     let two = T::one() + T::one();
-    let E_ep = dm.E.view((n, 0), (m, n));
-    let E_ee = dm.E.view((n, n), (m, m));
-    // R = -T^-2 [(I + E_ee K'_s) Z + c I]
+    // R = -T^-2 [(I + E_ee K'_s) Z + c I], K'_s = T^2 K_s.
     for i in 0..m {
         for j in 0..m {
-            let mut v = E_ee[(i, j)] * dm.K_s_prime(j);
+            let mut v = E_ee[(i, j)] * Tp * Tp * K_s[j];
             if i == j {
                 v += T::one();
             }
@@ -314,7 +331,6 @@ pub fn fast_gains<T: Real>(
         for j in 0..m {
             ws.col.copy_from(&R.column(j));
             lu_solve(&ws.EEt, &ws.perm, &mut ws.col, &mut ws.scratch);
-            // K[:, j] = E_ep^T col
             for r in 0..n {
                 let mut s = T::zero();
                 for i in 0..m {

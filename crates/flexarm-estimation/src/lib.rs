@@ -1,0 +1,265 @@
+//! Recursive least-squares estimation of a parameter matrix, `y_k = Theta phi_k`, with forgetting.
+//!
+//! Bodur & Sezer (1993) eqs. (4.5)-(4.6): minimise `J_k = sum_l gamma^(k-l) |y_l - Theta phi_l|^2` by
+//! `Theta_k = Theta_(k-1) + alpha_k (y_k - Theta_(k-1) phi_k) phi_k^T P_(k-1)`,
+//! `P_k = gamma^-1 (P_(k-1) - alpha_k P_(k-1) phi_k phi_k^T P_(k-1))`, with
+//! `alpha_k = (1 + phi_k^T P_(k-1) phi_k)^-1` ([`RlsForm::BodurSezer`]) or, in Goodwin & Sin's
+//! exponentially weighted form (Fu et al. eq. 5.8-14), `alpha_k = (gamma + phi^T P phi)^-1`
+//! ([`RlsForm::ExponentiallyWeighted`]); the two agree for `gamma = 1`.
+//!
+//! Cost per update is `O(p^2 + q p)` for `p = dim phi`, `q = dim y`, with no allocation.
+//! `P` stays exactly symmetric: the rank-one update `P - alpha u u^T` with `u = P phi` is formed
+//! elementwise as `u_i u_j`, the same number for `(i, j)` and `(j, i)`, and only the upper triangle
+//! is computed and mirrored. Positive definiteness is protected by rejecting non-finite data and a
+//! non-positive `1 + phi^T P phi`, and by the reset rule (the paper: `P <- P_0` whenever a diagonal
+//! element exceeds a bound), which each update reports.
+//!
+//! This crate knows nothing about robots: the regressors of eq. (4.3) are built in `flexarm-control`.
+//! [`ArRegressor`] builds Fu's per-joint autoregressive regressor (5.8-12).
+//!
+//! Without the default `std` feature the crate is `#![no_std]` (with `alloc` for construction).
+
+#![cfg_attr(not(feature = "std"), no_std)]
+#![allow(non_snake_case)]
+
+extern crate alloc;
+
+use nalgebra::{DMatrix, DVector, RealField};
+
+/// Which gain normalisation (4.6) uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RlsForm {
+    /// `alpha = 1 / (1 + phi^T P phi)`, as printed in Bodur & Sezer (4.6).
+    BodurSezer,
+    /// `alpha = 1 / (gamma + phi^T P phi)`: exact exponentially weighted least squares (Goodwin & Sin; Fu 5.8-14).
+    ExponentiallyWeighted,
+}
+
+/// When the covariance is reset to `P_0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ResetRule {
+    /// Never.
+    Never,
+    /// Whenever a diagonal element of `P` exceeds the bound (Bodur & Sezer §5.3: 50).
+    DiagonalAbove(f64),
+    /// Whenever the trace of `P` exceeds the bound.
+    TraceAbove(f64),
+}
+
+/// Recursive least-squares settings, eqs. (4.5)-(4.6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RlsConfig {
+    /// Forgetting factor `gamma`, `0 < gamma <= 1`.
+    pub forgetting: f64,
+    /// Initial covariance `P_0 = p0 I`.
+    pub p0: f64,
+    /// Covariance reset rule.
+    pub reset: ResetRule,
+    /// Gain normalisation.
+    pub form: RlsForm,
+}
+
+impl RlsConfig {
+    /// The values of Fig. 7 (§5.3): `gamma = 0.8`, `P_0 = 20 I`, reset when a diagonal element exceeds 50, the paper's (4.6).
+    pub fn bodur_sezer_1993() -> RlsConfig {
+        RlsConfig { forgetting: 0.8, p0: 20.0, reset: ResetRule::DiagonalAbove(50.0), form: RlsForm::BodurSezer }
+    }
+    /// Ordinary recursive least squares: no forgetting, no reset, `P_0 = p0 I`.
+    pub fn plain(p0: f64) -> RlsConfig {
+        RlsConfig { forgetting: 1.0, p0, reset: ResetRule::Never, form: RlsForm::ExponentiallyWeighted }
+    }
+}
+
+/// What one update did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RlsStep<T> {
+    /// Norm of the a-priori prediction error `|y - Theta_(k-1) phi|`.
+    pub prediction_error: T,
+    /// The covariance was reset to `P_0` after this update.
+    pub reset: bool,
+    /// The data were rejected (non-finite, or `1 + phi^T P phi <= 0`); nothing changed.
+    pub rejected: bool,
+}
+
+/// The estimator: `Theta` (`q x p`) and its covariance `P` (`p x p`).
+#[derive(Clone, Debug)]
+pub struct Rls<T: RealField + Copy> {
+    theta: DMatrix<T>,
+    P: DMatrix<T>,
+    config: RlsConfig,
+    u: DVector<T>,
+    err: DVector<T>,
+    resets: usize,
+    updates: usize,
+}
+
+impl<T: RealField + Copy> Rls<T> {
+    /// An estimator for `y` of dimension `q` and `phi` of dimension `p`, from `Theta_0 = 0`.
+    /// Panics on an invalid configuration (`gamma` outside (0, 1], `p0 <= 0`): a programmer error.
+    #[track_caller]
+    pub fn new(q: usize, p: usize, config: RlsConfig) -> Rls<T> {
+        Rls::with_prior(DMatrix::zeros(q, p), config)
+    }
+
+    /// An estimator starting from the prior `Theta_0`.
+    #[track_caller]
+    pub fn with_prior(theta0: DMatrix<T>, config: RlsConfig) -> Rls<T> {
+        assert!(config.forgetting > 0.0 && config.forgetting <= 1.0, "forgetting factor must be in (0, 1]");
+        assert!(config.p0 > 0.0, "P_0 must be positive definite");
+        let (q, p) = theta0.shape();
+        let mut r = Rls {
+            theta: theta0,
+            P: DMatrix::zeros(p, p),
+            config,
+            u: DVector::zeros(p),
+            err: DVector::zeros(q),
+            resets: 0,
+            updates: 0,
+        };
+        r.reset_covariance();
+        r
+    }
+
+    /// `P <- P_0 = p0 I`.
+    pub fn reset_covariance(&mut self) {
+        let p0: T = nalgebra::convert(self.config.p0);
+        self.P.fill(T::zero());
+        self.P.fill_diagonal(p0);
+    }
+
+    /// Replaces the estimate (e.g. after a batch initialisation); the covariance is left as is.
+    pub fn set_theta(&mut self, theta: &DMatrix<T>) {
+        self.theta.copy_from(theta);
+    }
+
+    /// The current estimate `Theta`.
+    pub fn theta(&self) -> &DMatrix<T> {
+        &self.theta
+    }
+
+    /// The covariance `P`.
+    pub fn covariance(&self) -> &DMatrix<T> {
+        &self.P
+    }
+
+    /// Number of covariance resets so far.
+    pub fn resets(&self) -> usize {
+        self.resets
+    }
+
+    /// Number of accepted updates so far.
+    pub fn updates(&self) -> usize {
+        self.updates
+    }
+
+    /// One update with regressor `phi` and observation `y`, eq. (4.6). Allocation-free, `O(p^2 + qp)`.
+    pub fn update(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep<T> {
+        let (q, p) = self.theta.shape();
+        assert!(phi.len() == p && y.len() == q, "phi must have {p} entries and y {q}");
+        let mut step = RlsStep { prediction_error: T::zero(), reset: false, rejected: false };
+        if phi.iter().chain(y.iter()).any(|v| !v.is_finite()) {
+            step.rejected = true;
+            return step;
+        }
+        // u = P phi (P symmetric), s = phi^T P phi.
+        self.u.gemv(T::one(), &self.P, phi, T::zero());
+        let s = phi.dot(&self.u);
+        let gamma: T = nalgebra::convert(self.config.forgetting);
+        let denom = match self.config.form {
+            RlsForm::BodurSezer => T::one() + s,
+            RlsForm::ExponentiallyWeighted => gamma + s,
+        };
+        if !(denom > T::zero()) || !denom.is_finite() {
+            step.rejected = true;
+            return step;
+        }
+        let alpha = T::one() / denom;
+        // e = y - Theta phi.
+        self.err.copy_from(y);
+        self.err.gemv(-T::one(), &self.theta, phi, T::one());
+        step.prediction_error = self.err.norm();
+        // Theta += alpha e u^T  (phi^T P = u^T).
+        self.theta.ger(alpha, &self.err, &self.u, T::one());
+        // P = (P - alpha u u^T) / gamma, upper triangle mirrored: exactly symmetric.
+        let inv_gamma = T::one() / gamma;
+        for j in 0..p {
+            for i in 0..=j {
+                let v = (self.P[(i, j)] - alpha * self.u[i] * self.u[j]) * inv_gamma;
+                self.P[(i, j)] = v;
+                self.P[(j, i)] = v;
+            }
+        }
+        self.updates += 1;
+        let reset = match self.config.reset {
+            ResetRule::Never => false,
+            ResetRule::DiagonalAbove(b) => {
+                let b: T = nalgebra::convert(b);
+                (0..p).any(|i| self.P[(i, i)] > b || !self.P[(i, i)].is_finite())
+            }
+            ResetRule::TraceAbove(b) => {
+                let b: T = nalgebra::convert(b);
+                let tr = self.P.trace();
+                tr > b || !tr.is_finite()
+            }
+        };
+        if reset {
+            self.reset_covariance();
+            self.resets += 1;
+            step.reset = true;
+        }
+        step
+    }
+}
+
+/// Non-recursive least squares over the columns of `Phi` (`p x N`) and `Y` (`q x N`):
+/// `Theta = Y Phi^T (Phi Phi^T + lambda I)^-1`. With `N = p` well-posed samples and `lambda = 0` this is
+/// the paper's `(n+m+1)`-step initialisation. Returns `None` when `Phi Phi^T + lambda I` is singular.
+pub fn batch_least_squares<T: RealField + Copy>(Phi: &DMatrix<T>, Y: &DMatrix<T>, lambda: T) -> Option<DMatrix<T>> {
+    let p = Phi.nrows();
+    let mut G = Phi * Phi.transpose();
+    for i in 0..p {
+        G[(i, i)] += lambda;
+    }
+    let inv = G.try_inverse()?;
+    Some(Y * Phi.transpose() * inv)
+}
+
+/// Fu et al.'s autoregressive regressor (5.8-12) for one joint:
+/// `psi(k-1) = [1, y(k-1), ..., y(k-n), u(k-1), ..., u(k-n)]`, so that (5.8-9) reads
+/// `y(k) = alpha^T psi(k-1)` with `alpha = (a^0, a^1..a^n, b^1..b^n)`.
+#[derive(Clone, Debug)]
+pub struct ArRegressor<T: RealField + Copy> {
+    order: usize,
+    y: DVector<T>,
+    u: DVector<T>,
+}
+
+impl<T: RealField + Copy> ArRegressor<T> {
+    /// A regressor of order `n` (dimension `2n + 1`), with zero history.
+    pub fn new(order: usize) -> ArRegressor<T> {
+        ArRegressor { order, y: DVector::zeros(order), u: DVector::zeros(order) }
+    }
+    /// Dimension `2n + 1`.
+    pub fn dim(&self) -> usize {
+        2 * self.order + 1
+    }
+    /// Shifts in the newest output and input sample (they become `y(k-1)`, `u(k-1)`).
+    pub fn push(&mut self, y: T, u: T) {
+        for i in (1..self.order).rev() {
+            self.y[i] = self.y[i - 1];
+            self.u[i] = self.u[i - 1];
+        }
+        if self.order > 0 {
+            self.y[0] = y;
+            self.u[0] = u;
+        }
+    }
+    /// Writes `psi(k-1)` into `out` (length [`ArRegressor::dim`]).
+    pub fn regressor(&self, out: &mut DVector<T>) {
+        out[0] = T::one();
+        for i in 0..self.order {
+            out[1 + i] = self.y[i];
+            out[1 + self.order + i] = self.u[i];
+        }
+    }
+}
