@@ -47,6 +47,7 @@ pub(crate) fn shipped() -> Vec<(&'static str, Model)> {
         ("puma560", puma560()),
         ("puma560_flex", puma560_flex()),
         ("spatial_rpr", spatial_rpr()),
+        ("chain_5_3", flexarm_model::generate::chain(5, 3).unwrap()),
     ]
 }
 

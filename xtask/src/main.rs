@@ -9,6 +9,7 @@
 
 mod plot;
 mod reproduce;
+mod tables;
 
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;

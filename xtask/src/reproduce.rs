@@ -414,11 +414,15 @@ pub fn run(out: &Path) -> Result<()> {
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut cases_json)?);
     }
+    eprintln!("[tables] operation counts and timing");
+    let mut extra = serde_json::Map::new();
+    crate::tables::tables(&mut report, &mut extra)?;
     report.push_str("\nPaper values are read from the text of §5 (the figures give no tabulated numbers).\n");
     report.push_str("Errors are `e = p^d - p` of the true end point. The arm starts at rest in static equilibrium under the controller's first torque, so the initial error is the static deflection the controller leaves (column *initial*).\n");
     let summary = json!({
         "generated_by": "cargo xtask reproduce",
         "cases": Value::Object(cases_json),
+        "tables": extra.remove("tables").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     fs::write(out.join("report.md"), &report)?;

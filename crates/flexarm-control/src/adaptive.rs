@@ -224,7 +224,7 @@ impl<T: Real> AdaptiveCore<T> {
     }
 
     /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate; false if `E^e` is singular.
-    fn parameters(&mut self) -> bool {
+    pub fn parameters(&mut self) -> bool {
         let N = self.n + self.m;
         let theta = self.rls.theta();
         self.lu.copy_from(&theta.view((0, 0), (N, N)));
@@ -242,8 +242,10 @@ impl<T: Real> AdaptiveCore<T> {
         self.A_e.iter().all(|v| v.is_finite())
     }
 
-    /// One sample: estimator update with the newest data, then (4.7) + (4.8) + excitation.
-    /// `p`, `eps` are the measurements at sample `k`; `pd_*` the desired end points. Allocation-free.
+    /// One sample: estimator update with the newest data ([`AdaptiveCore::update_estimator`]), the
+    /// parameters from the estimate ([`AdaptiveCore::parameters`]), then (4.7) + (4.8) + excitation
+    /// ([`AdaptiveCore::control_law`]). `p`, `eps` are the measurements at sample `k`; `pd_*` the
+    /// desired end points. Allocation-free.
     pub fn step(
         &mut self,
         k: usize,
@@ -253,13 +255,21 @@ impl<T: Real> AdaptiveCore<T> {
         pd_now: &DVector<T>,
         pd_prev: &DVector<T>,
     ) -> &DVector<T> {
-        let (n, m, N, Tp) = (self.n, self.m, self.n + self.m, self.T);
         self.report = StepReport::default();
         if p.iter().chain(eps.iter()).any(|v| !v.is_finite()) {
             self.report.degraded = true;
             self.report.estimator_rejected = true;
             return &self.tau;
         }
+        self.update_estimator(p, eps, pd_now);
+        let ok = self.parameters();
+        self.control_law(k, ok, p, eps, pd_next, pd_now, pd_prev);
+        &self.tau
+    }
+
+    /// The RLS update (4.6) on the regression (4.1)-(4.4) with the newest sample (from the third sample on).
+    pub fn update_estimator(&mut self, p: &DVector<T>, eps: &DVector<T>, pd_now: &DVector<T>) {
+        let (n, m, N, Tp) = (self.n, self.m, self.n + self.m, self.T);
         if self.samples == 0 {
             self.X1.rows_mut(0, n).copy_from(p);
             self.X1.rows_mut(n, m).copy_from(eps);
@@ -268,7 +278,6 @@ impl<T: Real> AdaptiveCore<T> {
                 self.e_prev[i] = pd_now[i] - p[i];
             }
         }
-        // Estimator update once two past samples exist (k >= 2).
         if self.samples >= 2 {
             let half: T = c(0.5);
             for i in 0..N {
@@ -294,8 +303,22 @@ impl<T: Real> AdaptiveCore<T> {
             self.report.estimator_reset = self.last_rls.reset;
             self.report.estimator_rejected = self.last_rls.rejected;
         }
-        // Parameters and fast gains from the estimate.
-        let ok = self.parameters() && {
+    }
+
+    /// Fast gains (3.8) from the estimate, the laws (4.7) + (4.8) and the excitation; shifts the history.
+    /// `parameters_ok` is the result of [`AdaptiveCore::parameters`] this sample.
+    pub fn control_law(
+        &mut self,
+        k: usize,
+        parameters_ok: bool,
+        p: &DVector<T>,
+        eps: &DVector<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+        pd_prev: &DVector<T>,
+    ) {
+        let (n, m, Tp) = (self.n, self.m, self.T);
+        let ok = parameters_ok && {
             let E = self.rls.theta();
             let E_ep = E.view((n, 0), (m, n));
             let E_ee = E.view((n, n), (m, m));
@@ -326,21 +349,19 @@ impl<T: Real> AdaptiveCore<T> {
             self.e_prev[i] = e;
         }
         let T2 = T::one() / (Tp * Tp);
-        if ok || self.samples > 0 {
-            // (4.7)
-            self.tau.copy_from(&self.c_e.rows(0, n));
-            self.tau.gemv(T2, &self.A_e.view((0, 0), (n, n)), &self.w, T::one());
-            // (4.8): tmp = K_s^-1 (c^e_eps + T^-2 A^e_ep w), then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
-            self.tmp_m.copy_from(&self.c_e.rows(n, m));
-            self.tmp_m.gemv(T2, &self.A_e.view((n, 0), (m, n)), &self.w, T::one());
-            for j in 0..m {
-                self.tmp_m[j] /= self.K_s[j];
-            }
-            for j in 0..m {
-                let (a, b) = (eps[j] + self.tmp_m[j], self.X1[n + j] + self.tmp_m[j]);
-                for i in 0..n {
-                    self.tau[i] += self.K1_hat[(i, j)] * a + self.K2_hat[(i, j)] * b;
-                }
+        // (4.7)
+        self.tau.copy_from(&self.c_e.rows(0, n));
+        self.tau.gemv(T2, &self.A_e.view((0, 0), (n, n)), &self.w, T::one());
+        // (4.8): tmp = K_s^-1 (c^e_eps + T^-2 A^e_ep w), then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
+        self.tmp_m.copy_from(&self.c_e.rows(n, m));
+        self.tmp_m.gemv(T2, &self.A_e.view((n, 0), (m, n)), &self.w, T::one());
+        for j in 0..m {
+            self.tmp_m[j] /= self.K_s[j];
+        }
+        for j in 0..m {
+            let (a, b) = (eps[j] + self.tmp_m[j], self.X1[n + j] + self.tmp_m[j]);
+            for i in 0..n {
+                self.tau[i] += self.K1_hat[(i, j)] * a + self.K2_hat[(i, j)] * b;
             }
         }
         if let (Some(ex), true) = (self.excitation, self.samples > 0) {
@@ -355,7 +376,6 @@ impl<T: Real> AdaptiveCore<T> {
         self.tau_app2.copy_from(&self.tau_app1);
         self.tau_app1.copy_from(&self.tau);
         self.samples += 1;
-        &self.tau
     }
 }
 

@@ -94,10 +94,12 @@ fn write_task_point<T: Real>(model: &Model, data: &mut Data<T>) {
         TaskSpace::Position => {
             data.p.fixed_rows_mut::<3>(0).copy_from(&e);
         }
-        TaskSpace::PositionYawPitchRoll => {
+        TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch => {
             data.p.fixed_rows_mut::<3>(0).copy_from(&e);
             let phi = yaw_pitch_roll(&data.end_rot_world);
-            data.p.fixed_rows_mut::<3>(3).copy_from(&phi);
+            for r in 3..data.p.len() {
+                data.p[r] = phi[r - 3];
+            }
         }
     }
 }
@@ -132,8 +134,9 @@ pub fn jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T
     frame_jacobian(model, data, x);
     write_task_point(model, data);
     let ts = model.task_space();
-    let S = if ts == TaskSpace::PositionYawPitchRoll {
-        ypr_rate_map(&Vector3::new(data.p[3], data.p[4], data.p[5]))
+    let S = if ts == TaskSpace::PositionYawPitchRoll || ts == TaskSpace::PositionYawPitch {
+        let phi = yaw_pitch_roll(&data.end_rot_world);
+        ypr_rate_map(&phi)
     } else {
         Matrix3::identity()
     };
@@ -169,11 +172,13 @@ fn write_task_column<T: Real>(
                 J[(r, col)] = lin[r];
             }
         }
-        TaskSpace::PositionYawPitchRoll => {
+        TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch => {
             let a = S * ang;
             for r in 0..3 {
                 J[(r, col)] = lin[r];
-                J[(r + 3, col)] = a[r];
+            }
+            for r in 3..J.nrows() {
+                J[(r, col)] = a[r - 3];
             }
         }
     }
@@ -218,9 +223,9 @@ pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>,
             data.Jdv[2] = al_p.z;
         }
         TaskSpace::Position => data.Jdv.fixed_rows_mut::<3>(0).copy_from(&a_e),
-        TaskSpace::PositionYawPitchRoll => {
+        TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch => {
             // Phi_ddot = S (Omega_dot - B_dot Phi_dot), with Omega = B(Phi) Phi_dot (Fu eq. 5.7-6).
-            let phi = Vector3::new(data.p[3], data.p[4], data.p[5]);
+            let phi = yaw_pitch_roll(&data.end_rot_world);
             let S = ypr_rate_map(&phi);
             let phid = S * w_p;
             let (sb, cb) = phi.y.sin_cos();
@@ -235,7 +240,9 @@ pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>,
             );
             data.Jdv.fixed_rows_mut::<3>(0).copy_from(&a_e);
             let ang = S * (al_p - Bdot * phid);
-            data.Jdv.fixed_rows_mut::<3>(3).copy_from(&ang);
+            for r in 3..data.Jdv.len() {
+                data.Jdv[r] = ang[r - 3];
+            }
         }
     }
     &data.Jdv

@@ -42,6 +42,9 @@ pub enum TaskSpace {
     Position,
     /// Position and yaw-pitch-roll `(x, y, z, alpha, beta, gamma)`, `R = Rz(gamma) Ry(beta) Rx(alpha)`, Fu et al. eq. (5.7-2) (dimension 6).
     PositionYawPitchRoll,
+    /// Position and yaw-pitch `(x, y, z, alpha, beta)`: the first five of [`TaskSpace::PositionYawPitchRoll`]
+    /// (dimension 5, for five-joint arms such as the paper's (n, m) = (5, 3) case).
+    PositionYawPitch,
 }
 
 impl TaskSpace {
@@ -51,6 +54,7 @@ impl TaskSpace {
             TaskSpace::PlanarXY => 2,
             TaskSpace::PlanarXYTheta | TaskSpace::Position => 3,
             TaskSpace::PositionYawPitchRoll => 6,
+            TaskSpace::PositionYawPitch => 5,
         }
     }
 }

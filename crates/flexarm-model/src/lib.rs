@@ -23,6 +23,7 @@
 
 mod description;
 mod error;
+pub mod generate;
 pub mod sample;
 
 #[cfg(test)]

@@ -176,3 +176,14 @@ fn degenerate_axis() {
     let e = load(&ron, &urdf.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1)).unwrap_err();
     assert!(matches!(e, ModelError::BadAxis { ref joint, .. } if joint == "q1"), "{e}");
 }
+
+#[test]
+fn generated_chains() {
+    for (n, m) in [(2, 1), (3, 3), (5, 3), (6, 6), (6, 0), (2, 0)] {
+        let model = generate::chain(n, m).unwrap();
+        assert_eq!((model.n(), model.m()), (n, m));
+        assert_eq!(model.task_space().dim(), n);
+    }
+    assert!(generate::chain(4, 1).is_err());
+    assert!(generate::chain(3, 4).is_err());
+}

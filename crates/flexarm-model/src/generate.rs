@@ -1,0 +1,115 @@
+//! Generated serial chains with `n` actual and `m <= n` fictitious joints, for the operation-count
+//! and timing tables (the paper's Table 2 cases (2,1), (3,3), (5,3), (6,6)).
+//!
+//! The cartesian model (2.5) needs `dim p = n`, so the task space follows `n`: planar `(x, y)` for
+//! `n = 2` and `(x, y, theta)` for `n = 3` (all joints about z); spatial for `n = 5` (position +
+//! yaw-pitch) and `n = 6` (position + yaw-pitch-roll), with joint axes cycling z, y, y, x, y, x as in
+//! an anthropomorphic arm. `n = 1` and `n = 4` have no task space of their dimension and are refused.
+//! Each link `i` is a uniform rod of length `0.5 - 0.05 i` m and mass `10 - 1.2 i` kg along its x axis
+//! (radius 3 cm, so that a roll joint sees a non-zero inertia); the first `m` links are split at
+//! mid-length by a fictitious joint about z (planar) or y (spatial), `K_s = 400 N m/rad`,
+//! `K_d = 1 N m s/rad`. Actuators: reflected inertia 1 kg m^2 and damping 1 N m s.
+//! The chain is written as URDF + RON text and loaded through the ordinary loader.
+
+use crate::{Model, ModelError, Sources};
+use std::fmt::Write;
+
+/// URDF and RON text of the generated chain `(n, m)`.
+pub fn chain_text(n: usize, m: usize) -> Result<(String, String), ModelError> {
+    chain_text_with(n, m, None)
+}
+
+/// A spatial chain of any `n >= 1` with task space `Position` (for joint-space kernels such as
+/// RNEA, where the task space does not matter; the cartesian model needs [`chain`]).
+pub fn spatial_chain(n: usize, m: usize) -> Result<Model, ModelError> {
+    let (urdf, ron) = chain_text_with(n, m, Some("Position"))?;
+    Model::from_strs(&ron, &urdf, Sources { ron: "<generated chain>.ron", urdf: "<generated chain>.urdf" })
+}
+
+fn chain_text_with(n: usize, m: usize, task_override: Option<&str>) -> Result<(String, String), ModelError> {
+    let task = match (n, task_override) {
+        (1..=6, Some(t)) => t,
+        (2, None) => "PlanarXY",
+        (3, None) => "PlanarXYTheta",
+        (5, None) => "PositionYawPitch",
+        (6, None) => "PositionYawPitchRoll",
+        _ => {
+            return Err(ModelError::BadJointRole {
+                file: "<generated>".into(),
+                joint: format!("chain({n}, {m})"),
+                reason: "generated chains exist for n = 2, 3, 5, 6 (a task space of dimension n)".into(),
+            });
+        }
+    };
+    if m > n {
+        return Err(ModelError::BadJointRole {
+            file: "<generated>".into(),
+            joint: format!("chain({n}, {m})"),
+            reason: "at most one fictitious joint per link (m <= n)".into(),
+        });
+    }
+    let planar = n <= 3 && task_override.is_none();
+    let axes = ["0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0", "1 0 0"];
+    let mut urdf = String::from("<?xml version=\"1.0\"?>\n<robot name=\"chain\">\n  <link name=\"base\"/>\n");
+    let mut fict = String::new();
+    let mut acts = String::new();
+    let mut parent = "base".to_string();
+    let mut offset = 0.0;
+    let rod = |urdf: &mut String, name: &str, len: f64, mass: f64| {
+        let r = 0.03;
+        let ixx = 0.5 * mass * r * r;
+        let iyy = mass * (3.0 * r * r + len * len) / 12.0;
+        let _ = writeln!(
+            urdf,
+            "  <link name=\"{name}\"><inertial><origin xyz=\"{} 0 0\"/><mass value=\"{mass}\"/><inertia ixx=\"{ixx}\" ixy=\"0\" ixz=\"0\" iyy=\"{iyy}\" iyz=\"0\" izz=\"{iyy}\"/></inertial></link>",
+            len / 2.0
+        );
+    };
+    for i in 0..n {
+        let len = 0.5 - 0.05 * i as f64;
+        let mass = 10.0 - 1.2 * i as f64;
+        let axis = if planar { "0 0 1" } else { axes[i] };
+        let j = format!("q{}", i + 1);
+        let _ = writeln!(
+            urdf,
+            "  <joint name=\"{j}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"l{}a\"/><origin xyz=\"{offset} 0 0\"/><axis xyz=\"{axis}\"/></joint>",
+            i + 1
+        );
+        let _ = write!(acts, "(joint: \"{j}\", reflected_inertia: 1.0, damping: Some(1.0)), ");
+        if i < m {
+            rod(&mut urdf, &format!("l{}a", i + 1), len / 2.0, mass / 2.0);
+            let bend = if planar { "0 0 1" } else { "0 1 0" };
+            let _ = writeln!(
+                urdf,
+                "  <joint name=\"d{}\" type=\"revolute\"><parent link=\"l{}a\"/><child link=\"l{}b\"/><origin xyz=\"{} 0 0\"/><axis xyz=\"{bend}\"/></joint>",
+                i + 1,
+                i + 1,
+                i + 1,
+                len / 2.0
+            );
+            rod(&mut urdf, &format!("l{}b", i + 1), len / 2.0, mass / 2.0);
+            let _ = write!(fict, "(joint: \"d{}\", stiffness: 400.0, damping: 1.0), ", i + 1);
+            parent = format!("l{}b", i + 1);
+            offset = len / 2.0;
+        } else {
+            rod(&mut urdf, &format!("l{}a", i + 1), len, mass);
+            parent = format!("l{}a", i + 1);
+            offset = len;
+        }
+    }
+    let _ = writeln!(
+        urdf,
+        "  <joint name=\"tip_joint\" type=\"fixed\"><parent link=\"{parent}\"/><child link=\"tip\"/><origin xyz=\"{offset} 0 0\"/></joint>\n  <link name=\"tip\"/>\n</robot>"
+    );
+    let gravity = if planar { "(0.0, -9.81, 0.0)" } else { "(0.0, 0.0, -9.81)" };
+    let ron = format!(
+        "ModelDescription(name: \"chain_{n}_{m}\", urdf: \"chain.urdf\", fictitious: [{fict}], actuators: [{acts}],\n    end_point: (link: \"tip\"), task_space: {task}, gravity: {gravity})\n"
+    );
+    Ok((urdf, ron))
+}
+
+/// The generated chain `(n, m)` as a [`Model`].
+pub fn chain(n: usize, m: usize) -> Result<Model, ModelError> {
+    let (urdf, ron) = chain_text(n, m)?;
+    Model::from_strs(&ron, &urdf, Sources { ron: "<generated chain>.ron", urdf: "<generated chain>.urdf" })
+}

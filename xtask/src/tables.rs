@@ -1,0 +1,408 @@
+//! Tables 1-2 regenerated from the code: operation counts measured with the counting scalar, CPU
+//! time per step measured on this machine, beside the paper's formulas and printed values.
+
+use anyhow::Result;
+use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, model_theta};
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_model::Model;
+use flexarm_opcount::{Counted, Ops, measure};
+use nalgebra::{DMatrix, DVector};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// The paper's Table 2, as printed (labelled as the paper's wherever shown).
+const PAPER_TABLE2: &[(usize, usize, [u64; 10], f64, f64)] = &[
+    (2, 1, [97, 123, 57, 76, 36, 30, 34, 22, 224, 251], 0.63, 1.17),
+    (3, 3, [201, 252, 176, 219, 252, 222, 63, 48, 692, 741], 1.88, 3.52),
+    (5, 3, [283, 352, 289, 353, 576, 520, 111, 82, 1259, 1307], 3.35, 6.30),
+    (6, 6, [438, 540, 602, 720, 1872, 1740, 162, 132, 3074, 3132], 8.09, 15.2),
+];
+
+/// The paper's Table 1 formulas `(add, mul)` per row at `(n, m)`.
+fn paper_formulas(n: f64, m: f64) -> [(f64, f64); 4] {
+    [
+        (n * n + 30.0 * n + 31.0 * m + n * m, n * n + 39.0 * n + 39.0 * m + n * m),
+        (
+            3.5 * n * n + 3.5 * m * m + 7.5 * n + 8.5 * m + 7.0 * n * m + 2.0,
+            4.0 * n * n + 4.0 * m * m + 11.0 * n + 12.0 * m + 8.0 * n * m + 6.0,
+        ),
+        (
+            n.powi(3) + n * n + m.powi(3) + m * m + 3.0 * n * n * m + 3.0 * m * m * n + 2.0 * n * m,
+            n.powi(3) + n + m.powi(3) + m + 3.0 * n * n * m + 3.0 * m * m * n,
+        ),
+        (n * n + 13.0 * n + 2.0 * m + n * m, n * n + 6.0 * n + 4.0 * m + n * m),
+    ]
+}
+
+const ROWS: [&str; 4] = ["kinematics", "rlse", "inversion", "control_law"];
+
+/// A state with a well-conditioned J_q for every test arm.
+fn state(model: &Model) -> DVector<f64> {
+    let (n, m) = (model.n(), model.m());
+    DVector::from_fn(n + m, |i, _| {
+        if i < n { 0.3 + 0.4 * (i as f64 + 1.0).sin() + if i == 1 { 0.6 } else { 0.0 } } else { 0.01 }
+    })
+}
+
+fn model_for(n: usize, m: usize) -> Result<Model> {
+    Ok(if (n, m) == (2, 1) {
+        flexarm_model::sample::bodur_sezer_2link()
+    } else {
+        flexarm_model::generate::chain(n, m)?
+    })
+}
+
+/// A well-conditioned synthetic `Theta` for dimension-only counting (the step's cost does not depend on values).
+fn synthetic_theta(n: usize, m: usize) -> DMatrix<f64> {
+    let N = n + m;
+    DMatrix::from_fn(N, N + 1, |i, j| {
+        if i == j {
+            0.5 + 0.1 * i as f64
+        } else if j == N {
+            0.01
+        } else {
+            0.02 / (1.0 + (i + j) as f64)
+        }
+    })
+}
+
+/// Operation counts of the four parts of one adaptive step (after warm-up).
+fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) -> Result<[Ops; 4]> {
+    let config = AdaptiveConfig::bodur_sezer_1993();
+    let ks = vec![400.0; m];
+    let kd = vec![1.0; m];
+    let (ks, kd) = match model {
+        Some(md) => (md.stiffness().to_vec(), md.spring_damping().to_vec()),
+        None => (ks, kd),
+    };
+    let mut core = AdaptiveCore::<Counted>::new(n, m, &ks, &kd, &config, theta0.map(Counted))?;
+    let c = |v: f64| Counted(v);
+    let pd = DVector::from_fn(n, |i, _| c(0.5 + 0.01 * i as f64));
+    let mut kin = Ops::default();
+    let mut data = model.map(Data::<Counted>::new);
+    let x = model.map(|md| state(md).map(Counted));
+    let mut parts = [Ops::default(); 4];
+    for k in 0..4 {
+        let p = DVector::from_fn(n, |i, _| c(0.5 + 0.001 * (k * (i + 1)) as f64));
+        let eps = DVector::from_fn(m, |j, _| c(0.01 * ((k + j) as f64).sin()));
+        if let (Some(md), Some(d), Some(x)) = (model, data.as_mut(), x.as_ref()) {
+            kin = measure(|| {
+                dy::end_point(md, d, x);
+            })
+            .0;
+        }
+        let (rl, _) = measure(|| core.update_estimator(&p, &eps, &pd));
+        let (inv, ok) = measure(|| core.parameters());
+        let (cl, _) = measure(|| core.control_law(k, ok, &p, &eps, &pd, &pd, &pd));
+        parts = [kin, rl, inv, cl];
+    }
+    Ok(parts)
+}
+
+/// Least-squares fit of counts to `{1, n, m, n^2, nm, m^2, n^3, n^2 m, n m^2, m^3}`; returns the formula text.
+fn fit(points: &[(usize, usize, f64)]) -> String {
+    let basis = |n: f64, m: f64| [1.0, n, m, n * n, n * m, m * m, n.powi(3), n * n * m, n * m * m, m.powi(3)];
+    let names = ["", "n", "m", "n^2", "nm", "m^2", "n^3", "n^2 m", "n m^2", "m^3"];
+    let rows = points.len();
+    let X = DMatrix::from_fn(rows, 10, |r, c| basis(points[r].0 as f64, points[r].1 as f64)[c]);
+    let y = DVector::from_fn(rows, |r, _| points[r].2);
+    let svd = X.clone().svd(true, true);
+    let coef = match svd.solve(&y, 1e-9) {
+        Ok(c) => c,
+        Err(_) => return "fit failed".into(),
+    };
+    let resid = (&X * &coef - &y).abs().max();
+    let mut s = String::new();
+    for (i, &cf) in coef.iter().enumerate().rev() {
+        let r = (cf * 2.0).round() / 2.0;
+        if r.abs() < 0.25 {
+            continue;
+        }
+        let term = if names[i].is_empty() {
+            format!("{}", r.abs())
+        } else if (r.abs() - 1.0).abs() < 1e-9 {
+            names[i].to_string()
+        } else {
+            format!("{}{}", r.abs(), names[i])
+        };
+        if s.is_empty() {
+            s = if r < 0.0 { format!("-{term}") } else { term };
+        } else {
+            let _ = write!(s, " {} {term}", if r < 0.0 { "-" } else { "+" });
+        }
+    }
+    format!("{s} (max residual {resid:.1})")
+}
+
+fn time_ns(mut f: impl FnMut(), iters: usize) -> f64 {
+    for _ in 0..iters / 10 {
+        f();
+    }
+    let mut samples = Vec::new();
+    for _ in 0..9 {
+        let t0 = Instant::now();
+        for _ in 0..iters {
+            f();
+        }
+        samples.push(t0.elapsed().as_secs_f64() * 1e9 / iters as f64);
+    }
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+/// Time of one adaptive step (kinematics + RLSE + inversion + control law) in scalar `T`.
+fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<f64> {
+    let (n, m) = (model.n(), model.m());
+    let x = state(model);
+    let theta0 = model_theta(model, &x, &DVector::zeros(n + m), 0.005)
+        .ok_or_else(|| anyhow::anyhow!("singular model at the test state"))?;
+    let mut core = AdaptiveCore::<T>::new(
+        n,
+        m,
+        model.stiffness(),
+        model.spring_damping(),
+        &AdaptiveConfig::bodur_sezer_1993(),
+        theta0.map(nalgebra::convert),
+    )?;
+    let mut data = Data::<T>::new(model);
+    let xt: DVector<T> = x.map(nalgebra::convert);
+    let pd = DVector::<T>::from_fn(n, |i, _| nalgebra::convert(0.5 + 0.01 * i as f64));
+    let mut eps = DVector::<T>::zeros(m);
+    let mut k = 0usize;
+    Ok(time_ns(
+        || {
+            let p = dy::end_point(model, &mut data, black_box(&xt)).clone_owned();
+            for j in 0..m {
+                eps[j] = xt[n + j];
+            }
+            k += 1;
+            black_box(core.step(k, &p, &eps, &pd, &pd, &pd));
+        },
+        20_000,
+    ))
+}
+
+pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>) -> Result<()> {
+    let mut rows_json = Vec::new();
+    report.push_str("\n## Operation counts (Table 1) and CPU time (Table 2)\n\n");
+    report.push_str("One adaptive control step, counted by running the generic code with the counting scalar `flexarm_opcount::Counted` (divisions counted with multiplications, as the paper's two columns require; square roots and transcendental calls listed apart). *paper formula*: Table 1 evaluated at (n, m); *paper printed*: Table 2 as printed. Models: the paper's arm for (2, 1); generated chains (`flexarm_model::generate`) otherwise: planar for n = 3, spatial for n = 5, 6.\n\n");
+    report.push_str("| (n, m) | row | ours add | ours mul+div | ours sqrt / transc. | paper formula add / mul | paper printed add / mul |\n|---|---|---|---|---|---|---|\n");
+    for &(n, m, printed, t386, t387) in PAPER_TABLE2 {
+        let model = model_for(n, m)?;
+        let x = state(&model);
+        let theta0 = model_theta(&model, &x, &DVector::zeros(n + m), 0.005)
+            .ok_or_else(|| anyhow::anyhow!("singular model for ({n}, {m})"))?;
+        let parts = count_parts(Some(&model), n, m, theta0)?;
+        let formulas = paper_formulas(n as f64, m as f64);
+        let mut rows = serde_json::Map::new();
+        let (mut ta, mut tm) = (0, 0);
+        for (i, row) in ROWS.iter().enumerate() {
+            let o = parts[i];
+            ta += o.add;
+            tm += o.mul_div();
+            let _ = writeln!(
+                report,
+                "| ({n}, {m}) | {row} | {} | {} | {} / {} | {:.0} / {:.0} | {} / {} |",
+                o.add,
+                o.mul_div(),
+                o.sqrt,
+                o.transcendental,
+                formulas[i].0,
+                formulas[i].1,
+                printed[2 * i],
+                printed[2 * i + 1]
+            );
+            rows.insert((*row).into(), json!({"add": o.add, "mul": o.mul_div(), "sqrt": o.sqrt, "transcendental": o.transcendental,
+                "paper_formula_add": formulas[i].0, "paper_formula_mul": formulas[i].1, "paper_printed_add": printed[2 * i], "paper_printed_mul": printed[2 * i + 1]}));
+        }
+        let _ =
+            writeln!(report, "| ({n}, {m}) | **total** | **{ta}** | **{tm}** | | | {} / {} |", printed[8], printed[9]);
+        let t64 = time_adaptive::<f64>(&model)?;
+        let t32 = time_adaptive::<f32>(&model)?;
+        rows_json.push(json!({"n": n, "m": m, "rows": Value::Object(rows), "total_add": ta, "total_mul": tm,
+            "time_ns_f64": t64, "time_ns_f32": t32, "paper_time_ms_80386": t386, "paper_time_ms_80386_87": t387,
+            "paper_total_add": printed[8], "paper_total_mul": printed[9]}));
+    }
+    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the inversion row inverts the full `(n+m)` estimate `E` by LU (the paper's count suggests separate `n` and `m` blocks plus coupling); the control-law row includes the fast gains (3.8) from the estimate. nalgebra's generic matrix-vector kernels multiply by their `alpha`/`beta` scalars, which a hand-written C loop would not; the counting scalar counts them.\n\n");
+    // Fits.
+    let mut pts: [Vec<(usize, usize, f64)>; 8] = Default::default();
+    for n in 1..=6 {
+        for m in 0..=n {
+            let parts = count_parts(None, n, m, synthetic_theta(n, m))?;
+            for r in 1..4 {
+                pts[2 * r].push((n, m, parts[r].add as f64));
+                pts[2 * r + 1].push((n, m, parts[r].mul_div() as f64));
+            }
+        }
+    }
+    for (n, m) in [
+        (2, 0),
+        (2, 1),
+        (2, 2),
+        (3, 0),
+        (3, 1),
+        (3, 2),
+        (3, 3),
+        (5, 0),
+        (5, 1),
+        (5, 2),
+        (5, 3),
+        (5, 4),
+        (5, 5),
+        (6, 0),
+        (6, 1),
+        (6, 2),
+        (6, 3),
+        (6, 4),
+        (6, 5),
+        (6, 6),
+    ] {
+        let model = flexarm_model::generate::chain(n, m)?;
+        let mut data = Data::<Counted>::new(&model);
+        let x = state(&model).map(Counted);
+        let (o, _) = measure(|| {
+            dy::end_point(&model, &mut data, &x);
+        });
+        pts[0].push((n, m, o.add as f64));
+        pts[1].push((n, m, o.mul_div() as f64));
+    }
+    report.push_str("Our counts fitted to polynomials in n and m (least squares over n = 1..6, m = 0..n for the model-free rows; over the generated chains n = 2, 3, 5, 6 for kinematics, which mixes planar and spatial chains), beside Table 1:\n\n| row | ours: additions | ours: multiplications + divisions | paper (Table 1) additions | paper multiplications |\n|---|---|---|---|---|\n");
+    let paper_txt = [
+        ("n^2 + 30n + 31m + nm", "n^2 + 39n + 39m + nm"),
+        ("3.5n^2 + 3.5m^2 + 7.5n + 8.5m + 7nm + 2", "4n^2 + 4m^2 + 11n + 12m + 8nm + 6"),
+        ("n^3 + n^2 + m^3 + m^2 + 3n^2m + 3m^2n + 2nm", "n^3 + n + m^3 + m + 3n^2m + 3m^2n"),
+        ("n^2 + 13n + 2m + nm", "n^2 + 6n + 4m + nm"),
+    ];
+    let mut fits = serde_json::Map::new();
+    for r in 0..4 {
+        let (fa, fm) = (fit(&pts[2 * r]), fit(&pts[2 * r + 1]));
+        let _ = writeln!(report, "| {} | {fa} | {fm} | {} | {} |", ROWS[r], paper_txt[r].0, paper_txt[r].1);
+        fits.insert(ROWS[r].into(), json!({"add": fa, "mul": fm}));
+    }
+    // Table 2 times.
+    report.push_str("\nTable 2 layout: time of one adaptive step (kinematics + RLSE + inversion + control law) on this machine (median of 9 batches of 20 000 steps, measured by `cargo xtask reproduce`; the criterion benchmarks in docs/benchmarks.md measure the same step), beside the paper's 80386 times (paper's values).\n\n| (n, m) | ours f64 (ns) | ours f32 (ns) | paper 80386, 32-bit integer (ms) | paper 80386-87, 64-bit float (ms) | speed-up vs 80386-87 (f64) |\n|---|---|---|---|---|---|\n");
+    for r in &rows_json {
+        let (t64, t387) =
+            (r["time_ns_f64"].as_f64().unwrap_or(f64::NAN), r["paper_time_ms_80386_87"].as_f64().unwrap_or(f64::NAN));
+        let _ = writeln!(
+            report,
+            "| ({}, {}) | {:.0} | {:.0} | {} | {} | {:.0}x |",
+            r["n"],
+            r["m"],
+            t64,
+            r["time_ns_f32"].as_f64().unwrap_or(f64::NAN),
+            r["paper_time_ms_80386"],
+            t387,
+            t387 * 1e6 / t64
+        );
+    }
+    // Other kernels per sample, and Fu's Newton-Euler count.
+    report.push_str("\nOther per-sample work on the paper's arm (counts with the counting scalar where the code is generic; times measured here):\n\n| kernel | add | mul+div | sqrt / transc. | time (ns) |\n|---|---|---|---|---|\n");
+    let arm = flexarm_model::sample::bodur_sezer_2link();
+    let xa = state(&arm);
+    let va = DVector::from_element(3, 0.2);
+    let ta = DVector::from_element(2, 5.0);
+    let mut dc = Data::<Counted>::new(&arm);
+    let (xc, vc, tc) = (xa.map(Counted), va.map(Counted), ta.map(Counted));
+    let (fd_ops, _) = measure(|| {
+        dy::forward_dynamics(&arm, &mut dc, &xc, &vc, &tc);
+    });
+    let (cm_ops, _) = measure(|| {
+        let _ = dy::cartesian_model(&arm, &mut dc, &xc, &vc, 1e8);
+    });
+    let mut d64 = Data::<f64>::new(&arm);
+    let t_fd = time_ns(
+        || {
+            black_box(dy::forward_dynamics(&arm, &mut d64, black_box(&xa), &va, &ta));
+        },
+        20_000,
+    );
+    let t_cm = time_ns(
+        || {
+            let _ = black_box(dy::cartesian_model(&arm, &mut d64, black_box(&xa), &va, 1e8).is_ok());
+        },
+        20_000,
+    );
+    let mut plant = flexarm_sim::Plant::new(&arm);
+    plant.x.copy_from(&xa);
+    let t_rk4 = time_ns(
+        || {
+            plant.rk4_step(black_box(&ta), 1e-6);
+        },
+        20_000,
+    );
+    let _ = writeln!(
+        report,
+        "| forward dynamics (CRBA + RNEA + Cholesky) | {} | {} | {} / {} | {t_fd:.0} |",
+        fd_ops.add,
+        fd_ops.mul_div(),
+        fd_ops.sqrt,
+        fd_ops.transcendental
+    );
+    let _ = writeln!(
+        report,
+        "| plant RK4 step (4 forward dynamics + vector updates) | ~{} | ~{} | {} / {} | {t_rk4:.0} |",
+        4 * fd_ops.add + 16 * 3,
+        4 * fd_ops.mul_div() + 16 * 3,
+        4 * fd_ops.sqrt,
+        4 * fd_ops.transcendental
+    );
+    let _ = writeln!(
+        report,
+        "| cartesian model (2.5)-(2.6) | {} | {} | {} / {} | {t_cm:.0} |",
+        cm_ops.add,
+        cm_ops.mul_div(),
+        cm_ops.sqrt,
+        cm_ops.transcendental
+    );
+    for (name, spec) in [
+        ("collocated step (5.3)", "collocated"),
+        ("composite step (3.10)+(3.15), parameters along the desired path", "noncollocated"),
+    ] {
+        let (sc, model) =
+            flexarm_sim::Scenario::load(crate::project_root().join(format!("models/scenarios/{spec}.ron")))?;
+        let mut ctl = flexarm_sim::build_controller(&model, &sc)?;
+        let mut y = flexarm_control::Measurement::zeros(2, 1, 2);
+        y.q.copy_from(&DVector::from_column_slice(&[-0.8, 1.6]));
+        y.p.copy_from(&DVector::from_column_slice(&[0.7, 0.0]));
+        let (p0, p1) = (DVector::from_column_slice(&[0.7, 0.0]), DVector::from_column_slice(&[0.7, 0.001]));
+        let d = flexarm_control::Desired { next: &p1, now: &p0, prev: &p0 };
+        let mut k = 0;
+        let t = time_ns(
+            || {
+                k += 1;
+                black_box(ctl.step(k, &y, &d));
+            },
+            5_000,
+        );
+        let _ = writeln!(report, "| {name} | - | - | - | {t:.0} |");
+    }
+    report.push_str("\nFu et al. Table 5.1, Newton-Euler inverse dynamics, against our RNEA on generated spatial chains (rigid, m = 0). Fu's formula counts a Denavit-Hartenberg recursion with precomputed link transforms; ours includes the joint rotations (sin, cos and a 3x3 product per joint) and nalgebra's generic kernels.\n\n| n | ours add | ours mul+div | ours transc. | Fu add (103n - 21) | Fu mul (117n - 24) |\n|---|---|---|---|---|---|\n");
+    let mut fu = Vec::new();
+    for n in 1..=6 {
+        let model = flexarm_model::generate::spatial_chain(n, 0)?;
+        let mut d = Data::<Counted>::new(&model);
+        let x = DVector::from_fn(n, |i, _| Counted(0.1 * i as f64 + 0.2));
+        let (o, _) = measure(|| {
+            dy::rnea(&model, &mut d, &x, &x, &x);
+        });
+        let _ = writeln!(
+            report,
+            "| {n} | {} | {} | {} | {} | {} |",
+            o.add,
+            o.mul_div(),
+            o.transcendental,
+            103 * n - 21,
+            117 * n - 24
+        );
+        fu.push(json!({"n": n, "add": o.add, "mul": o.mul_div(), "fu_add": 103 * n - 21, "fu_mul": 117 * n - 24}));
+    }
+    summary.insert(
+        "tables".into(),
+        json!({"table2": rows_json, "fits": Value::Object(fits), "rnea_vs_fu_table_5_1": fu,
+            "other_kernels_ns": {"forward_dynamics": t_fd, "cartesian_model": t_cm, "rk4_step": t_rk4}}),
+    );
+    Ok(())
+}
