@@ -6,4 +6,5 @@ mod common;
 mod dynamics;
 mod estimation;
 mod sim;
+mod tidy;
 mod timescale;

@@ -101,7 +101,10 @@ fn metrics(tr: &Trace, radius: f64) -> Metrics {
     let pct = |v: f64| v / radius * 100.0;
     let during: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] <= dur + 1e-9).collect();
     let after: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] > dur + 1e-9).collect();
-    let maxabs = |ks: &[usize], f: &dyn Fn(usize) -> f64| ks.iter().map(|&k| f(k).abs()).fold(0.0, f64::max);
+    // NaN (null in JSON, "-" in the report) over an empty window, e.g. after a divergence.
+    let maxabs = |ks: &[usize], f: &dyn Fn(usize) -> f64| {
+        if ks.is_empty() { f64::NAN } else { ks.iter().map(|&k| f(k).abs()).fold(0.0, f64::max) }
+    };
     let d_after: Vec<f64> = after.iter().map(|&k| tr.delta(k, 0)).collect();
     let mean = d_after.iter().sum::<f64>() / d_after.len().max(1) as f64;
     let var = d_after.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / d_after.len().max(1) as f64;
@@ -111,7 +114,7 @@ fn metrics(tr: &Trace, radius: f64) -> Metrics {
         max_ex_after: pct(maxabs(&after, &|k| tr.error(k, 0))),
         max_ey_after: pct(maxabs(&after, &|k| tr.error(k, 1))),
         peak_delta: (0..tr.len()).map(|k| tr.delta(k, 0).abs()).fold(0.0, f64::max),
-        std_delta_after: var.sqrt(),
+        std_delta_after: if d_after.is_empty() { f64::NAN } else { var.sqrt() },
         initial_ex: if tr.is_empty() { f64::NAN } else { pct(tr.error(0, 0)) },
         initial_ey: if tr.is_empty() { f64::NAN } else { pct(tr.error(0, 1)) },
         degraded_steps: tr.degraded.iter().filter(|d| **d).count(),
@@ -320,7 +323,7 @@ fn fig3(out: &Path, sc: &Scenario, T: f64) -> Result<()> {
 }
 
 fn f2(v: f64) -> String {
-    format!("{v:.2}")
+    if v.is_finite() { format!("{v:.2}") } else { "-".into() }
 }
 
 pub fn run(out: &Path) -> Result<()> {
@@ -349,7 +352,7 @@ pub fn run(out: &Path) -> Result<()> {
         let paper = case.paper.map_or("-".to_string(), |(x, y)| format!("{x} % / {y} %"));
         let _ = writeln!(
             report,
-            "| {} | {} | {} % | {} % | {} | {} % | {} % | {}, {} % | {:.4} | {:.2e} | {} |",
+            "| {} | {} | {} % | {} % | {} | {} % | {} % | {}, {} % | {:.4} | {} | {} |",
             case.name,
             case.figure,
             f2(m.max_ex),
@@ -360,7 +363,7 @@ pub fn run(out: &Path) -> Result<()> {
             f2(m.initial_ex),
             f2(m.initial_ey),
             m.peak_delta,
-            m.std_delta_after,
+            if m.std_delta_after.is_finite() { format!("{:.2e}", m.std_delta_after) } else { "-".into() },
             m.divergence.clone().unwrap_or_else(|| "no".into())
         );
         let rel = file.strip_prefix(&root).unwrap_or(&file).display().to_string();
@@ -475,36 +478,141 @@ fn eigen_table(model: &Model, tr: &Trace, cases: &mut serde_json::Map<String, Va
     Ok(s)
 }
 
-/// Prints markdown tables of the criterion medians found under `target/criterion`.
-pub fn bench_report() -> Result<()> {
-    let dir = project_root().join("target/criterion");
-    let mut rows: Vec<(String, String, String, f64)> = Vec::new();
-    for group in fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))? {
-        let group = group?.path();
-        if !group.is_dir() {
+fn collect_estimates(dir: &Path, prefix: &str, out: &mut Vec<(String, f64)>) -> Result<()> {
+    for e in fs::read_dir(dir)? {
+        let p = e?.path();
+        if !p.is_dir() {
             continue;
         }
-        for lib in fs::read_dir(&group)? {
-            let lib = lib?.path();
-            if !lib.is_dir() || lib.file_name().is_some_and(|n| n == "report") {
-                continue;
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name == "report" || name == "base" || name == "change" {
+            continue;
+        }
+        if name == "new" {
+            if let Ok(text) = fs::read_to_string(p.join("estimates.json")) {
+                let v: Value = serde_json::from_str(&text)?;
+                out.push((
+                    prefix.trim_end_matches('/').to_string(),
+                    v["median"]["point_estimate"].as_f64().unwrap_or(f64::NAN),
+                ));
             }
-            for func in fs::read_dir(&lib)? {
-                let func = func?.path();
-                let est = func.join("new/estimates.json");
-                if let Ok(text) = fs::read_to_string(&est) {
-                    let v: Value = serde_json::from_str(&text)?;
-                    let median = v["median"]["point_estimate"].as_f64().unwrap_or(f64::NAN);
-                    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
-                    rows.push((name(&group), name(&lib), name(&func), median));
+            continue;
+        }
+        collect_estimates(&p, &format!("{prefix}{name}/"), out)?;
+    }
+    Ok(())
+}
+
+fn cpu_model() -> String {
+    fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
+/// Writes docs/benchmarks.md from the criterion medians under `target/criterion` (run `cargo bench` first).
+pub fn bench_report() -> Result<()> {
+    let root = project_root();
+    let mut est = Vec::new();
+    collect_estimates(&root.join("target/criterion"), "", &mut est)
+        .context("no criterion results: run `cargo bench` first")?;
+    let get = |k: &str| est.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.0}"));
+    // Anchors from the issue (measured by others on this machine kind): Pinocchio 4.1 / dynibo 0.5, median ns.
+    let anchors: &[(&str, [(f64, f64); 3])] = &[
+        ("fk_end_point", [(215.0, 208.0), (417.0, 368.0), (826.0, 678.0)]),
+        ("jacobian", [(302.0, 250.0), (598.0, 465.0), (1190.0, 904.0)]),
+        ("rnea", [(592.0, 445.0), (1201.0, 788.0), (2442.0, 1473.0)]),
+        ("crba", [(289.0, 400.0), (646.0, 878.0), (1531.0, 2225.0)]),
+        ("bias", [(602.0, 452.0), (1211.0, 786.0), (2454.0, 1473.0)]),
+        ("forward_dynamics", [(1163.0, 1258.0), (2438.0, 2390.0), (4999.0, 4665.0)]),
+    ];
+    let models = ["bodur_sezer_2link", "puma560", "puma560_flex"];
+    let mut s = String::from(
+        "# Benchmarks\n\nGenerated by `cargo xtask bench-report` from the criterion results of `cargo bench` (medians, ns per call).\n\n",
+    );
+    let _ = writeln!(
+        s,
+        "Machine: {} ({} logical CPUs). The issue's anchors were measured on a 2-core AMD EPYC VM of this machine kind; this run's CPU is the one named here, so the *same-run* dynibo column is the fair comparison and the anchor columns are context.\n",
+        cpu_model(),
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0)
+    );
+    s.push_str("## Dynamics kernels (flexarm-dynamics, `benches/kernels.rs`)\n\nTarget: each kernel at most 1.0x the faster of the two anchors on the same model. *ratio (same run)*: flexarm / dynibo measured together in this run.\n\n| model | kernel | flexarm | dynibo (same run) | ratio (same run) | anchor Pinocchio / dynibo (issue) | flexarm / faster anchor | verdict |\n|---|---|---|---|---|---|---|---|\n");
+    for (mi, model) in models.iter().enumerate() {
+        for (kernel, a) in anchors {
+            let ours = get(&format!("{model}/flexarm_{kernel}"));
+            let theirs = get(&format!("{model}/dynibo_{kernel}"));
+            let (pa, da) = a[mi];
+            let best = pa.min(da);
+            let ratio_anchor = ours.map(|o| o / best);
+            let ratio_run = ours.zip(theirs).map(|(o, t)| o / t);
+            let verdict = match (ratio_anchor, ratio_run) {
+                (Some(r), Some(q)) if r <= 1.0 && q <= 1.0 => "meets".to_string(),
+                (Some(r), Some(q)) if r <= 1.0 => {
+                    format!("meets the anchor; {:.0} % slower than dynibo in this run", (q - 1.0) * 100.0)
                 }
+                (Some(r), _) => format!("misses by {:.0} %", (r - 1.0) * 100.0),
+                _ => "-".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {model} | {kernel} | {} | {} | {} | {pa:.0} / {da:.0} | {} | {verdict} |",
+                fmt(ours),
+                fmt(theirs),
+                ratio_run.map_or("-".into(), |r| format!("{r:.2}")),
+                ratio_anchor.map_or("-".into(), |r| format!("{r:.2}"))
+            );
+        }
+        for extra in ["task_point", "task_jacobian", "jdot_v", "coriolis_matrix", "cartesian_model"] {
+            if let Some(v) = get(&format!("{model}/flexarm_{extra}")) {
+                let _ = writeln!(s, "| {model} | {extra} (no anchor) | {v:.0} | - | - | - | - | - |");
             }
         }
     }
-    rows.sort_by(|a, b| (&a.0, &a.2, &a.1).cmp(&(&b.0, &b.2, &b.1)));
-    println!("| group | kernel | implementation | median (ns) |\n|---|---|---|---|");
-    for (g, l, f, m) in rows {
-        println!("| {g} | {f} | {l} | {m:.1} |");
+    s.push_str("\n`fk_end_point` is forward kinematics of every body and the end frame; `jacobian` the geometric 6-row end-frame Jacobian (what the anchors compute); `task_point` and `task_jacobian` add the task coordinates (yaw-pitch-roll for PUMA). `bias` is RNEA at zero acceleration; `forward_dynamics` is CRBA + RNEA + Cholesky (flexarm has no ABA: for these sizes the dense solve is cheaper than the anchors' ABA).\n\n");
+    s.push_str("## Control steps and closed loops\n\n| benchmark | median | target | verdict |\n|---|---|---|---|\n");
+    let rows: &[(&str, &str, Option<f64>)] = &[
+        (
+            "adaptive_step_paper_arm/f64",
+            "one adaptive step (kinematics + RLSE + inversion + control law), f64",
+            Some(1000.0),
+        ),
+        ("adaptive_step_paper_arm/f32", "the same in f32", None),
+        ("collocated_step_paper_arm", "one collocated step (5.3)", None),
+        ("composite_step_paper_arm", "one composite step, parameters along the desired path", None),
+        ("adaptive_closed_loop_6s", "adaptive closed loop, 4 s + 2 s (1200 samples, 6000 RK4 steps)", Some(18.7e6)),
+        ("noncollocated_closed_loop_6s", "composite closed loop, 4 s + 2 s", None),
+        (
+            "open_loop_4s_4000_rk4_steps",
+            "open loop, 4000 RK4 steps of 1 ms (Pinocchio 18.7 ms, MuJoCo 30.7 ms: issue's anchors)",
+            None,
+        ),
+    ];
+    for (key, label, target) in rows {
+        let v = get(&key.replace('/', "_")).or_else(|| get(key));
+        let shown =
+            v.map_or("-".to_string(), |v| if v > 1e5 { format!("{:.2} ms", v / 1e6) } else { format!("{v:.0} ns") });
+        let (t, verdict) = match (target, v) {
+            (Some(t), Some(v)) => (
+                if *t > 1e5 { format!("< {:.1} ms", t / 1e6) } else { format!("< {t:.0} ns") },
+                if v < *t { "meets".to_string() } else { format!("misses by {:.0} %", (v / t - 1.0) * 100.0) },
+            ),
+            (Some(t), None) => (format!("{t}"), "-".into()),
+            _ => ("-".into(), "-".into()),
+        };
+        let _ = writeln!(s, "| {label} (`{key}`) | {shown} | {t} | {verdict} |");
     }
+    s.push_str("\nAll results, as criterion stored them:\n\n| benchmark | median (ns) |\n|---|---|\n");
+    est.sort_by(|a, b| a.0.cmp(&b.0));
+    for (k, v) in &est {
+        let _ = writeln!(s, "| {k} | {v:.1} |");
+    }
+    let path = root.join("docs/benchmarks.md");
+    fs::write(&path, s)?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }
