@@ -263,3 +263,26 @@ fn adaptive_step_and_estimator_update_allocate_nothing() {
     });
     assert_eq!(count, 0);
 }
+
+/// The per-update cost is O(p^2 + qp): counted with the counting scalar, not timed.
+#[test]
+fn rls_update_cost_is_quadratic() {
+    use flexarm_opcount::{Counted, measure};
+    let count = |p: usize| {
+        let q = p - 1;
+        let mut rls = Rls::<Counted>::new(q, p, RlsConfig::bodur_sezer_1993());
+        let phi = DVector::from_fn(p, |i, _| Counted(0.1 * i as f64 + 0.3));
+        let y = DVector::from_fn(q, |i, _| Counted(0.2 * i as f64));
+        rls.update(&phi, &y);
+        let (ops, _) = measure(|| rls.update(&phi, &y));
+        (ops.add + ops.mul_div()) as f64
+    };
+    let c: Vec<f64> = [4usize, 8, 16, 32].iter().map(|&p| count(p)).collect();
+    for w in c.windows(2) {
+        let r = w[1] / w[0];
+        // Doubling p (and q = p - 1) multiplies a quadratic cost by about 4 (lower-order terms make it a bit less).
+        assert!((3.0..4.5).contains(&r), "cost ratio {r} for doubled p: {c:?}");
+    }
+    // And an update of the paper's (n, m) = (2, 1) regression (p = 4, q = 3) costs a few hundred operations.
+    assert!(c[0] < 400.0, "{c:?}");
+}

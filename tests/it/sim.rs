@@ -334,3 +334,78 @@ fn collocated_step_and_plant_step_allocate_nothing() {
     });
     assert_eq!(count, 0, "plant step allocated {count} times");
 }
+
+#[test]
+fn sensors_add_seeded_noise_and_quantisation() {
+    use flexarm_sim::sensors::{Rng, measure};
+    let cfg = sim::SensorConfig {
+        q: sim::Channel { noise_std: 0.0, quantum: 0.01 },
+        delta: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
+        p: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
+        seed: 42,
+    };
+    let x = dv(&[0.123456, 0.987654, 0.01]);
+    let p = dv(&[0.7, 0.0]);
+    let run = |seed: u64| {
+        let mut rng = Rng::new(seed);
+        let mut y = Measurement::zeros(2, 1, 2);
+        let mut ys = Vec::new();
+        for _ in 0..2000 {
+            measure(&cfg, &mut rng, 2, &x, &p, &mut y);
+            ys.push(y.clone());
+        }
+        ys
+    };
+    let (a, b, c) = (run(42), run(42), run(43));
+    assert_eq!(a, b, "seeded: reproducible");
+    assert_ne!(a, c, "another seed gives other noise");
+    assert_eq!(a[0].q.as_slice(), &[0.12, 0.99], "quantised to 0.01");
+    let e: Vec<f64> = a.iter().map(|y| y.p[0] - 0.7).collect();
+    let mean = e.iter().sum::<f64>() / e.len() as f64;
+    let std = (e.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / e.len() as f64).sqrt();
+    assert!(mean.abs() < 1e-4 && (std - 1e-3).abs() < 1e-4, "noise mean {mean:e}, std {std:e}");
+}
+
+#[test]
+fn trajectories_are_rest_to_rest_and_follow_their_paths() {
+    let circle = Trajectory::bodur_sezer_circle();
+    let mut o = [0.0; 2];
+    circle.at(0.0, &mut o);
+    assert!((o[0] - 0.7).abs() < 1e-15 && o[1].abs() < 1e-15, "starts at (0.7, 0)");
+    circle.at(2.0, &mut o);
+    assert!((o[0] - 0.3).abs() < 1e-12 && o[1].abs() < 1e-12, "half way at (0.3, 0)");
+    circle.at(1.0, &mut o);
+    assert!(o[1] > 0.0, "counter-clockwise: above the x axis after a quarter");
+    for profile in [sim::Profile::Quintic, sim::Profile::Trapezoidal { accel_fraction: 0.25 }] {
+        let (s0, v0, _) = profile.eval(0.0, 4.0);
+        let (s1, v1, _) = profile.eval(4.0, 4.0);
+        assert_eq!((s0, v0, s1, v1), (0.0, 0.0, 1.0, 0.0));
+        // s_dot integrates to s.
+        let n = 4000;
+        let integral: f64 =
+            (0..n).map(|i| profile.eval((i as f64 + 0.5) * 4.0 / n as f64, 4.0).1 * 4.0 / n as f64).sum();
+        assert!((integral - 1.0).abs() < 1e-6, "{profile:?}: {integral}");
+    }
+    let line = Trajectory {
+        path: TPath::Line { from: vec![0.5, 0.1], to: vec![0.6, -0.1] },
+        duration: 1.0,
+        profile: sim::Profile::Quintic,
+    };
+    line.at(0.5, &mut o);
+    assert!((o[0] - 0.55).abs() < 1e-12 && o[1].abs() < 1e-12);
+    let samples = Trajectory {
+        path: TPath::Samples { dt: 0.1, points: vec![vec![0.5, 0.0], vec![0.6, 0.2], vec![0.7, 0.2]] },
+        duration: 0.2,
+        profile: sim::Profile::Quintic,
+    };
+    samples.at(0.05, &mut o);
+    assert!((o[0] - 0.55).abs() < 1e-12 && (o[1] - 0.1).abs() < 1e-12, "linear interpolation");
+    samples.at(5.0, &mut o);
+    assert_eq!(o, [0.7, 0.2], "held after the last sample");
+    let bad = Trajectory {
+        path: TPath::Samples { dt: 0.1, points: vec![vec![0.5, 0.0], vec![0.6]] },
+        duration: 0.2,
+        profile: sim::Profile::Quintic,
+    };
+    assert!(bad.validate().unwrap_err().contains("point 1"));
+}
