@@ -13,8 +13,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("flexarm-opcount", &[]),
     ("flexarm-estimation", &[]),
     ("flexarm-model", &[]),
-    ("flexarm-dynamics", &["flexarm-model"]),
-    ("flexarm-timescale", &["flexarm-model", "flexarm-dynamics"]),
+    ("flexarm-dynamics", &["flexarm-model", "flexarm-estimation"]),
+    ("flexarm-timescale", &["flexarm-model", "flexarm-dynamics", "flexarm-estimation"]),
     ("flexarm-control", &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-estimation"]),
     (
         "flexarm-sim",

@@ -32,18 +32,26 @@
 //! "calculated using inverse kinematic relations at the start of the trajectory assuming static
 //! deflections"), unless a prior is given.
 
+use crate::StepReport;
 use crate::poles::Pole;
-use crate::{Controller, Desired, Measurement, StepReport};
-use flexarm_dynamics::linalg::{lu_factor, lu_solve};
-use flexarm_dynamics::{self as dy, Data, Real, c};
-use flexarm_estimation::{Rls, RlsConfig, RlsStep};
-use flexarm_model::Model;
+#[cfg(feature = "std")]
+use crate::{Controller, Desired, Measurement};
+use alloc::vec;
+use alloc::vec::Vec;
+use flexarm_estimation::linalg::{lu_factor, lu_solve};
+use flexarm_estimation::{Real, Rls, RlsConfig, RlsStep, c};
 use flexarm_timescale::{self as ts, FastWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
+#[cfg(feature = "std")]
+use {
+    alloc::{format, string::String},
+    flexarm_dynamics::{self as dy, Data},
+    flexarm_model::Model,
+};
 
 /// How the regression pairs `Delta^2 p_k` with torques and deflections (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 pub enum Pairing {
     /// Centred at `t_(k-1)`: the mean of the two torques held around it, `eps_(k-1)`. Matches the data.
     Centred,
@@ -52,7 +60,8 @@ pub enum Pairing {
 }
 
 /// The persistent excitation of §5.3.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 pub struct Excitation {
     /// Amplitude (N m).
     pub amplitude: f64,
@@ -68,7 +77,8 @@ impl Excitation {
         let period = 2 * joint + 3;
         let tri = |j: usize| {
             let phase = (j % period) as f64 / period as f64;
-            self.amplitude * (1.0 - 4.0 * (phase - 0.5).abs())
+            let d = phase - 0.5;
+            self.amplitude * (1.0 - 4.0 * if d < 0.0 { -d } else { d })
         };
         let mean = (0..period).map(tri).sum::<f64>() / period as f64;
         tri(k) - mean
@@ -379,6 +389,7 @@ impl<T: Real> AdaptiveCore<T> {
     }
 }
 
+#[cfg(feature = "std")]
 /// `Theta = [E, -T E c]` of the model at the state `(x, v)`: the prior, and the true value in tests.
 pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) -> Option<DMatrix<f64>> {
     let N = model.nv();
@@ -400,6 +411,7 @@ pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) ->
     Some(theta)
 }
 
+#[cfg(feature = "std")]
 /// The adaptive controller on the simulator's f64 interface, with the core in scalar `T`
 /// (f64, or f32 as on an embedded target: measurements are rounded to `T`, torques widened back).
 ///
@@ -423,6 +435,7 @@ pub struct Adaptive<T: Real = f64> {
     diag: Vec<f64>,
 }
 
+#[cfg(feature = "std")]
 impl<T: Real> Adaptive<T> {
     /// An adaptive controller; `prior` is `Theta_0`, or `None` to compute it from `model` at the first
     /// measurement. Fails for `m > n` or an unstable pole.
@@ -460,6 +473,7 @@ impl<T: Real> Adaptive<T> {
     }
 }
 
+#[cfg(feature = "std")]
 impl<T: Real> Controller for Adaptive<T> {
     fn name(&self) -> &str {
         self.name

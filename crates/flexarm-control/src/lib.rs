@@ -10,19 +10,30 @@
 //! indices shifted by one, `Delta^2 p^d_(k+1)`, `e_k` and `e_(k-1)` enter the law. The error
 //! recursions (3.13), (5.5) then hold with the placed poles.
 //!
+//! Without the default `std` feature the crate is `#![no_std]` and holds only what a real-time
+//! target needs: the [`Controller`] trait and its types, [`poles`], and the model-free
+//! [`adaptive::AdaptiveCore`] (estimator + laws (4.7)-(4.8)); it allocates at construction only.
+//!
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
 //! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
 //! - [`adaptive`]: the self-tuning law (4.7) + (4.8) with recursive least squares (§4).
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
 
+#![cfg_attr(not(feature = "std"), no_std)]
 #![allow(non_snake_case)]
 
+extern crate alloc;
+
 pub mod adaptive;
+#[cfg(feature = "std")]
 pub mod collocated;
+#[cfg(feature = "std")]
 pub mod composite;
 pub mod poles;
 
-pub use flexarm_dynamics::Real;
+use alloc::string::String;
+use alloc::vec::Vec;
+pub use flexarm_estimation::Real;
 use nalgebra::DVector;
 
 /// What the controller sees at a sample: the paper measures the end point and the deflections.

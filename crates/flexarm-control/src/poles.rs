@@ -4,10 +4,9 @@
 //! `Z1 = -2 z0 I`, `Z2 = z0^2 I`. Continuous poles map by `z = 1/(1 - sT)` (backward Euler),
 //! the paper's `z = (1 + 20 T)^-1` for `s = -20`.
 
-use serde::{Deserialize, Serialize};
-
 /// A pole, continuous or discrete.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 pub enum Pole {
     /// Continuous-time pole `s` (1/s), mapped with `z = 1/(1 - sT)`.
     Continuous(f64),

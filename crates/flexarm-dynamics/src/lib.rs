@@ -35,7 +35,6 @@ mod cartesian;
 mod dynamics;
 mod ik;
 mod kinematics;
-pub mod linalg;
 pub mod reference;
 
 #[cfg(test)]
@@ -49,17 +48,10 @@ pub use ik::{IkError, IkOptions, IkWorkspace, inverse_kinematics};
 pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
 
 use flexarm_model::{JointKind, Model};
-use nalgebra::{DMatrix, DVector, Matrix3, RealField, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-/// The scalar bound of the numerical core: `nalgebra::RealField + Copy`.
-pub trait Real: RealField + Copy {}
-impl<T: RealField + Copy> Real for T {}
-
-/// Converts an `f64` model constant to the scalar `T`.
-#[inline(always)]
-pub fn c<T: Real>(x: f64) -> T {
-    nalgebra::convert(x)
-}
+pub use flexarm_estimation::linalg;
+pub use flexarm_estimation::{Real, c};
 
 /// The constants of one body in the scalar `T`, copied from the model once.
 #[derive(Clone, Debug)]

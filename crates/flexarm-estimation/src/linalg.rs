@@ -1,4 +1,5 @@
-//! Small dense LU with partial pivoting, in place, for the `n x n` solves of the cartesian model and IK.
+//! Small dense LU with partial pivoting, in place and allocation-free, for the `n x n` solves of the
+//! cartesian model, inverse kinematics, the fast gains and the adaptive controller's inversion.
 
 use crate::Real;
 use nalgebra::{DMatrix, DVector};
