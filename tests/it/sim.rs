@@ -116,7 +116,7 @@ fn collocated_error_obeys_5_5_on_the_design_model() {
         let B = nalgebra::DMatrix::from_diagonal(&DVector::from_column_slice(model.damping()));
         let mut q_prev = &qd + dv(&[0.02, -0.03]);
         let mut q = q_prev.clone();
-        let mut e = vec![Vec::new(), Vec::new()];
+        let mut e = [Vec::new(), Vec::new()];
         for k in 0..120 {
             let y = Measurement { q: q.clone(), delta: DVector::zeros(0), p: DVector::zeros(2) };
             let tau = c.step(k, &y, &Desired { next: &target, now: &target, prev: &target }).clone();

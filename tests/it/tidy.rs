@@ -32,12 +32,11 @@ fn local_deps(manifest: &str) -> Vec<String> {
             in_deps = l == "[dependencies]";
             continue;
         }
-        if in_deps {
-            if let Some(name) = l.split(['.', ' ', '=']).next() {
-                if name.starts_with("flexarm-") {
-                    out.push(name.to_string());
-                }
-            }
+        if in_deps
+            && let Some(name) = l.split(['.', ' ', '=']).next()
+            && name.starts_with("flexarm-")
+        {
+            out.push(name.to_string());
         }
     }
     out

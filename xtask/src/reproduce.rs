@@ -411,7 +411,7 @@ pub fn run(out: &Path) -> Result<()> {
         fig3(out, sc, sc.T)?;
     }
     if !notes.is_empty() {
-        report.push_str("\n");
+        report.push('\n');
         report.push_str(&notes);
     }
     if let Some((model, _, tr)) = &composite_run {

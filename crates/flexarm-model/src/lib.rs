@@ -570,7 +570,7 @@ fn build(desc: &ModelDescription, robot: &urdf_rs::Robot, sources: Sources<'_>) 
         }
     }
     for b in &bodies {
-        let massless = desc.massless_links.iter().any(|l| *l == b.link);
+        let massless = desc.massless_links.contains(&b.link);
         if b.props.mass <= 0.0 && !massless {
             return Err(ModelError::NonPositiveMass { link: b.link.clone(), mass: b.props.mass });
         }

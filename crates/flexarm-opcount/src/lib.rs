@@ -10,6 +10,8 @@
 //! The counter is thread-local and exact: [`measure`] resets it, runs a closure and returns the counts.
 
 #![allow(clippy::should_implement_trait)]
+// The operator impls count operations (`c.add += 1` inside `Mul` etc.), which clippy finds suspicious.
+#![allow(clippy::suspicious_arithmetic_impl)]
 
 use approx::{AbsDiffEq, RelativeEq, UlpsEq};
 use num_traits::{FromPrimitive, Num, One, Signed, Zero};

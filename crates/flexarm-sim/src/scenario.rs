@@ -230,10 +230,10 @@ impl Scenario {
         if !(self.hold_after >= 0.0) {
             return bad("hold_after", format!("{} must be >= 0", self.hold_after));
         }
-        if let Initial::Given { x, v } = &self.initial {
-            if x.len() != model.nv() || v.len() != model.nv() {
-                return bad("initial", format!("x and v need {} entries", model.nv()));
-            }
+        if let Initial::Given { x, v } = &self.initial
+            && (x.len() != model.nv() || v.len() != model.nv())
+        {
+            return bad("initial", format!("x and v need {} entries", model.nv()));
         }
         if self.controller.ik_seed().len() != model.n() {
             return bad("controller.ik_seed", format!("needs {} entries (one per actual joint)", model.n()));

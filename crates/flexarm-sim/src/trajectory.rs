@@ -126,10 +126,10 @@ impl Trajectory {
         if !(self.duration.is_finite() && self.duration > 0.0) {
             return Err(format!("trajectory.duration = {} must be positive", self.duration));
         }
-        if let Profile::Trapezoidal { accel_fraction } = self.profile {
-            if !(accel_fraction > 0.0 && accel_fraction <= 0.5) {
-                return Err(format!("trajectory.profile.accel_fraction = {accel_fraction} must be in (0, 0.5]"));
-            }
+        if let Profile::Trapezoidal { accel_fraction } = self.profile
+            && !(accel_fraction > 0.0 && accel_fraction <= 0.5)
+        {
+            return Err(format!("trajectory.profile.accel_fraction = {accel_fraction} must be in (0, 0.5]"));
         }
         match &self.path {
             Path::Circle { radius, .. } if !(*radius > 0.0) => {

@@ -109,18 +109,18 @@ impl<T: Real> DiscreteModel<T> {
         let mut F = DMatrix::zeros(N, N);
         let (x1, x2, z1, z2) = (0, n, 2 * n, 2 * n + m);
         F.view_mut((x1, x2), (n, n)).copy_from(&(DMatrix::identity(n, n) * Tp));
-        F.view_mut((x2, x2), (n, n)).copy_from(&(-(&E_pp * &self.B_pp) * Tp));
-        F.view_mut((x2, z1), (n, m)).copy_from(&(-(&E_pe * &Ksp) * Tp));
-        F.view_mut((x2, z2), (n, m)).copy_from(&(-(&E_pp * &self.B_pe + &E_pe * &Kd) * (Tp * Tp)));
+        F.view_mut((x2, x2), (n, n)).copy_from(&(-(E_pp * &self.B_pp) * Tp));
+        F.view_mut((x2, z1), (n, m)).copy_from(&(-(E_pe * &Ksp) * Tp));
+        F.view_mut((x2, z2), (n, m)).copy_from(&(-(E_pp * &self.B_pe + E_pe * &Kd) * (Tp * Tp)));
         F.view_mut((z1, z2), (m, m)).copy_from(&DMatrix::identity(m, m));
-        F.view_mut((z2, x2), (m, n)).copy_from(&(-(&E_ep * &self.B_pp)));
-        F.view_mut((z2, z1), (m, m)).copy_from(&(-(&E_ee * &Ksp)));
-        F.view_mut((z2, z2), (m, m)).copy_from(&(-(&E_ep * &self.B_pe + &E_ee * &Kd) * Tp));
+        F.view_mut((z2, x2), (m, n)).copy_from(&(-(E_ep * &self.B_pp)));
+        F.view_mut((z2, z1), (m, m)).copy_from(&(-(E_ee * &Ksp)));
+        F.view_mut((z2, z2), (m, m)).copy_from(&(-(E_ep * &self.B_pe + E_ee * &Kd) * Tp));
         let mut G = DMatrix::zeros(N, n);
-        G.view_mut((x2, 0), (n, n)).copy_from(&(&E_pp * Tp));
+        G.view_mut((x2, 0), (n, n)).copy_from(&(E_pp * Tp));
         G.view_mut((z2, 0), (m, n)).copy_from(&E_ep);
         let mut H = DMatrix::zeros(N, m);
-        H.view_mut((x2, 0), (n, m)).copy_from(&(-(&E_pe * Tp)));
+        H.view_mut((x2, 0), (n, m)).copy_from(&(-(E_pe * Tp)));
         H.view_mut((z2, 0), (m, m)).copy_from(&(-E_ee.into_owned()));
         (F, G, H)
     }
