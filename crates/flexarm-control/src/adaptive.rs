@@ -38,7 +38,7 @@ use crate::poles::Pole;
 use crate::{Controller, Desired, Measurement};
 use alloc::vec;
 use alloc::vec::Vec;
-use flexarm_estimation::linalg::{lu_factor, lu_solve};
+use flexarm_estimation::linalg::{lu_factor, lu_inverse};
 use flexarm_estimation::{Real, Rls, RlsConfig, RlsStep, c};
 use flexarm_timescale::{self as ts, FastWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
@@ -241,12 +241,7 @@ impl<T: Real> AdaptiveCore<T> {
         if !lu_factor(&mut self.lu, &mut self.perm) {
             return false;
         }
-        for j in 0..N {
-            self.col.fill(T::zero());
-            self.col[j] = T::one();
-            lu_solve(&self.lu, &self.perm, &mut self.col, &mut self.scratch);
-            self.A_e.set_column(j, &self.col);
-        }
+        lu_inverse(&self.lu, &self.perm, &mut self.A_e, &mut self.col, &mut self.scratch);
         self.col.copy_from(&theta.column(N));
         self.c_e.gemv(-T::one() / self.T, &self.A_e, &self.col, T::zero());
         self.A_e.iter().all(|v| v.is_finite())

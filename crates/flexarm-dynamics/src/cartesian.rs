@@ -7,7 +7,7 @@
 //! `[c_p; c_eps] = C - [A_pp; A_ep] J_dot x_dot`.
 
 use crate::dynamics::{crba_local, rnea_local};
-use crate::linalg::{lu_factor, lu_solve, one_norm};
+use crate::linalg::{lu_factor, lu_inverse, one_norm};
 use crate::{Data, Real, c, jdot_v};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
@@ -122,12 +122,7 @@ pub fn cartesian_model<'a, T: Real>(
     if !lu_factor(&mut cm.lu, &mut cm.perm) {
         return Err(CartesianError::IllConditioned { cond: f64::INFINITY, max: max_cond });
     }
-    for col in 0..n {
-        cm.col.fill(T::zero());
-        cm.col[col] = T::one();
-        lu_solve(&cm.lu, &cm.perm, &mut cm.col, &mut cm.scratch);
-        cm.J_q_inv.set_column(col, &cm.col);
-    }
+    lu_inverse(&cm.lu, &cm.perm, &mut cm.J_q_inv, &mut cm.col, &mut cm.scratch);
     let cond = norm_J * one_norm(&cm.J_q_inv);
     cm.cond = cond;
     if !(cond <= c::<T>(max_cond)) {

@@ -58,6 +58,23 @@ pub fn lu_solve<T: Real>(lu: &DMatrix<T>, perm: &[usize], b: &mut DVector<T>, sc
     b.copy_from(scratch);
 }
 
+/// The inverse from the factors of [`lu_factor`], column by column into `out`; `col` and `scratch`
+/// have `n` entries. Allocation-free.
+pub fn lu_inverse<T: Real>(
+    lu: &DMatrix<T>,
+    perm: &[usize],
+    out: &mut DMatrix<T>,
+    col: &mut DVector<T>,
+    scratch: &mut DVector<T>,
+) {
+    for j in 0..lu.nrows() {
+        col.fill(T::zero());
+        col[j] = T::one();
+        lu_solve(lu, perm, col, scratch);
+        out.set_column(j, col);
+    }
+}
+
 /// 1-norm of a matrix (largest absolute column sum).
 pub fn one_norm<T: Real>(M: &DMatrix<T>) -> T {
     let mut best = T::zero();

@@ -2,7 +2,7 @@
 //! [`fast_gains`] on a [`DiscreteModel`], and the companion matrices of the design loops.
 
 use crate::gains::{FastWorkspace, TimescaleError, fast_gains_from};
-use flexarm_dynamics::linalg::{lu_factor, lu_solve};
+use flexarm_dynamics::linalg::{lu_factor, lu_inverse, lu_solve};
 use flexarm_dynamics::{CartesianModel, Real, c};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
@@ -83,12 +83,7 @@ impl<T: Real> DiscreteModel<T> {
         if !lu_factor(&mut self.lu, &mut self.perm) {
             return Err(TimescaleError::Singular("A = [A_pp A_pe; A_ep A_ee] in (3.4)"));
         }
-        for j in 0..self.n + self.m {
-            self.col.fill(T::zero());
-            self.col[j] = T::one();
-            lu_solve(&self.lu, &self.perm, &mut self.col, &mut self.scratch);
-            self.E.set_column(j, &self.col);
-        }
+        lu_inverse(&self.lu, &self.perm, &mut self.E, &mut self.col, &mut self.scratch);
         Ok(())
     }
 
