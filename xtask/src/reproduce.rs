@@ -322,8 +322,9 @@ fn fig3(out: &Path, sc: &Scenario, T: f64) -> Result<()> {
     write_figure(out, "fig3", "Fig. 3. Description of the desired trajectory", &[pa, pb], 760.0, 300.0)
 }
 
+/// A percentage with two decimals, or "-" for an empty window.
 fn f2(v: f64) -> String {
-    if v.is_finite() { format!("{v:.2}") } else { "-".into() }
+    if v.is_finite() { format!("{v:.2} %") } else { "-".into() }
 }
 
 pub fn run(out: &Path) -> Result<()> {
@@ -352,7 +353,7 @@ pub fn run(out: &Path) -> Result<()> {
         let paper = case.paper.map_or("-".to_string(), |(x, y)| format!("{x} % / {y} %"));
         let _ = writeln!(
             report,
-            "| {} | {} | {} % | {} % | {} | {} % | {} % | {}, {} % | {:.4} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {}, {} | {:.4} | {} | {} |",
             case.name,
             case.figure,
             f2(m.max_ex),
@@ -414,8 +415,9 @@ pub fn run(out: &Path) -> Result<()> {
         report.push('\n');
         report.push_str(&notes);
     }
+    let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
-        report.push_str(&eigen_table(model, tr, &mut cases_json)?);
+        report.push_str(&eigen_table(model, tr, &mut eigen)?);
     }
     eprintln!("[tables] operation counts and timing");
     let mut extra = serde_json::Map::new();
@@ -425,6 +427,7 @@ pub fn run(out: &Path) -> Result<()> {
     let summary = json!({
         "generated_by": "cargo xtask reproduce",
         "cases": Value::Object(cases_json),
+        "eigen_analysis": eigen.remove("eigen_analysis").unwrap_or(Value::Null),
         "tables": extra.remove("tables").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;

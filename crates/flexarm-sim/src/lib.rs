@@ -174,9 +174,9 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
         let bad = if plant.x.iter().chain(plant.v.iter()).any(|v| !v.is_finite()) {
             Some("non-finite state".to_string())
         } else if let Some(j) = (0..m).find(|&j| plant.x[n + j].abs() > div.max_abs_delta) {
-            Some(format!("|delta_{}| = {:.3} rad exceeds {}", j + 1, plant.x[n + j].abs(), div.max_abs_delta))
+            Some(format!("delta_{} = {:.3} rad, beyond +-{} rad", j + 1, plant.x[n + j], div.max_abs_delta))
         } else if p_true.iter().any(|v| !v.is_finite() || v.abs() > div.max_abs_p) {
-            Some(format!("|p| exceeds {} m", div.max_abs_p))
+            Some(format!("an end-point coordinate beyond +-{} m", div.max_abs_p))
         } else {
             None
         };
