@@ -286,3 +286,18 @@ fn rls_update_cost_is_quadratic() {
     // And an update of the paper's (n, m) = (2, 1) regression (p = 4, q = 3) costs a few hundred operations.
     assert!(c[0] < 400.0, "{c:?}");
 }
+
+/// The (n+m+1)-step non-recursive initialisation: with exactly p = n+m+1 exciting samples it gives
+/// the exact Theta of noise-free data, and refuses samples that do not excite every direction.
+#[test]
+fn batch_initialisation_from_p_samples() {
+    let th = theta_true();
+    let Phi = DMatrix::from_fn(4, 4, |i, j| pseudo_random(j as u64 + 11, 4, 1.0)[i] + if i == j { 2.0 } else { 0.0 });
+    let Y = &th * &Phi;
+    let rls = Rls::<f64>::from_batch(&Phi, &Y, RlsConfig::bodur_sezer_1993()).unwrap();
+    assert!((rls.theta() - &th).abs().max() < 1e-12);
+    assert_eq!(rls.covariance()[(0, 0)], 20.0);
+    let mut degenerate = Phi.clone();
+    degenerate.set_row(3, &Phi.row(2));
+    assert!(Rls::<f64>::from_batch(&degenerate, &(&th * &degenerate), RlsConfig::bodur_sezer_1993()).is_none());
+}

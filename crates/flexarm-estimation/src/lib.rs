@@ -133,6 +133,18 @@ impl<T: RealField + Copy> Rls<T> {
         r
     }
 
+    /// An estimator initialised by non-recursive least squares over the first samples (the columns of
+    /// `Phi`, `p x N`, and `Y`, `q x N`), the paper's `(n+m+1)`-step alternative to a model prior:
+    /// `Theta_0 = Y Phi^T (Phi Phi^T)^-1`, then `P = P_0`. `None` when the samples do not excite every
+    /// direction of `phi` (`Phi Phi^T` singular).
+    pub fn from_batch(Phi: &DMatrix<T>, Y: &DMatrix<T>, config: RlsConfig) -> Option<Rls<T>> {
+        let theta0 = batch_least_squares(Phi, Y, T::zero())?;
+        if theta0.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(Rls::with_prior(theta0, config))
+    }
+
     /// `P <- P_0 = p0 I`.
     pub fn reset_covariance(&mut self) {
         let p0: T = nalgebra::convert(self.config.p0);
