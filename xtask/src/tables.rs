@@ -357,10 +357,31 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         cm_ops.sqrt,
         cm_ops.transcendental
     );
-    for (name, spec) in [
-        ("collocated step (5.3)", "collocated"),
-        ("composite step (3.10)+(3.15), parameters along the desired path", "noncollocated"),
-    ] {
+    // The collocated step, counted with the generic controller in the counting scalar.
+    let col_ops = {
+        use flexarm_control::collocated::{Collocated, CollocatedConfig};
+        let mut col = Collocated::<Counted>::new(&arm, &CollocatedConfig::bodur_sezer_1993(false));
+        let q = DVector::from_column_slice(&[Counted(-0.8), Counted(1.6)]);
+        let d = DVector::from_element(1, Counted(0.0));
+        let p0 = DVector::from_column_slice(&[Counted(0.7), Counted(0.0)]);
+        let p1 = DVector::from_column_slice(&[Counted(0.7), Counted(0.001)]);
+        col.step_with(&q, &d, &p1, &p0);
+        measure(|| {
+            col.step_with(&q, &d, &p1, &p0);
+        })
+        .0
+    };
+    let _ = write!(
+        report,
+        "| collocated step (5.3), with its IK solve for q^d | {} | {} | {} / {} ",
+        col_ops.add,
+        col_ops.mul_div(),
+        col_ops.sqrt,
+        col_ops.transcendental
+    );
+    for (name, spec) in
+        [("", "collocated"), ("composite step (3.10)+(3.15), parameters along the desired path", "noncollocated")]
+    {
         let (sc, model) =
             flexarm_sim::Scenario::load(crate::project_root().join(format!("models/scenarios/{spec}.ron")))?;
         let mut ctl = flexarm_sim::build_controller(&model, &sc)?;
@@ -377,7 +398,11 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             },
             5_000,
         );
-        let _ = writeln!(report, "| {name} | - | - | - | {t:.0} |");
+        if name.is_empty() {
+            let _ = writeln!(report, "| {t:.0} |");
+        } else {
+            let _ = writeln!(report, "| {name} | - | - | - | {t:.0} |");
+        }
     }
     report.push_str("\nFu et al. Table 5.1, Newton-Euler inverse dynamics, against our RNEA on generated spatial chains (rigid, m = 0). Fu's formula counts a Denavit-Hartenberg recursion with precomputed link transforms; ours includes the joint rotations (sin, cos and a 3x3 product per joint) and nalgebra's generic kernels.\n\n| n | ours add | ours mul+div | ours transc. | Fu add (103n - 21) | Fu mul (117n - 24) |\n|---|---|---|---|---|---|\n");
     let mut fu = Vec::new();

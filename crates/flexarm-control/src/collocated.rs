@@ -15,7 +15,7 @@
 
 use crate::poles::Pole;
 use crate::{Controller, Desired, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, c};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
 
@@ -47,43 +47,46 @@ impl CollocatedConfig {
     }
 }
 
-/// The collocated controller (5.3)-(5.4).
+/// The collocated controller (5.3)-(5.4), generic over the scalar (f64 by default; the counting
+/// scalar measures its operations). [`Controller`] is implemented for `f64`.
 #[derive(Clone, Debug)]
-pub struct Collocated {
+pub struct Collocated<T: Real = f64> {
     model: Model,
     config: CollocatedConfig,
-    data: Data<f64>,
-    ik_ws: IkWorkspace<f64>,
-    seed: DVector<f64>,
-    Z1: f64,
-    Z2: f64,
+    data: Data<T>,
+    ik_ws: IkWorkspace<T>,
+    seed: DVector<T>,
+    Tp: T,
+    Z1: T,
+    Z2: T,
+    damping: Vec<T>,
+    inv_stiffness: Vec<T>,
     started: bool,
     report: StepReport,
     // State and history.
-    x: DVector<f64>,
-    v: DVector<f64>,
-    x_ik: DVector<f64>,
-    q_prev: DVector<f64>,
-    qd_now: DVector<f64>,
-    qd_prev: DVector<f64>,
-    qd_next: DVector<f64>,
-    e_prev: DVector<f64>,
-    e_now: DVector<f64>,
-    delta_bar: DVector<f64>,
+    x: DVector<T>,
+    v: DVector<T>,
+    x_ik: DVector<T>,
+    q_prev: DVector<T>,
+    qd_now: DVector<T>,
+    qd_prev: DVector<T>,
+    qd_next: DVector<T>,
+    e_prev: DVector<T>,
+    e_now: DVector<T>,
+    delta_bar: DVector<T>,
     // Scratch.
-    A: DMatrix<f64>,
-    APB: DMatrix<f64>,
-    K1: DMatrix<f64>,
-    K2: DMatrix<f64>,
-    w: DVector<f64>,
-    tau: DVector<f64>,
+    A: DMatrix<T>,
+    K1: DMatrix<T>,
+    K2: DMatrix<T>,
+    w: DVector<T>,
+    tau: DVector<T>,
 }
 
-impl Collocated {
+impl<T: Real> Collocated<T> {
     /// A controller for `model` (its rigid part is used as the design model). Panics on an
     /// inconsistent configuration (a programmer error): `T <= 0` or a seed of the wrong length.
     #[track_caller]
-    pub fn new(model: &Model, config: &CollocatedConfig) -> Collocated {
+    pub fn new(model: &Model, config: &CollocatedConfig) -> Collocated<T> {
         assert!(config.T > 0.0, "T must be positive");
         let (n, m, nv) = (model.n(), model.m(), model.nv());
         assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
@@ -93,9 +96,12 @@ impl Collocated {
             config: config.clone(),
             data: Data::new(model),
             ik_ws: IkWorkspace::new(model),
-            seed: DVector::from_column_slice(&config.ik_seed),
-            Z1,
-            Z2,
+            seed: DVector::from_iterator(n, config.ik_seed.iter().map(|&v| c(v))),
+            Tp: c(config.T),
+            Z1: c(Z1),
+            Z2: c(Z2),
+            damping: model.damping().iter().map(|&b| c(b)).collect(),
+            inv_stiffness: model.stiffness().iter().map(|&k| c(1.0 / k)).collect(),
             started: false,
             report: StepReport::default(),
             x: DVector::zeros(nv),
@@ -109,7 +115,6 @@ impl Collocated {
             e_now: DVector::zeros(n),
             delta_bar: DVector::zeros(m),
             A: DMatrix::zeros(n, n),
-            APB: DMatrix::zeros(n, n),
             K1: DMatrix::zeros(n, n),
             K2: DMatrix::zeros(n, n),
             w: DVector::zeros(n),
@@ -122,10 +127,21 @@ impl Collocated {
         self.config.pole.z(self.config.T)
     }
 
+    /// Back to the state after construction.
+    pub fn restart(&mut self) {
+        self.started = false;
+        self.report = StepReport::default();
+    }
+
+    /// What happened in the last step.
+    pub fn last_report(&self) -> StepReport {
+        self.report
+    }
+
     /// Inverse kinematics of `p` with `delta` held at `delta_bar` (0 without compensation),
     /// warm-started from the seed (first sample, into `qd_now`) or from `qd_now` (into `qd_next`).
     /// Returns false on failure (the output untouched).
-    fn ik(&mut self, p: &DVector<f64>, out_next: bool) -> bool {
+    fn ik(&mut self, p: &DVector<T>, out_next: bool) -> bool {
         let n = self.model.n();
         if out_next {
             self.x_ik.rows_mut(0, n).copy_from(&self.qd_now);
@@ -142,100 +158,110 @@ impl Collocated {
         }
         ok
     }
-}
 
-impl Controller for Collocated {
-    fn name(&self) -> &str {
-        if self.config.static_compensation { "collocated_static" } else { "collocated" }
-    }
-
-    fn reset(&mut self) {
-        self.started = false;
-        self.report = StepReport::default();
-    }
-
-    /// One sample of (5.3), with the timing convention of the crate docs.
-    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+    /// One sample of (5.3) from the measured `q_k`, `delta_k` and the desired end points
+    /// `p^d_(k+1)`, `p^d_k`, with the timing convention of the crate docs. Allocation-free.
+    pub fn step_with(
+        &mut self,
+        q: &DVector<T>,
+        delta: &DVector<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+    ) -> &DVector<T> {
         let (n, m) = (self.model.n(), self.model.m());
-        let T = self.config.T;
+        let Tp = self.Tp;
         self.report = StepReport::default();
-        if y.q.iter().chain(y.delta.iter()).any(|v| !v.is_finite()) {
+        if q.iter().chain(delta.iter()).any(|v| !v.is_finite()) {
             // Nothing sensible can be computed from a bad sample: hold the last torque.
             self.report.degraded = true;
             return &self.tau;
         }
         if !self.started {
-            self.q_prev.copy_from(&y.q);
+            self.q_prev.copy_from(q);
         }
         // State for the parameters: measured q, rate Delta q / T; delta = 0 (rigid) or measured with Delta delta = 0.
-        self.x.rows_mut(0, n).copy_from(&y.q);
+        self.x.rows_mut(0, n).copy_from(q);
         for i in 0..n {
-            self.v[i] = (y.q[i] - self.q_prev[i]) / T;
+            self.v[i] = (q[i] - self.q_prev[i]) / Tp;
         }
         if self.config.static_compensation {
-            self.x.rows_mut(n, m).copy_from(&y.delta);
+            self.x.rows_mut(n, m).copy_from(delta);
         } else {
-            self.x.rows_mut(n, m).fill(0.0);
+            self.x.rows_mut(n, m).fill(T::zero());
         }
-        self.v.rows_mut(n, m).fill(0.0);
+        self.v.rows_mut(n, m).fill(T::zero());
         dy::inertia(&self.model, &mut self.data, &self.x);
         self.A.copy_from(&self.data.A.view((0, 0), (n, n)));
         dy::bias(&self.model, &mut self.data, &self.x, &self.v);
         if self.config.static_compensation {
             // delta_bar = -K_s^-1 c_delta (sign corrected, see module docs).
             for j in 0..m {
-                self.delta_bar[j] = -self.data.C[n + j] / self.model.stiffness()[j];
+                self.delta_bar[j] = -self.data.C[n + j] * self.inv_stiffness[j];
             }
         }
         if !self.started {
-            let ok_now = self.ik(d.now, false);
-            if !ok_now {
-                self.qd_now.copy_from(&y.q);
+            if !self.ik(pd_now, false) {
+                self.qd_now.copy_from(q);
                 self.report.degraded = true;
             }
             self.qd_prev.copy_from(&self.qd_now);
             self.e_prev.copy_from(&self.qd_prev);
-            self.e_prev -= &y.q;
+            self.e_prev -= q;
             self.started = true;
         }
-        if !self.ik(d.next, true) {
+        let two = T::one() + T::one();
+        if !self.ik(pd_next, true) {
             // Extrapolate the joint path; report.
             for i in 0..n {
-                self.qd_next[i] = 2.0 * self.qd_now[i] - self.qd_prev[i];
+                self.qd_next[i] = two * self.qd_now[i] - self.qd_prev[i];
             }
             self.report.degraded = true;
         }
         // Gains (5.4) with Z1 = -2 z0 I, Z2 = z0^2 I.
         let (Z1, Z2) = (self.Z1, self.Z2);
-        let T2 = 1.0 / (T * T);
+        let T2 = T::one() / (Tp * Tp);
         for i in 0..n {
             for j in 0..n {
-                let b = if i == j { self.model.damping()[i] } else { 0.0 };
+                let b = if i == j { self.damping[i] } else { T::zero() };
                 let a = self.A[(i, j)];
-                let apb = a + T * b;
-                self.APB[(i, j)] = apb;
-                self.K1[(i, j)] = T2 * (a + apb * (Z1 + 1.0));
-                self.K2[(i, j)] = b / T + T2 * apb * (Z2 - 1.0);
+                let apb = a + Tp * b;
+                self.K1[(i, j)] = T2 * (a + apb * (Z1 + T::one()));
+                self.K2[(i, j)] = b / Tp + T2 * apb * (Z2 - T::one());
             }
         }
         // tau = T^-2 A D2qd + T^-1 B Dqd + c_q + K1 e_k + K2 e_(k-1).
         for i in 0..n {
-            self.w[i] = (self.qd_next[i] - 2.0 * self.qd_now[i] + self.qd_prev[i]) * T2;
-            self.e_now[i] = self.qd_now[i] - y.q[i];
+            self.w[i] = (self.qd_next[i] - two * self.qd_now[i] + self.qd_prev[i]) * T2;
+            self.e_now[i] = self.qd_now[i] - q[i];
         }
         self.tau.copy_from(&self.data.C.rows(0, n));
-        self.tau.gemv(1.0, &self.A, &self.w, 1.0);
+        self.tau.gemv(T::one(), &self.A, &self.w, T::one());
         for i in 0..n {
-            self.tau[i] += self.model.damping()[i] * (self.qd_next[i] - self.qd_now[i]) / T;
+            self.tau[i] += self.damping[i] * (self.qd_next[i] - self.qd_now[i]) / Tp;
         }
-        self.tau.gemv(1.0, &self.K1, &self.e_now, 1.0);
-        self.tau.gemv(1.0, &self.K2, &self.e_prev, 1.0);
+        self.tau.gemv(T::one(), &self.K1, &self.e_now, T::one());
+        self.tau.gemv(T::one(), &self.K2, &self.e_prev, T::one());
         // Shift the history.
         self.qd_prev.copy_from(&self.qd_now);
         self.qd_now.copy_from(&self.qd_next);
         self.e_prev.copy_from(&self.e_now);
-        self.q_prev.copy_from(&y.q);
+        self.q_prev.copy_from(q);
         &self.tau
+    }
+}
+
+impl Controller for Collocated<f64> {
+    fn name(&self) -> &str {
+        if self.config.static_compensation { "collocated_static" } else { "collocated" }
+    }
+
+    fn reset(&mut self) {
+        self.restart();
+    }
+
+    /// One sample of (5.3), with the timing convention of the crate docs.
+    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        self.step_with(&y.q, &y.delta, d.next, d.now)
     }
 
     fn report(&self) -> StepReport {
