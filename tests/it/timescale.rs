@@ -170,9 +170,15 @@ fn composite_in_the_rigid_limit() {
 fn design_errors() {
     let (model, _) = start_state();
     let bad = CompositeConfig { slow: Pole::Discrete(1.2), ..CompositeConfig::bodur_sezer_1993() };
-    assert!(matches!(Composite::new(&model, &bad).unwrap_err(), TimescaleError::UnstablePole { which: "slow", .. }));
+    assert!(matches!(
+        Composite::<f64>::new(&model, &bad).unwrap_err(),
+        TimescaleError::UnstablePole { which: "slow", .. }
+    ));
     let bad = CompositeConfig { fast: Pole::Continuous(300.0), ..CompositeConfig::bodur_sezer_1993() };
-    assert!(matches!(Composite::new(&model, &bad).unwrap_err(), TimescaleError::UnstablePole { which: "fast", .. }));
+    assert!(matches!(
+        Composite::<f64>::new(&model, &bad).unwrap_err(),
+        TimescaleError::UnstablePole { which: "fast", .. }
+    ));
     // m > n: a two-link arm with both links split three ways has m = 4 > n = 2.
     let (ron, urdf) = flexarm_model::sample::shipped_text("puma560_flex").unwrap();
     let _ = (ron, urdf);
@@ -190,7 +196,7 @@ fn design_errors() {
     if let Ok(m) = under {
         assert!(m.m() > m.n());
         assert!(matches!(
-            Composite::new(&m, &CompositeConfig { ik_seed: vec![], ..CompositeConfig::bodur_sezer_1993() })
+            Composite::<f64>::new(&m, &CompositeConfig { ik_seed: vec![], ..CompositeConfig::bodur_sezer_1993() })
                 .unwrap_err(),
             TimescaleError::Underactuated { .. }
         ));

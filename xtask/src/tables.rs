@@ -379,9 +379,29 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         col_ops.sqrt,
         col_ops.transcendental
     );
-    for (name, spec) in
-        [("", "collocated"), ("composite step (3.10)+(3.15), parameters along the desired path", "noncollocated")]
-    {
+    // The composite step, parameters along the desired path, in the counting scalar.
+    let comp_ops = {
+        use flexarm_control::composite::{Composite, CompositeConfig};
+        let mut comp = Composite::<Counted>::new(&arm, &CompositeConfig::bodur_sezer_1993())?;
+        let mut y = flexarm_control::Measurement::<Counted>::zeros(2, 1, 2);
+        y.q.copy_from(&DVector::from_column_slice(&[Counted(-0.8), Counted(1.6)]));
+        y.p.copy_from(&DVector::from_column_slice(&[Counted(0.7), Counted(0.0)]));
+        let p0 = DVector::from_column_slice(&[Counted(0.7), Counted(0.0)]);
+        let p1 = DVector::from_column_slice(&[Counted(0.7), Counted(0.001)]);
+        comp.step_with(&y, &p1, &p0, &p0);
+        measure(|| {
+            comp.step_with(&y, &p1, &p0, &p0);
+        })
+        .0
+    };
+    let comp_row = format!(
+        "| composite step (3.10)+(3.15), parameters along the desired path (IK and cartesian model iterated for the quasi-static deflection) | {} | {} | {} / {} ",
+        comp_ops.add,
+        comp_ops.mul_div(),
+        comp_ops.sqrt,
+        comp_ops.transcendental
+    );
+    for spec in ["collocated", "noncollocated"] {
         let (sc, model) =
             flexarm_sim::Scenario::load(crate::project_root().join(format!("models/scenarios/{spec}.ron")))?;
         let mut ctl = flexarm_sim::build_controller(&model, &sc)?;
@@ -398,11 +418,10 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             },
             5_000,
         );
-        if name.is_empty() {
-            let _ = writeln!(report, "| {t:.0} |");
-        } else {
-            let _ = writeln!(report, "| {name} | - | - | - | {t:.0} |");
+        if spec == "noncollocated" {
+            report.push_str(&comp_row);
         }
+        let _ = writeln!(report, "| {t:.0} |");
     }
     report.push_str("\nFu et al. Table 5.1, Newton-Euler inverse dynamics, against our RNEA on generated spatial chains (rigid, m = 0). Fu's formula counts a Denavit-Hartenberg recursion with precomputed link transforms; ours includes the joint rotations (sin, cos and a 3x3 product per joint) and nalgebra's generic kernels.\n\n| n | ours add | ours mul+div | ours transc. | Fu add (103n - 21) | Fu mul (117n - 24) |\n|---|---|---|---|---|---|\n");
     let mut fu = Vec::new();

@@ -13,7 +13,7 @@
 
 use crate::poles::Pole;
 use crate::{Controller, Desired, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, c};
 use flexarm_model::Model;
 use flexarm_timescale::{self as ts, DiscreteModel, FastWorkspace, SlowWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
@@ -59,52 +59,54 @@ impl CompositeConfig {
     }
 }
 
-/// The composite controller.
+/// The composite controller, generic over the scalar (f64 by default; [`Controller`] is for f64).
 #[derive(Clone, Debug)]
-pub struct Composite {
+pub struct Composite<T: Real = f64> {
     model: Model,
     config: CompositeConfig,
-    data: Data<f64>,
-    ik_ws: IkWorkspace<f64>,
-    dm: DiscreteModel<f64>,
-    slow_ws: SlowWorkspace<f64>,
-    fast_ws: FastWorkspace<f64>,
-    zs: (f64, f64),
-    zf: (f64, f64),
+    data: Data<T>,
+    ik_ws: IkWorkspace<T>,
+    dm: DiscreteModel<T>,
+    slow_ws: SlowWorkspace<T>,
+    fast_ws: FastWorkspace<T>,
+    Tp: T,
+    inv_ks: Vec<T>,
+    zs: (T, T),
+    zf: (T, T),
     started: bool,
     report: StepReport,
     /// The last valid gains.
-    pub K1_bar: DMatrix<f64>,
+    pub K1_bar: DMatrix<T>,
     /// Slow gain `K2_bar`.
-    pub K2_bar: DMatrix<f64>,
+    pub K2_bar: DMatrix<T>,
     /// Fast gain `K1_hat`.
-    pub K1_hat: DMatrix<f64>,
+    pub K1_hat: DMatrix<T>,
     /// Fast gain `K2_hat`.
-    pub K2_hat: DMatrix<f64>,
-    x: DVector<f64>,
-    v: DVector<f64>,
-    x_des: DVector<f64>,
-    x_seed: DVector<f64>,
-    q_prev: DVector<f64>,
-    d_prev: DVector<f64>,
-    p_prev: DVector<f64>,
-    e_prev: DVector<f64>,
-    e_now: DVector<f64>,
-    eps_prev: DVector<f64>,
-    d2pd: DVector<f64>,
-    dpd: DVector<f64>,
-    dp: DVector<f64>,
-    tau_bar: DVector<f64>,
-    eps_bar: DVector<f64>,
-    tmp_m: DVector<f64>,
-    qdot: DVector<f64>,
-    pd_rate: DVector<f64>,
-    tau: DVector<f64>,
+    pub K2_hat: DMatrix<T>,
+    x: DVector<T>,
+    v: DVector<T>,
+    x_des: DVector<T>,
+    x_seed: DVector<T>,
+    q_prev: DVector<T>,
+    d_prev: DVector<T>,
+    p_prev: DVector<T>,
+    e_prev: DVector<T>,
+    e_now: DVector<T>,
+    eps_prev: DVector<T>,
+    d2pd: DVector<T>,
+    dpd: DVector<T>,
+    dp: DVector<T>,
+    tau_bar: DVector<T>,
+    eps_bar: DVector<T>,
+    tmp_m: DVector<T>,
+    qdot: DVector<T>,
+    pd_rate: DVector<T>,
+    tau: DVector<T>,
 }
 
-impl Composite {
+impl<T: Real> Composite<T> {
     /// A composite controller for `model`. Fails for `m > n` or a pole outside the unit circle.
-    pub fn new(model: &Model, config: &CompositeConfig) -> Result<Composite, TimescaleError> {
+    pub fn new(model: &Model, config: &CompositeConfig) -> Result<Composite<T>, TimescaleError> {
         let (n, m, nv) = (model.n(), model.m(), model.nv());
         assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
         assert!(config.T > 0.0, "T must be positive");
@@ -114,7 +116,10 @@ impl Composite {
         ts::check_pole("slow", config.slow.z(config.T))?;
         ts::check_pole("fast", config.fast.z(config.T))?;
         let mut x_seed = DVector::zeros(nv);
-        x_seed.rows_mut(0, n).copy_from_slice(&config.ik_seed);
+        for (i, &v) in config.ik_seed.iter().enumerate() {
+            x_seed[i] = c(v);
+        }
+        let pair = |(a, b): (f64, f64)| (c::<T>(a), c::<T>(b));
         Ok(Composite {
             model: model.clone(),
             config: config.clone(),
@@ -123,8 +128,10 @@ impl Composite {
             dm: DiscreteModel::new(model, config.T),
             slow_ws: SlowWorkspace::new(n),
             fast_ws: FastWorkspace::new(n, m),
-            zs: config.slow.double(config.T),
-            zf: config.fast.double(config.T),
+            Tp: c(config.T),
+            inv_ks: model.stiffness().iter().map(|&k| c(1.0 / k)).collect(),
+            zs: pair(config.slow.double(config.T)),
+            zf: pair(config.fast.double(config.T)),
             started: false,
             report: StepReport::default(),
             K1_bar: DMatrix::zeros(n, n),
@@ -154,7 +161,7 @@ impl Composite {
     }
 
     /// The discrete model (2.7) of the last step (for analysis and tests).
-    pub fn discrete_model(&self) -> &DiscreteModel<f64> {
+    pub fn discrete_model(&self) -> &DiscreteModel<T> {
         &self.dm
     }
 
@@ -164,14 +171,14 @@ impl Composite {
     }
 
     /// Parameters along the desired trajectory: end point at `p^d_k`, quasi-static deflection.
-    fn desired_parameters(&mut self, d: &Desired<'_, f64>) -> bool {
-        let (n, m, T) = (self.model.n(), self.model.m(), self.config.T);
+    fn desired_parameters(&mut self, pd_next: &DVector<T>, pd_now: &DVector<T>, pd_prev: &DVector<T>) -> bool {
+        let (n, m, Tp) = (self.model.n(), self.model.m(), self.Tp);
         for _ in 0..3 {
             if dy::inverse_kinematics(
                 &self.model,
                 &mut self.data,
                 &mut self.ik_ws,
-                d.now,
+                pd_now,
                 &mut self.x_des,
                 &self.config.ik,
             )
@@ -180,15 +187,15 @@ impl Composite {
                 return false;
             }
             // Joint rates from the desired end-point rate (central difference), delta_dot = 0.
-            self.v.fill(0.0);
+            self.v.fill(T::zero());
             let cm = match dy::cartesian_model(&self.model, &mut self.data, &self.x_des, &self.v, 1e8) {
                 Ok(cm) => cm,
                 Err(_) => return false,
             };
             for i in 0..n {
-                self.pd_rate[i] = (d.next[i] - d.prev[i]) / (2.0 * T);
+                self.pd_rate[i] = (pd_next[i] - pd_prev[i]) / (Tp + Tp);
             }
-            self.qdot.gemv(1.0, &cm.J_q_inv, &self.pd_rate, 0.0);
+            self.qdot.gemv(T::one(), &cm.J_q_inv, &self.pd_rate, T::zero());
             self.v.rows_mut(0, n).copy_from(&self.qdot);
             let cm = match dy::cartesian_model(&self.model, &mut self.data, &self.x_des, &self.v, 1e8) {
                 Ok(cm) => cm,
@@ -196,9 +203,9 @@ impl Composite {
             };
             // eps = -K_s^-1 (T^-2 A_ep D2p^d + c_eps), §4.
             self.tmp_m.copy_from(&cm.c_e);
-            self.tmp_m.gemv(1.0 / (T * T), &cm.A_ep, &self.d2pd, 1.0);
+            self.tmp_m.gemv(T::one() / (Tp * Tp), &cm.A_ep, &self.d2pd, T::one());
             for j in 0..m {
-                self.x_des[n + j] = -self.tmp_m[j] / self.model.stiffness()[j];
+                self.x_des[n + j] = -self.tmp_m[j] * self.inv_ks[j];
             }
         }
         self.x.copy_from(&self.x_des);
@@ -206,21 +213,27 @@ impl Composite {
     }
 }
 
-impl Controller for Composite {
-    fn name(&self) -> &str {
-        "noncollocated"
-    }
-
-    fn reset(&mut self) {
+impl<T: Real> Composite<T> {
+    /// Back to the state after construction.
+    pub fn restart(&mut self) {
         self.started = false;
         self.report = StepReport::default();
         self.x_des.copy_from(&self.x_seed);
-        self.tau.fill(0.0);
+        self.tau.fill(T::zero());
     }
 
-    /// One sample of (3.10) + (3.15), with the timing convention of the crate docs.
-    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
-        let (n, m, T) = (self.model.n(), self.model.m(), self.config.T);
+    /// One sample of (3.10) + (3.15) from the measurement `y` (`q_k`, `delta_k`, `p_k`) and the desired
+    /// end points `p^d_(k+1)`, `p^d_k`, `p^d_(k-1)`, with the timing convention of the crate docs.
+    /// Allocation-free.
+    pub fn step_with(
+        &mut self,
+        y: &Measurement<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+        pd_prev: &DVector<T>,
+    ) -> &DVector<T> {
+        let (n, m, Tp) = (self.model.n(), self.model.m(), self.Tp);
+        let two = T::one() + T::one();
         self.report = StepReport::default();
         if y.p.iter().chain(y.delta.iter()).chain(y.q.iter()).any(|v| !v.is_finite()) {
             self.report.degraded = true;
@@ -232,26 +245,26 @@ impl Controller for Composite {
             self.p_prev.copy_from(&y.p);
             self.eps_prev.copy_from(&y.delta);
             for i in 0..n {
-                self.e_prev[i] = d.now[i] - y.p[i];
+                self.e_prev[i] = pd_now[i] - y.p[i];
             }
         }
         for i in 0..n {
-            self.d2pd[i] = d.next[i] - 2.0 * d.now[i] + d.prev[i];
-            self.dpd[i] = d.next[i] - d.now[i];
+            self.d2pd[i] = pd_next[i] - two * pd_now[i] + pd_prev[i];
+            self.dpd[i] = pd_next[i] - pd_now[i];
             self.dp[i] = y.p[i] - self.p_prev[i];
-            self.e_now[i] = d.now[i] - y.p[i];
+            self.e_now[i] = pd_now[i] - y.p[i];
         }
         // Parameters of (2.7).
         let ok = match self.config.parameters {
-            ParameterSource::DesiredTrajectory => self.desired_parameters(d),
+            ParameterSource::DesiredTrajectory => self.desired_parameters(pd_next, pd_now, pd_prev),
             ParameterSource::MeasuredState => {
                 self.x.rows_mut(0, n).copy_from(&y.q);
                 self.x.rows_mut(n, m).copy_from(&y.delta);
                 for i in 0..n {
-                    self.v[i] = (y.q[i] - self.q_prev[i]) / T;
+                    self.v[i] = (y.q[i] - self.q_prev[i]) / Tp;
                 }
                 for j in 0..m {
-                    self.v[n + j] = (y.delta[j] - self.d_prev[j]) / T;
+                    self.v[n + j] = (y.delta[j] - self.d_prev[j]) / Tp;
                 }
                 true
             }
@@ -262,7 +275,7 @@ impl Controller for Composite {
                 Err(_) => false,
             } && {
                 let A_pp = self.dm.A.view((0, 0), (n, n));
-                ts::slow_gains(&A_pp, &self.dm.B_pp, T, self.zs.0, self.zs.1, &mut self.K1_bar, &mut self.K2_bar);
+                ts::slow_gains(&A_pp, &self.dm.B_pp, Tp, self.zs.0, self.zs.1, &mut self.K1_bar, &mut self.K2_bar);
                 ts::fast_gains(&self.dm, self.zf.0, self.zf.1, &mut self.fast_ws, &mut self.K1_hat, &mut self.K2_hat)
                     .is_ok()
             };
@@ -278,10 +291,10 @@ impl Controller for Composite {
         // Slow control (3.10).
         let A_pp = self.dm.A.view((0, 0), (n, n));
         self.tau_bar.copy_from(&self.dm.c_p);
-        self.tau_bar.gemv(1.0 / (T * T), &A_pp, &self.d2pd, 1.0);
-        self.tau_bar.gemv(1.0 / T, &self.dm.B_pp, &self.dpd, 1.0);
-        self.tau_bar.gemv(1.0, &self.K1_bar, &self.e_now, 1.0);
-        self.tau_bar.gemv(1.0, &self.K2_bar, &self.e_prev, 1.0);
+        self.tau_bar.gemv(T::one() / (Tp * Tp), &A_pp, &self.d2pd, T::one());
+        self.tau_bar.gemv(T::one() / Tp, &self.dm.B_pp, &self.dpd, T::one());
+        self.tau_bar.gemv(T::one(), &self.K1_bar, &self.e_now, T::one());
+        self.tau_bar.gemv(T::one(), &self.K2_bar, &self.e_prev, T::one());
         // Quasi-constant deflection (3.5) and fast control (3.14)/(3.15).
         if ts::quasi_static_deflection(&self.dm, &self.tau_bar, &self.dp, &mut self.slow_ws, &mut self.eps_bar).is_err()
         {
@@ -292,11 +305,11 @@ impl Controller for Composite {
         for j in 0..m {
             self.tmp_m[j] = y.delta[j] - self.eps_bar[j];
         }
-        self.tau.gemv(1.0, &self.K1_hat, &self.tmp_m, 1.0);
+        self.tau.gemv(T::one(), &self.K1_hat, &self.tmp_m, T::one());
         for j in 0..m {
             self.tmp_m[j] = self.eps_prev[j] - self.eps_bar[j];
         }
-        self.tau.gemv(1.0, &self.K2_hat, &self.tmp_m, 1.0);
+        self.tau.gemv(T::one(), &self.K2_hat, &self.tmp_m, T::one());
         // History.
         self.q_prev.copy_from(&y.q);
         self.d_prev.copy_from(&y.delta);
@@ -304,6 +317,26 @@ impl Controller for Composite {
         self.eps_prev.copy_from(&y.delta);
         self.e_prev.copy_from(&self.e_now);
         &self.tau
+    }
+
+    /// What happened in the last step.
+    pub fn last_report(&self) -> StepReport {
+        self.report
+    }
+}
+
+impl Controller for Composite<f64> {
+    fn name(&self) -> &str {
+        "noncollocated"
+    }
+
+    fn reset(&mut self) {
+        self.restart();
+    }
+
+    /// One sample of (3.10) + (3.15), with the timing convention of the crate docs.
+    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        self.step_with(y, d.next, d.now, d.prev)
     }
 
     fn report(&self) -> StepReport {
