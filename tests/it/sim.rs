@@ -409,3 +409,21 @@ fn trajectories_are_rest_to_rest_and_follow_their_paths() {
     };
     assert!(bad.validate().unwrap_err().contains("point 1"));
 }
+
+/// Fu's computed torque (5.3-65) as a baseline: exact-model computed torque tracks the rigid arm,
+/// its simplified form (diagonal inertia, gravity only) less well, and on the flexible arm both
+/// leave the static sag, like the collocated law.
+#[test]
+fn fu_computed_torque_baseline() {
+    let rigid = rigid_two_link();
+    let err = |tr: &sim::Trace| max_err_pct(tr, 0, 0.0, 6.0, 0.2).max(max_err_pct(tr, 1, 0.0, 6.0, 0.2));
+    let (full, model) = load("computed_torque");
+    let (simple, _) = load("computed_torque_simplified");
+    let e_full = err(&sim::run_scenario(&rigid, &full).unwrap());
+    let e_simple = err(&sim::run_scenario(&rigid, &simple).unwrap());
+    println!("computed torque on the rigid arm: full {e_full:.3} %, simplified {e_simple:.3} %");
+    assert!(e_full < 1.0, "full computed torque tracks the rigid arm: {e_full}");
+    assert!(e_simple > 1.5 * e_full, "neglecting coupling costs accuracy: {e_simple} vs {e_full}");
+    let tr = sim::run_scenario(&model, &full).unwrap();
+    assert!(max_err_pct(&tr, 1, 0.0, 4.0, 0.2) > 20.0, "the flexible arm sags under a rigid-model law");
+}

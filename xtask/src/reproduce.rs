@@ -72,6 +72,20 @@ const CASES: &[Case] = &[
         paper: None,
         paper_note: "f32 controller arithmetic; not in the paper",
     },
+    Case {
+        name: "computed_torque",
+        figure: "fu_computed_torque",
+        caption: "Baseline: Fu et al. computed torque (5.3-65) on the flexible arm",
+        paper: None,
+        paper_note: "baseline from Fu et al. ch. 5; not in Bodur & Sezer",
+    },
+    Case {
+        name: "computed_torque_simplified",
+        figure: "fu_computed_torque_simplified",
+        caption: "Baseline: Fu et al. simplified computed torque (diagonal inertia, gravity) on the flexible arm",
+        paper: None,
+        paper_note: "baseline from Fu et al. ch. 5; not in Bodur & Sezer",
+    },
 ];
 
 /// Metrics of a run, as in summary.json.

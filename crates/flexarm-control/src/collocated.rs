@@ -12,12 +12,31 @@
 //! `delta_bar = -K_s^-1 c_delta`. The paper prints `delta_bar = K_s^-1 c_delta`; the static row of
 //! (2.1)+(2.2), `c_delta = -K_s delta`, and (3.5) both give the minus sign (an erratum, see docs/reproduction.md).
 //! Joint velocities are backward differences `Delta q_k / T` of the measurements.
+//!
+//! The same controller runs Fu et al.'s computed torque (5.3-65) as a baseline ([`JointLaw`]):
+//! the reference and the rigid-model parameters are shared, only the torque law differs.
 
 use crate::poles::Pole;
 use crate::{Controller, Desired, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, c};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
+
+/// Which joint-space law runs on the rigid model and the joint reference `q^d`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointLaw {
+    /// The paper's discrete law (5.3) with the gains (5.4) placing the poles of (5.5).
+    Discrete,
+    /// Fu et al.'s computed torque (5.3-65), `tau = D (q_ddot^d + K_v e_dot + K_p e) + h + c` (+ `B q_dot`
+    /// of our model), with `K_p = s^2`, `K_v = -2s` for a continuous double pole `s < 0`, evaluated at
+    /// the samples with difference-approximated rates. A baseline on the same plant.
+    ComputedTorque {
+        /// Continuous double pole (1/s), e.g. -20.
+        s: f64,
+        /// Fu's simplified form: `diag(D)` and gravity only (no velocity coupling, no damping).
+        simplified: bool,
+    },
+}
 
 /// Settings of [`Collocated`].
 #[derive(Clone, Debug, PartialEq)]
@@ -32,6 +51,8 @@ pub struct CollocatedConfig {
     pub ik: IkOptions,
     /// Initial guess of `q` for the first inverse kinematics: it chooses the branch (the paper's arm: elbow `q2 > 0`).
     pub ik_seed: Vec<f64>,
+    /// The law: the paper's (5.3)-(5.4) or Fu's computed torque.
+    pub law: JointLaw,
 }
 
 impl CollocatedConfig {
@@ -43,6 +64,15 @@ impl CollocatedConfig {
             static_compensation,
             ik: IkOptions::standard(),
             ik_seed: vec![0.0, 1.0],
+            law: JointLaw::Discrete,
+        }
+    }
+
+    /// Fu et al.'s computed torque (5.3-65) on the paper's arm, poles at `s = -20`, full or simplified.
+    pub fn fu_computed_torque(simplified: bool) -> CollocatedConfig {
+        CollocatedConfig {
+            law: JointLaw::ComputedTorque { s: -20.0, simplified },
+            ..CollocatedConfig::bodur_sezer_1993(false)
         }
     }
 }
@@ -217,6 +247,31 @@ impl<T: Real> Collocated<T> {
             }
             self.report.degraded = true;
         }
+        if let JointLaw::ComputedTorque { s, simplified } = self.config.law {
+            // Fu (5.3-65): tau = D (q_ddot^d + K_v (q_dot^d - q_dot) + K_p (q^d - q)) + h + c.
+            let (kp, kv): (T, T) = (c(s * s), c(-2.0 * s));
+            for i in 0..n {
+                let qdd_d = (self.qd_next[i] - two * self.qd_now[i] + self.qd_prev[i]) / (Tp * Tp);
+                let qd_d = (self.qd_next[i] - self.qd_prev[i]) / (Tp + Tp);
+                self.w[i] = qdd_d + kv * (qd_d - self.v[i]) + kp * (self.qd_now[i] - q[i]);
+            }
+            if simplified {
+                dy::gravity(&self.model, &mut self.data, &self.x);
+                for i in 0..n {
+                    self.tau[i] = self.A[(i, i)] * self.w[i] + self.data.tau[i];
+                }
+            } else {
+                self.tau.copy_from(&self.data.C.rows(0, n));
+                self.tau.gemv(T::one(), &self.A, &self.w, T::one());
+                for i in 0..n {
+                    self.tau[i] += self.damping[i] * self.v[i];
+                }
+            }
+            self.qd_prev.copy_from(&self.qd_now);
+            self.qd_now.copy_from(&self.qd_next);
+            self.q_prev.copy_from(q);
+            return &self.tau;
+        }
         // Gains (5.4) with Z1 = -2 z0 I, Z2 = z0^2 I.
         let (Z1, Z2) = (self.Z1, self.Z2);
         let T2 = T::one() / (Tp * Tp);
@@ -252,7 +307,12 @@ impl<T: Real> Collocated<T> {
 
 impl Controller for Collocated<f64> {
     fn name(&self) -> &str {
-        if self.config.static_compensation { "collocated_static" } else { "collocated" }
+        match (self.config.law, self.config.static_compensation) {
+            (JointLaw::ComputedTorque { simplified: true, .. }, _) => "computed_torque_simplified",
+            (JointLaw::ComputedTorque { .. }, _) => "computed_torque",
+            (JointLaw::Discrete, true) => "collocated_static",
+            (JointLaw::Discrete, false) => "collocated",
+        }
     }
 
     fn reset(&mut self) {

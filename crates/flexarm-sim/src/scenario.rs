@@ -4,7 +4,7 @@ use crate::sensors::SensorConfig;
 use crate::trajectory::Trajectory;
 use flexarm_control::Controller;
 use flexarm_control::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
-use flexarm_control::collocated::{Collocated, CollocatedConfig};
+use flexarm_control::collocated::{Collocated, CollocatedConfig, JointLaw};
 use flexarm_control::composite::{Composite, CompositeConfig, ParameterSource};
 use flexarm_control::poles::Pole;
 use flexarm_dynamics::IkOptions;
@@ -22,6 +22,15 @@ pub enum ControllerSpec {
         pole: Pole,
         /// Static compensation of the deflection (Fig. 5).
         static_compensation: bool,
+        /// Initial IK guess of `q` (chooses the branch).
+        ik_seed: Vec<f64>,
+    },
+    /// Fu et al.'s computed torque (5.3-65) on the rigid model, a baseline (see `JointLaw`).
+    ComputedTorque {
+        /// Continuous double pole `s` (1/s): `K_p = s^2`, `K_v = -2s`.
+        s: f64,
+        /// Fu's simplified form: diagonal inertia and gravity only.
+        simplified: bool,
         /// Initial IK guess of `q` (chooses the branch).
         ik_seed: Vec<f64>,
     },
@@ -73,6 +82,7 @@ impl ControllerSpec {
     pub fn ik_seed(&self) -> &[f64] {
         match self {
             ControllerSpec::Collocated { ik_seed, .. }
+            | ControllerSpec::ComputedTorque { ik_seed, .. }
             | ControllerSpec::Composite { ik_seed, .. }
             | ControllerSpec::Adaptive { ik_seed, .. } => ik_seed,
         }
@@ -253,8 +263,26 @@ pub fn build_controller(model: &Model, scenario: &Scenario) -> Result<Box<dyn Co
                 static_compensation: *static_compensation,
                 ik: IkOptions::standard(),
                 ik_seed: ik_seed.clone(),
+                law: JointLaw::Discrete,
             };
-            Box::new(Collocated::new(model, &config))
+            Box::new(Collocated::<f64>::new(model, &config))
+        }
+        ControllerSpec::ComputedTorque { s, simplified, ik_seed } => {
+            if !(*s < 0.0) {
+                return Err(SimError::BadField {
+                    field: "controller.s".into(),
+                    reason: format!("{s} must be negative (a stable pole)"),
+                });
+            }
+            let config = CollocatedConfig {
+                T: scenario.T,
+                pole: Pole::Continuous(*s),
+                static_compensation: false,
+                ik: IkOptions::standard(),
+                ik_seed: ik_seed.clone(),
+                law: JointLaw::ComputedTorque { s: *s, simplified: *simplified },
+            };
+            Box::new(Collocated::<f64>::new(model, &config))
         }
         ControllerSpec::Composite { slow, fast, parameters, ik_seed } => {
             let config = CompositeConfig {
