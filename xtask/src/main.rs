@@ -2,8 +2,8 @@
 //!
 //! - `cargo xtask reproduce [--out DIR]`: runs the paper's scenarios and writes figures (SVG, PNG),
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
-//! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` into the
-//!   tables of `docs/benchmarks.md` (printed; paste or redirect).
+//! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
+//!   `cargo bench`) into `docs/benchmarks.md`.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
@@ -35,7 +35,9 @@ fn main() -> Result<()> {
         Some("bench-report") => reproduce::bench_report(),
         _ => {
             println!("usage: cargo xtask reproduce [--out DIR]   regenerate the paper's figures and tables");
-            println!("       cargo xtask bench-report            summarise target/criterion as markdown");
+            println!(
+                "       cargo xtask bench-report            write docs/benchmarks.md from target/criterion (run cargo bench first)"
+            );
             Ok(())
         }
     }
