@@ -179,30 +179,28 @@ fn design_errors() {
         Composite::<f64>::new(&model, &bad).unwrap_err(),
         TimescaleError::UnstablePole { which: "fast", .. }
     ));
-    // m > n: a two-link arm with both links split three ways has m = 4 > n = 2.
-    let (ron, urdf) = flexarm_model::sample::shipped_text("puma560_flex").unwrap();
-    let _ = (ron, urdf);
-    let flex = flexarm_model::sample::puma560_flex();
-    assert_eq!((flex.n(), flex.m()), (6, 6));
-    let under = flexarm_model::Model::from_strs(
-        &flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap().0.replace(
+    // m > n: the paper's arm with its elbow declared a spring too has n = 1 actuator, m = 2 springs.
+    let (ron, urdf) = flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap();
+    let ron = ron
+        .replace(
             "fictitious: [(joint: \"delta1\", stiffness: 400.0, damping: 0.0)],",
-            "fictitious: [(joint: \"delta1\", stiffness: 400.0), (joint: \"q2\", stiffness: 300.0), (joint: \"q1\", stiffness: 300.0)],",
-        ).replace("(joint: \"q1\", reflected_inertia: 6.35),", "").replace("(joint: \"q2\", reflected_inertia: 1.30),", ""),
-        flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap().1,
-        flexarm_model::Sources { ron: "u.ron", urdf: "u.urdf" },
+            "fictitious: [(joint: \"delta1\", stiffness: 400.0), (joint: \"q2\", stiffness: 300.0)],",
+        )
+        .replace("(joint: \"q2\", reflected_inertia: 1.30),", "");
+    let under = flexarm_model::Model::from_strs(&ron, urdf, flexarm_model::Sources { ron: "u.ron", urdf: "u.urdf" })
+        .expect("an arm with one actuator and two springs loads");
+    assert_eq!((under.n(), under.m()), (1, 2));
+    let config = CompositeConfig { ik_seed: vec![0.0], ..CompositeConfig::bodur_sezer_1993() };
+    assert!(matches!(
+        Composite::<f64>::new(&under, &config).unwrap_err(),
+        TimescaleError::Underactuated { n: 1, m: 2 }
+    ));
+    let adaptive = flexarm_control::adaptive::Adaptive::<f64>::new(
+        &under,
+        &flexarm_control::adaptive::AdaptiveConfig::bodur_sezer_1993(),
+        None,
     );
-    // That arm has n = 0: the cartesian model is impossible; use the sim's error path instead with m = 1 > n = 0.
-    if let Ok(m) = under {
-        assert!(m.m() > m.n());
-        assert!(matches!(
-            Composite::<f64>::new(&m, &CompositeConfig { ik_seed: vec![], ..CompositeConfig::bodur_sezer_1993() })
-                .unwrap_err(),
-            TimescaleError::Underactuated { .. }
-        ));
-    }
-    let dm = DiscreteModel::<f64>::new(&flex, 0.005);
-    let _ = dm;
+    assert!(matches!(adaptive.unwrap_err(), TimescaleError::Underactuated { n: 1, m: 2 }));
     assert!(matches!(ts::check_pole("fast", -1.0), Err(TimescaleError::UnstablePole { .. })));
     // The scenario path reports the design error.
     let (mut sc, m2) = load("noncollocated");
