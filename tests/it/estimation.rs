@@ -231,12 +231,12 @@ fn adaptive_closed_loop_tracks() {
 #[test]
 fn adaptive_step_and_estimator_update_allocate_nothing() {
     let model = flexarm_model::sample::bodur_sezer_2link();
-    let mut c = Adaptive::<f64>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), None).unwrap();
+    let mut c = Adaptive::<f64>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), 0.005, None).unwrap();
     let mut y = Measurement::zeros(2, 1, 2);
     y.q.copy_from(&dv(&[-0.8, 1.6]));
     y.p.copy_from(&dv(&[0.7, 0.0]));
     let (p0, p1) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]));
-    let d = Desired { next: &p1, now: &p0, prev: &p0 };
+    let d = Desired::task(&p1, &p0, &p0);
     let _ = c.step(0, &y, &d);
     let (count, _) = allocations(|| {
         for k in 1..1000 {
@@ -254,7 +254,7 @@ fn adaptive_step_and_estimator_update_allocate_nothing() {
         }
     });
     assert_eq!(count, 0);
-    let mut c32 = Adaptive::<f32>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), None).unwrap();
+    let mut c32 = Adaptive::<f32>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), 0.005, None).unwrap();
     let _ = c32.step(0, &y, &d);
     let (count, _) = allocations(|| {
         for k in 1..100 {

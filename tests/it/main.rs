@@ -3,8 +3,10 @@
 
 mod alloc;
 mod common;
+mod control;
 mod dynamics;
 mod estimation;
+mod model;
 mod sim;
 mod tidy;
 mod timescale;

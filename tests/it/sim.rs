@@ -6,9 +6,10 @@ use crate::alloc::allocations;
 use crate::common::*;
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::poles::Pole;
+use flexarm_control::scalar::InScalar;
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_model::{Model, Sources};
-use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Scenario, SimError, Trajectory};
+use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Precision, Scenario, SimError, Trajectory};
 use nalgebra::DVector;
 use std::path::PathBuf;
 
@@ -76,7 +77,7 @@ fn collocated_tracks_the_rigid_arm() {
 }
 
 /// Least-squares fit of `e_k + a e_(k-1) + b e_(k-2) = 0` over `e[3..]`.
-fn fit_second_order(e: &[f64]) -> (f64, f64) {
+pub(crate) fn fit_second_order(e: &[f64]) -> (f64, f64) {
     let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 3..e.len() {
         let (a, b, y) = (e[k - 1], e[k - 2], -e[k]);
@@ -100,7 +101,7 @@ fn collocated_error_obeys_5_5_on_the_design_model() {
     for pole in [Pole::Continuous(-20.0), Pole::Discrete(0.8), Pole::Discrete(0.5)] {
         let T = 0.005;
         let config = CollocatedConfig { pole, ..CollocatedConfig::bodur_sezer_1993(false) };
-        let mut c = Collocated::new(&model, &config);
+        let mut c = InScalar::new(Collocated::<f64>::new(&model, &config, T, &[0.0, 1.0]), 2, 0, 2);
         let mut ws = flexarm_dynamics::IkWorkspace::new(&model);
         let mut qd = dv(&[0.0, 1.0]);
         flexarm_dynamics::inverse_kinematics(
@@ -118,8 +119,9 @@ fn collocated_error_obeys_5_5_on_the_design_model() {
         let mut q = q_prev.clone();
         let mut e = [Vec::new(), Vec::new()];
         for k in 0..120 {
-            let y = Measurement { q: q.clone(), delta: DVector::zeros(0), p: DVector::zeros(2) };
-            let tau = c.step(k, &y, &Desired { next: &target, now: &target, prev: &target }).clone();
+            let mut y = Measurement::zeros(2, 0, 2);
+            y.q.copy_from(&q);
+            let tau = c.step(k, &y, &Desired::task(&target, &target, &target)).clone();
             let A = flexarm_dynamics::inertia(&model, &mut data, &q).clone();
             let cq = flexarm_dynamics::bias(&model, &mut data, &q, &((&q - &q_prev) / T)).clone();
             let rhs = (tau - cq) * (T * T) + &A * (&q - &q_prev);
@@ -169,7 +171,12 @@ fn collocated_error_dynamics_have_the_placed_poles() {
         let pole = Pole::Continuous(-20.0);
         sc.T = T;
         sc.h = T / 5.0;
-        sc.controller = ControllerSpec::Collocated { pole, static_compensation: false, ik_seed: vec![0.0, 1.0] };
+        sc.controller = ControllerSpec::Collocated {
+            pole,
+            static_compensation: false,
+            ik_seed: vec![0.0, 1.0],
+            precision: Precision::F64,
+        };
         sc.initial = Initial::Given { x: vec![qd[0] + 0.02, qd[1] - 0.02], v: vec![0.0, 0.0] };
         let tr = sim::run_scenario(&model, &sc).unwrap();
         for joint in 0..2 {
@@ -305,22 +312,28 @@ fn default_initial_state_is_static_equilibrium() {
 fn collocated_step_and_plant_step_allocate_nothing() {
     let model = flexarm_model::sample::bodur_sezer_2link();
     for static_compensation in [false, true] {
-        let mut c = Collocated::new(&model, &CollocatedConfig::bodur_sezer_1993(static_compensation));
+        let law = Collocated::<f64>::new(
+            &model,
+            &CollocatedConfig::bodur_sezer_1993(static_compensation),
+            0.005,
+            &[0.0, 1.0],
+        );
+        let mut c = InScalar::new(law, 2, 1, 2);
         let mut y = Measurement::zeros(2, 1, 2);
         y.q.copy_from(&dv(&[-0.8, 1.6]));
         let (p0, p1, p2) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]), dv(&[0.7, 0.002]));
-        let _ = c.step(0, &y, &Desired { next: &p1, now: &p0, prev: &p0 });
+        let _ = c.step(0, &y, &Desired::task(&p1, &p0, &p0));
         let (count, _) = allocations(|| {
             for k in 1..1000 {
                 y.q[0] += 1e-4;
-                let _ = c.step(k, &y, &Desired { next: &p2, now: &p1, prev: &p0 });
+                let _ = c.step(k, &y, &Desired::task(&p2, &p1, &p0));
             }
         });
         assert_eq!(count, 0, "collocated step allocated {count} times");
         // reset + first step also allocate nothing.
         let (count, _) = allocations(|| {
             c.reset();
-            let _ = c.step(0, &y, &Desired { next: &p1, now: &p0, prev: &p0 });
+            let _ = c.step(0, &y, &Desired::task(&p1, &p0, &p0));
         });
         assert_eq!(count, 0);
     }
@@ -343,6 +356,7 @@ fn sensors_add_seeded_noise_and_quantisation() {
         delta: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
         p: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
         seed: 42,
+        qdot: sim::Channel::ideal(),
     };
     let x = dv(&[0.123456, 0.987654, 0.01]);
     let p = dv(&[0.7, 0.0]);
@@ -351,7 +365,7 @@ fn sensors_add_seeded_noise_and_quantisation() {
         let mut y = Measurement::zeros(2, 1, 2);
         let mut ys = Vec::new();
         for _ in 0..2000 {
-            measure(&cfg, &mut rng, 2, &x, &p, &mut y);
+            measure(&cfg, &mut rng, 2, &x, &x, &p, &mut y);
             ys.push(y.clone());
         }
         ys

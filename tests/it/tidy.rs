@@ -10,16 +10,24 @@ fn root() -> PathBuf {
 
 /// The allowed local dependencies of each crate: the layering of docs/ARCHITECTURE.md.
 const ALLOWED: &[(&str, &[&str])] = &[
+    ("flexarm-numeric", &[]),
     ("flexarm-opcount", &[]),
-    ("flexarm-estimation", &[]),
+    ("flexarm-estimation", &["flexarm-numeric"]),
     ("flexarm-model", &[]),
-    ("flexarm-dynamics", &["flexarm-model", "flexarm-estimation"]),
-    ("flexarm-timescale", &["flexarm-model", "flexarm-dynamics", "flexarm-estimation"]),
-    ("flexarm-control", &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-estimation"]),
+    ("flexarm-dynamics", &["flexarm-numeric", "flexarm-model"]),
+    ("flexarm-timescale", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics"]),
     (
-        "flexarm-sim",
-        &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-estimation", "flexarm-control"],
+        "flexarm-control",
+        &[
+            "flexarm-numeric",
+            "flexarm-opcount",
+            "flexarm-estimation",
+            "flexarm-model",
+            "flexarm-dynamics",
+            "flexarm-timescale",
+        ],
     ),
+    ("flexarm-sim", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics", "flexarm-control"]),
 ];
 
 /// Local dependencies named in the `[dependencies]` table of a manifest (not dev-dependencies).

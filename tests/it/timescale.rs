@@ -153,6 +153,7 @@ fn composite_in_the_rigid_limit() {
             fast: Pole::Continuous(fast),
             parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
             ik_seed: vec![0.0, 1.0],
+            precision: flexarm_control::Precision::F64,
         };
         let tr = sim::run_scenario(&stiff, &sc).unwrap();
         assert!(tr.divergence.is_none(), "K_s = {ks}: {:?}", tr.divergence);
@@ -171,12 +172,12 @@ fn design_errors() {
     let (model, _) = start_state();
     let bad = CompositeConfig { slow: Pole::Discrete(1.2), ..CompositeConfig::bodur_sezer_1993() };
     assert!(matches!(
-        Composite::<f64>::new(&model, &bad).unwrap_err(),
+        Composite::<f64>::new(&model, &bad, 0.005, &[0.0, 1.0]).unwrap_err(),
         TimescaleError::UnstablePole { which: "slow", .. }
     ));
     let bad = CompositeConfig { fast: Pole::Continuous(300.0), ..CompositeConfig::bodur_sezer_1993() };
     assert!(matches!(
-        Composite::<f64>::new(&model, &bad).unwrap_err(),
+        Composite::<f64>::new(&model, &bad, 0.005, &[0.0, 1.0]).unwrap_err(),
         TimescaleError::UnstablePole { which: "fast", .. }
     ));
     // m > n: the paper's arm with its elbow declared a spring too has n = 1 actuator, m = 2 springs.
@@ -190,14 +191,15 @@ fn design_errors() {
     let under = flexarm_model::Model::from_strs(&ron, urdf, flexarm_model::Sources { ron: "u.ron", urdf: "u.urdf" })
         .expect("an arm with one actuator and two springs loads");
     assert_eq!((under.n(), under.m()), (1, 2));
-    let config = CompositeConfig { ik_seed: vec![0.0], ..CompositeConfig::bodur_sezer_1993() };
+    let config = CompositeConfig::bodur_sezer_1993();
     assert!(matches!(
-        Composite::<f64>::new(&under, &config).unwrap_err(),
+        Composite::<f64>::new(&under, &config, 0.005, &[0.0]).unwrap_err(),
         TimescaleError::Underactuated { n: 1, m: 2 }
     ));
     let adaptive = flexarm_control::adaptive::Adaptive::<f64>::new(
         &under,
         &flexarm_control::adaptive::AdaptiveConfig::bodur_sezer_1993(),
+        0.005,
         None,
     );
     assert!(matches!(adaptive.unwrap_err(), TimescaleError::Underactuated { n: 1, m: 2 }));
@@ -209,6 +211,7 @@ fn design_errors() {
         fast: Pole::Continuous(-60.0),
         parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
         ik_seed: vec![0.0, 1.0],
+        precision: flexarm_control::Precision::F64,
     };
     let e = sim::run_scenario(&m2, &sc).unwrap_err();
     assert!(e.to_string().contains("unit circle"), "{e}");
@@ -247,13 +250,19 @@ fn composite_step_allocates_nothing() {
         flexarm_control::composite::ParameterSource::DesiredTrajectory,
         flexarm_control::composite::ParameterSource::MeasuredState,
     ] {
-        let mut c =
-            Composite::new(&model, &CompositeConfig { parameters, ..CompositeConfig::bodur_sezer_1993() }).unwrap();
+        let law = Composite::<f64>::new(
+            &model,
+            &CompositeConfig { parameters, ..CompositeConfig::bodur_sezer_1993() },
+            0.005,
+            &[0.0, 1.0],
+        )
+        .unwrap();
+        let mut c = flexarm_control::scalar::InScalar::new(law, 2, 1, 2);
         let mut y = flexarm_control::Measurement::zeros(2, 1, 2);
         y.q.copy_from(&dv(&[-0.8, 1.6]));
         y.p.copy_from(&dv(&[0.7, 0.0]));
         let (p0, p1) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]));
-        let d = flexarm_control::Desired { next: &p1, now: &p0, prev: &p0 };
+        let d = flexarm_control::Desired::task(&p1, &p0, &p0);
         let _ = c.step(0, &y, &d);
         let (count, _) = crate::alloc::allocations(|| {
             for k in 1..500 {

@@ -7,6 +7,8 @@
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
+mod bench_report;
+mod figures;
 mod plot;
 mod reproduce;
 mod tables;
@@ -32,7 +34,7 @@ fn main() -> Result<()> {
             }
             reproduce::run(&out)
         }
-        Some("bench-report") => reproduce::bench_report(),
+        Some("bench-report") => bench_report::bench_report(),
         _ => {
             println!("usage: cargo xtask reproduce [--out DIR]   regenerate the paper's figures and tables");
             println!(

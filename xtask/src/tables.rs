@@ -77,7 +77,7 @@ fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) 
         Some(md) => (md.stiffness().to_vec(), md.spring_damping().to_vec()),
         None => (ks, kd),
     };
-    let mut core = AdaptiveCore::<Counted>::new(n, m, &ks, &kd, &config, theta0.map(Counted))?;
+    let mut core = AdaptiveCore::<Counted>::new(n, m, &ks, &kd, &config, 0.005, theta0.map(Counted))?;
     let c = |v: f64| Counted(v);
     let pd = DVector::from_fn(n, |i, _| c(0.5 + 0.01 * i as f64));
     let mut kin = Ops::default();
@@ -164,6 +164,7 @@ fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<f64> {
         model.stiffness(),
         model.spring_damping(),
         &AdaptiveConfig::bodur_sezer_1993(),
+        0.005,
         theta0.map(nalgebra::convert),
     )?;
     let mut data = Data::<T>::new(model);
@@ -360,7 +361,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
     // The collocated step, counted with the generic controller in the counting scalar.
     let col_ops = {
         use flexarm_control::collocated::{Collocated, CollocatedConfig};
-        let mut col = Collocated::<Counted>::new(&arm, &CollocatedConfig::bodur_sezer_1993(false));
+        let mut col = Collocated::<Counted>::new(&arm, &CollocatedConfig::bodur_sezer_1993(false), 0.005, &[0.0, 1.0]);
         let q = DVector::from_column_slice(&[Counted(-0.8), Counted(1.6)]);
         let d = DVector::from_element(1, Counted(0.0));
         let p0 = DVector::from_column_slice(&[Counted(0.7), Counted(0.0)]);
@@ -382,7 +383,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
     // The composite step, parameters along the desired path, in the counting scalar.
     let comp_ops = {
         use flexarm_control::composite::{Composite, CompositeConfig};
-        let mut comp = Composite::<Counted>::new(&arm, &CompositeConfig::bodur_sezer_1993())?;
+        let mut comp = Composite::<Counted>::new(&arm, &CompositeConfig::bodur_sezer_1993(), 0.005, &[0.0, 1.0])?;
         let mut y = flexarm_control::Measurement::<Counted>::zeros(2, 1, 2);
         y.q.copy_from(&DVector::from_column_slice(&[Counted(-0.8), Counted(1.6)]));
         y.p.copy_from(&DVector::from_column_slice(&[Counted(0.7), Counted(0.0)]));
@@ -409,7 +410,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         y.q.copy_from(&DVector::from_column_slice(&[-0.8, 1.6]));
         y.p.copy_from(&DVector::from_column_slice(&[0.7, 0.0]));
         let (p0, p1) = (DVector::from_column_slice(&[0.7, 0.0]), DVector::from_column_slice(&[0.7, 0.001]));
-        let d = flexarm_control::Desired { next: &p1, now: &p0, prev: &p0 };
+        let d = flexarm_control::Desired::task(&p1, &p0, &p0);
         let mut k = 0;
         let t = time_ns(
             || {

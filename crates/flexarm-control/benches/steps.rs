@@ -5,6 +5,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, model_theta};
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::composite::{Composite, CompositeConfig};
+use flexarm_control::scalar::InScalar;
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_dynamics::{self as dy, Data, Real};
 use nalgebra::DVector;
@@ -21,6 +22,7 @@ fn adaptive<T: Real>(c: &mut Criterion, label: &str) {
         model.stiffness(),
         model.spring_damping(),
         &AdaptiveConfig::bodur_sezer_1993(),
+        0.005,
         theta0.map(nalgebra::convert),
     )
     .unwrap();
@@ -50,8 +52,10 @@ fn steps(c: &mut Criterion) {
     y.q.copy_from(&DVector::from_column_slice(&[-0.8, 1.6]));
     y.p.copy_from(&DVector::from_column_slice(&[0.7, 0.0]));
     let (p0, p1) = (DVector::from_column_slice(&[0.7, 0.0]), DVector::from_column_slice(&[0.7, 0.001]));
-    let d = Desired { next: &p1, now: &p0, prev: &p0 };
-    let mut col = Collocated::new(&model, &CollocatedConfig::bodur_sezer_1993(false));
+    let d = Desired::task(&p1, &p0, &p0);
+    // Through the f64 Controller interface, as the simulator calls them.
+    let law = Collocated::<f64>::new(&model, &CollocatedConfig::bodur_sezer_1993(false), 0.005, &[0.0, 1.0]);
+    let mut col = InScalar::new(law, 2, 1, 2);
     let mut k = 0;
     c.bench_function("collocated_step_paper_arm", |b| {
         b.iter(|| {
@@ -59,7 +63,8 @@ fn steps(c: &mut Criterion) {
             black_box(col.step(k, &y, &d)[0])
         })
     });
-    let mut comp = Composite::new(&model, &CompositeConfig::bodur_sezer_1993()).unwrap();
+    let law = Composite::<f64>::new(&model, &CompositeConfig::bodur_sezer_1993(), 0.005, &[0.0, 1.0]).unwrap();
+    let mut comp = InScalar::new(law, 2, 1, 2);
     c.bench_function("composite_step_paper_arm", |b| {
         b.iter(|| {
             k += 1;

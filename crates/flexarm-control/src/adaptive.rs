@@ -36,15 +36,13 @@ use crate::StepReport;
 use crate::poles::Pole;
 #[cfg(feature = "std")]
 use crate::{Controller, Desired, Measurement};
-use alloc::vec;
-use alloc::vec::Vec;
-use flexarm_estimation::linalg::{lu_factor, lu_inverse};
-use flexarm_estimation::{Real, Rls, RlsConfig, RlsStep, c};
+use flexarm_estimation::{Rls, RlsConfig, RlsStep};
+use flexarm_numeric::{Lu, Real, lit};
 use flexarm_timescale::{self as ts, FastWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
 #[cfg(feature = "std")]
 use {
-    alloc::{format, string::String},
+    alloc::{format, string::String, vec, vec::Vec},
     flexarm_dynamics::{self as dy, Data},
     flexarm_model::Model,
 };
@@ -88,8 +86,6 @@ impl Excitation {
 /// Settings of [`Adaptive`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AdaptiveConfig {
-    /// Sampling period (s).
-    pub T: f64,
     /// Slow double pole.
     pub slow: Pole,
     /// Fast double pole.
@@ -103,10 +99,9 @@ pub struct AdaptiveConfig {
 }
 
 impl AdaptiveConfig {
-    /// §5.3: T = 5 ms, poles from s = -20 / -60, RLS (0.8, 20 I, reset above 50), 50 N m excitation, centred pairing.
+    /// §5.3: poles from s = -20 / -60 (with T = 5 ms), RLS (0.8, 20 I, reset above 50), 50 N m excitation, centred pairing.
     pub fn bodur_sezer_1993() -> AdaptiveConfig {
         AdaptiveConfig {
-            T: 0.005,
             slow: Pole::bodur_sezer_slow(),
             fast: Pole::bodur_sezer_fast(),
             rls: RlsConfig::bodur_sezer_1993(),
@@ -134,12 +129,10 @@ pub struct AdaptiveCore<T: Real> {
     fast_ws: FastWorkspace<T>,
     K1_hat: DMatrix<T>,
     K2_hat: DMatrix<T>,
-    A_e: DMatrix<T>,
-    c_e: DVector<T>,
-    lu: DMatrix<T>,
-    perm: Vec<usize>,
+    A_hat: DMatrix<T>,
+    c_hat: DVector<T>,
+    lu: Lu<T>,
     col: DVector<T>,
-    scratch: DVector<T>,
     // History: X = [p; eps] at k-1, k-2; applied torques over the last two periods; errors.
     X1: DVector<T>,
     X2: DVector<T>,
@@ -159,47 +152,47 @@ pub struct AdaptiveCore<T: Real> {
 }
 
 impl<T: Real> AdaptiveCore<T> {
-    /// A core for `n` actual and `m` fictitious joints with the given spring constants and prior `Theta_0`.
+    /// A core for `n` actual and `m` fictitious joints with the given spring constants, sampling
+    /// period `T` (s) and prior `Theta_0`.
     pub fn new(
         n: usize,
         m: usize,
         K_s: &[f64],
         K_d: &[f64],
         config: &AdaptiveConfig,
+        T: f64,
         theta0: DMatrix<T>,
     ) -> Result<AdaptiveCore<T>, TimescaleError> {
         if m > n {
             return Err(TimescaleError::Underactuated { n, m });
         }
-        let (zs, zf) = (config.slow.z(config.T), config.fast.z(config.T));
+        let (zs, zf) = (config.slow.z(T), config.fast.z(T));
         ts::check_pole("slow", zs)?;
         ts::check_pole("fast", zf)?;
         let N = n + m;
         assert_eq!(theta0.shape(), (N, N + 1), "Theta_0 must be (n+m) x (n+m+1)");
         let pair = |p: Pole| {
-            let (a, b) = p.double(config.T);
-            (c::<T>(a), c::<T>(b))
+            let (a, b) = p.double(T);
+            (lit::<T>(a), lit::<T>(b))
         };
         Ok(AdaptiveCore {
             n,
             m,
-            T: c(config.T),
+            T: lit(T),
             zs: pair(config.slow),
             zf: pair(config.fast),
             pairing: config.pairing,
             excitation: config.excitation,
-            K_s: DVector::from_iterator(m, K_s.iter().map(|&k| c(k))),
-            K_d: DVector::from_iterator(m, K_d.iter().map(|&k| c(k))),
+            K_s: DVector::from_iterator(m, K_s.iter().map(|&k| lit(k))),
+            K_d: DVector::from_iterator(m, K_d.iter().map(|&k| lit(k))),
             rls: Rls::with_prior(theta0, config.rls),
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
             K2_hat: DMatrix::zeros(n, m),
-            A_e: DMatrix::zeros(N, N),
-            c_e: DVector::zeros(N),
-            lu: DMatrix::zeros(N, N),
-            perm: vec![0; N],
+            A_hat: DMatrix::zeros(N, N),
+            c_hat: DVector::zeros(N),
+            lu: Lu::new(N),
             col: DVector::zeros(N),
-            scratch: DVector::zeros(N),
             X1: DVector::zeros(N),
             X2: DVector::zeros(N),
             tau_app1: DVector::zeros(n),
@@ -233,18 +226,18 @@ impl<T: Real> AdaptiveCore<T> {
         self.rls.theta().view((0, 0), (N, N))
     }
 
-    /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate; false if `E^e` is singular.
+    /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate (held as `A_hat`, `c_hat`,
+    /// so that they cannot be read as the eps-blocks `A_ee`, `c_e`); false if `E^e` is singular.
     pub fn parameters(&mut self) -> bool {
         let N = self.n + self.m;
         let theta = self.rls.theta();
-        self.lu.copy_from(&theta.view((0, 0), (N, N)));
-        if !lu_factor(&mut self.lu, &mut self.perm) {
+        if !self.lu.factor(&theta.view((0, 0), (N, N))) {
             return false;
         }
-        lu_inverse(&self.lu, &self.perm, &mut self.A_e, &mut self.col, &mut self.scratch);
+        self.lu.inverse_to(&mut self.A_hat);
         self.col.copy_from(&theta.column(N));
-        self.c_e.gemv(-T::one() / self.T, &self.A_e, &self.col, T::zero());
-        self.A_e.iter().all(|v| v.is_finite())
+        self.c_hat.gemv(-T::one() / self.T, &self.A_hat, &self.col, T::zero());
+        self.A_hat.iter().all(|v| v.is_finite())
     }
 
     /// One sample: estimator update with the newest data ([`AdaptiveCore::update_estimator`]), the
@@ -284,7 +277,7 @@ impl<T: Real> AdaptiveCore<T> {
             }
         }
         if self.samples >= 2 {
-            let half: T = c(0.5);
+            let half: T = lit(0.5);
             for i in 0..N {
                 let x0 = if i < n { p[i] } else { eps[i - n] };
                 self.y[i] = (x0 - (self.X1[i] + self.X1[i]) + self.X2[i]) / Tp;
@@ -355,11 +348,11 @@ impl<T: Real> AdaptiveCore<T> {
         }
         let T2 = T::one() / (Tp * Tp);
         // (4.7)
-        self.tau.copy_from(&self.c_e.rows(0, n));
-        self.tau.gemv(T2, &self.A_e.view((0, 0), (n, n)), &self.w, T::one());
+        self.tau.copy_from(&self.c_hat.rows(0, n));
+        self.tau.gemv(T2, &self.A_hat.view((0, 0), (n, n)), &self.w, T::one());
         // (4.8): tmp = K_s^-1 (c^e_eps + T^-2 A^e_ep w), then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
-        self.tmp_m.copy_from(&self.c_e.rows(n, m));
-        self.tmp_m.gemv(T2, &self.A_e.view((n, 0), (m, n)), &self.w, T::one());
+        self.tmp_m.copy_from(&self.c_hat.rows(n, m));
+        self.tmp_m.gemv(T2, &self.A_hat.view((n, 0), (m, n)), &self.w, T::one());
         for j in 0..m {
             self.tmp_m[j] /= self.K_s[j];
         }
@@ -371,7 +364,7 @@ impl<T: Real> AdaptiveCore<T> {
         }
         if let (Some(ex), true) = (self.excitation, self.samples > 0) {
             for i in 0..n {
-                self.tau[i] += c::<T>(ex.value(i, k));
+                self.tau[i] += lit::<T>(ex.value(i, k));
             }
         }
         // History.
@@ -416,7 +409,7 @@ pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) ->
 #[derive(Clone, Debug)]
 pub struct Adaptive<T: Real = f64> {
     model: Model,
-    config: AdaptiveConfig,
+    period: f64,
     given_prior: Option<DMatrix<T>>,
     prior_ready: bool,
     core: AdaptiveCore<T>,
@@ -432,20 +425,21 @@ pub struct Adaptive<T: Real = f64> {
 
 #[cfg(feature = "std")]
 impl<T: Real> Adaptive<T> {
-    /// An adaptive controller; `prior` is `Theta_0`, or `None` to compute it from `model` at the first
-    /// measurement. Fails for `m > n` or an unstable pole.
+    /// An adaptive controller at sampling period `T` (s); `prior` is `Theta_0`, or `None` to compute
+    /// it from `model` at the first measurement. Fails for `m > n` or an unstable pole.
     pub fn new(
         model: &Model,
         config: &AdaptiveConfig,
+        T: f64,
         prior: Option<DMatrix<f64>>,
     ) -> Result<Adaptive<T>, TimescaleError> {
         let (n, m) = (model.n(), model.m());
-        let given_prior = prior.map(|t| t.map(c::<T>));
+        let given_prior = prior.map(|t| t.map(lit::<T>));
         let theta0 = given_prior.clone().unwrap_or_else(|| DMatrix::zeros(n + m, n + m + 1));
-        let core = AdaptiveCore::<T>::new(n, m, model.stiffness(), model.spring_damping(), config, theta0)?;
+        let core = AdaptiveCore::<T>::new(n, m, model.stiffness(), model.spring_damping(), config, T, theta0)?;
         Ok(Adaptive {
             model: model.clone(),
-            config: config.clone(),
+            period: T,
             prior_ready: given_prior.is_some(),
             given_prior,
             core,
@@ -474,6 +468,10 @@ impl<T: Real> Controller for Adaptive<T> {
         self.name
     }
 
+    fn period(&self) -> f64 {
+        self.period
+    }
+
     fn reset(&mut self) {
         match &self.given_prior {
             Some(t0) => {
@@ -490,8 +488,8 @@ impl<T: Real> Controller for Adaptive<T> {
         if !self.prior_ready {
             // Initialisation: the prior from the model at the measured start, at rest.
             let x = DVector::from_iterator(n + m, y.q.iter().chain(y.delta.iter()).copied());
-            match model_theta(&self.model, &x, &DVector::zeros(n + m), self.config.T) {
-                Some(t0) => self.core.restart(&t0.map(c::<T>)),
+            match model_theta(&self.model, &x, &DVector::zeros(n + m), self.period) {
+                Some(t0) => self.core.restart(&t0.map(lit::<T>)),
                 None => {
                     self.report = StepReport { degraded: true, ..StepReport::default() };
                     return &self.tau;
@@ -500,13 +498,13 @@ impl<T: Real> Controller for Adaptive<T> {
             self.prior_ready = true;
         }
         for i in 0..n {
-            self.p[i] = c(y.p[i]);
-            self.pd[0][i] = c(d.next[i]);
-            self.pd[1][i] = c(d.now[i]);
-            self.pd[2][i] = c(d.prev[i]);
+            self.p[i] = lit(y.p[i]);
+            self.pd[0][i] = lit(d.next[i]);
+            self.pd[1][i] = lit(d.now[i]);
+            self.pd[2][i] = lit(d.prev[i]);
         }
         for j in 0..m {
-            self.eps[j] = c(y.delta[j]);
+            self.eps[j] = lit(y.delta[j]);
         }
         let tau = self.core.step(k, &self.p, &self.eps, &self.pd[0], &self.pd[1], &self.pd[2]);
         for i in 0..n {

@@ -12,68 +12,31 @@
 //! `delta_bar = -K_s^-1 c_delta`. The paper prints `delta_bar = K_s^-1 c_delta`; the static row of
 //! (2.1)+(2.2), `c_delta = -K_s delta`, and (3.5) both give the minus sign (an erratum, see docs/reproduction.md).
 //! Joint velocities are backward differences `Delta q_k / T` of the measurements.
-//!
-//! The same controller runs Fu et al.'s computed torque (5.3-65) as a baseline ([`JointLaw`]):
-//! the reference and the rigid-model parameters are shared, only the torque law differs.
+//! The gains (5.4) are the slow-gain design (3.12) of `flexarm-timescale` on the rigid model
+//! (`A_pp = A_qq`, `B_pp = B_qq`): the two formulas are the same.
 
 use crate::poles::Pole;
-use crate::{Controller, Desired, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, c};
+use crate::reference::IkReference;
+use crate::{Desired, Law, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
 
-/// Which joint-space law runs on the rigid model and the joint reference `q^d`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum JointLaw {
-    /// The paper's discrete law (5.3) with the gains (5.4) placing the poles of (5.5).
-    Discrete,
-    /// Fu et al.'s computed torque (5.3-65), `tau = D (q_ddot^d + K_v e_dot + K_p e) + h + c` (+ `B q_dot`
-    /// of our model), with `K_p = s^2`, `K_v = -2s` for a continuous double pole `s < 0`, evaluated at
-    /// the samples with difference-approximated rates. A baseline on the same plant.
-    ComputedTorque {
-        /// Continuous double pole (1/s), e.g. -20.
-        s: f64,
-        /// Fu's simplified form: `diag(D)` and gravity only (no velocity coupling, no damping).
-        simplified: bool,
-    },
-}
-
-/// Settings of [`Collocated`].
+/// Settings of [`Collocated`] (the sampling period and the IK seed are the scenario's).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CollocatedConfig {
-    /// Sampling period `T` (s).
-    pub T: f64,
     /// The double pole of (5.5) for every joint.
     pub pole: Pole,
     /// Static compensation of the deflection (§5.2, Fig. 5).
     pub static_compensation: bool,
     /// Inverse-kinematics settings.
     pub ik: IkOptions,
-    /// Initial guess of `q` for the first inverse kinematics: it chooses the branch (the paper's arm: elbow `q2 > 0`).
-    pub ik_seed: Vec<f64>,
-    /// The law: the paper's (5.3)-(5.4) or Fu's computed torque.
-    pub law: JointLaw,
 }
 
 impl CollocatedConfig {
-    /// §5.2: `T = 0.005 s`, poles from `s = -20` by `z = 1/(1 - sT)`, elbow-up seed `(0, 1)` for the paper's arm.
+    /// §5.2: poles from `s = -20` by `z = 1/(1 - sT)` (use with `T = 0.005 s` and the elbow-up seed `(0, 1)`).
     pub fn bodur_sezer_1993(static_compensation: bool) -> CollocatedConfig {
-        CollocatedConfig {
-            T: 0.005,
-            pole: Pole::bodur_sezer_slow(),
-            static_compensation,
-            ik: IkOptions::standard(),
-            ik_seed: vec![0.0, 1.0],
-            law: JointLaw::Discrete,
-        }
-    }
-
-    /// Fu et al.'s computed torque (5.3-65) on the paper's arm, poles at `s = -20`, full or simplified.
-    pub fn fu_computed_torque(simplified: bool) -> CollocatedConfig {
-        CollocatedConfig {
-            law: JointLaw::ComputedTorque { s: -20.0, simplified },
-            ..CollocatedConfig::bodur_sezer_1993(false)
-        }
+        CollocatedConfig { pole: Pole::bodur_sezer_slow(), static_compensation, ik: IkOptions::standard() }
     }
 }
 
@@ -83,24 +46,20 @@ impl CollocatedConfig {
 pub struct Collocated<T: Real = f64> {
     model: Model,
     config: CollocatedConfig,
+    period: f64,
     data: Data<T>,
-    ik_ws: IkWorkspace<T>,
-    seed: DVector<T>,
+    reference: IkReference<T>,
     Tp: T,
     Z1: T,
     Z2: T,
-    damping: Vec<T>,
+    B_qq: DMatrix<T>,
     inv_stiffness: Vec<T>,
     started: bool,
     report: StepReport,
     // State and history.
     x: DVector<T>,
     v: DVector<T>,
-    x_ik: DVector<T>,
     q_prev: DVector<T>,
-    qd_now: DVector<T>,
-    qd_prev: DVector<T>,
-    qd_next: DVector<T>,
     e_prev: DVector<T>,
     e_now: DVector<T>,
     delta_bar: DVector<T>,
@@ -113,34 +72,31 @@ pub struct Collocated<T: Real = f64> {
 }
 
 impl<T: Real> Collocated<T> {
-    /// A controller for `model` (its rigid part is used as the design model). Panics on an
-    /// inconsistent configuration (a programmer error): `T <= 0` or a seed of the wrong length.
+    /// A controller for `model` (its rigid part is the design model) at sampling period `T`, the first
+    /// inverse kinematics seeded by `ik_seed` (it chooses the branch). Panics on an inconsistent
+    /// configuration (a programmer error): `T <= 0` or a seed of the wrong length; the registry
+    /// ([`crate::ControllerSpec::build`]) checks both first.
     #[track_caller]
-    pub fn new(model: &Model, config: &CollocatedConfig) -> Collocated<T> {
-        assert!(config.T > 0.0, "T must be positive");
+    pub fn new(model: &Model, config: &CollocatedConfig, T: f64, ik_seed: &[f64]) -> Collocated<T> {
+        assert!(T > 0.0, "T must be positive");
         let (n, m, nv) = (model.n(), model.m(), model.nv());
-        assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
-        let (Z1, Z2) = config.pole.double(config.T);
+        let (Z1, Z2) = config.pole.double(T);
         Collocated {
             model: model.clone(),
             config: config.clone(),
+            period: T,
             data: Data::new(model),
-            ik_ws: IkWorkspace::new(model),
-            seed: DVector::from_iterator(n, config.ik_seed.iter().map(|&v| c(v))),
-            Tp: c(config.T),
-            Z1: c(Z1),
-            Z2: c(Z2),
-            damping: model.damping().iter().map(|&b| c(b)).collect(),
-            inv_stiffness: model.stiffness().iter().map(|&k| c(1.0 / k)).collect(),
+            reference: IkReference::new(model, ik_seed, config.ik),
+            Tp: lit(T),
+            Z1: lit(Z1),
+            Z2: lit(Z2),
+            B_qq: DMatrix::from_diagonal(&DVector::from_iterator(n, model.damping().iter().map(|&b| lit(b)))),
+            inv_stiffness: model.stiffness().iter().map(|&k| lit(1.0 / k)).collect(),
             started: false,
             report: StepReport::default(),
             x: DVector::zeros(nv),
             v: DVector::zeros(nv),
-            x_ik: DVector::zeros(nv),
             q_prev: DVector::zeros(n),
-            qd_now: DVector::zeros(n),
-            qd_prev: DVector::zeros(n),
-            qd_next: DVector::zeros(n),
             e_prev: DVector::zeros(n),
             e_now: DVector::zeros(n),
             delta_bar: DVector::zeros(m),
@@ -154,39 +110,19 @@ impl<T: Real> Collocated<T> {
 
     /// The discrete double pole in use.
     pub fn z(&self) -> f64 {
-        self.config.pole.z(self.config.T)
+        self.config.pole.z(self.period)
     }
 
     /// Back to the state after construction.
     pub fn restart(&mut self) {
         self.started = false;
+        self.reference.restart();
         self.report = StepReport::default();
     }
 
     /// What happened in the last step.
     pub fn last_report(&self) -> StepReport {
         self.report
-    }
-
-    /// Inverse kinematics of `p` with `delta` held at `delta_bar` (0 without compensation),
-    /// warm-started from the seed (first sample, into `qd_now`) or from `qd_now` (into `qd_next`).
-    /// Returns false on failure (the output untouched).
-    fn ik(&mut self, p: &DVector<T>, out_next: bool) -> bool {
-        let n = self.model.n();
-        if out_next {
-            self.x_ik.rows_mut(0, n).copy_from(&self.qd_now);
-        } else {
-            self.x_ik.rows_mut(0, n).copy_from(&self.seed);
-        }
-        self.x_ik.rows_mut(n, self.model.m()).copy_from(&self.delta_bar);
-        let ok =
-            dy::inverse_kinematics(&self.model, &mut self.data, &mut self.ik_ws, p, &mut self.x_ik, &self.config.ik)
-                .is_ok();
-        if ok {
-            let target = if out_next { &mut self.qd_next } else { &mut self.qd_now };
-            target.copy_from(&self.x_ik.rows(0, n));
-        }
-        ok
     }
 
     /// One sample of (5.3) from the measured `q_k`, `delta_k` and the desired end points
@@ -229,90 +165,47 @@ impl<T: Real> Collocated<T> {
                 self.delta_bar[j] = -self.data.C[n + j] * self.inv_stiffness[j];
             }
         }
-        if !self.started {
-            if !self.ik(pd_now, false) {
-                self.qd_now.copy_from(q);
-                self.report.degraded = true;
-            }
-            self.qd_prev.copy_from(&self.qd_now);
-            self.e_prev.copy_from(&self.qd_prev);
-            self.e_prev -= q;
-            self.started = true;
-        }
-        let two = T::one() + T::one();
-        if !self.ik(pd_next, true) {
-            // Extrapolate the joint path; report.
-            for i in 0..n {
-                self.qd_next[i] = two * self.qd_now[i] - self.qd_prev[i];
-            }
+        self.started = true;
+        let first = !self.reference.started();
+        if !self.reference.advance(&self.model, &mut self.data, pd_next, pd_now, &self.delta_bar, q) {
             self.report.degraded = true;
         }
-        if let JointLaw::ComputedTorque { s, simplified } = self.config.law {
-            // Fu (5.3-65): tau = D (q_ddot^d + K_v (q_dot^d - q_dot) + K_p (q^d - q)) + h + c.
-            let (kp, kv): (T, T) = (c(s * s), c(-2.0 * s));
-            for i in 0..n {
-                let qdd_d = (self.qd_next[i] - two * self.qd_now[i] + self.qd_prev[i]) / (Tp * Tp);
-                let qd_d = (self.qd_next[i] - self.qd_prev[i]) / (Tp + Tp);
-                self.w[i] = qdd_d + kv * (qd_d - self.v[i]) + kp * (self.qd_now[i] - q[i]);
-            }
-            if simplified {
-                dy::gravity(&self.model, &mut self.data, &self.x);
-                for i in 0..n {
-                    self.tau[i] = self.A[(i, i)] * self.w[i] + self.data.tau[i];
-                }
-            } else {
-                self.tau.copy_from(&self.data.C.rows(0, n));
-                self.tau.gemv(T::one(), &self.A, &self.w, T::one());
-                for i in 0..n {
-                    self.tau[i] += self.damping[i] * self.v[i];
-                }
-            }
-            self.qd_prev.copy_from(&self.qd_now);
-            self.qd_now.copy_from(&self.qd_next);
-            self.q_prev.copy_from(q);
-            return &self.tau;
+        if first {
+            self.e_prev.copy_from(&self.reference.prev);
+            self.e_prev -= q;
         }
-        // Gains (5.4) with Z1 = -2 z0 I, Z2 = z0^2 I.
-        let (Z1, Z2) = (self.Z1, self.Z2);
-        let T2 = T::one() / (Tp * Tp);
-        for i in 0..n {
-            for j in 0..n {
-                let b = if i == j { self.damping[i] } else { T::zero() };
-                let a = self.A[(i, j)];
-                let apb = a + Tp * b;
-                self.K1[(i, j)] = T2 * (a + apb * (Z1 + T::one()));
-                self.K2[(i, j)] = b / Tp + T2 * apb * (Z2 - T::one());
-            }
-        }
+        // Gains (5.4) = (3.12) on the rigid model, with Z1 = -2 z0 I, Z2 = z0^2 I.
+        flexarm_timescale::slow_gains(&self.A.as_view(), &self.B_qq, Tp, self.Z1, self.Z2, &mut self.K1, &mut self.K2);
         // tau = T^-2 A D2qd + T^-1 B Dqd + c_q + K1 e_k + K2 e_(k-1).
+        let T2 = T::one() / (Tp * Tp);
+        let two = T::one() + T::one();
+        let r = &self.reference;
         for i in 0..n {
-            self.w[i] = (self.qd_next[i] - two * self.qd_now[i] + self.qd_prev[i]) * T2;
-            self.e_now[i] = self.qd_now[i] - q[i];
+            self.w[i] = (r.next[i] - two * r.now[i] + r.prev[i]) * T2;
+            self.e_now[i] = r.now[i] - q[i];
         }
         self.tau.copy_from(&self.data.C.rows(0, n));
         self.tau.gemv(T::one(), &self.A, &self.w, T::one());
         for i in 0..n {
-            self.tau[i] += self.damping[i] * (self.qd_next[i] - self.qd_now[i]) / Tp;
+            self.tau[i] += self.B_qq[(i, i)] * (r.next[i] - r.now[i]) / Tp;
         }
         self.tau.gemv(T::one(), &self.K1, &self.e_now, T::one());
         self.tau.gemv(T::one(), &self.K2, &self.e_prev, T::one());
         // Shift the history.
-        self.qd_prev.copy_from(&self.qd_now);
-        self.qd_now.copy_from(&self.qd_next);
+        self.reference.shift();
         self.e_prev.copy_from(&self.e_now);
         self.q_prev.copy_from(q);
         &self.tau
     }
 }
 
-impl Controller for Collocated<f64> {
+impl<T: Real> Law<T> for Collocated<T> {
     fn name(&self) -> &str {
-        match (self.config.law, self.config.static_compensation) {
-            (JointLaw::ComputedTorque { simplified: true, .. }, _) => "computed_torque_simplified",
-            (JointLaw::ComputedTorque { .. }, _) => "computed_torque",
-            (JointLaw::Discrete, true) => "collocated_static",
-            (JointLaw::Discrete, false) => "collocated",
-        }
+        if self.config.static_compensation { "collocated_static" } else { "collocated" }
+    }
+
+    fn period(&self) -> f64 {
+        self.period
     }
 
     fn reset(&mut self) {
@@ -320,7 +213,7 @@ impl Controller for Collocated<f64> {
     }
 
     /// One sample of (5.3), with the timing convention of the crate docs.
-    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         self.step_with(&y.q, &y.delta, d.next, d.now)
     }
 

@@ -12,8 +12,8 @@
 //! measured state (`q_k`, `delta_k` and their backward differences).
 
 use crate::poles::Pole;
-use crate::{Controller, Desired, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, c};
+use crate::{Desired, Law, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, lit};
 use flexarm_model::Model;
 use flexarm_timescale::{self as ts, DiscreteModel, FastWorkspace, SlowWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
@@ -28,11 +28,9 @@ pub enum ParameterSource {
     MeasuredState,
 }
 
-/// Settings of [`Composite`].
+/// Settings of [`Composite`] (the sampling period and the IK seed are the scenario's).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompositeConfig {
-    /// Sampling period (s).
-    pub T: f64,
     /// Slow double pole of (3.13).
     pub slow: Pole,
     /// Fast double pole of (3.9).
@@ -41,20 +39,16 @@ pub struct CompositeConfig {
     pub parameters: ParameterSource,
     /// Inverse kinematics (desired-trajectory parameters).
     pub ik: IkOptions,
-    /// Initial IK guess of `q` (chooses the branch).
-    pub ik_seed: Vec<f64>,
 }
 
 impl CompositeConfig {
-    /// §5.3: T = 5 ms, slow `s = -20`, fast `s = -60` mapped by `z = 1/(1 - sT)`, parameters along the desired trajectory.
+    /// §5.3: slow `s = -20`, fast `s = -60` mapped by `z = 1/(1 - sT)` (with T = 5 ms), parameters along the desired trajectory.
     pub fn bodur_sezer_1993() -> CompositeConfig {
         CompositeConfig {
-            T: 0.005,
             slow: Pole::bodur_sezer_slow(),
             fast: Pole::bodur_sezer_fast(),
             parameters: ParameterSource::DesiredTrajectory,
             ik: IkOptions::standard(),
-            ik_seed: vec![0.0, 1.0],
         }
     }
 }
@@ -64,6 +58,7 @@ impl CompositeConfig {
 pub struct Composite<T: Real = f64> {
     model: Model,
     config: CompositeConfig,
+    period: f64,
     data: Data<T>,
     ik_ws: IkWorkspace<T>,
     dm: DiscreteModel<T>,
@@ -105,33 +100,41 @@ pub struct Composite<T: Real = f64> {
 }
 
 impl<T: Real> Composite<T> {
-    /// A composite controller for `model`. Fails for `m > n` or a pole outside the unit circle.
-    pub fn new(model: &Model, config: &CompositeConfig) -> Result<Composite<T>, TimescaleError> {
+    /// A composite controller for `model` at sampling period `T`, the first inverse kinematics
+    /// seeded by `ik_seed`. Fails for `m > n` or a pole outside the unit circle; panics on `T <= 0`
+    /// or a seed of the wrong length (the registry checks both).
+    pub fn new(
+        model: &Model,
+        config: &CompositeConfig,
+        T: f64,
+        ik_seed: &[f64],
+    ) -> Result<Composite<T>, TimescaleError> {
         let (n, m, nv) = (model.n(), model.m(), model.nv());
-        assert_eq!(config.ik_seed.len(), n, "ik_seed needs one entry per actual joint");
-        assert!(config.T > 0.0, "T must be positive");
+        assert_eq!(ik_seed.len(), n, "ik_seed needs one entry per actual joint");
+        assert!(T > 0.0, "T must be positive");
         if m > n {
             return Err(TimescaleError::Underactuated { n, m });
         }
-        ts::check_pole("slow", config.slow.z(config.T))?;
-        ts::check_pole("fast", config.fast.z(config.T))?;
+        ts::check_pole("slow", config.slow.z(T))?;
+        ts::check_pole("fast", config.fast.z(T))?;
         let mut x_seed = DVector::zeros(nv);
-        for (i, &v) in config.ik_seed.iter().enumerate() {
-            x_seed[i] = c(v);
+        for (i, &v) in ik_seed.iter().enumerate() {
+            x_seed[i] = lit(v);
         }
-        let pair = |(a, b): (f64, f64)| (c::<T>(a), c::<T>(b));
+        let pair = |(a, b): (f64, f64)| (lit::<T>(a), lit::<T>(b));
         Ok(Composite {
             model: model.clone(),
             config: config.clone(),
+            period: T,
             data: Data::new(model),
             ik_ws: IkWorkspace::new(model),
-            dm: DiscreteModel::new(model, config.T),
+            dm: DiscreteModel::new(model, T),
             slow_ws: SlowWorkspace::new(n),
             fast_ws: FastWorkspace::new(n, m),
-            Tp: c(config.T),
-            inv_ks: model.stiffness().iter().map(|&k| c(1.0 / k)).collect(),
-            zs: pair(config.slow.double(config.T)),
-            zf: pair(config.fast.double(config.T)),
+            Tp: lit(T),
+            inv_ks: model.stiffness().iter().map(|&k| lit(1.0 / k)).collect(),
+            zs: pair(config.slow.double(T)),
+            zf: pair(config.fast.double(T)),
             started: false,
             report: StepReport::default(),
             K1_bar: DMatrix::zeros(n, n),
@@ -167,7 +170,7 @@ impl<T: Real> Composite<T> {
 
     /// Discrete slow and fast poles in use.
     pub fn poles(&self) -> (f64, f64) {
-        (self.config.slow.z(self.config.T), self.config.fast.z(self.config.T))
+        (self.config.slow.z(self.period), self.config.fast.z(self.period))
     }
 
     /// Parameters along the desired trajectory: end point at `p^d_k`, quasi-static deflection.
@@ -325,9 +328,13 @@ impl<T: Real> Composite<T> {
     }
 }
 
-impl Controller for Composite<f64> {
+impl<T: Real> Law<T> for Composite<T> {
     fn name(&self) -> &str {
-        "noncollocated"
+        "composite"
+    }
+
+    fn period(&self) -> f64 {
+        self.period
     }
 
     fn reset(&mut self) {
@@ -335,7 +342,7 @@ impl Controller for Composite<f64> {
     }
 
     /// One sample of (3.10) + (3.15), with the timing convention of the crate docs.
-    fn step(&mut self, _k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         self.step_with(y, d.next, d.now, d.prev)
     }
 

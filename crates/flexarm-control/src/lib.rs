@@ -1,8 +1,10 @@
 //! Controllers of flexible manipulators, Bodur & Sezer (1993) §§3-5.
 //!
 //! Every controller implements [`Controller`]: once per sampling period `T` it takes the sample
-//! index, the [`Measurement`] `(q_k, delta_k, p_k)` and the [`Desired`] end points, and writes the
-//! actuator torque into a buffer it owns. Construction allocates; a step never does.
+//! index, the [`Measurement`] `(q_k, delta_k, p_k, q_dot_k)` and the [`Desired`] end points (and
+//! joint reference), and writes the actuator torque into a buffer it owns. Construction
+//! allocates; a step never does. A law is written once, generic over the scalar ([`Law`]), and
+//! runs in f64, f32 or the counting scalar ([`Precision`]).
 //!
 //! Timing convention. The discrete model (2.7) uses backward differences: the torque `tau_k`
 //! held over `[t_(k-1), t_k)` moves the arm from `p_(k-1)` to `p_k`. A controller stepping at
@@ -14,9 +16,13 @@
 //! target needs: the [`Controller`] trait and its types, [`poles`], and the model-free
 //! [`adaptive::AdaptiveCore`] (estimator + laws (4.7)-(4.8)); it allocates at construction only.
 //!
+//! - [`spec`]: the registry, [`ControllerSpec`] (one variant per controller) and its `build`.
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
 //! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
 //! - [`adaptive`]: the self-tuning law (4.7) + (4.8) with recursive least squares (§4).
+//! - [`computed_torque`]: Fu et al.'s computed torque (5.3-65), a baseline.
+//! - [`reference`]: the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
+//! - [`scalar`]: a [`Law`] in any scalar behind the f64 [`Controller`] interface.
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
 
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -29,14 +35,25 @@ pub mod adaptive;
 pub mod collocated;
 #[cfg(feature = "std")]
 pub mod composite;
+#[cfg(feature = "std")]
+pub mod computed_torque;
 pub mod poles;
+#[cfg(feature = "std")]
+pub mod reference;
+pub mod scalar;
+#[cfg(feature = "std")]
+pub mod spec;
+
+#[cfg(feature = "std")]
+pub use spec::{ControlError, ControllerSpec, Precision};
 
 use alloc::string::String;
 use alloc::vec::Vec;
-pub use flexarm_estimation::Real;
+pub use flexarm_numeric::Real;
 use nalgebra::DVector;
 
-/// What the controller sees at a sample: the paper measures the end point and the deflections.
+/// What the controller sees at a sample: the paper measures the end point and the deflections;
+/// Fu's servos also read the joint rates (a tachometer, §5.3.2), and force control a wrist wrench.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Measurement<T: Real = f64> {
     /// Actual joint angles `q_k` (n).
@@ -45,16 +62,57 @@ pub struct Measurement<T: Real = f64> {
     pub delta: DVector<T>,
     /// End point `p_k` in task coordinates.
     pub p: DVector<T>,
+    /// Measured joint rates `q_dot_k` (n): the tachometer channel.
+    pub qdot: DVector<T>,
+    /// Wrist force/torque `[f; n]` (6), or empty where the arm has no force sensor.
+    pub wrench: DVector<T>,
 }
 
 impl<T: Real> Measurement<T> {
-    /// Zero measurement of the right sizes.
+    /// Zero measurement of the right sizes, without a wrist sensor.
     pub fn zeros(n: usize, m: usize, dim: usize) -> Measurement<T> {
-        Measurement { q: DVector::zeros(n), delta: DVector::zeros(m), p: DVector::zeros(dim) }
+        Measurement {
+            q: DVector::zeros(n),
+            delta: DVector::zeros(m),
+            p: DVector::zeros(dim),
+            qdot: DVector::zeros(n),
+            wrench: DVector::zeros(0),
+        }
     }
 }
 
-/// Desired end points around sample `k`: `p^d_(k+1)`, `p^d_k`, `p^d_(k-1)`.
+/// The joint-space reference around sample `k`: `q^d_(k+1)`, `q^d_k`, `q^d_(k-1)` and the rates
+/// `q_dot^d_k`, `q_ddot^d_k` (from a joint trajectory, or resolved from the task path by inverse
+/// kinematics and Fu's (5.7-11), (5.7-14)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointDesired<T: Real = f64> {
+    /// `q^d_(k+1)`.
+    pub next: DVector<T>,
+    /// `q^d_k`.
+    pub now: DVector<T>,
+    /// `q^d_(k-1)`.
+    pub prev: DVector<T>,
+    /// `q_dot^d_k`.
+    pub qd: DVector<T>,
+    /// `q_ddot^d_k`.
+    pub qdd: DVector<T>,
+}
+
+impl<T: Real> JointDesired<T> {
+    /// Zeros for `n` joints.
+    pub fn zeros(n: usize) -> JointDesired<T> {
+        JointDesired {
+            next: DVector::zeros(n),
+            now: DVector::zeros(n),
+            prev: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+        }
+    }
+}
+
+/// Desired motion around sample `k`: the end points `p^d_(k+1)`, `p^d_k`, `p^d_(k-1)` and, where the
+/// driver provides it (the simulator always does), the joint reference.
 #[derive(Clone, Copy, Debug)]
 pub struct Desired<'a, T: Real = f64> {
     /// `p^d_(k+1)`: where the torque computed now should bring the end point.
@@ -63,6 +121,15 @@ pub struct Desired<'a, T: Real = f64> {
     pub now: &'a DVector<T>,
     /// `p^d_(k-1)`.
     pub prev: &'a DVector<T>,
+    /// The joint reference, or `None` (a controller that needs it resolves `q^d` itself, or degrades).
+    pub joint: Option<&'a JointDesired<T>>,
+}
+
+impl<'a, T: Real> Desired<'a, T> {
+    /// A task-space reference without a joint part.
+    pub fn task(next: &'a DVector<T>, now: &'a DVector<T>, prev: &'a DVector<T>) -> Desired<'a, T> {
+        Desired { next, now, prev, joint: None }
+    }
 }
 
 /// What happened in a step, reported as data (hot paths do not return `Result`).
@@ -77,10 +144,35 @@ pub struct StepReport {
     pub estimator_rejected: bool,
 }
 
-/// A sampled-data controller.
+/// A control law in its own scalar `T` (f64, f32, the counting scalar): what a controller file
+/// implements. [`scalar::InScalar`] puts it behind the f64 [`Controller`] interface.
+pub trait Law<T: Real> {
+    /// Short name for reports.
+    fn name(&self) -> &str;
+    /// The sampling period `T` (s) the law was designed for.
+    fn period(&self) -> f64;
+    /// Returns to the state just after construction.
+    fn reset(&mut self);
+    /// Computes the torque for the next period; allocation-free.
+    fn step(&mut self, k: usize, y: &Measurement<T>, desired: &Desired<'_, T>) -> &DVector<T>;
+    /// What happened in the last step.
+    fn report(&self) -> StepReport;
+    /// Names of the law's diagnostic values (called once, outside the loop).
+    fn diagnostic_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Diagnostic values of the last step.
+    fn diagnostics(&self) -> &[f64] {
+        &[]
+    }
+}
+
+/// A sampled-data controller on the simulator's f64 interface.
 pub trait Controller {
     /// Short name for reports.
     fn name(&self) -> &str;
+    /// The sampling period `T` (s) the controller was designed for; the simulator refuses another.
+    fn period(&self) -> f64;
     /// Returns to the state just after construction (history, estimates).
     fn reset(&mut self);
     /// Computes the torque for the next period; allocation-free.

@@ -7,9 +7,9 @@
 //! `[c_p; c_eps] = C - [A_pp; A_ep] J_dot x_dot`.
 
 use crate::dynamics::{crba_local, rnea_local};
-use crate::linalg::{lu_factor, lu_inverse, one_norm};
-use crate::{Data, Real, c, jdot_v};
+use crate::{Data, Real, jdot_v, lit};
 use flexarm_model::Model;
+use flexarm_numeric::{Lu, one_norm};
 use nalgebra::{DMatrix, DVector};
 
 /// The coefficients of the cartesian model (2.5)-(2.6) at one state.
@@ -37,10 +37,7 @@ pub struct CartesianModel<T: Real> {
     pub Jinv_Jd: DMatrix<T>,
     /// 1-norm condition number of `J_q` at this state.
     pub cond: T,
-    lu: DMatrix<T>,
-    perm: Vec<usize>,
-    col: DVector<T>,
-    scratch: DVector<T>,
+    lu: Lu<T>,
 }
 
 impl<T: Real> CartesianModel<T> {
@@ -58,10 +55,7 @@ impl<T: Real> CartesianModel<T> {
             J_q_inv: DMatrix::zeros(n, n),
             Jinv_Jd: DMatrix::zeros(n, m),
             cond: T::zero(),
-            lu: DMatrix::zeros(n, n),
-            perm: vec![0; n],
-            col: DVector::zeros(n),
-            scratch: DVector::zeros(n),
+            lu: Lu::new(n),
         }
     }
 }
@@ -117,15 +111,14 @@ pub fn cartesian_model<'a, T: Real>(
     let Data { J, A, C, Jdv, cart, .. } = data;
     // LU with partial pivoting of J_q, then J_q^-1 column by column.
     let cm = &mut *cart;
-    cm.lu.copy_from(&J.columns(0, n));
-    let norm_J = one_norm(&cm.lu);
-    if !lu_factor(&mut cm.lu, &mut cm.perm) {
+    let norm_J = one_norm(&J.columns(0, n));
+    if !cm.lu.factor(&J.columns(0, n)) {
         return Err(CartesianError::IllConditioned { cond: f64::INFINITY, max: max_cond });
     }
-    lu_inverse(&cm.lu, &cm.perm, &mut cm.J_q_inv, &mut cm.col, &mut cm.scratch);
+    cm.lu.inverse_to(&mut cm.J_q_inv);
     let cond = norm_J * one_norm(&cm.J_q_inv);
     cm.cond = cond;
-    if !(cond <= c::<T>(max_cond)) {
+    if !(cond <= lit::<T>(max_cond)) {
         let cond_f64 = nalgebra::try_convert::<T, f64>(cond).unwrap_or(f64::INFINITY);
         return Err(CartesianError::IllConditioned { cond: cond_f64, max: max_cond });
     }
@@ -142,7 +135,7 @@ pub fn cartesian_model<'a, T: Real>(
     cm.A_ee.copy_from(&A_dd);
     cm.A_ee.gemm(-T::one(), &A_dq, &cm.Jinv_Jd, T::one());
     for i in 0..n {
-        let b: T = c(model.damping()[i]);
+        let b: T = lit(model.damping()[i]);
         for j in 0..n {
             cm.B_pp[(i, j)] = b * cm.J_q_inv[(i, j)];
         }

@@ -179,12 +179,12 @@ pub fn inverse_dynamics<'a, T: Real>(
 fn add_damping_and_springs<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>, v: &DVector<T>, sign: T) {
     let n = model.n();
     for i in 0..n {
-        data.tau[i] += sign * crate::c::<T>(model.damping()[i]) * v[i];
+        data.tau[i] += sign * crate::lit::<T>(model.damping()[i]) * v[i];
     }
     for k in 0..model.m() {
         let i = n + k;
-        let ks: T = crate::c(model.stiffness()[k]);
-        let kd: T = crate::c(model.spring_damping()[k]);
+        let ks: T = crate::lit(model.stiffness()[k]);
+        let kd: T = crate::lit(model.spring_damping()[k]);
         data.tau[i] += sign * (ks * x[i] + kd * v[i]);
     }
 }
@@ -273,7 +273,7 @@ pub fn potential_energy<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<
     }
     for k in 0..model.m() {
         let d = x[model.n() + k];
-        u += crate::c::<T>(0.5 * model.stiffness()[k]) * d * d;
+        u += crate::lit::<T>(0.5 * model.stiffness()[k]) * d * d;
     }
     u
 }
@@ -293,7 +293,7 @@ pub fn coriolis_matrix<'a, T: Real>(
     check_sizes(model, data, v);
     crate::forward_kinematics(model, data, x);
     let nb = data.bodies.len();
-    let half: T = crate::c(0.5);
+    let half: T = crate::lit(0.5);
     // Joint motion vectors S_j (angular, linear at base origin), body velocities V_j, S_dot_j = V_j x S_j.
     let mut V = [Vector3::zeros(), Vector3::zeros()];
     for j in 0..nb {

@@ -1,9 +1,9 @@
 //! Inverse kinematics of the end-point map (2.3) with the fictitious joints held: Newton on `q`.
 
-use crate::linalg::{lu_factor, lu_solve, one_norm};
 use crate::{Data, Real, end_point, jacobian};
 use flexarm_model::Model;
-use nalgebra::{DMatrix, DVector};
+use flexarm_numeric::{Lu, one_norm};
+use nalgebra::DVector;
 
 /// Why inverse kinematics failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -37,7 +37,7 @@ pub enum IkError {
 }
 
 /// Options of [`inverse_kinematics`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkOptions {
     /// Residual tolerance on `|f(q, delta) - p|` (task units).
     pub tol: f64,
@@ -59,24 +59,15 @@ impl IkOptions {
 /// Workspace of [`inverse_kinematics`], sized once.
 #[derive(Clone, Debug)]
 pub struct IkWorkspace<T: Real> {
-    lu: DMatrix<T>,
-    perm: Vec<usize>,
+    lu: Lu<T>,
     r: DVector<T>,
-    scratch: DVector<T>,
-    inv_col: DVector<T>,
 }
 
 impl<T: Real> IkWorkspace<T> {
     /// Buffers for `model`.
     pub fn new(model: &Model) -> IkWorkspace<T> {
         let n = model.n();
-        IkWorkspace {
-            lu: DMatrix::zeros(n, n),
-            perm: vec![0; n],
-            r: DVector::zeros(n),
-            scratch: DVector::zeros(n),
-            inv_col: DVector::zeros(n),
-        }
+        IkWorkspace { lu: Lu::new(n), r: DVector::zeros(n) }
     }
 }
 
@@ -99,40 +90,34 @@ pub fn inverse_kinematics<T: Real>(
     }
     let to_f64 = |v: T| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN);
     let target_vec = || target.iter().map(|&v| to_f64(v)).collect::<Vec<f64>>();
+    // The tolerance cannot be below what the scalar resolves: 64 ulps of the target's size (for
+    // f64 about 1e-14, under the default 1e-12; for f32 about 1e-5).
+    let eps = to_f64(T::default_epsilon());
+    let tol = opts.tol.max(64.0 * eps * (1.0 + to_f64(target.amax())));
     let mut residual = f64::INFINITY;
     for it in 0..=opts.max_iter {
         end_point(model, data, x);
         ws.r.copy_from(target);
         ws.r -= &data.p;
         residual = to_f64(ws.r.norm());
-        if residual <= opts.tol {
+        if residual <= tol {
             return Ok(it);
         }
         if it == opts.max_iter || !residual.is_finite() {
             break;
         }
         jacobian(model, data, x);
-        ws.lu.copy_from(&data.J.columns(0, n));
-        let norm = one_norm(&ws.lu);
-        if !lu_factor(&mut ws.lu, &mut ws.perm) {
+        let norm = one_norm(&data.J.columns(0, n));
+        if !ws.lu.factor(&data.J.columns(0, n)) {
             return Err(IkError::Singular { target: target_vec(), cond: f64::INFINITY });
         }
         // Condition number from the inverse's 1-norm (n solves; n is small).
-        let mut inv_norm = T::zero();
-        for col in 0..n {
-            ws.inv_col.fill(T::zero());
-            ws.inv_col[col] = T::one();
-            lu_solve(&ws.lu, &ws.perm, &mut ws.inv_col, &mut ws.scratch);
-            let s = ws.inv_col.iter().fold(T::zero(), |a, v| a + v.abs());
-            if s > inv_norm {
-                inv_norm = s;
-            }
-        }
+        let inv_norm = ws.lu.inverse_one_norm();
         let cond = to_f64(norm * inv_norm);
         if !(cond <= opts.max_cond) {
             return Err(IkError::Singular { target: target_vec(), cond });
         }
-        lu_solve(&ws.lu, &ws.perm, &mut ws.r, &mut ws.scratch);
+        ws.lu.solve_in_place(&mut ws.r);
         let step = to_f64(ws.r.norm());
         if step > opts.max_step {
             ws.r *= nalgebra::convert::<f64, T>(opts.max_step / step);

@@ -50,8 +50,7 @@ pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jd
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-pub use flexarm_estimation::linalg;
-pub use flexarm_estimation::{Real, c};
+pub use flexarm_numeric::{Lu, Real, lit};
 
 /// The constants of one body in the scalar `T`, copied from the model once.
 #[derive(Clone, Debug)]
@@ -137,8 +136,8 @@ impl<T: Real> Data<T> {
         let nb = model.bodies().len();
         let nv = model.nv();
         let d = model.task_space().dim();
-        let m3 = |m: &Matrix3<f64>| m.map(c::<T>);
-        let v3 = |v: &Vector3<f64>| v.map(c::<T>);
+        let m3 = |m: &Matrix3<f64>| m.map(lit::<T>);
+        let v3 = |v: &Vector3<f64>| v.map(lit::<T>);
         let bodies = model
             .bodies()
             .iter()
@@ -153,7 +152,7 @@ impl<T: Real> Data<T> {
                     origin_rot: m3(&b.origin_rot),
                     origin_pos: v3(&b.origin_pos),
                     axis: v3(&b.axis),
-                    mass: c(b.mass),
+                    mass: lit(b.mass),
                     h: v3(&(com * b.mass)),
                     I_o: m3(&I_o),
                     I_c: m3(&I_c),
@@ -167,7 +166,7 @@ impl<T: Real> Data<T> {
         Data {
             bodies,
             gravity: v3(&model.gravity()),
-            armature: model.armature().iter().map(|&a| c(a)).collect(),
+            armature: model.armature().iter().map(|&a| lit(a)).collect(),
             end_body: ep.body.0,
             end_offset: v3(&ep.offset),
             end_rot: m3(&ep.rot),

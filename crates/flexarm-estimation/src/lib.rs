@@ -24,20 +24,9 @@
 
 extern crate alloc;
 
-pub mod linalg;
-
 use nalgebra::{DMatrix, DVector, RealField};
 
-/// The scalar bound of flexarm's numerical core: `nalgebra::RealField + Copy` (f64, f32, a counting
-/// scalar, dual numbers). Defined here, at the bottom layer, so that every numerical crate shares it.
-pub trait Real: RealField + Copy {}
-impl<T: RealField + Copy> Real for T {}
-
-/// Converts an `f64` constant to the scalar `T`.
-#[inline(always)]
-pub fn c<T: Real>(x: f64) -> T {
-    nalgebra::convert(x)
-}
+pub use flexarm_numeric::{Real, lit};
 
 /// Which gain normalisation (4.6) uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

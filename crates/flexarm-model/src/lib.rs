@@ -243,6 +243,55 @@ impl Model {
         Ok(out)
     }
 
+    /// A copy with a rigid payload fixed to the end frame: `mass` (kg) with its centre of mass at
+    /// `com` and rotational inertia `inertia` about it (both in end-frame coordinates), merged into
+    /// the end point's body by the parallel-axis theorem. A model for "controller model != plant".
+    pub fn with_payload(&self, mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>) -> Result<Model, ModelError> {
+        let link = format!("payload on {}", self.bodies[self.end_point.body.0].link);
+        if !(mass.is_finite() && mass >= 0.0) || com.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonPositiveMass { link, mass });
+        }
+        check_inertia(&link, &inertia, mass == 0.0)?;
+        let mut out = self.clone();
+        let ep = &self.end_point;
+        let body = &mut out.bodies[ep.body.0];
+        let own = MassProps { mass: body.mass, com: body.com, inertia: body.inertia_com };
+        let load = MassProps { mass, com: ep.offset + ep.rot * com, inertia: ep.rot * inertia * ep.rot.transpose() };
+        let merged = own.merge(&load);
+        body.mass = merged.mass;
+        body.com = merged.com;
+        body.inertia_com = merged.inertia;
+        Ok(out)
+    }
+
+    /// A copy whose every body has its mass and rotational inertia scaled by `1 + u`, `u` drawn
+    /// uniformly from `[-fraction, fraction]` per body by a generator seeded with `seed` (the same
+    /// seed gives the same copy): a model error for robustness runs. `0 <= fraction < 1`.
+    pub fn with_inertia_error(&self, fraction: f64, seed: u64) -> Result<Model, ModelError> {
+        if !(0.0..1.0).contains(&fraction) {
+            return Err(ModelError::NegativeParameter {
+                joint: "(all bodies)".into(),
+                field: "inertia error fraction in [0, 1)",
+                value: fraction,
+            });
+        }
+        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut uniform = || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let r = state.wrapping_mul(0x2545_F491_4F6C_DD1D);
+            ((r >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut out = self.clone();
+        for body in &mut out.bodies {
+            let scale = 1.0 + fraction * (2.0 * uniform() - 1.0);
+            body.mass *= scale;
+            body.inertia_com *= scale;
+        }
+        Ok(out)
+    }
+
     /// Loads a model from a RON description file; its `urdf` path is relative to the RON file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();

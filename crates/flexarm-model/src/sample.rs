@@ -31,6 +31,10 @@ shipped!(
     puma560, "puma560"
 );
 shipped!(
+    /// PUMA 560 with the wrist fixed (`n = 3`, `m = 0`), task space position: Fu et al.'s three-joint cases.
+    puma560_3j, "puma560_3j"
+);
+shipped!(
     /// PUMA 560 with each link split by a fictitious joint (`n = 6`, `m = 6`).
     puma560_flex, "puma560_flex"
 );
@@ -44,6 +48,9 @@ pub fn shipped_text(name: &str) -> Option<(&'static str, &'static str)> {
         ),
         "planar_3r" => (include_str!("../../../models/planar_3r.ron"), include_str!("../../../models/planar_3r.urdf")),
         "puma560" => (include_str!("../../../models/puma560.ron"), include_str!("../../../models/puma560.urdf")),
+        "puma560_3j" => {
+            (include_str!("../../../models/puma560_3j.ron"), include_str!("../../../models/puma560_3j.urdf"))
+        }
         "puma560_flex" => {
             (include_str!("../../../models/puma560_flex.ron"), include_str!("../../../models/puma560_flex.urdf"))
         }

@@ -4,7 +4,8 @@
 //! torque the (freshly reset) controller commands when it measures the arm at rest at `x`, by
 //! Newton's method with a finite-difference Jacobian, from the inverse kinematics of `p^d_0`.
 
-use crate::scenario::{Scenario, SimError};
+use crate::error::SimError;
+use crate::scenario::Scenario;
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
@@ -20,7 +21,10 @@ fn residual(
 ) {
     let (n, m) = (model.n(), model.m());
     let p = dy::end_point(model, data, x).clone_owned();
-    let y = Measurement { q: x.rows(0, n).into_owned(), delta: x.rows(n, m).into_owned(), p };
+    let mut y = Measurement::zeros(n, m, p.len());
+    y.q.copy_from(&x.rows(0, n));
+    y.delta.copy_from(&x.rows(n, m));
+    y.p.copy_from(&p);
     controller.reset();
     let tau = controller.step(0, &y, d).clone_owned();
     out.copy_from(dy::gravity(model, data, x));
@@ -37,25 +41,22 @@ pub fn static_equilibrium(
     model: &Model,
     scenario: &Scenario,
     controller: &mut dyn Controller,
-    pd_prev: &DVector<f64>,
-    pd_now: &DVector<f64>,
-    pd_next: &DVector<f64>,
+    d: &Desired<'_, f64>,
 ) -> Result<DVector<f64>, SimError> {
+    let pd_now = d.now;
     let (n, nv) = (model.n(), model.nv());
     let mut data = Data::<f64>::new(model);
     let mut x = DVector::zeros(nv);
-    x.rows_mut(0, n).copy_from_slice(scenario.controller.ik_seed());
+    x.rows_mut(0, n).copy_from_slice(&scenario.seed(model));
     let mut ws = IkWorkspace::new(model);
     dy::inverse_kinematics(model, &mut data, &mut ws, pd_now, &mut x, &IkOptions::standard())
         .map_err(|e| SimError::Initial(format!("start of the trajectory: {e}")))?;
-    let d = Desired { next: pd_next, now: pd_now, prev: pd_prev };
     let mut r = DVector::zeros(nv);
     let mut rp = DVector::zeros(nv);
     let mut rm = DVector::zeros(nv);
     let mut Jm = DMatrix::zeros(nv, nv);
-    let mut perm = vec![0; nv];
-    let mut scratch = DVector::zeros(nv);
-    residual(model, &mut data, controller, &d, &x, &mut r);
+    let mut lu = dy::Lu::new(nv);
+    residual(model, &mut data, controller, d, &x, &mut r);
     let scale = 1.0 + r.abs().max();
     for _ in 0..50 {
         let rn = r.norm();
@@ -67,21 +68,21 @@ pub fn static_equilibrium(
         for j in 0..nv {
             let mut xp = x.clone();
             xp[j] += hstep;
-            residual(model, &mut data, controller, &d, &xp, &mut rp);
+            residual(model, &mut data, controller, d, &xp, &mut rp);
             xp[j] -= 2.0 * hstep;
-            residual(model, &mut data, controller, &d, &xp, &mut rm);
+            residual(model, &mut data, controller, d, &xp, &mut rm);
             Jm.set_column(j, &((&rp - &rm) / (2.0 * hstep)));
         }
-        if !dy::linalg::lu_factor(&mut Jm, &mut perm) {
+        if !lu.factor(&Jm) {
             break;
         }
         let mut dx = -r.clone();
-        dy::linalg::lu_solve(&Jm, &perm, &mut dx, &mut scratch);
+        lu.solve_in_place(&mut dx);
         // Backtracking on the residual norm.
         let mut alpha = 1.0;
         loop {
             let xt = &x + &dx * alpha;
-            residual(model, &mut data, controller, &d, &xt, &mut rp);
+            residual(model, &mut data, controller, d, &xt, &mut rp);
             if rp.norm() < rn || alpha < 1e-4 {
                 x = xt;
                 r.copy_from(&rp);
@@ -91,8 +92,10 @@ pub fn static_equilibrium(
         }
     }
     // A controller computing in single precision cannot reach 1e-10: accept the converged residual
-    // when it is within 1e-6 of the torque scale (a 1e-6 N m imbalance moves the arm by nanometres).
-    if r.norm() < 1e-6 * scale {
+    // when it is within 1e-6 of the torque scale, the larger of the first residual and the gravity
+    // torque (a 1e-6 N m imbalance per N m moves the arm by nanometres).
+    let torque_scale = scale.max(1.0 + dy::gravity(model, &mut data, &x).amax());
+    if r.norm() < 1e-6 * torque_scale {
         controller.reset();
         return Ok(x);
     }

@@ -10,18 +10,25 @@
 #![allow(non_snake_case)]
 
 mod equilibrium;
+pub mod error;
+pub mod metrics;
 pub mod plant;
+pub mod reference;
 pub mod scenario;
 pub mod sensors;
 pub mod trajectory;
 
 pub use equilibrium::static_equilibrium;
+pub use error::SimError;
+pub use flexarm_control::{ControllerSpec, Precision};
+pub use metrics::RunMetrics;
 pub use plant::Plant;
-pub use scenario::{ControllerSpec, Initial, Precision, Scenario, SimError, build_controller};
+pub use reference::Reference;
+pub use scenario::{InertiaError, Initial, ModelVariation, Payload, Scenario, build_controller};
 pub use sensors::{Channel, SensorConfig};
 pub use trajectory::{Path, Profile, Trajectory};
 
-use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_control::{Controller, Desired, JointDesired, Measurement};
 use flexarm_model::Model;
 use nalgebra::DVector;
 
@@ -39,6 +46,10 @@ pub struct Divergence {
 /// The recorded run: one row per sample `t_k = k T`, in flat row-major buffers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
+    /// The controller's name ([`Controller::name`]).
+    pub controller: String,
+    /// The plant model's name.
+    pub plant: String,
     /// Number of actual joints.
     pub n: usize,
     /// Number of fictitious joints.
@@ -59,8 +70,14 @@ pub struct Trace {
     pub p_meas: Vec<f64>,
     /// Desired end point `p^d_k` (dim per row).
     pub pd: Vec<f64>,
-    /// Torque applied over `[t_k, t_(k+1))` (n per row).
+    /// Torque applied over `[t_k, t_(k+1))` (n per row), after the torque limits.
     pub tau: Vec<f64>,
+    /// Joint reference `q^d_k` (n per row), empty when the run has none.
+    pub qd: Vec<f64>,
+    /// Samples at which a torque limit cut the command.
+    pub saturated: usize,
+    /// Wall-clock time spent in the controller's steps (s), summed over the run.
+    pub controller_seconds: f64,
     /// Controller reported a degraded step.
     pub degraded: Vec<bool>,
     /// Estimator covariance reset this step.
@@ -69,6 +86,9 @@ pub struct Trace {
     pub diag_names: Vec<String>,
     /// Controller diagnostics (diag_names.len() per row).
     pub diag: Vec<f64>,
+    /// Largest distance of the desired position (the first two task coordinates for planar tasks,
+    /// three otherwise) from its start, over the whole reference (m).
+    pub path_extent: f64,
     /// Length of the trajectory (s): samples after it are the "after" window.
     pub trajectory_duration: f64,
     /// Set when the run stopped early.
@@ -96,6 +116,10 @@ impl Trace {
     pub fn coord(&self, k: usize, i: usize) -> f64 {
         self.x[k * (self.n + self.m) + i]
     }
+    /// Joint tracking error `q^d_k - q_k` of joint `i`, if the run has a joint reference.
+    pub fn joint_error(&self, k: usize, i: usize) -> Option<f64> {
+        if self.qd.is_empty() { None } else { Some(self.qd[k * self.n + i] - self.coord(k, i)) }
+    }
 }
 
 /// Samples per period: `T / h`, which must be a whole number.
@@ -111,20 +135,43 @@ pub fn substeps(T: f64, h: f64) -> Result<usize, SimError> {
     Ok(k as usize)
 }
 
-/// Runs a scenario's closed loop with `controller` on `model`. Setup errors are `Err`;
-/// divergence is reported in the trace.
+/// Runs a scenario's closed loop with `controller` on `model`. Setup errors are `Err` (among them
+/// a controller designed for another sampling period); divergence is reported in the trace.
 pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
     scenario.validate(model)?;
+    run_validated(model, scenario, controller)
+}
+
+fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
     let subs = substeps(scenario.T, scenario.h)?;
-    let (n, m, nv, dim) = (model.n(), model.m(), model.nv(), model.task_space().dim());
     let T = scenario.T;
+    if (controller.period() - T).abs() > 1e-12 * T {
+        return Err(SimError::PeriodMismatch {
+            controller: controller.name().to_string(),
+            controller_T: controller.period(),
+            scenario_T: T,
+        });
+    }
+    let (n, m, nv, dim) = (model.n(), model.m(), model.nv(), model.task_space().dim());
     let total = scenario.trajectory.duration + scenario.hold_after;
     let n_samples = (total / T).round() as usize + 1;
+    let reference = Reference::resolve(model, &scenario.trajectory, T, n_samples, &scenario.seed(model))?;
+    // The plant may differ from the nominal model (payload, inertia error); the reference is the nominal one's.
+    let plant_model = scenario.plant.apply(model, "plant")?;
+    let model = &plant_model;
     let mut plant = Plant::new(model);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
     let mut y = Measurement::zeros(n, m, dim);
-    let pd_at = |k: isize, out: &mut DVector<f64>| scenario.trajectory.at(k as f64 * T, out.as_mut_slice());
     let (mut pd_prev, mut pd_now, mut pd_next) = (DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim));
+    let mut joint = JointDesired::zeros(n);
+    let has_joint = reference.has_joint();
+    let load =
+        |k: usize, pp: &mut DVector<f64>, p0: &mut DVector<f64>, pn: &mut DVector<f64>, j: &mut JointDesired<f64>| {
+            pp.copy_from_slice(reference.pd(k as isize - 1));
+            p0.copy_from_slice(reference.pd(k as isize));
+            pn.copy_from_slice(reference.pd(k as isize + 1));
+            reference.joint_at(k, j);
+        };
     // Initial state.
     match &scenario.initial {
         Initial::Given { x, v } => {
@@ -132,16 +179,17 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
             plant.v.copy_from_slice(v);
         }
         Initial::StaticEquilibrium => {
-            pd_at(-1, &mut pd_prev);
-            pd_at(0, &mut pd_now);
-            pd_at(1, &mut pd_next);
-            let x0 = static_equilibrium(model, scenario, controller, &pd_prev, &pd_now, &pd_next)?;
+            load(0, &mut pd_prev, &mut pd_now, &mut pd_next, &mut joint);
+            let d = Desired { next: &pd_next, now: &pd_now, prev: &pd_prev, joint: has_joint.then_some(&joint) };
+            let x0 = static_equilibrium(model, scenario, controller, &d)?;
             plant.x.copy_from(&x0);
             plant.v.fill(0.0);
         }
     }
     controller.reset();
     let mut trace = Trace {
+        controller: controller.name().to_string(),
+        plant: model.name().to_string(),
         n,
         m,
         dim,
@@ -153,10 +201,14 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
         p_meas: Vec::with_capacity(n_samples * dim),
         pd: Vec::with_capacity(n_samples * dim),
         tau: Vec::with_capacity(n_samples * n),
+        qd: Vec::with_capacity(if has_joint { n_samples * n } else { 0 }),
+        saturated: 0,
+        controller_seconds: 0.0,
         degraded: Vec::with_capacity(n_samples),
         estimator_reset: Vec::with_capacity(n_samples),
         diag_names: controller.diagnostic_names(),
         diag: Vec::new(),
+        path_extent: reference.extent(metrics::task_position_dims(model.task_space())),
         trajectory_duration: scenario.trajectory.duration,
         divergence: None,
     };
@@ -166,9 +218,7 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
     let mut tau_buf = DVector::zeros(n);
     for k in 0..n_samples {
         let t = k as f64 * T;
-        pd_at(k as isize - 1, &mut pd_prev);
-        pd_at(k as isize, &mut pd_now);
-        pd_at(k as isize + 1, &mut pd_next);
+        load(k, &mut pd_prev, &mut pd_now, &mut pd_next, &mut joint);
         p_true.copy_from(plant.end_point());
         // Divergence check on the state the controller is about to see.
         let bad = if plant.x.iter().chain(plant.v.iter()).any(|v| !v.is_finite()) {
@@ -184,9 +234,23 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
             trace.divergence = Some(Divergence { t, k, what });
             break;
         }
-        sensors::measure(&scenario.sensors, &mut rng, n, &plant.x, &p_true, &mut y);
-        tau_buf.copy_from(controller.step(k, &y, &Desired { next: &pd_next, now: &pd_now, prev: &pd_prev }));
+        sensors::measure(&scenario.sensors, &mut rng, n, &plant.x, &plant.v, &p_true, &mut y);
+        let d = Desired { next: &pd_next, now: &pd_now, prev: &pd_prev, joint: has_joint.then_some(&joint) };
+        let started = std::time::Instant::now();
+        tau_buf.copy_from(controller.step(k, &y, &d));
+        trace.controller_seconds += started.elapsed().as_secs_f64();
         let report = controller.report();
+        let finite = tau_buf.iter().all(|v| v.is_finite());
+        if finite && !scenario.torque_limits.is_empty() {
+            let mut cut = false;
+            for (tau, &limit) in tau_buf.iter_mut().zip(&scenario.torque_limits) {
+                if tau.abs() > limit {
+                    *tau = tau.signum() * limit;
+                    cut = true;
+                }
+            }
+            trace.saturated += usize::from(cut);
+        }
         trace.t.push(t);
         trace.x.extend_from_slice(plant.x.as_slice());
         trace.v.extend_from_slice(plant.v.as_slice());
@@ -194,10 +258,13 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
         trace.p_meas.extend_from_slice(y.p.as_slice());
         trace.pd.extend_from_slice(pd_now.as_slice());
         trace.tau.extend_from_slice(tau_buf.as_slice());
+        if has_joint {
+            trace.qd.extend_from_slice(joint.now.as_slice());
+        }
         trace.degraded.push(report.degraded);
         trace.estimator_reset.push(report.estimator_reset);
         trace.diag.extend_from_slice(controller.diagnostics());
-        if tau_buf.iter().any(|v| !v.is_finite()) {
+        if !finite {
             trace.divergence = Some(Divergence { t, k, what: "controller returned a non-finite torque".into() });
             break;
         }
@@ -206,8 +273,9 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
     Ok(trace)
 }
 
-/// Loads the scenario's model and controller and runs it.
+/// Builds the scenario's controller and runs it on `model` (the scenario is validated once).
 pub fn run_scenario(model: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
-    let mut controller = build_controller(model, scenario)?;
-    run(model, scenario, controller.as_mut())
+    scenario.validate(model)?;
+    let mut controller = scenario::build_validated(model, scenario)?;
+    run_validated(model, scenario, controller.as_mut())
 }

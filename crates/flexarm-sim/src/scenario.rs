@@ -1,93 +1,12 @@
-//! Scenarios in RON: model, trajectory, controller and its parameters, `T`, `h`, duration, noise, seed.
+//! Scenarios in RON: model, trajectory, controller and its parameters, `T`, `h`, duration, noise, seeds, limits.
 
+use crate::error::SimError;
 use crate::sensors::SensorConfig;
 use crate::trajectory::Trajectory;
-use flexarm_control::Controller;
-use flexarm_control::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
-use flexarm_control::collocated::{Collocated, CollocatedConfig, JointLaw};
-use flexarm_control::composite::{Composite, CompositeConfig, ParameterSource};
-use flexarm_control::poles::Pole;
-use flexarm_dynamics::IkOptions;
-use flexarm_estimation::{ResetRule, RlsConfig, RlsForm};
-use flexarm_model::{Model, ModelError};
+use flexarm_control::{Controller, ControllerSpec};
+use flexarm_model::Model;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-
-/// The controller of a scenario and its parameters.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum ControllerSpec {
-    /// Collocated rigid-model control (5.3)-(5.4), optionally with static compensation.
-    Collocated {
-        /// Double pole of (5.5).
-        pole: Pole,
-        /// Static compensation of the deflection (Fig. 5).
-        static_compensation: bool,
-        /// Initial IK guess of `q` (chooses the branch).
-        ik_seed: Vec<f64>,
-    },
-    /// Fu et al.'s computed torque (5.3-65) on the rigid model, a baseline (see `JointLaw`).
-    ComputedTorque {
-        /// Continuous double pole `s` (1/s): `K_p = s^2`, `K_v = -2s`.
-        s: f64,
-        /// Fu's simplified form: diagonal inertia and gravity only.
-        simplified: bool,
-        /// Initial IK guess of `q` (chooses the branch).
-        ik_seed: Vec<f64>,
-    },
-    /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
-    Composite {
-        /// Slow double pole of (3.13).
-        slow: Pole,
-        /// Fast double pole of (3.9).
-        fast: Pole,
-        /// Where the parameters are computed.
-        parameters: ParameterSource,
-        /// Initial IK guess of `q` (chooses the branch).
-        ik_seed: Vec<f64>,
-    },
-    /// Adaptive self-tuning control (4.7) + (4.8) with RLS (4.5)-(4.6).
-    Adaptive {
-        /// Slow double pole.
-        slow: Pole,
-        /// Fast double pole.
-        fast: Pole,
-        /// Forgetting factor gamma.
-        forgetting: f64,
-        /// Initial covariance P_0 = p0 I.
-        p0: f64,
-        /// Reset P to P_0 when a diagonal element exceeds this.
-        reset_above: f64,
-        /// Regression pairing.
-        pairing: Pairing,
-        /// Persistent-excitation amplitude (N m); None for none.
-        excitation: Option<f64>,
-        /// Scalar of the controller's arithmetic.
-        precision: Precision,
-        /// Initial IK guess of `q` (chooses the branch of the start).
-        ik_seed: Vec<f64>,
-    },
-}
-
-/// Arithmetic of a controller that supports several scalars.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Precision {
-    /// Double precision.
-    F64,
-    /// Single precision, as on an embedded target.
-    F32,
-}
-
-impl ControllerSpec {
-    /// The IK seed that chooses the arm's branch.
-    pub fn ik_seed(&self) -> &[f64] {
-        match self {
-            ControllerSpec::Collocated { ik_seed, .. }
-            | ControllerSpec::ComputedTorque { ik_seed, .. }
-            | ControllerSpec::Composite { ik_seed, .. }
-            | ControllerSpec::Adaptive { ik_seed, .. } => ik_seed,
-        }
-    }
-}
+use std::path::Path;
 
 /// Initial state of the plant.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -136,59 +55,77 @@ pub struct Scenario {
     pub initial: Initial,
     /// Divergence bounds.
     pub divergence: DivergenceBounds,
+    /// Initial guess of `q` for inverse kinematics (n entries): it chooses the arm's branch for the
+    /// joint reference, the start and the controllers that solve IK. Empty: the controller
+    /// variant's `ik_seed` (the older place), else all zeros.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ik_seed: Vec<f64>,
+    /// Per-joint torque limits `|tau_i| <= limit_i` (N m), applied to the commanded torque before
+    /// the plant (the trace records the applied torque). Empty: unlimited.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub torque_limits: Vec<f64>,
+    /// How the simulated plant differs from the scenario's model (payload, inertia error).
+    #[serde(default, skip_serializing_if = "ModelVariation::is_none")]
+    pub plant: ModelVariation,
+    /// How the controller's design model differs from the scenario's model.
+    #[serde(default, skip_serializing_if = "ModelVariation::is_none")]
+    pub controller_model: ModelVariation,
 }
 
-/// Why a scenario cannot run.
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    /// A file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The scenario RON does not parse.
-    #[error("{file}:{line}:{col}: malformed scenario: {msg}")]
-    Ron {
-        /// File.
-        file: String,
-        /// Line.
-        line: usize,
-        /// Column.
-        col: usize,
-        /// Message.
-        msg: String,
-    },
-    /// The model failed to load.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// `T` is not a whole multiple of `h`, or either is not positive.
-    #[error("sampling period T = {T} s and RK4 step h = {h} s: {reason}")]
-    BadTiming {
-        /// Sampling period.
-        T: f64,
-        /// Step.
-        h: f64,
-        /// Why.
-        reason: String,
-    },
-    /// A field of the scenario is inconsistent with itself or the model.
-    #[error("scenario field {field}: {reason}")]
-    BadField {
-        /// The field.
-        field: String,
-        /// Why.
-        reason: String,
-    },
-    /// The controller cannot be designed for this model (e.g. `m > n`, an unstable pole).
-    #[error("controller design: {0}")]
-    Design(#[from] flexarm_timescale::TimescaleError),
-    /// The trajectory's start cannot be reached, or the equilibrium not found.
-    #[error("initial state: {0}")]
-    Initial(String),
+/// A rigid payload fixed to the end frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Payload {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in the end frame (m).
+    #[serde(default)]
+    pub com: (f64, f64, f64),
+    /// Principal moments about the centre of mass, end-frame axes (kg m^2).
+    #[serde(default)]
+    pub inertia: (f64, f64, f64),
+}
+
+/// A seeded inertia error: every body's mass and inertia scaled by `1 + u`, `u` uniform in `[-fraction, fraction]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InertiaError {
+    /// Largest relative error, in `[0, 1)`.
+    pub fraction: f64,
+    /// Seed of the draw.
+    pub seed: u64,
+}
+
+/// A variation of a model: a payload and/or an inertia error (applied in that order).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModelVariation {
+    /// A payload on the end frame.
+    #[serde(default)]
+    pub payload: Option<Payload>,
+    /// A seeded inertia error.
+    #[serde(default)]
+    pub inertia_error: Option<InertiaError>,
+}
+
+impl ModelVariation {
+    /// No variation.
+    pub fn is_none(&self) -> bool {
+        self.payload.is_none() && self.inertia_error.is_none()
+    }
+
+    /// The varied copy of `model`; `field` names the scenario field in errors.
+    pub fn apply(&self, model: &Model, field: &str) -> Result<Model, SimError> {
+        let mut out = model.clone();
+        let wrap = |e: flexarm_model::ModelError| SimError::BadField { field: field.into(), reason: e.to_string() };
+        if let Some(p) = &self.payload {
+            let com = nalgebra::Vector3::new(p.com.0, p.com.1, p.com.2);
+            let inertia =
+                nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(p.inertia.0, p.inertia.1, p.inertia.2));
+            out = out.with_payload(p.mass, com, inertia).map_err(wrap)?;
+        }
+        if let Some(e) = &self.inertia_error {
+            out = out.with_inertia_error(e.fraction, e.seed).map_err(wrap)?;
+        }
+        Ok(out)
+    }
 }
 
 impl Scenario {
@@ -227,7 +164,18 @@ impl Scenario {
             return bad("trajectory", reason);
         }
         let dim = model.task_space().dim();
-        if self.trajectory.dim() != dim {
+        if self.trajectory.is_joint_space() {
+            if self.trajectory.dim() != model.n() {
+                return bad(
+                    "trajectory",
+                    format!(
+                        "a joint move has {} entries, the model has {} actual joints",
+                        self.trajectory.dim(),
+                        model.n()
+                    ),
+                );
+            }
+        } else if self.trajectory.dim() != dim {
             return bad(
                 "trajectory",
                 format!(
@@ -245,88 +193,65 @@ impl Scenario {
         {
             return bad("initial", format!("x and v need {} entries", model.nv()));
         }
-        if self.controller.ik_seed().len() != model.n() {
-            return bad("controller.ik_seed", format!("needs {} entries (one per actual joint)", model.n()));
+        let spec_seed = self.controller.ik_seed();
+        if !self.ik_seed.is_empty() && !spec_seed.is_empty() && self.ik_seed != spec_seed {
+            return bad(
+                "ik_seed",
+                format!(
+                    "{:?} differs from controller.ik_seed {:?}: give it once, at the top level",
+                    self.ik_seed, spec_seed
+                ),
+            );
         }
+        let seed = self.seed(model);
+        if seed.len() != model.n() {
+            return bad("ik_seed", format!("needs {} entries (one per actual joint), got {}", model.n(), seed.len()));
+        }
+        if seed.iter().any(|v| !v.is_finite()) {
+            return bad("ik_seed", format!("{seed:?} has a non-finite entry"));
+        }
+        if !self.torque_limits.is_empty() {
+            if self.torque_limits.len() != model.n() {
+                return bad(
+                    "torque_limits",
+                    format!("needs {} entries (one per actual joint), got {}", model.n(), self.torque_limits.len()),
+                );
+            }
+            if let Some(i) = self.torque_limits.iter().position(|l| !(*l > 0.0)) {
+                return bad("torque_limits", format!("entry {i} = {} must be positive", self.torque_limits[i]));
+            }
+        }
+        if !(self.divergence.max_abs_delta > 0.0 && self.divergence.max_abs_p > 0.0) {
+            return bad("divergence", "both bounds must be positive".into());
+        }
+        self.sensors.validate().or_else(|reason| bad("sensors", reason))?;
+        self.plant.apply(model, "plant")?;
+        self.controller_model.apply(model, "controller_model")?;
         Ok(())
     }
 }
 
-/// Builds the scenario's controller for `model`.
+impl Scenario {
+    /// The IK seed in use: the scenario's, else the controller variant's, else zeros.
+    pub fn seed(&self, model: &Model) -> Vec<f64> {
+        if !self.ik_seed.is_empty() {
+            self.ik_seed.clone()
+        } else if !self.controller.ik_seed().is_empty() {
+            self.controller.ik_seed().to_vec()
+        } else {
+            vec![0.0; model.n()]
+        }
+    }
+}
+
+/// Builds the scenario's controller for `model` (through the registry of `flexarm-control`), on
+/// the controller's design model (`controller_model` applied to `model`).
 pub fn build_controller(model: &Model, scenario: &Scenario) -> Result<Box<dyn Controller>, SimError> {
     scenario.validate(model)?;
-    Ok(match &scenario.controller {
-        ControllerSpec::Collocated { pole, static_compensation, ik_seed } => {
-            let config = CollocatedConfig {
-                T: scenario.T,
-                pole: *pole,
-                static_compensation: *static_compensation,
-                ik: IkOptions::standard(),
-                ik_seed: ik_seed.clone(),
-                law: JointLaw::Discrete,
-            };
-            Box::new(Collocated::<f64>::new(model, &config))
-        }
-        ControllerSpec::ComputedTorque { s, simplified, ik_seed } => {
-            if !(*s < 0.0) {
-                return Err(SimError::BadField {
-                    field: "controller.s".into(),
-                    reason: format!("{s} must be negative (a stable pole)"),
-                });
-            }
-            let config = CollocatedConfig {
-                T: scenario.T,
-                pole: Pole::Continuous(*s),
-                static_compensation: false,
-                ik: IkOptions::standard(),
-                ik_seed: ik_seed.clone(),
-                law: JointLaw::ComputedTorque { s: *s, simplified: *simplified },
-            };
-            Box::new(Collocated::<f64>::new(model, &config))
-        }
-        ControllerSpec::Composite { slow, fast, parameters, ik_seed } => {
-            let config = CompositeConfig {
-                T: scenario.T,
-                slow: *slow,
-                fast: *fast,
-                parameters: *parameters,
-                ik: IkOptions::standard(),
-                ik_seed: ik_seed.clone(),
-            };
-            Box::new(Composite::new(model, &config)?)
-        }
-        ControllerSpec::Adaptive {
-            slow, fast, forgetting, p0, reset_above, pairing, excitation, precision, ..
-        } => {
-            if !(*forgetting > 0.0 && *forgetting <= 1.0) {
-                return Err(SimError::BadField {
-                    field: "controller.forgetting".into(),
-                    reason: format!("{forgetting} must be in (0, 1]"),
-                });
-            }
-            if !(*p0 > 0.0) {
-                return Err(SimError::BadField {
-                    field: "controller.p0".into(),
-                    reason: format!("{p0} must be positive"),
-                });
-            }
-            let config = AdaptiveConfig {
-                T: scenario.T,
-                slow: *slow,
-                fast: *fast,
-                rls: RlsConfig {
-                    forgetting: *forgetting,
-                    p0: *p0,
-                    reset: ResetRule::DiagonalAbove(*reset_above),
-                    form: RlsForm::BodurSezer,
-                },
-                pairing: *pairing,
-                excitation: excitation.map(|amplitude| Excitation { amplitude }),
-            };
-            match precision {
-                Precision::F64 => Box::new(Adaptive::<f64>::new(model, &config, None)?),
-                Precision::F32 => Box::new(Adaptive::<f32>::new(model, &config, None)?),
-            }
-        }
-    })
+    build_validated(model, scenario)
+}
+
+pub(crate) fn build_validated(model: &Model, scenario: &Scenario) -> Result<Box<dyn Controller>, SimError> {
+    let design = scenario.controller_model.apply(model, "controller_model")?;
+    Ok(scenario.controller.build(&design, scenario.T, &scenario.seed(model))?)
 }

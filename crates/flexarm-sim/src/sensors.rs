@@ -1,4 +1,6 @@
-//! Sensors: the measurement `(q, delta, p)` with optional seeded Gaussian noise and quantisation.
+//! Sensors: the measurement `(q, delta, p, q_dot)` with optional seeded Gaussian noise and quantisation.
+//! The tachometer channel `q_dot` (Fu §5.3.2) draws its noise after the other three, so adding it
+//! leaves their noise sequences unchanged.
 
 use flexarm_control::Measurement;
 use nalgebra::DVector;
@@ -33,12 +35,34 @@ pub struct SensorConfig {
     pub p: Channel,
     /// Seed of the noise generator.
     pub seed: u64,
+    /// Joint tachometers (measured joint rates); ideal if absent.
+    #[serde(default = "Channel::ideal")]
+    pub qdot: Channel,
 }
 
 impl SensorConfig {
     /// Noise-free, unquantised sensors (the paper's simulations).
     pub fn ideal() -> SensorConfig {
-        SensorConfig { q: Channel::ideal(), delta: Channel::ideal(), p: Channel::ideal(), seed: 0 }
+        SensorConfig {
+            q: Channel::ideal(),
+            delta: Channel::ideal(),
+            p: Channel::ideal(),
+            seed: 0,
+            qdot: Channel::ideal(),
+        }
+    }
+
+    /// Checks every channel: noise and quantum finite and non-negative; the message names the channel.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, ch) in [("q", &self.q), ("delta", &self.delta), ("p", &self.p), ("qdot", &self.qdot)] {
+            if !(ch.noise_std >= 0.0 && ch.noise_std.is_finite()) {
+                return Err(format!("{name}.noise_std = {} must be finite and >= 0", ch.noise_std));
+            }
+            if !(ch.quantum >= 0.0 && ch.quantum.is_finite()) {
+                return Err(format!("{name}.quantum = {} must be finite and >= 0", ch.quantum));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -88,16 +112,18 @@ fn apply(ch: &Channel, rng: &mut Rng, truth: &[f64], out: &mut DVector<f64>) {
     }
 }
 
-/// Writes the measurement of the true `(q, delta, p)` into `y`.
+/// Writes the measurement of the true `(q, delta, p)` and joint rates `v[..n]` into `y`.
 pub fn measure(
     config: &SensorConfig,
     rng: &mut Rng,
     n: usize,
     x: &DVector<f64>,
+    v: &DVector<f64>,
     p: &DVector<f64>,
     y: &mut Measurement<f64>,
 ) {
     apply(&config.q, rng, &x.as_slice()[..n], &mut y.q);
     apply(&config.delta, rng, &x.as_slice()[n..], &mut y.delta);
     apply(&config.p, rng, p.as_slice(), &mut y.p);
+    apply(&config.qdot, rng, &v.as_slice()[..n], &mut y.qdot);
 }

@@ -1,4 +1,6 @@
-//! Desired end-point trajectories `p^d(t)`: the paper's circle (§5.1), straight lines, samples.
+//! Desired trajectories: end-point paths `p^d(t)` (the paper's circle (§5.1), straight lines,
+//! samples) and joint-space moves `q^d(t)` (a profiled move between two poses, as in Fu's
+//! PUMA cases), each with its analytic rates.
 //!
 //! The paper's Fig. 3(a) (the angle profile along the circle) is not given in the text; the
 //! profile is part of the scenario: a quintic rest-to-rest polynomial (default) or a trapezoidal
@@ -83,6 +85,15 @@ pub enum Path {
         /// The points.
         points: Vec<Vec<f64>>,
     },
+    /// A joint-space move between two poses (rad, one entry per actual joint) with the profile:
+    /// `q^d = from + s(t) (to - from)`. Its end-point image `p^d` is the forward kinematics with the
+    /// deflections at zero.
+    JointMove {
+        /// Start pose.
+        from: Vec<f64>,
+        /// End pose.
+        to: Vec<f64>,
+    },
 }
 
 /// A desired trajectory: a path traversed with a time profile over `duration`, then held.
@@ -118,7 +129,13 @@ impl Trajectory {
             Path::Circle { .. } => 2,
             Path::Line { from, .. } => from.len(),
             Path::Samples { points, .. } => points.first().map_or(0, |p| p.len()),
+            Path::JointMove { from, .. } => from.len(),
         }
+    }
+
+    /// Whether the path is given in joint space ([`Path::JointMove`]).
+    pub fn is_joint_space(&self) -> bool {
+        matches!(self.path, Path::JointMove { .. })
     }
 
     /// Checks the trajectory's own consistency; returns a message naming the bad field.
@@ -135,8 +152,13 @@ impl Trajectory {
             Path::Circle { radius, .. } if !(*radius > 0.0) => {
                 Err(format!("trajectory.path.radius = {radius} must be positive"))
             }
-            Path::Line { from, to } if from.len() != to.len() || from.is_empty() => {
-                Err(format!("trajectory.path: line endpoints have dimensions {} and {}", from.len(), to.len()))
+            Path::Line { from, to } | Path::JointMove { from, to } if from.len() != to.len() || from.is_empty() => {
+                Err(format!("trajectory.path: endpoints have dimensions {} and {}", from.len(), to.len()))
+            }
+            Path::Line { from, to } | Path::JointMove { from, to }
+                if from.iter().chain(to.iter()).any(|v| !v.is_finite()) =>
+            {
+                Err("trajectory.path: an endpoint has a non-finite entry".into())
             }
             Path::Samples { dt, points } => {
                 if !(*dt > 0.0) || points.is_empty() {
@@ -176,7 +198,7 @@ impl Trajectory {
                 out[0] = center.0 + radius * th.cos();
                 out[1] = center.1 + radius * th.sin();
             }
-            Path::Line { from, to } => {
+            Path::Line { from, to } | Path::JointMove { from, to } => {
                 let (s, _, _) = self.profile.eval(t, self.duration);
                 for i in 0..from.len() {
                     out[i] = from[i] + s * (to[i] - from[i]);
@@ -189,6 +211,39 @@ impl Trajectory {
                 let f = (u - i as f64).clamp(0.0, 1.0);
                 for c in 0..points[i].len() {
                     out[c] = points[i][c] + f * (points[j][c] - points[i][c]);
+                }
+            }
+        }
+    }
+
+    /// The path's value, rate and second derivative at `t` (each of length [`Trajectory::dim`]):
+    /// analytic for circles, lines and joint moves; piecewise-linear samples have a piecewise-constant
+    /// rate and zero second derivative. Allocation-free.
+    pub fn rates(&self, t: f64, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+        self.at(t, pos);
+        let (_, sd, sdd) = self.profile.eval(t, self.duration);
+        match &self.path {
+            Path::Circle { center, radius, .. } => {
+                let (thd, thdd) = self.angular_rate(t);
+                let (c, s) = ((pos[0] - center.0) / radius, (pos[1] - center.1) / radius);
+                vel[0] = -radius * s * thd;
+                vel[1] = radius * c * thd;
+                acc[0] = -radius * s * thdd - radius * c * thd * thd;
+                acc[1] = radius * c * thdd - radius * s * thd * thd;
+            }
+            Path::Line { from, to } | Path::JointMove { from, to } => {
+                for i in 0..from.len() {
+                    vel[i] = sd * (to[i] - from[i]);
+                    acc[i] = sdd * (to[i] - from[i]);
+                }
+            }
+            Path::Samples { dt, points } => {
+                let u = t / dt;
+                let inside = u >= 0.0 && u < (points.len() - 1) as f64;
+                let i = if inside { u.floor() as usize } else { 0 };
+                for c in 0..points[0].len() {
+                    vel[c] = if inside { (points[i + 1][c] - points[i][c]) / dt } else { 0.0 };
+                    acc[c] = 0.0;
                 }
             }
         }

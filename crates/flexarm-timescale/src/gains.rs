@@ -1,10 +1,7 @@
 //! Gain design of the two subsystems, the part of flexarm-timescale that builds without `std`:
 //! slow gains (3.12), fast gains (3.8) from the blocks of `E`, and pole checks. Allocation-free.
 
-use alloc::vec;
-use alloc::vec::Vec;
-use flexarm_estimation::Real;
-use flexarm_estimation::linalg::{lu_factor, lu_solve};
+use flexarm_numeric::{Lu, Real};
 use nalgebra::{DMatrix, DVector};
 
 /// Why a design cannot be made.
@@ -65,9 +62,8 @@ pub struct FastWorkspace<T: Real> {
     R1: DMatrix<T>,
     R2: DMatrix<T>,
     EEt: DMatrix<T>,
-    perm: Vec<usize>,
+    lu: Lu<T>,
     col: DVector<T>,
-    scratch: DVector<T>,
 }
 
 impl<T: Real> FastWorkspace<T> {
@@ -78,9 +74,8 @@ impl<T: Real> FastWorkspace<T> {
             R1: DMatrix::zeros(m, m),
             R2: DMatrix::zeros(m, m),
             EEt: DMatrix::zeros(m, m),
-            perm: vec![0; m],
+            lu: Lu::new(m),
             col: DVector::zeros(m),
-            scratch: DVector::zeros(m),
         }
     }
 }
@@ -126,7 +121,7 @@ pub fn fast_gains_from<T: Real>(
             ws.EEt[(i, j)] = acc;
         }
     }
-    if !lu_factor(&mut ws.EEt, &mut ws.perm) {
+    if !ws.lu.factor(&ws.EEt) {
         return Err(TimescaleError::Singular(
             "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques",
         ));
@@ -134,7 +129,7 @@ pub fn fast_gains_from<T: Real>(
     for (R, K) in [(&ws.R1, &mut *K1), (&ws.R2, &mut *K2)] {
         for j in 0..m {
             ws.col.copy_from(&R.column(j));
-            lu_solve(&ws.EEt, &ws.perm, &mut ws.col, &mut ws.scratch);
+            ws.lu.solve_in_place(&mut ws.col);
             for r in 0..n {
                 let mut s = T::zero();
                 for i in 0..m {

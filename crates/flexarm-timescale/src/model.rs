@@ -2,9 +2,9 @@
 //! [`fast_gains`] on a [`DiscreteModel`], and the companion matrices of the design loops.
 
 use crate::gains::{FastWorkspace, TimescaleError, fast_gains_from};
-use flexarm_dynamics::linalg::{lu_factor, lu_inverse, lu_solve};
-use flexarm_dynamics::{CartesianModel, Real, c};
+use flexarm_dynamics::{CartesianModel, Real, lit};
 use flexarm_model::Model;
+use flexarm_numeric::Lu;
 use nalgebra::{DMatrix, DVector};
 
 /// The coefficients of the discrete model (2.7) at one point, and `E = A^-1` (3.4).
@@ -32,10 +32,7 @@ pub struct DiscreteModel<T: Real = f64> {
     pub K_s: DVector<T>,
     /// Diagonal of `K_d`.
     pub K_d: DVector<T>,
-    lu: DMatrix<T>,
-    perm: Vec<usize>,
-    col: DVector<T>,
-    scratch: DVector<T>,
+    lu: Lu<T>,
 }
 
 impl<T: Real> DiscreteModel<T> {
@@ -46,19 +43,16 @@ impl<T: Real> DiscreteModel<T> {
         DiscreteModel {
             n,
             m,
-            T: c(T),
+            T: lit(T),
             A: DMatrix::zeros(nm, nm),
             E: DMatrix::zeros(nm, nm),
             B_pp: DMatrix::zeros(n, n),
             B_pe: DMatrix::zeros(n, m),
             c_p: DVector::zeros(n),
             c_e: DVector::zeros(m),
-            K_s: DVector::from_iterator(m, model.stiffness().iter().map(|&k| c(k))),
-            K_d: DVector::from_iterator(m, model.spring_damping().iter().map(|&k| c(k))),
-            lu: DMatrix::zeros(nm, nm),
-            perm: vec![0; nm],
-            col: DVector::zeros(nm),
-            scratch: DVector::zeros(nm),
+            K_s: DVector::from_iterator(m, model.stiffness().iter().map(|&k| lit(k))),
+            K_d: DVector::from_iterator(m, model.spring_damping().iter().map(|&k| lit(k))),
+            lu: Lu::new(nm),
         }
     }
 
@@ -79,11 +73,10 @@ impl<T: Real> DiscreteModel<T> {
 
     /// `E = A^-1` (3.4), in place.
     pub fn invert(&mut self) -> Result<(), TimescaleError> {
-        self.lu.copy_from(&self.A);
-        if !lu_factor(&mut self.lu, &mut self.perm) {
+        if !self.lu.factor(&self.A) {
             return Err(TimescaleError::Singular("A = [A_pp A_pe; A_ep A_ee] in (3.4)"));
         }
-        lu_inverse(&self.lu, &self.perm, &mut self.E, &mut self.col, &mut self.scratch);
+        self.lu.inverse_to(&mut self.E);
         Ok(())
     }
 
@@ -137,11 +130,10 @@ pub fn quasi_static_deflection<T: Real>(
     ws.w.gemv(-T::one() / dm.T, &dm.B_pp, dp_bar, T::one());
     ws.w -= &dm.c_p;
     // y = A_pp^-1 w
-    ws.lu.copy_from(&dm.A.view((0, 0), (n, n)));
-    if !lu_factor(&mut ws.lu, &mut ws.perm) {
+    if !ws.lu.factor(&dm.A.view((0, 0), (n, n))) {
         return Err(TimescaleError::Singular("A_pp in (3.5)"));
     }
-    lu_solve(&ws.lu, &ws.perm, &mut ws.w, &mut ws.scratch);
+    ws.lu.solve_in_place(&mut ws.w);
     out.copy_from(&dm.c_e);
     out.gemv(T::one(), &dm.A.view((n, 0), (dm.m, n)), &ws.w, T::one());
     for i in 0..dm.m {
@@ -154,15 +146,13 @@ pub fn quasi_static_deflection<T: Real>(
 #[derive(Clone, Debug)]
 pub struct SlowWorkspace<T: Real> {
     w: DVector<T>,
-    lu: DMatrix<T>,
-    perm: Vec<usize>,
-    scratch: DVector<T>,
+    lu: Lu<T>,
 }
 
 impl<T: Real> SlowWorkspace<T> {
     /// Buffers for `n` actual joints.
     pub fn new(n: usize) -> SlowWorkspace<T> {
-        SlowWorkspace { w: DVector::zeros(n), lu: DMatrix::zeros(n, n), perm: vec![0; n], scratch: DVector::zeros(n) }
+        SlowWorkspace { w: DVector::zeros(n), lu: Lu::new(n) }
     }
 }
 

@@ -1,0 +1,173 @@
+//! Fu, Gonzalez & Lee's computed torque (eq. 5.3-65), a baseline on the same plants as the
+//! paper's laws: `tau = D(q) (q_ddot^d + K_v (q_dot^d - q_dot) + K_p (q^d - q)) + h(q, q_dot) + c(q)`
+//! (+ `B q_dot` of our model's viscous joint damping), on the rigid model (`delta = 0`), with
+//! `K_p = s^2`, `K_v = -2s` for a continuous double pole `s < 0`, evaluated every `T`.
+//!
+//! The joint reference is the one the driver provides in [`Desired::joint`] (a joint trajectory, or
+//! the task path resolved by inverse kinematics); without one, `q^d` comes from `p^d` by the shared
+//! warm-started inverse kinematics ([`IkReference`]). Either way `q_dot^d` and `q_ddot^d` are the
+//! central differences of the sampled `q^d` and `q_dot` is the backward difference of the measured
+//! `q` (Fu's sampled form; the tachometer channel is not used here, so that the run is the same
+//! with and without one).
+//!
+//! Fu's simplified form (§5.3.4 after 5.3-65) keeps only the diagonal of `D` and gravity.
+
+use crate::reference::IkReference;
+use crate::{Desired, Law, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
+use flexarm_model::Model;
+use nalgebra::{DMatrix, DVector};
+
+/// Settings of [`ComputedTorque`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ComputedTorqueConfig {
+    /// Continuous double pole (1/s), e.g. -20: `K_p = s^2`, `K_v = -2s`.
+    pub s: f64,
+    /// Fu's simplified form: `diag(D)` and gravity only (no velocity coupling, no damping).
+    pub simplified: bool,
+    /// Inverse kinematics, when the reference has no joint part.
+    pub ik: IkOptions,
+}
+
+impl ComputedTorqueConfig {
+    /// Poles at `s = -20` (the bandwidth of the paper's collocated design), full or simplified.
+    pub fn fu(simplified: bool) -> ComputedTorqueConfig {
+        ComputedTorqueConfig { s: -20.0, simplified, ik: IkOptions::standard() }
+    }
+}
+
+/// Fu's computed torque (5.3-65), generic over the scalar.
+#[derive(Clone, Debug)]
+pub struct ComputedTorque<T: Real = f64> {
+    model: Model,
+    config: ComputedTorqueConfig,
+    period: f64,
+    data: Data<T>,
+    reference: IkReference<T>,
+    Tp: T,
+    kp: T,
+    kv: T,
+    damping: DVector<T>,
+    started: bool,
+    report: StepReport,
+    x: DVector<T>,
+    v: DVector<T>,
+    q_prev: DVector<T>,
+    zeros_m: DVector<T>,
+    A: DMatrix<T>,
+    w: DVector<T>,
+    tau: DVector<T>,
+}
+
+impl<T: Real> ComputedTorque<T> {
+    /// A controller for `model` at sampling period `T`; `ik_seed` chooses the branch when `q^d` is
+    /// resolved here. Panics on `T <= 0` or a seed of the wrong length (the registry checks both).
+    #[track_caller]
+    pub fn new(model: &Model, config: &ComputedTorqueConfig, T: f64, ik_seed: &[f64]) -> ComputedTorque<T> {
+        assert!(T > 0.0, "T must be positive");
+        let (n, m, nv) = (model.n(), model.m(), model.nv());
+        ComputedTorque {
+            model: model.clone(),
+            config: *config,
+            period: T,
+            data: Data::new(model),
+            reference: IkReference::new(model, ik_seed, config.ik),
+            Tp: lit(T),
+            kp: lit(config.s * config.s),
+            kv: lit(-2.0 * config.s),
+            damping: DVector::from_iterator(n, model.damping().iter().map(|&b| lit(b))),
+            started: false,
+            report: StepReport::default(),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            q_prev: DVector::zeros(n),
+            zeros_m: DVector::zeros(m),
+            A: DMatrix::zeros(n, n),
+            w: DVector::zeros(n),
+            tau: DVector::zeros(n),
+        }
+    }
+
+    /// `(K_p, K_v)` in use.
+    pub fn gains(&self) -> (f64, f64) {
+        (self.config.s * self.config.s, -2.0 * self.config.s)
+    }
+}
+
+impl<T: Real> Law<T> for ComputedTorque<T> {
+    fn name(&self) -> &str {
+        if self.config.simplified { "computed_torque_simplified" } else { "computed_torque" }
+    }
+
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+        self.reference.restart();
+        self.report = StepReport::default();
+    }
+
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let (n, m) = (self.model.n(), self.model.m());
+        let Tp = self.Tp;
+        self.report = StepReport::default();
+        if y.q.iter().any(|v| !v.is_finite()) {
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        if !self.started {
+            self.q_prev.copy_from(&y.q);
+            self.started = true;
+        }
+        // Rigid-model state: measured q, rate Delta q / T, delta = 0.
+        self.x.rows_mut(0, n).copy_from(&y.q);
+        self.x.rows_mut(n, m).fill(T::zero());
+        self.v.fill(T::zero());
+        for i in 0..n {
+            self.v[i] = (y.q[i] - self.q_prev[i]) / Tp;
+        }
+        dy::inertia(&self.model, &mut self.data, &self.x);
+        self.A.copy_from(&self.data.A.view((0, 0), (n, n)));
+        dy::bias(&self.model, &mut self.data, &self.x, &self.v);
+        // The joint reference: the driver's, or resolved here from p^d.
+        let (qn, q0, qp) = match d.joint {
+            Some(j) => (&j.next, &j.now, &j.prev),
+            None => {
+                if !self.reference.advance(&self.model, &mut self.data, d.next, d.now, &self.zeros_m, &y.q) {
+                    self.report.degraded = true;
+                }
+                (&self.reference.next, &self.reference.now, &self.reference.prev)
+            }
+        };
+        // Fu (5.3-65): tau = D (q_ddot^d + K_v (q_dot^d - q_dot) + K_p (q^d - q)) + h + c.
+        let two = T::one() + T::one();
+        for i in 0..n {
+            let qdd_d = (qn[i] - two * q0[i] + qp[i]) / (Tp * Tp);
+            let qd_d = (qn[i] - qp[i]) / (Tp + Tp);
+            self.w[i] = qdd_d + self.kv * (qd_d - self.v[i]) + self.kp * (q0[i] - y.q[i]);
+        }
+        if self.config.simplified {
+            dy::gravity(&self.model, &mut self.data, &self.x);
+            for i in 0..n {
+                self.tau[i] = self.A[(i, i)] * self.w[i] + self.data.tau[i];
+            }
+        } else {
+            self.tau.copy_from(&self.data.C.rows(0, n));
+            self.tau.gemv(T::one(), &self.A, &self.w, T::one());
+            for i in 0..n {
+                self.tau[i] += self.damping[i] * self.v[i];
+            }
+        }
+        if d.joint.is_none() {
+            self.reference.shift();
+        }
+        self.q_prev.copy_from(&y.q);
+        &self.tau
+    }
+
+    fn report(&self) -> StepReport {
+        self.report
+    }
+}

@@ -1,0 +1,138 @@
+//! How every controller runs in f64, f32 or the counting scalar through the same code: a control
+//! law is written once against [`Law`] in its own scalar `T`; [`InScalar`] rounds the simulator's
+//! f64 measurement and reference into `T` ([`Boundary`]) and widens the torque back.
+
+use crate::{Controller, Desired, JointDesired, Law, Measurement, Real, StepReport};
+use alloc::string::String;
+use alloc::vec::Vec;
+use flexarm_numeric::lit;
+use nalgebra::DVector;
+
+/// The simulator's f64 measurement and reference rounded to a controller's scalar `T`, and its
+/// torque widened back: how every controller runs in f64, f32 or the counting scalar through the
+/// same code. Allocation-free after construction.
+#[derive(Clone, Debug)]
+pub struct Boundary<T: Real> {
+    /// The measurement in `T`.
+    pub y: Measurement<T>,
+    /// `p^d_(k+1)`, `p^d_k`, `p^d_(k-1)` in `T`.
+    pub pd: [DVector<T>; 3],
+    /// The joint reference in `T` (valid when [`Boundary::has_joint`]).
+    pub joint: JointDesired<T>,
+    /// Whether the last [`Boundary::load`] carried a joint reference.
+    pub has_joint: bool,
+    /// The torque in f64.
+    pub tau: DVector<f64>,
+}
+
+fn copy_in<T: Real>(src: &DVector<f64>, dst: &mut DVector<T>) {
+    for (d, s) in dst.iter_mut().zip(src.iter()) {
+        *d = lit(*s);
+    }
+}
+
+impl<T: Real> Boundary<T> {
+    /// Buffers for `n` actual and `m` fictitious joints and a task of dimension `dim`.
+    pub fn new(n: usize, m: usize, dim: usize) -> Boundary<T> {
+        let mut y = Measurement::zeros(n, m, dim);
+        y.wrench = DVector::zeros(6);
+        Boundary {
+            y,
+            pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
+            joint: JointDesired::zeros(n),
+            has_joint: false,
+            tau: DVector::zeros(n),
+        }
+    }
+
+    /// Rounds `y` and `d` into `T`.
+    pub fn load(&mut self, y: &Measurement<f64>, d: &Desired<'_, f64>) {
+        copy_in(&y.q, &mut self.y.q);
+        copy_in(&y.delta, &mut self.y.delta);
+        copy_in(&y.p, &mut self.y.p);
+        copy_in(&y.qdot, &mut self.y.qdot);
+        if y.wrench.len() == 6 {
+            copy_in(&y.wrench, &mut self.y.wrench);
+        } else {
+            self.y.wrench.fill(T::zero());
+        }
+        copy_in(d.next, &mut self.pd[0]);
+        copy_in(d.now, &mut self.pd[1]);
+        copy_in(d.prev, &mut self.pd[2]);
+        self.has_joint = d.joint.is_some();
+        if let Some(j) = d.joint {
+            copy_in(&j.next, &mut self.joint.next);
+            copy_in(&j.now, &mut self.joint.now);
+            copy_in(&j.prev, &mut self.joint.prev);
+            copy_in(&j.qd, &mut self.joint.qd);
+            copy_in(&j.qdd, &mut self.joint.qdd);
+        }
+    }
+
+    /// The reference in `T`, as loaded.
+    pub fn desired(&self) -> Desired<'_, T> {
+        Desired {
+            next: &self.pd[0],
+            now: &self.pd[1],
+            prev: &self.pd[2],
+            joint: if self.has_joint { Some(&self.joint) } else { None },
+        }
+    }
+
+    /// Widens a torque in `T` to f64 (a value that does not convert becomes NaN, which the simulator
+    /// reports as divergence).
+    pub fn store(&mut self, tau: &DVector<T>) -> &DVector<f64> {
+        for (d, s) in self.tau.iter_mut().zip(tau.iter()) {
+            *d = nalgebra::try_convert::<T, f64>(*s).unwrap_or(f64::NAN);
+        }
+        &self.tau
+    }
+}
+
+/// A [`Law`] in scalar `T` behind the f64 [`Controller`] interface.
+#[derive(Clone, Debug)]
+pub struct InScalar<T: Real, L> {
+    law: L,
+    io: Boundary<T>,
+}
+
+impl<T: Real, L: Law<T>> InScalar<T, L> {
+    /// Wraps `law` for `n` actual and `m` fictitious joints and a task of dimension `dim`.
+    pub fn new(law: L, n: usize, m: usize, dim: usize) -> InScalar<T, L> {
+        InScalar { law, io: Boundary::new(n, m, dim) }
+    }
+    /// The law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    /// The law, mutably.
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+}
+
+impl<T: Real, L: Law<T>> Controller for InScalar<T, L> {
+    fn name(&self) -> &str {
+        self.law.name()
+    }
+    fn period(&self) -> f64 {
+        self.law.period()
+    }
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+    fn step(&mut self, k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        self.io.load(y, d);
+        let out = self.law.step(k, &self.io.y, &self.io.desired());
+        self.io.store(out)
+    }
+    fn report(&self) -> StepReport {
+        self.law.report()
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        self.law.diagnostic_names()
+    }
+    fn diagnostics(&self) -> &[f64] {
+        self.law.diagnostics()
+    }
+}

@@ -1,0 +1,289 @@
+//! The control layer: the registry (every controller in every scalar), typed refusals of bad
+//! parameters, the period check, a controller added in one file, computed torque's poles, the
+//! joint reference against finite differences, torque limits.
+
+use crate::alloc::allocations;
+use crate::common::*;
+use crate::sim::{fit_second_order, load};
+use flexarm_control::scalar::InScalar;
+use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, Real, StepReport};
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_model::Model;
+use flexarm_sim::{self as sim, Initial, Reference, SimError};
+use nalgebra::DVector;
+
+fn with_precision(spec: &ControllerSpec, p: Precision) -> ControllerSpec {
+    let mut s = spec.clone();
+    match &mut s {
+        ControllerSpec::Collocated { precision, .. }
+        | ControllerSpec::ComputedTorque { precision, .. }
+        | ControllerSpec::Composite { precision, .. }
+        | ControllerSpec::Adaptive { precision, .. } => *precision = p,
+    }
+    s
+}
+
+/// Every paper scenario's controller runs in f64, f32 and the counting scalar through the same
+/// code: the counting scalar gives the f64 run bit for bit (it only counts), f32 stays close.
+#[test]
+fn every_controller_runs_in_every_precision() {
+    for name in ["collocated", "collocated_static", "computed_torque", "noncollocated", "adaptive"] {
+        let (mut sc, model) = load(name);
+        sc.hold_after = 0.0;
+        let base = sc.controller.clone();
+        let tr64 = sim::run_scenario(&model, &sc).unwrap();
+        assert!(tr64.divergence.is_none());
+        sc.controller = with_precision(&base, Precision::Counted);
+        let trc = sim::run_scenario(&model, &sc).unwrap();
+        assert_eq!(tr64.x, trc.x, "{name}: the counting scalar changes no value");
+        assert_eq!(tr64.tau, trc.tau);
+        sc.controller = with_precision(&base, Precision::F32);
+        let tr32 = sim::run_scenario(&model, &sc).unwrap();
+        assert!(tr32.divergence.is_none(), "{name} f32: {:?}", tr32.divergence);
+        let dx = tr64.x.iter().zip(&tr32.x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(dx < 2e-3, "{name}: f32 run within 2 mrad of f64, got {dx}");
+        assert!(dx > 0.0, "{name}: f32 is really another arithmetic");
+    }
+}
+
+#[test]
+fn the_registry_refuses_bad_parameters_by_field() {
+    let (sc, model) = load("adaptive");
+    let field_of = |spec: &ControllerSpec, T: f64, seed: &[f64]| match spec.build(&model, T, seed) {
+        Err(ControlError::BadField { field, .. }) => field,
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("accepted a bad controller"),
+    };
+    let seed = [0.0, 1.0];
+    let mut s = sc.controller.clone();
+    if let ControllerSpec::Adaptive { forgetting, .. } = &mut s {
+        *forgetting = 0.0;
+    }
+    assert_eq!(field_of(&s, 0.005, &seed), "controller.forgetting");
+    let mut s = sc.controller.clone();
+    if let ControllerSpec::Adaptive { p0, .. } = &mut s {
+        *p0 = f64::NAN;
+    }
+    assert_eq!(field_of(&s, 0.005, &seed), "controller.p0");
+    let mut s = sc.controller.clone();
+    if let ControllerSpec::Adaptive { excitation, .. } = &mut s {
+        *excitation = Some(-1.0);
+    }
+    assert_eq!(field_of(&s, 0.005, &seed), "controller.excitation");
+    assert_eq!(field_of(&sc.controller, -1.0, &seed), "T");
+    let col = ControllerSpec::Collocated {
+        pole: flexarm_control::poles::Pole::Discrete(1.1),
+        static_compensation: false,
+        ik_seed: vec![],
+        precision: Precision::F64,
+    };
+    assert_eq!(field_of(&col, 0.005, &seed), "controller.pole");
+    let ct = ControllerSpec::ComputedTorque { s: 5.0, simplified: false, ik_seed: vec![], precision: Precision::F32 };
+    assert_eq!(field_of(&ct, 0.005, &seed), "controller.s");
+    let ct = ControllerSpec::ComputedTorque { s: -5.0, simplified: false, ik_seed: vec![], precision: Precision::F32 };
+    assert_eq!(field_of(&ct, 0.005, &[0.0]), "ik_seed");
+    // Through a scenario: the error names the field and nothing runs.
+    let (mut sc, model) = load("computed_torque");
+    sc.controller = ct;
+    sc.ik_seed = vec![0.0];
+    let e = sim::run_scenario(&model, &sc).unwrap_err();
+    assert!(matches!(&e, SimError::BadField { field, .. } if field == "ik_seed"), "{e}");
+}
+
+#[test]
+fn scenario_refusals_name_the_field() {
+    let (sc0, model) = load("computed_torque");
+    let field = |sc: &sim::Scenario| match sim::run_scenario(&model, sc) {
+        Err(SimError::BadField { field, .. }) => field,
+        other => panic!("expected a field error, got {other:?}"),
+    };
+    let mut sc = sc0.clone();
+    sc.ik_seed = vec![0.5, 0.5];
+    assert_eq!(field(&sc), "ik_seed", "a top-level seed that contradicts the controller's");
+    let mut sc = sc0.clone();
+    sc.torque_limits = vec![10.0];
+    assert_eq!(field(&sc), "torque_limits");
+    sc.torque_limits = vec![10.0, -1.0];
+    assert_eq!(field(&sc), "torque_limits");
+    let mut sc = sc0.clone();
+    sc.sensors.qdot.noise_std = -1.0;
+    assert_eq!(field(&sc), "sensors");
+    let mut sc = sc0.clone();
+    sc.divergence.max_abs_p = 0.0;
+    assert_eq!(field(&sc), "divergence");
+    let mut sc = sc0.clone();
+    sc.plant.payload = Some(sim::Payload { mass: -2.0, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) });
+    assert_eq!(field(&sc), "plant");
+    let mut sc = sc0.clone();
+    sc.controller_model.inertia_error = Some(sim::InertiaError { fraction: 1.5, seed: 1 });
+    assert_eq!(field(&sc), "controller_model");
+    let mut sc = sc0;
+    sc.trajectory.path = sim::Path::JointMove { from: vec![0.0; 3], to: vec![0.1; 3] };
+    assert_eq!(field(&sc), "trajectory");
+}
+
+#[test]
+fn run_refuses_a_controller_of_another_period() {
+    let (mut sc, model) = load("computed_torque");
+    let mut c = sc.controller.build(&model, 0.005, &[0.0, 1.0]).unwrap();
+    assert_eq!(c.period(), 0.005);
+    sc.T = 0.002;
+    sc.h = 0.0005;
+    match sim::run(&model, &sc, c.as_mut()) {
+        Err(SimError::PeriodMismatch { controller_T, scenario_T, .. }) => {
+            assert_eq!((controller_T, scenario_T), (0.005, 0.002))
+        }
+        other => panic!("expected a period mismatch, got {other:?}"),
+    }
+}
+
+/// A controller added in one file: joint PD with gravity compensation, written once against `Law`
+/// for any scalar, using the joint reference and the tachometer channel. It needs no registry entry
+/// to run in the simulator (docs/ARCHITECTURE.md, "Adding a controller", lists the three places for one).
+struct PdGravity<T: Real> {
+    model: Model,
+    data: Data<T>,
+    kp: T,
+    kv: T,
+    x: DVector<T>,
+    tau: DVector<T>,
+    period: f64,
+}
+
+impl<T: Real> Law<T> for PdGravity<T> {
+    fn name(&self) -> &str {
+        "pd_gravity"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn reset(&mut self) {}
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let n = self.model.n();
+        self.x.rows_mut(0, n).copy_from(&y.q);
+        let g = dy::gravity(&self.model, &mut self.data, &self.x);
+        let j = d.joint.expect("the simulator provides the joint reference");
+        for i in 0..n {
+            self.tau[i] = g[i] + self.kp * (j.now[i] - y.q[i]) + self.kv * (j.qd[i] - y.qdot[i]);
+        }
+        &self.tau
+    }
+    fn report(&self) -> StepReport {
+        StepReport::default()
+    }
+}
+
+#[test]
+fn a_controller_in_one_file_runs_on_every_rigid_plant() {
+    for name in ["puma560_3j_computed_torque", "puma560_computed_torque"] {
+        let (sc, model) = load(name);
+        let n = model.n();
+        let law = PdGravity::<f64> {
+            model: model.clone(),
+            data: Data::new(&model),
+            kp: 400.0,
+            kv: 40.0,
+            x: DVector::zeros(model.nv()),
+            tau: DVector::zeros(n),
+            period: sc.T,
+        };
+        let mut c = InScalar::new(law, n, model.m(), model.task_space().dim());
+        let tr = sim::run(&model, &sc, &mut c).unwrap();
+        assert_eq!(tr.controller, "pd_gravity");
+        let last = tr.len() - 1;
+        let e = (0..n).map(|i| tr.joint_error(last, i).unwrap().abs()).fold(0.0, f64::max);
+        assert!(e < 5e-3, "{name}: PD + gravity settles on the final pose, error {e} rad");
+    }
+}
+
+/// Computed torque on its exact (rigid) model: the joint error obeys `e'' + K_v e' + K_p e = 0`
+/// sampled; the fitted discrete double pole is `exp(sT)` of the placed `s` (within the sampled
+/// loop's difference-rate approximation), and the proportional gain matters (another `s`, another pole).
+#[test]
+fn computed_torque_places_its_poles() {
+    let (mut sc, model) = load("puma560_3j_computed_torque");
+    let q0 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI];
+    sc.trajectory.path = sim::Path::JointMove { from: q0.to_vec(), to: q0.to_vec() };
+    sc.hold_after = 0.5;
+    sc.initial = Initial::Given { x: vec![q0[0] + 0.02, q0[1] - 0.03, q0[2] + 0.01], v: vec![0.0; 3] };
+    for s in [-20.0, -8.0] {
+        sc.controller =
+            ControllerSpec::ComputedTorque { s, simplified: false, ik_seed: vec![], precision: Precision::F64 };
+        let tr = sim::run_scenario(&model, &sc).unwrap();
+        for joint in 0..3 {
+            let e: Vec<f64> = (0..tr.len()).map(|k| tr.joint_error(k, joint).unwrap()).collect();
+            let (a, b) = fit_second_order(&e[..(0.3 / sc.T) as usize]);
+            let z = (s * sc.T).exp();
+            let (mean_root, magnitude) = (-a / 2.0, b.sqrt());
+            // Within 15 % of the decay per sample: the sampled loop (held torque, difference rates) is
+            // not the continuous one, but a wrong gain (e.g. K_p = -s, or K_v = K_p) is far outside.
+            assert!((mean_root - z).abs() < 0.15 * (1.0 - z), "s = {s}, joint {joint}: mean root {mean_root} vs {z}");
+            assert!((magnitude - z).abs() < 0.15 * (1.0 - z), "s = {s}, joint {joint}: |root| {magnitude} vs {z}");
+        }
+    }
+}
+
+/// The joint reference of a cartesian path: `f(q^d_k) = p^d_k`, and `q_dot^d`, `q_ddot^d` from
+/// (5.7-11), (5.7-14) against central differences of the IK solutions.
+#[test]
+fn joint_reference_matches_ik_and_finite_differences() {
+    let (sc, model) = load("puma560_3j_line_computed_torque");
+    let samples = (sc.trajectory.duration / sc.T) as usize + 1;
+    let r = Reference::resolve(&model, &sc.trajectory, sc.T, samples, &sc.seed(&model)).unwrap();
+    assert!(r.has_joint());
+    let mut data = Data::<f64>::new(&model);
+    let mut j = flexarm_control::JointDesired::zeros(3);
+    let (mut worst_v, mut worst_a, mut scale_v, mut scale_a) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for k in 1..samples - 1 {
+        let q = DVector::from_column_slice(r.q(k as isize));
+        let p = dy::end_point(&model, &mut data, &q);
+        assert!((p - DVector::from_column_slice(r.pd(k as isize))).amax() < 1e-11);
+        r.joint_at(k, &mut j);
+        let fd_v = (&j.next - &j.prev) / (2.0 * sc.T);
+        let fd_a = (&j.next - &j.now * 2.0 + &j.prev) / (sc.T * sc.T);
+        worst_v = worst_v.max((&fd_v - &j.qd).amax());
+        worst_a = worst_a.max((&fd_a - &j.qdd).amax());
+        scale_v = scale_v.max(j.qd.amax());
+        scale_a = scale_a.max(j.qdd.amax());
+    }
+    assert!(worst_v < 1e-4 * scale_v, "q_dot^d vs differences: {worst_v} of {scale_v}");
+    assert!(worst_a < 1e-2 * scale_a, "q_ddot^d vs differences: {worst_a} of {scale_a}");
+}
+
+#[test]
+fn torque_limits_cut_the_command() {
+    let (mut sc, model) = load("puma560_3j_computed_torque");
+    let free = sim::run_scenario(&model, &sc).unwrap();
+    let peak: Vec<f64> =
+        (0..3).map(|i| (0..free.len()).map(|k| free.tau[k * 3 + i].abs()).fold(0.0, f64::max)).collect();
+    sc.torque_limits = peak.iter().map(|p| 0.8 * p).collect();
+    let cut = sim::run_scenario(&model, &sc).unwrap();
+    assert!(cut.saturated > 0);
+    for k in 0..cut.len() {
+        for i in 0..3 {
+            assert!(cut.tau[k * 3 + i].abs() <= sc.torque_limits[i] + 1e-12);
+        }
+    }
+    assert_eq!(free.saturated, 0);
+}
+
+#[test]
+fn joint_space_steps_allocate_nothing() {
+    let (sc, model) = load("puma560_3j_computed_torque");
+    let mut c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
+    let mut y = Measurement::zeros(3, 0, 3);
+    y.q.copy_from(&dv(&[0.0, 0.8, 3.1]));
+    let p = dv(&[0.6, -0.15, 0.0]);
+    let mut j = flexarm_control::JointDesired::zeros(3);
+    j.now.copy_from(&dv(&[0.0, 0.8, 3.1]));
+    j.next.copy_from(&dv(&[0.0, 0.8, 3.1]));
+    j.prev.copy_from(&dv(&[0.0, 0.8, 3.1]));
+    let _ = c.step(0, &y, &Desired { next: &p, now: &p, prev: &p, joint: Some(&j) });
+    let (count, _) = allocations(|| {
+        for k in 1..500 {
+            y.q[1] += 1e-5;
+            let _ = c.step(k, &y, &Desired { next: &p, now: &p, prev: &p, joint: Some(&j) });
+        }
+    });
+    assert_eq!(count, 0, "computed-torque step allocated {count} times");
+}
