@@ -441,3 +441,94 @@ fn fu_computed_torque_baseline() {
     let tr = sim::run_scenario(&model, &full).unwrap();
     assert!(max_err_pct(&tr, 1, 0.0, 4.0, 0.2) > 20.0, "the flexible arm sags under a rigid-model law");
 }
+
+/// A single joint about a vertical axis (gravity along the axis, no gravity torque): `J q_ddot +
+/// B q_dot = tau` exactly, so the dc-motor stage's armature integration can be checked against the
+/// closed form of the linear system (5.3-15)-(5.3-18), `d/dt [q_dot; i] = M [q_dot; i] + [0; V/L_a]`,
+/// by a matrix exponential.
+#[test]
+fn dc_motor_stage_matches_the_linear_closed_form() {
+    let urdf = r#"<?xml version="1.0"?><robot name="one"><link name="base_link"/>
+      <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><dynamics damping="0.3"/></joint>
+      <link name="l1"><inertial><origin xyz="0.25 0 0" rpy="0 0 0"/><mass value="2.0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.0417" iyz="0" izz="0.0417"/></inertial></link>
+      <joint name="tipj" type="fixed"><parent link="l1"/><child link="tip"/><origin xyz="0.5 0 0" rpy="0 0 0"/></joint><link name="tip"/></robot>"#;
+    let ron = r#"ModelDescription(name: "one", urdf: "one.urdf", actuators: [(joint: "j1", reflected_inertia: 0.4)],
+      end_point: (link: "tip", offset: (0.0, 0.0, 0.0)), task_space: Position, gravity: (0.0, 0.0, -9.81))"#;
+    let model = Model::from_strs(ron, urdf, Sources { ron: "one.ron", urdf: "one.urdf" }).unwrap();
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let J = flexarm_dynamics::inertia(&model, &mut data, &dv(&[0.0]))[(0, 0)];
+    let B = model.damping()[0];
+    let motor = sim::DcMotor {
+        K_a: 0.3,
+        K_b: 0.25,
+        R_a: 2.0,
+        L_a: 0.01,
+        n: 0.1,
+        V_max: 50.0,
+        curve: sim::VoltageCurve::Linear,
+    };
+    let V = 12.0;
+    let mut plant = sim::Plant::new(&model);
+    let h = 1e-4;
+    let steps = 500;
+    plant.hold_voltage(std::slice::from_ref(&motor), &dv(&[V]), h, steps);
+    // Closed form: z = [q_dot, i, 1], z_dot = Mz.
+    let (n, Ka, Kb, R, L) = (motor.n, motor.K_a, motor.K_b, motor.R_a, motor.L_a);
+    #[rustfmt::skip]
+    let M = nalgebra::Matrix3::new(
+        -B / J, Ka / (n * J), 0.0,
+        -Kb / (n * L), -R / L, V / L,
+        0.0, 0.0, 0.0,
+    );
+    let z = (M * (h * steps as f64)).exp() * nalgebra::Vector3::new(0.0, 0.0, 1.0);
+    assert!((plant.v[0] - z[0]).abs() < 1e-8 * z[0].abs(), "q_dot {} vs {}", plant.v[0], z[0]);
+    assert!((plant.current[0] - z[1]).abs() < 1e-8 * z[1].abs(), "i {} vs {}", plant.current[0], z[1]);
+    // The drive's conversion inverts the motor statically: at rest the commanded torque is produced.
+    let v = motor.voltage(5.0, 0.0);
+    assert!((motor.joint_torque(motor.static_current(v, 0.0)) - 5.0).abs() < 1e-12);
+    // The supply limits the torque: K_a V_max / (R_a n) at rest.
+    let v = motor.voltage(1e6, 0.0);
+    assert_eq!(v, motor.V_max);
+    // Dead band and table.
+    assert_eq!(sim::VoltageCurve::DeadBand { dead_band: 1.0 }.apply(0.5), 0.0);
+    assert_eq!(sim::VoltageCurve::DeadBand { dead_band: 1.0 }.apply(-3.0), -2.0);
+    let table = sim::VoltageCurve::Table { points: vec![(1.0, 0.0), (11.0, 10.0), (20.0, 12.0)] };
+    assert_eq!(table.apply(6.0), 5.0);
+    assert_eq!(table.apply(-30.0), -12.0);
+}
+
+/// With fast, unsaturated motors the dc-motor stage gives nearly the ideal run; a dead band
+/// costs accuracy; a bad motor is refused by field.
+#[test]
+fn dc_motors_on_the_puma() {
+    let (mut sc, model) = load("puma560_3j_computed_torque");
+    let ideal = sim::run_scenario(&model, &sc).unwrap();
+    let gears = [1.0 / 62.6111, 1.0 / 107.815, 1.0 / 53.7063];
+    let motors: Vec<sim::DcMotor> =
+        gears.iter().map(|&n| sim::DcMotor { L_a: 0.0, V_max: 1e3, ..sim::DcMotor::illustrative(n) }).collect();
+    sc.actuator = sim::Actuator::DcMotors(motors.clone());
+    let fast = sim::run_scenario(&model, &sc).unwrap();
+    assert!(fast.divergence.is_none());
+    let err = |tr: &sim::Trace| {
+        (0..tr.len())
+            .map(|k| (0..3).map(|i| tr.joint_error(k, i).unwrap().abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max)
+    };
+    let (e_ideal, e_fast) = (err(&ideal), err(&fast));
+    assert!(e_fast < 3.0 * e_ideal + 1e-4, "fast motors track like ideal torque: {e_fast} vs {e_ideal}");
+    assert_eq!(fast.volts.len(), 3 * fast.len());
+    let dead: Vec<sim::DcMotor> = motors
+        .iter()
+        .map(|m| sim::DcMotor { curve: sim::VoltageCurve::DeadBand { dead_band: 2.0 }, ..m.clone() })
+        .collect();
+    sc.actuator = sim::Actuator::DcMotors(dead);
+    let e_dead = err(&sim::run_scenario(&model, &sc).unwrap());
+    assert!(e_dead > 2.0 * e_fast, "a dead band costs accuracy: {e_dead} vs {e_fast}");
+    sc.actuator = sim::Actuator::DcMotors(vec![sim::DcMotor { n: 2.0, ..motors[0].clone() }; 3]);
+    match sim::run_scenario(&model, &sc) {
+        Err(SimError::BadField { field, reason }) => {
+            assert!(field == "actuator" && reason.contains("n = 2"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -92,6 +92,7 @@ const CASES: &[Case] = &[
 const COMPARISON_ONLY: &[&str] = &[
     "puma560_3j_computed_torque",
     "puma560_3j_computed_torque_simplified",
+    "puma560_3j_computed_torque_dc_motor",
     "puma560_3j_collocated",
     "puma560_3j_line_computed_torque",
     "puma560_computed_torque",

@@ -9,6 +9,7 @@
 
 #![allow(non_snake_case)]
 
+pub mod actuator;
 mod equilibrium;
 pub mod error;
 pub mod metrics;
@@ -18,6 +19,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod trajectory;
 
+pub use actuator::{Actuator, DcMotor, VoltageCurve};
 pub use equilibrium::static_equilibrium;
 pub use error::SimError;
 pub use flexarm_control::{ControllerSpec, Precision};
@@ -70,8 +72,13 @@ pub struct Trace {
     pub p_meas: Vec<f64>,
     /// Desired end point `p^d_k` (dim per row).
     pub pd: Vec<f64>,
-    /// Torque applied over `[t_k, t_(k+1))` (n per row), after the torque limits.
+    /// Torque over `[t_k, t_(k+1))` (n per row): the command after the torque limits; with ideal
+    /// actuators the torque applied, with dc motors the torque asked of them (applied: `K_a i / n`).
     pub tau: Vec<f64>,
+    /// Dc motors only: the voltage held over `[t_k, t_(k+1))` (n per row), else empty.
+    pub volts: Vec<f64>,
+    /// Dc motors only: the armature currents at `t_k` (n per row), else empty.
+    pub current: Vec<f64>,
     /// Joint reference `q^d_k` (n per row), empty when the run has none.
     pub qd: Vec<f64>,
     /// Samples at which a torque limit cut the command.
@@ -160,6 +167,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     let plant_model = scenario.plant.apply(model, "plant")?;
     let model = &plant_model;
     let mut plant = Plant::new(model);
+    let motors: &[actuator::DcMotor] = match &scenario.actuator {
+        actuator::Actuator::Ideal => &[],
+        actuator::Actuator::DcMotors(m) => m,
+    };
+    let mut volts = DVector::zeros(n);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
     let mut y = Measurement::zeros(n, m, dim);
     let (mut pd_prev, mut pd_now, mut pd_next) = (DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim));
@@ -201,6 +213,8 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         p_meas: Vec::with_capacity(n_samples * dim),
         pd: Vec::with_capacity(n_samples * dim),
         tau: Vec::with_capacity(n_samples * n),
+        volts: Vec::with_capacity(if motors.is_empty() { 0 } else { n_samples * n }),
+        current: Vec::with_capacity(if motors.is_empty() { 0 } else { n_samples * n }),
         qd: Vec::with_capacity(if has_joint { n_samples * n } else { 0 }),
         saturated: 0,
         controller_seconds: 0.0,
@@ -258,6 +272,20 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         trace.p_meas.extend_from_slice(y.p.as_slice());
         trace.pd.extend_from_slice(pd_now.as_slice());
         trace.tau.extend_from_slice(tau_buf.as_slice());
+        if !motors.is_empty() && finite {
+            // The drive converts the command to voltages at the measured rates (Fu §5.3.6).
+            for (j, mo) in motors.iter().enumerate() {
+                volts[j] = mo.voltage(tau_buf[j], y.qdot[j]);
+            }
+            if k == 0 {
+                // At rest in equilibrium: the armature carries the current of the first voltage.
+                for (j, mo) in motors.iter().enumerate() {
+                    plant.current[j] = mo.static_current(volts[j], plant.v[j]);
+                }
+            }
+            trace.volts.extend_from_slice(volts.as_slice());
+            trace.current.extend_from_slice(plant.current.as_slice());
+        }
         if has_joint {
             trace.qd.extend_from_slice(joint.now.as_slice());
         }
@@ -268,7 +296,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
             trace.divergence = Some(Divergence { t, k, what: "controller returned a non-finite torque".into() });
             break;
         }
-        plant.hold(&tau_buf, scenario.h, subs);
+        if motors.is_empty() {
+            plant.hold(&tau_buf, scenario.h, subs);
+        } else {
+            plant.hold_voltage(motors, &volts, scenario.h, subs);
+        }
     }
     Ok(trace)
 }

@@ -1,5 +1,8 @@
-//! The plant: the full model (2.1)+(2.2) integrated by classical RK4 with the torque held.
+//! The plant: the full model (2.1)+(2.2) integrated by classical RK4 with the torque held, or
+//! with dc motors ([`crate::actuator`]) whose armature currents are integrated with the arm under
+//! a held voltage.
 
+use crate::actuator::DcMotor;
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
 use nalgebra::DVector;
@@ -13,6 +16,11 @@ pub struct Plant {
     pub x: DVector<f64>,
     /// Their rates.
     pub v: DVector<f64>,
+    /// Armature currents of the dc motors (n; zero with ideal actuators) (A).
+    pub current: DVector<f64>,
+    ki: [DVector<f64>; 4],
+    it: DVector<f64>,
+    tau_m: DVector<f64>,
     k1x: DVector<f64>,
     k1v: DVector<f64>,
     k2x: DVector<f64>,
@@ -34,6 +42,10 @@ impl Plant {
             data: Data::new(model),
             x: z(),
             v: z(),
+            current: DVector::zeros(model.n()),
+            ki: [0, 1, 2, 3].map(|_| DVector::zeros(model.n())),
+            it: DVector::zeros(model.n()),
+            tau_m: DVector::zeros(model.n()),
             k1x: z(),
             k1v: z(),
             k2x: z(),
@@ -109,6 +121,103 @@ impl Plant {
     pub fn hold(&mut self, tau_q: &DVector<f64>, h: f64, substeps: usize) {
         for _ in 0..substeps {
             self.rk4_step(tau_q, h);
+        }
+    }
+
+    /// Joint torques of the motors at rates `v` and currents `i` under the held voltages `volts`, and
+    /// the current rates into `di` (zero where `L_a = 0`: the current is then algebraic).
+    fn motor_torque(
+        motors: &[DcMotor],
+        volts: &DVector<f64>,
+        v: &DVector<f64>,
+        i: &DVector<f64>,
+        tau: &mut DVector<f64>,
+        di: &mut DVector<f64>,
+    ) {
+        for (j, m) in motors.iter().enumerate() {
+            if m.L_a > 0.0 {
+                tau[j] = m.joint_torque(i[j]);
+                di[j] = m.di_dt(volts[j], i[j], v[j]);
+            } else {
+                tau[j] = m.joint_torque(m.static_current(volts[j], v[j]));
+                di[j] = 0.0;
+            }
+        }
+    }
+
+    /// One RK4 step of length `h` of the arm and the armature currents, the voltages held. Allocation-free.
+    pub fn rk4_step_motors(&mut self, motors: &[DcMotor], volts: &DVector<f64>, h: f64) {
+        let (m, d) = (&self.model, &mut self.data);
+        let h2 = 0.5 * h;
+        let [ki1, ki2, ki3, ki4] = &mut self.ki;
+        // k1
+        self.k1x.copy_from(&self.v);
+        Self::motor_torque(motors, volts, &self.v, &self.current, &mut self.tau_m, ki1);
+        Self::accel(m, d, &self.x, &self.v, &self.tau_m, &mut self.k1v);
+        // k2
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k1x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k1v, 1.0);
+        self.it.copy_from(&self.current);
+        self.it.axpy(h2, ki1, 1.0);
+        self.k2x.copy_from(&self.vt);
+        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki2);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k2v);
+        // k3
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k2x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k2v, 1.0);
+        self.it.copy_from(&self.current);
+        self.it.axpy(h2, ki2, 1.0);
+        self.k3x.copy_from(&self.vt);
+        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki3);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k3v);
+        // k4
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h, &self.k3x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h, &self.k3v, 1.0);
+        self.it.copy_from(&self.current);
+        self.it.axpy(h, ki3, 1.0);
+        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki4);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k4v);
+        let h6 = h / 6.0;
+        self.x.axpy(h6, &self.k1x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k2x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k3x, 1.0);
+        self.x.axpy(h6, &self.vt, 1.0);
+        self.v.axpy(h6, &self.k1v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k2v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k3v, 1.0);
+        self.v.axpy(h6, &self.k4v, 1.0);
+        self.current.axpy(h6, ki1, 1.0);
+        self.current.axpy(2.0 * h6, ki2, 1.0);
+        self.current.axpy(2.0 * h6, ki3, 1.0);
+        self.current.axpy(h6, ki4, 1.0);
+        for (j, mo) in motors.iter().enumerate() {
+            if mo.L_a == 0.0 {
+                self.current[j] = mo.static_current(volts[j], self.v[j]);
+            }
+        }
+    }
+
+    /// Holds the voltages `volts` over one sampling period: `substeps` RK4 steps of `h`. Allocation-free.
+    pub fn hold_voltage(&mut self, motors: &[DcMotor], volts: &DVector<f64>, h: f64, substeps: usize) {
+        for _ in 0..substeps {
+            self.rk4_step_motors(motors, volts, h);
+        }
+    }
+
+    /// The joint torques the motors apply now under `volts` (for the trace).
+    pub fn motor_torques(&self, motors: &[DcMotor], volts: &DVector<f64>, out: &mut DVector<f64>) {
+        for (j, m) in motors.iter().enumerate() {
+            out[j] = if m.L_a > 0.0 {
+                m.joint_torque(self.current[j])
+            } else {
+                m.joint_torque(m.static_current(volts[j], self.v[j]))
+            };
         }
     }
 

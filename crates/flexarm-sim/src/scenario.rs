@@ -1,5 +1,6 @@
 //! Scenarios in RON: model, trajectory, controller and its parameters, `T`, `h`, duration, noise, seeds, limits.
 
+use crate::actuator::Actuator;
 use crate::error::SimError;
 use crate::sensors::SensorConfig;
 use crate::trajectory::Trajectory;
@@ -64,6 +65,9 @@ pub struct Scenario {
     /// the plant (the trace records the applied torque). Empty: unlimited.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub torque_limits: Vec<f64>,
+    /// The actuator stage: ideal torque sources (default) or dc motors (Fu §5.3).
+    #[serde(default, skip_serializing_if = "Actuator::is_ideal")]
+    pub actuator: Actuator,
     /// How the simulated plant differs from the scenario's model (payload, inertia error).
     #[serde(default, skip_serializing_if = "ModelVariation::is_none")]
     pub plant: ModelVariation,
@@ -225,6 +229,7 @@ impl Scenario {
             return bad("divergence", "both bounds must be positive".into());
         }
         self.sensors.validate().or_else(|reason| bad("sensors", reason))?;
+        self.actuator.validate(model.n()).or_else(|reason| bad("actuator", reason))?;
         self.plant.apply(model, "plant")?;
         self.controller_model.apply(model, "controller_model")?;
         Ok(())
