@@ -1,0 +1,238 @@
+//! The model-free core of the adaptive controller (`no_std`): the estimator, the sample history
+//! and the laws (4.7) + (4.8) with the fast gains (3.8) from the estimate.
+
+use super::{AdaptiveConfig, Excitation, Pairing};
+use crate::StepReport;
+use crate::poles::Pole;
+use flexarm_estimation::{Rls, RlsStep};
+use flexarm_numeric::{Lu, Real, lit};
+use flexarm_timescale::{self as ts, FastWorkspace, TimescaleError};
+use nalgebra::{DMatrix, DVector};
+
+/// The model-free part of the adaptive controller: estimator, history and the laws (4.7)-(4.8),
+/// generic over the scalar (f64, f32). Construction allocates; [`AdaptiveCore::step`] does not.
+#[derive(Clone, Debug)]
+pub struct AdaptiveCore<T: Real> {
+    pub(super) n: usize,
+    pub(super) m: usize,
+    pub(super) T: T,
+    pub(super) zs: (T, T),
+    pub(super) zf: (T, T),
+    pub(super) pairing: Pairing,
+    pub(super) excitation: Option<Excitation>,
+    pub(super) K_s: DVector<T>,
+    pub(super) K_d: DVector<T>,
+    /// The estimator of `Theta = [E, -T E c]`.
+    pub rls: Rls<T>,
+    pub(super) fast_ws: FastWorkspace<T>,
+    pub(super) K1_hat: DMatrix<T>,
+    pub(super) K2_hat: DMatrix<T>,
+    pub(super) A_hat: DMatrix<T>,
+    pub(super) c_hat: DVector<T>,
+    pub(super) lu: Lu<T>,
+    pub(super) col: DVector<T>,
+    // History: X = [p; eps] at k-1, k-2; applied torques over the last two periods; errors.
+    pub(super) X1: DVector<T>,
+    pub(super) X2: DVector<T>,
+    pub(super) tau_app1: DVector<T>,
+    pub(super) tau_app2: DVector<T>,
+    pub(super) e_prev: DVector<T>,
+    pub(super) samples: usize,
+    pub(super) phi: DVector<T>,
+    pub(super) y: DVector<T>,
+    pub(super) w: DVector<T>,
+    pub(super) tmp_m: DVector<T>,
+    pub(super) tau: DVector<T>,
+    /// What the last step did.
+    pub report: StepReport,
+    /// The last estimator step.
+    pub last_rls: RlsStep<T>,
+}
+
+impl<T: Real> AdaptiveCore<T> {
+    /// A core for `n` actual and `m` fictitious joints with the given spring constants, sampling
+    /// period `T` (s) and prior `Theta_0`.
+    pub fn new(
+        n: usize,
+        m: usize,
+        K_s: &[f64],
+        K_d: &[f64],
+        config: &AdaptiveConfig,
+        T: f64,
+        theta0: DMatrix<T>,
+    ) -> Result<AdaptiveCore<T>, TimescaleError> {
+        if m > n {
+            return Err(TimescaleError::Underactuated { n, m });
+        }
+        let (zs, zf) = (config.slow.z(T), config.fast.z(T));
+        ts::check_pole("slow", zs)?;
+        ts::check_pole("fast", zf)?;
+        let N = n + m;
+        assert_eq!(theta0.shape(), (N, N + 1), "Theta_0 must be (n+m) x (n+m+1)");
+        let pair = |p: Pole| {
+            let (a, b) = p.double(T);
+            (lit::<T>(a), lit::<T>(b))
+        };
+        Ok(AdaptiveCore {
+            n,
+            m,
+            T: lit(T),
+            zs: pair(config.slow),
+            zf: pair(config.fast),
+            pairing: config.pairing,
+            excitation: config.excitation,
+            K_s: DVector::from_iterator(m, K_s.iter().map(|&k| lit(k))),
+            K_d: DVector::from_iterator(m, K_d.iter().map(|&k| lit(k))),
+            rls: Rls::with_prior(theta0, config.rls),
+            fast_ws: FastWorkspace::new(n, m),
+            K1_hat: DMatrix::zeros(n, m),
+            K2_hat: DMatrix::zeros(n, m),
+            A_hat: DMatrix::zeros(N, N),
+            c_hat: DVector::zeros(N),
+            lu: Lu::new(N),
+            col: DVector::zeros(N),
+            X1: DVector::zeros(N),
+            X2: DVector::zeros(N),
+            tau_app1: DVector::zeros(n),
+            tau_app2: DVector::zeros(n),
+            e_prev: DVector::zeros(n),
+            samples: 0,
+            phi: DVector::zeros(N + 1),
+            y: DVector::zeros(N),
+            w: DVector::zeros(n),
+            tmp_m: DVector::zeros(m),
+            tau: DVector::zeros(n),
+            report: StepReport::default(),
+            last_rls: RlsStep { prediction_error: T::zero(), reset: false, rejected: false },
+        })
+    }
+
+    /// Back to the state after construction, with the prior `theta0`: history cleared, `P = P_0`. Allocation-free.
+    pub fn restart(&mut self, theta0: &DMatrix<T>) {
+        self.rls.set_theta(theta0);
+        self.rls.reset_covariance();
+        self.samples = 0;
+        self.tau.fill(T::zero());
+        self.tau_app1.fill(T::zero());
+        self.tau_app2.fill(T::zero());
+        self.report = StepReport::default();
+    }
+
+    /// The estimated `E` (first `n+m` columns of `Theta`).
+    pub fn estimated_E(&self) -> nalgebra::DMatrixView<'_, T> {
+        let N = self.n + self.m;
+        self.rls.theta().view((0, 0), (N, N))
+    }
+
+    /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate (held as `A_hat`, `c_hat`,
+    /// so that they cannot be read as the eps-blocks `A_ee`, `c_e`); false if `E^e` is singular.
+    pub fn parameters(&mut self) -> bool {
+        let N = self.n + self.m;
+        let theta = self.rls.theta();
+        if !self.lu.factor(&theta.view((0, 0), (N, N))) {
+            return false;
+        }
+        self.lu.inverse_to(&mut self.A_hat);
+        self.col.copy_from(&theta.column(N));
+        self.c_hat.gemv(-T::one() / self.T, &self.A_hat, &self.col, T::zero());
+        self.A_hat.iter().all(|v| v.is_finite())
+    }
+
+    /// One sample: estimator update with the newest data ([`AdaptiveCore::update_estimator`]), the
+    /// parameters from the estimate ([`AdaptiveCore::parameters`]), then (4.7) + (4.8) + excitation
+    /// ([`AdaptiveCore::control_law`]). `p`, `eps` are the measurements at sample `k`; `pd_*` the
+    /// desired end points. Allocation-free.
+    pub fn step(
+        &mut self,
+        k: usize,
+        p: &DVector<T>,
+        eps: &DVector<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+        pd_prev: &DVector<T>,
+    ) -> &DVector<T> {
+        self.report = StepReport::default();
+        if p.iter().chain(eps.iter()).any(|v| !v.is_finite()) {
+            self.report.degraded = true;
+            self.report.estimator_rejected = true;
+            return &self.tau;
+        }
+        self.update_estimator(p, eps, pd_now);
+        let ok = self.parameters();
+        self.control_law(k, ok, p, eps, pd_next, pd_now, pd_prev);
+        &self.tau
+    }
+
+    /// Fast gains (3.8) from the estimate, the laws (4.7) + (4.8) and the excitation; shifts the history.
+    /// `parameters_ok` is the result of [`AdaptiveCore::parameters`] this sample.
+    pub fn control_law(
+        &mut self,
+        k: usize,
+        parameters_ok: bool,
+        p: &DVector<T>,
+        eps: &DVector<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+        pd_prev: &DVector<T>,
+    ) {
+        let (n, m, Tp) = (self.n, self.m, self.T);
+        let ok = parameters_ok && {
+            let E = self.rls.theta();
+            let E_ep = E.view((n, 0), (m, n));
+            let E_ee = E.view((n, n), (m, m));
+            ts::fast_gains_from(
+                &E_ep,
+                &E_ee,
+                &self.K_s,
+                Tp,
+                self.zf.0,
+                self.zf.1,
+                &mut self.fast_ws,
+                &mut self.K1_hat,
+                &mut self.K2_hat,
+            )
+            .is_ok()
+        };
+        if !ok {
+            self.report.degraded = true;
+        }
+        // w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1).
+        let two = T::one() + T::one();
+        for i in 0..n {
+            let e = pd_now[i] - p[i];
+            self.w[i] = pd_next[i] - two * pd_now[i]
+                + pd_prev[i]
+                + (self.zs.0 + two) * e
+                + (self.zs.1 - T::one()) * self.e_prev[i];
+            self.e_prev[i] = e;
+        }
+        let T2 = T::one() / (Tp * Tp);
+        // (4.7)
+        self.tau.copy_from(&self.c_hat.rows(0, n));
+        self.tau.gemv(T2, &self.A_hat.view((0, 0), (n, n)), &self.w, T::one());
+        // (4.8): tmp = K_s^-1 (c^e_eps + T^-2 A^e_ep w), then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
+        self.tmp_m.copy_from(&self.c_hat.rows(n, m));
+        self.tmp_m.gemv(T2, &self.A_hat.view((n, 0), (m, n)), &self.w, T::one());
+        for j in 0..m {
+            self.tmp_m[j] /= self.K_s[j];
+        }
+        for j in 0..m {
+            let (a, b) = (eps[j] + self.tmp_m[j], self.X1[n + j] + self.tmp_m[j]);
+            for i in 0..n {
+                self.tau[i] += self.K1_hat[(i, j)] * a + self.K2_hat[(i, j)] * b;
+            }
+        }
+        if let (Some(ex), true) = (self.excitation, self.samples > 0) {
+            for i in 0..n {
+                self.tau[i] += lit::<T>(ex.value(i, k));
+            }
+        }
+        // History.
+        self.X2.copy_from(&self.X1);
+        self.X1.rows_mut(0, n).copy_from(p);
+        self.X1.rows_mut(n, m).copy_from(eps);
+        self.tau_app2.copy_from(&self.tau_app1);
+        self.tau_app1.copy_from(&self.tau);
+        self.samples += 1;
+    }
+}

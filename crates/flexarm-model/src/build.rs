@@ -1,0 +1,380 @@
+//! The URDF build of a [`Model`]: the chain from the root, the roles of its joints (actual,
+//! fictitious, fixed), fixed-joint folding by the parallel-axis theorem, the coordinates
+//! `[q; delta]` of eq. (2.1), and the physical checks of masses and inertia tensors.
+
+use crate::*;
+use std::collections::BTreeMap;
+
+/// A rigid transform `(R, p)`: maps child coordinates `x` to `R x + p`.
+#[derive(Clone, Copy, Debug)]
+struct Iso {
+    r: Matrix3<f64>,
+    p: Vector3<f64>,
+}
+
+impl Iso {
+    fn identity() -> Iso {
+        Iso { r: Matrix3::identity(), p: Vector3::zeros() }
+    }
+    fn from_pose(pose: &urdf_rs::Pose) -> Iso {
+        let [roll, pitch, yaw] = pose.rpy.0;
+        Iso { r: *Rotation3::from_euler_angles(roll, pitch, yaw).matrix(), p: Vector3::from(pose.xyz.0) }
+    }
+    fn then(&self, child: &Iso) -> Iso {
+        Iso { r: self.r * child.r, p: self.p + self.r * child.p }
+    }
+}
+
+/// Mass properties in some frame: mass, centre of mass, inertia about the COM.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MassProps {
+    pub(crate) mass: f64,
+    pub(crate) com: Vector3<f64>,
+    pub(crate) inertia: Matrix3<f64>,
+}
+
+impl MassProps {
+    /// Mass properties of a URDF link expressed in a frame where the link frame is `t`.
+    fn of_link(link: &urdf_rs::Link, t: &Iso) -> MassProps {
+        let i = &link.inertial;
+        let frame = t.then(&Iso::from_pose(&i.origin));
+        let I = i.inertia.clone();
+        #[rustfmt::skip]
+        let I_local = Matrix3::new(
+            I.ixx, I.ixy, I.ixz,
+            I.ixy, I.iyy, I.iyz,
+            I.ixz, I.iyz, I.izz,
+        );
+        MassProps { mass: i.mass.value, com: frame.p, inertia: frame.r * I_local * frame.r.transpose() }
+    }
+    /// Combined mass properties (parallel-axis theorem).
+    pub(crate) fn merge(&self, other: &MassProps) -> MassProps {
+        let mass = self.mass + other.mass;
+        if mass <= 0.0 {
+            return MassProps { mass, com: self.com, inertia: self.inertia + other.inertia };
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        let shift = |mp: &MassProps| {
+            let d = mp.com - com;
+            mp.inertia + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * mp.mass
+        };
+        MassProps { mass, com, inertia: shift(self) + shift(other) }
+    }
+}
+
+/// Checks that an inertia tensor is physically consistent: symmetric with principal moments
+/// `>= 0` satisfying the triangle inequalities `I_a + I_b >= I_c` (a slender rod's zero axial moment is valid).
+///
+/// With `degenerate_ok` (a link declared massless) only the non-negativity is checked: such a link
+/// is an idealised carrier of rotational inertia about its joint axis.
+pub fn check_inertia(link: &str, I: &Matrix3<f64>, degenerate_ok: bool) -> Result<(), ModelError> {
+    let bad = |reason: String| Err(ModelError::InconsistentInertia { link: link.to_string(), reason });
+    if I.iter().any(|v| !v.is_finite()) {
+        return bad("non-finite entry".into());
+    }
+    let eig = I.symmetric_eigenvalues();
+    let scale = eig.iter().fold(0.0_f64, |a, &b| a.max(b.abs()));
+    // Round-off of the eigen-solver and of the URDF's printed digits: relative 1e-9 of the largest moment.
+    let tol = 1e-9 * scale.max(f64::MIN_POSITIVE);
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if a < -tol || b < -tol || c < -tol {
+        return bad(format!("negative principal moment (principal moments {a:.6e}, {b:.6e}, {c:.6e})"));
+    }
+    if degenerate_ok {
+        return Ok(());
+    }
+    for (x, y, z) in [(a, b, c), (b, c, a), (c, a, b)] {
+        if x + y < z - tol {
+            return bad(format!("triangle inequality violated: {x:.6e} + {y:.6e} < {z:.6e}"));
+        }
+    }
+    Ok(())
+}
+
+fn nonneg(joint: &str, field: &'static str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::NegativeParameter { joint: joint.to_string(), field, value })
+    }
+}
+
+pub(crate) fn build(
+    desc: &ModelDescription,
+    robot: &urdf_rs::Robot,
+    sources: Sources<'_>,
+) -> Result<Model, ModelError> {
+    use urdf_rs::JointType;
+    let links: BTreeMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    for j in &robot.joints {
+        match j.joint_type {
+            JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Fixed => {}
+            ref other => {
+                return Err(ModelError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                });
+            }
+        }
+        for l in [&j.parent.link, &j.child.link] {
+            if !links.contains_key(l.as_str()) {
+                return Err(ModelError::Urdf {
+                    file: sources.urdf.to_string(),
+                    msg: format!("joint `{}` refers to link `{l}`, which is not defined", j.name),
+                });
+            }
+        }
+    }
+    // Topology: a serial chain.
+    let mut parents: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut children: BTreeMap<&str, Vec<&urdf_rs::Joint>> = BTreeMap::new();
+    for j in &robot.joints {
+        *parents.entry(j.child.link.as_str()).or_default() += 1;
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    for (l, &c) in &parents {
+        if c > 1 {
+            return Err(ModelError::ClosedChain { link: l.to_string(), parents: c });
+        }
+    }
+    for (l, js) in &children {
+        if js.len() > 1 {
+            return Err(ModelError::Branching { link: l.to_string(), children: js.len() });
+        }
+    }
+    let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parents.contains_key(l)).collect();
+    if roots.is_empty() {
+        let link = robot.links.first().map(|l| l.name.clone()).unwrap_or_default();
+        return Err(ModelError::ClosedChain { link, parents: 1 });
+    }
+    if roots.len() > 1 {
+        return Err(ModelError::MultipleRoots { count: roots.len(), names: roots.join(", ") });
+    }
+    // Walk the chain from the root.
+    let mut chain: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut cur = roots[0];
+    while let Some(js) = children.get(cur) {
+        chain.push(js[0]);
+        cur = js[0].child.link.as_str();
+        if chain.len() > robot.joints.len() {
+            return Err(ModelError::ClosedChain { link: cur.to_string(), parents: 1 });
+        }
+    }
+    // Roles from the description.
+    let urdf_joint = |name: &str| robot.joints.iter().find(|j| j.name == name);
+    let mut fict: BTreeMap<&str, &FictitiousJoint> = BTreeMap::new();
+    for f in &desc.fictitious {
+        let Some(j) = urdf_joint(&f.joint) else {
+            return Err(ModelError::UnknownJoint { file: sources.ron.to_string(), joint: f.joint.clone() });
+        };
+        if j.joint_type == JointType::Fixed {
+            return Err(ModelError::BadJointRole {
+                file: sources.ron.to_string(),
+                joint: f.joint.clone(),
+                reason: "a fictitious joint must be revolute, continuous or prismatic, not fixed".into(),
+            });
+        }
+        if !(f.stiffness.is_finite() && f.stiffness >= 0.0) {
+            return Err(ModelError::NegativeStiffness { joint: f.joint.clone(), value: f.stiffness });
+        }
+        nonneg(&f.joint, "damping", f.damping)?;
+        if fict.insert(f.joint.as_str(), f).is_some() {
+            return Err(ModelError::BadJointRole {
+                file: sources.ron.to_string(),
+                joint: f.joint.clone(),
+                reason: "listed twice as fictitious".into(),
+            });
+        }
+    }
+    let mut acts: BTreeMap<&str, &Actuator> = BTreeMap::new();
+    for a in &desc.actuators {
+        let Some(j) = urdf_joint(&a.joint) else {
+            return Err(ModelError::UnknownJoint { file: sources.ron.to_string(), joint: a.joint.clone() });
+        };
+        let reason = if j.joint_type == JointType::Fixed {
+            Some("an actuator cannot drive a fixed joint")
+        } else if fict.contains_key(a.joint.as_str()) {
+            Some("a joint cannot be both fictitious and actuated")
+        } else if acts.contains_key(a.joint.as_str()) {
+            Some("listed twice as an actuator")
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
+            return Err(ModelError::BadJointRole {
+                file: sources.ron.to_string(),
+                joint: a.joint.clone(),
+                reason: reason.into(),
+            });
+        }
+        nonneg(&a.joint, "reflected_inertia", a.reflected_inertia)?;
+        if let Some(d) = a.damping {
+            nonneg(&a.joint, "damping", d)?;
+        }
+        acts.insert(a.joint.as_str(), a);
+    }
+    for l in desc.massless_links.iter().chain(&desc.unchecked_inertia_links) {
+        if !links.contains_key(l.as_str()) {
+            return Err(ModelError::UnknownLink { file: sources.ron.to_string(), link: l.clone() });
+        }
+    }
+    if !links.contains_key(desc.end_point.link.as_str()) {
+        return Err(ModelError::UnknownLink { file: sources.ron.to_string(), link: desc.end_point.link.clone() });
+    }
+    // Check every link's own inertia, and masses >= 0.
+    for l in &robot.links {
+        let m = l.inertial.mass.value;
+        if !(m.is_finite() && m >= 0.0) {
+            return Err(ModelError::NonPositiveMass { link: l.name.clone(), mass: m });
+        }
+        let MassProps { inertia, .. } = MassProps::of_link(l, &Iso::identity());
+        let exempt = desc.massless_links.contains(&l.name) || desc.unchecked_inertia_links.contains(&l.name);
+        check_inertia(&l.name, &inertia, exempt)?;
+    }
+
+    // Fold fixed joints; create one body per moving joint.
+    struct Pending {
+        joint: String,
+        link: String,
+        kind: JointKind,
+        fictitious: bool,
+        origin: Iso,
+        axis: Vector3<f64>,
+        props: MassProps,
+        damping_urdf: f64,
+    }
+    let mut bodies: Vec<Pending> = Vec::new();
+    // Transform from the current body frame (or base) to the frame of the chain's current link.
+    let mut t = Iso::identity();
+    // Link name -> (body index, or None for base-fixed; transform body->link).
+    let mut link_frame: BTreeMap<&str, (Option<usize>, Iso)> = BTreeMap::new();
+    link_frame.insert(roots[0], (None, Iso::identity()));
+    for j in &chain {
+        let origin = Iso::from_pose(&j.origin);
+        let child = links[j.child.link.as_str()];
+        match j.joint_type {
+            JointType::Fixed => {
+                t = t.then(&origin);
+                if let Some(b) = bodies.last_mut() {
+                    b.props = b.props.merge(&MassProps::of_link(child, &t));
+                }
+                link_frame.insert(child.name.as_str(), (bodies.len().checked_sub(1), t));
+            }
+            _ => {
+                let a = Vector3::from(j.axis.xyz.0);
+                let norm = a.norm();
+                if !(norm.is_finite() && norm > 1e-12) {
+                    return Err(ModelError::BadAxis { joint: j.name.clone(), axis: j.axis.xyz.0 });
+                }
+                bodies.push(Pending {
+                    joint: j.name.clone(),
+                    link: child.name.clone(),
+                    kind: if j.joint_type == JointType::Prismatic { JointKind::Prismatic } else { JointKind::Revolute },
+                    fictitious: fict.contains_key(j.name.as_str()),
+                    origin: t.then(&origin),
+                    axis: a / norm,
+                    props: MassProps::of_link(child, &Iso::identity()),
+                    damping_urdf: j.dynamics.as_ref().map_or(0.0, |d| d.damping),
+                });
+                t = Iso::identity();
+                link_frame.insert(child.name.as_str(), (Some(bodies.len() - 1), t));
+            }
+        }
+    }
+    if bodies.is_empty() {
+        return Err(ModelError::NoJoints);
+    }
+    for f in fict.keys() {
+        if !bodies.iter().any(|b| b.joint == *f) {
+            return Err(ModelError::UnknownJoint { file: sources.ron.to_string(), joint: f.to_string() });
+        }
+    }
+    for b in &bodies {
+        let massless = desc.massless_links.contains(&b.link);
+        if b.props.mass <= 0.0 && !massless {
+            return Err(ModelError::NonPositiveMass { link: b.link.clone(), mass: b.props.mass });
+        }
+        check_inertia(&b.link, &b.props.inertia, massless || desc.unchecked_inertia_links.contains(&b.link))?;
+    }
+    // Coordinates: actual joints first (chain order), then fictitious (chain order), eq. (2.1).
+    let n = bodies.iter().filter(|b| !b.fictitious).count();
+    let m = bodies.len() - n;
+    let mut coord_of_body = Vec::with_capacity(bodies.len());
+    let mut body_of_coord = vec![BodyIdx(0); bodies.len()];
+    let (mut iq, mut id) = (0, n);
+    for (i, b) in bodies.iter().enumerate() {
+        let c = if b.fictitious {
+            id += 1;
+            id - 1
+        } else {
+            iq += 1;
+            iq - 1
+        };
+        coord_of_body.push(CoordIdx(c));
+        body_of_coord[c] = BodyIdx(i);
+    }
+    let coords = Coords { coord_of_body, body_of_coord, n, m };
+    let mut armature = vec![0.0; n + m];
+    let mut damping = vec![0.0; n];
+    let mut stiffness = vec![0.0; m];
+    let mut spring_damping = vec![0.0; m];
+    for (i, b) in bodies.iter().enumerate() {
+        let c = coords.coord_of_body[i].0;
+        if b.fictitious {
+            let f = fict[b.joint.as_str()];
+            stiffness[c - n] = f.stiffness;
+            spring_damping[c - n] = f.damping;
+        } else {
+            nonneg(&b.joint, "URDF dynamics damping", b.damping_urdf)?;
+            damping[c] = b.damping_urdf;
+            if let Some(a) = acts.get(b.joint.as_str()) {
+                armature[c] = a.reflected_inertia;
+                if let Some(d) = a.damping {
+                    damping[c] = d;
+                }
+            }
+        }
+    }
+    // End point.
+    let (body, frame) = match link_frame.get(desc.end_point.link.as_str()) {
+        Some((Some(b), f)) => (*b, *f),
+        _ => return Err(ModelError::BadEndPoint { link: desc.end_point.link.clone() }),
+    };
+    let (ox, oy, oz) = desc.end_point.offset;
+    let end_point =
+        EndPoint { body: BodyIdx(body), offset: frame.p + frame.r * Vector3::new(ox, oy, oz), rot: frame.r };
+    let (gx, gy, gz) = desc.gravity;
+    let gravity = Vector3::new(gx, gy, gz);
+    if gravity.iter().any(|g| !g.is_finite()) {
+        return Err(ModelError::NegativeParameter { joint: "<model>".into(), field: "gravity", value: f64::NAN });
+    }
+    let bodies = bodies
+        .into_iter()
+        .enumerate()
+        .map(|(i, b)| Body {
+            joint: b.joint,
+            link: b.link,
+            kind: b.kind,
+            coord_kind: if b.fictitious { CoordKind::Fictitious } else { CoordKind::Actual },
+            coord: coords.coord_of_body[i],
+            origin_rot: b.origin.r,
+            origin_pos: b.origin.p,
+            axis: b.axis,
+            mass: b.props.mass,
+            com: b.props.com,
+            inertia_com: b.props.inertia,
+        })
+        .collect();
+    Ok(Model {
+        name: desc.name.clone(),
+        bodies,
+        coords,
+        end_point,
+        task_space: desc.task_space,
+        gravity,
+        armature,
+        damping,
+        stiffness,
+        spring_damping,
+    })
+}
