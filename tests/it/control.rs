@@ -158,6 +158,9 @@ impl<T: Real> Law<T> for PdGravity<T> {
         self.period
     }
     fn reset(&mut self) {}
+    fn wants_joint_reference(&self) -> bool {
+        true
+    }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.x.rows_mut(0, n).copy_from(&y.q);

@@ -7,6 +7,7 @@ mod control;
 mod dynamics;
 mod estimation;
 mod model;
+mod oracle;
 mod sim;
 mod tidy;
 mod timescale;

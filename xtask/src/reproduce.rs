@@ -106,6 +106,16 @@ fn num(v: f64, digits: usize) -> String {
 
 /// One row of the comparison table: the task-agnostic metrics of a run.
 fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace, rows: &mut Vec<Value>, table: &mut String) {
+    // The joint reference for the joint-error metric, resolved here (outside the run) when the
+    // controller did not ask for one.
+    let mut tr = tr.clone();
+    if tr.qd.is_empty() {
+        let samples = (((sc.trajectory.duration + sc.hold_after) / sc.T).round() as usize) + 1;
+        if let Ok(r) = sim::Reference::resolve(model, &sc.trajectory, sc.T, samples, &sc.seed(model)) {
+            tr.attach_joint_reference(&r);
+        }
+    }
+    let tr = &tr;
     let m = sim::RunMetrics::of(tr, &sc.trajectory, model.task_space());
     let _ = writeln!(
         table,

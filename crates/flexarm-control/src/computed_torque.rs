@@ -103,6 +103,11 @@ impl<T: Real> Law<T> for ComputedTorque<T> {
         self.period
     }
 
+    /// Yes: the driver's joint reference is exact for joint moves (its own IK is the fallback).
+    fn wants_joint_reference(&self) -> bool {
+        true
+    }
+
     fn reset(&mut self) {
         self.started = false;
         self.reference.restart();

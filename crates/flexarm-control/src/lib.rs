@@ -153,6 +153,11 @@ pub trait Law<T: Real> {
     fn period(&self) -> f64;
     /// Returns to the state just after construction.
     fn reset(&mut self);
+    /// Whether the law reads [`Desired::joint`]: the driver then resolves the joint reference of a
+    /// task path at load (inverse kinematics along the whole path), which costs time otherwise saved.
+    fn wants_joint_reference(&self) -> bool {
+        false
+    }
     /// Computes the torque for the next period; allocation-free.
     fn step(&mut self, k: usize, y: &Measurement<T>, desired: &Desired<'_, T>) -> &DVector<T>;
     /// What happened in the last step.
@@ -175,6 +180,11 @@ pub trait Controller {
     fn period(&self) -> f64;
     /// Returns to the state just after construction (history, estimates).
     fn reset(&mut self);
+    /// Whether the controller reads [`Desired::joint`] (see [`Law::wants_joint_reference`]); a
+    /// joint-space trajectory always provides it.
+    fn wants_joint_reference(&self) -> bool {
+        false
+    }
     /// Computes the torque for the next period; allocation-free.
     fn step(&mut self, k: usize, y: &Measurement<f64>, desired: &Desired<'_, f64>) -> &DVector<f64>;
     /// What happened in the last step.

@@ -121,6 +121,9 @@ impl<T: Real, L: Law<T>> Controller for InScalar<T, L> {
     fn reset(&mut self) {
         self.law.reset();
     }
+    fn wants_joint_reference(&self) -> bool {
+        self.law.wants_joint_reference()
+    }
     fn step(&mut self, k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
         self.io.load(y, d);
         let out = self.law.step(k, &self.io.y, &self.io.desired());

@@ -32,11 +32,7 @@ impl<T: Real> Lu<T> {
     /// or non-finite pivot (a singular matrix); the solves are then meaningless.
     pub fn factor<S: RawStorage<T, Dyn, Dyn>>(&mut self, a: &Matrix<T, Dyn, Dyn, S>) -> bool {
         assert_eq!(a.shape(), self.lu.shape(), "Lu::factor: matrix shape");
-        for j in 0..a.ncols() {
-            for i in 0..a.nrows() {
-                self.lu[(i, j)] = a[(i, j)];
-            }
-        }
+        self.lu.copy_from(a);
         self.ok = factor_in_place(&mut self.lu, &mut self.perm);
         self.ok
     }

@@ -123,6 +123,15 @@ impl Trace {
     pub fn coord(&self, k: usize, i: usize) -> f64 {
         self.x[k * (self.n + self.m) + i]
     }
+    /// Records the joint reference `q^d_k` of `reference` (resolved for this run's scenario) for the
+    /// joint-error metric of a run whose controller did not ask for it. False if it has none.
+    pub fn attach_joint_reference(&mut self, reference: &Reference) -> bool {
+        if !reference.has_joint() {
+            return false;
+        }
+        self.qd = (0..self.len()).flat_map(|k| reference.q(k as isize).to_vec()).collect();
+        true
+    }
     /// Joint tracking error `q^d_k - q_k` of joint `i`, if the run has a joint reference.
     pub fn joint_error(&self, k: usize, i: usize) -> Option<f64> {
         if self.qd.is_empty() { None } else { Some(self.qd[k * self.n + i] - self.coord(k, i)) }
@@ -162,7 +171,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     let (n, m, nv, dim) = (model.n(), model.m(), model.nv(), model.task_space().dim());
     let total = scenario.trajectory.duration + scenario.hold_after;
     let n_samples = (total / T).round() as usize + 1;
-    let reference = Reference::resolve(model, &scenario.trajectory, T, n_samples, &scenario.seed(model))?;
+    let reference = if controller.wants_joint_reference() || scenario.trajectory.is_joint_space() {
+        Reference::resolve(model, &scenario.trajectory, T, n_samples, &scenario.seed(model))?
+    } else {
+        Reference::task_only(model, &scenario.trajectory, T, n_samples)
+    };
     // The plant may differ from the nominal model (payload, inertia error); the reference is the nominal one's.
     let plant_model = scenario.plant.apply(model, "plant")?;
     let model = &plant_model;

@@ -29,6 +29,17 @@ pub struct Reference {
 }
 
 impl Reference {
+    /// The task reference alone, `p^d_k` for `k = -1 ..= samples` (no inverse kinematics).
+    pub fn task_only(model: &Model, trajectory: &Trajectory, T: f64, samples: usize) -> Reference {
+        let (n, dim) = (model.n(), model.task_space().dim());
+        let rows = samples + 2;
+        let mut pd = vec![0.0; rows * dim];
+        for r in 0..rows {
+            trajectory.at((r as f64 - 1.0) * T, &mut pd[r * dim..(r + 1) * dim]);
+        }
+        Reference { n, dim, pd, q: Vec::new(), qd: Vec::new(), qdd: Vec::new() }
+    }
+
     /// Resolves the reference of `trajectory` on `model` for samples `0 .. samples` at period `T`.
     pub fn resolve(
         model: &Model,

@@ -1,0 +1,253 @@
+//! Oracles from outside the project: flexarm's inertia matrix, RNEA, bias, gravity and forward
+//! dynamics against dynibo (an independent Rust rigid-body library) loading the same URDF, on
+//! every shipped model and on seeded random spatial chains with tilted axes, prismatic joints,
+//! fixed joints, rotated joint origins, inertial frames with non-zero `rpy` and `xyz` and full
+//! inertia tensors. dynibo has no springs, damping or armature: those enter the comparison as the
+//! generalised forces they are (`[tau; -K_s delta - K_d delta_dot] - B v`) and as `diag(armature)`
+//! on the inertia, so the rigid-body part of flexarm is checked entirely by dynibo's code.
+
+use crate::common::*;
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_model::{Model, Sources};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// dynibo's gravity: (0, 0, -9.80665) in the base frame.
+const G: &str = "gravity: (0.0, 0.0, -9.80665)";
+
+fn with_dynibo_gravity(ron: &str) -> String {
+    let i = ron.find("gravity:").expect("the description states gravity");
+    let j = i + ron[i..].find(')').unwrap() + 1;
+    format!("{}{G}{}", &ron[..i], &ron[j..])
+}
+
+fn temp_urdf(name: &str, text: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("oracle");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(format!("{name}.urdf"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Compares flexarm and dynibo on `states` random states; returns the largest relative differences.
+fn compare(name: &str, ron: &str, urdf: &str, states: u64) -> [f64; 5] {
+    let ron = with_dynibo_gravity(ron);
+    let model = Model::from_strs(&ron, urdf, Sources { ron: "oracle.ron", urdf: "oracle.urdf" })
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut rb = dynibo::Robot::from_urdf(temp_urdf(name, urdf)).unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
+    let nv = model.nv();
+    assert_eq!(rb.generalized_count(), nv, "{name}: same number of moving joints");
+    // dynibo DOF d <-> flexarm coordinate, by joint name.
+    let perm: Vec<usize> = (0..nv)
+        .map(|d| {
+            let joint = rb.joint_name(d).unwrap().to_string();
+            let body = model.body_by_joint(&joint).unwrap_or_else(|| panic!("{name}: joint {joint}"));
+            model.coords().coord_of(body).0
+        })
+        .collect();
+    let to_dy = |v: &DVector<f64>| perm.iter().map(|&c| v[c]).collect::<Vec<f64>>();
+    let from_dy = |v: &[f64]| {
+        let mut out = DVector::zeros(nv);
+        for (d, &c) in perm.iter().enumerate() {
+            out[c] = v[d];
+        }
+        out
+    };
+    let (n, m) = (model.n(), model.m());
+    let arm = DVector::from_column_slice(model.armature());
+    let mut data = Data::<f64>::new(&model);
+    let mut worst = [0.0f64; 5];
+    let rel = |a: &DVector<f64>, b: &DVector<f64>| (a - b).amax() / (1.0 + b.amax());
+    for seed in 0..states {
+        let x = pseudo_random(seed, nv, 1.2);
+        let v = pseudo_random(seed + 1000, nv, 1.5);
+        let a = pseudo_random(seed + 2000, nv, 2.0);
+        let (q, qd, qdd) = (to_dy(&x), to_dy(&v), to_dy(&a));
+        // Inertia.
+        let mut mm = vec![0.0; nv * nv];
+        rb.mass_matrix(&q, &mut mm).unwrap();
+        let A = dy::inertia(&model, &mut data, &x).clone() - DMatrix::from_diagonal(&arm);
+        let mut dM: f64 = 0.0;
+        for r in 0..nv {
+            for c in 0..nv {
+                dM = dM.max((A[(perm[r], perm[c])] - mm[r + c * nv]).abs());
+            }
+        }
+        worst[0] = worst[0].max(dM / (1.0 + A.amax()));
+        // Gravity.
+        let mut g = vec![0.0; nv];
+        rb.gravity(&q, &[], &mut g).unwrap();
+        worst[1] = worst[1].max(rel(dy::gravity(&model, &mut data, &x), &from_dy(&g)));
+        // Bias = velocity products + gravity.
+        let mut c = vec![0.0; nv];
+        rb.velocity_product_forces(&q, &qd, &mut c).unwrap();
+        let bias_dy = from_dy(&c) + from_dy(&g);
+        worst[2] = worst[2].max(rel(dy::bias(&model, &mut data, &x, &v), &bias_dy));
+        // RNEA (flexarm's includes armature * a).
+        let mut tau = vec![0.0; nv];
+        rb.inverse_dynamics(&q, &qd, &qdd, &[], &mut tau).unwrap();
+        let ours = dy::rnea(&model, &mut data, &x, &v, &a).clone() - arm.component_mul(&a);
+        worst[3] = worst[3].max(rel(&ours, &from_dy(&tau)));
+        // Forward dynamics with springs, damping and armature moved into the generalised forces:
+        // dynibo's M xdd = F - C with F = [tau_q; -K_s delta - K_d delta_dot] - B v - armature * xdd.
+        let tau_q = pseudo_random(seed + 3000, n, 20.0);
+        let xdd = dy::forward_dynamics(&model, &mut data, &x, &v, &tau_q).clone();
+        let mut F = DVector::zeros(nv);
+        for i in 0..n {
+            F[i] = tau_q[i] - model.damping()[i] * v[i];
+        }
+        for k in 0..m {
+            F[n + k] = -model.stiffness()[k] * x[n + k] - model.spring_damping()[k] * v[n + k];
+        }
+        F -= arm.component_mul(&xdd);
+        let mut acc = vec![0.0; nv];
+        rb.forward_dynamics(&q, &qd, &to_dy(&F), &[], &mut acc).unwrap();
+        worst[4] = worst[4].max(rel(&xdd, &from_dy(&acc)));
+    }
+    worst
+}
+
+fn check(name: &str, ron: &str, urdf: &str) {
+    let w = compare(name, ron, urdf, 8);
+    println!(
+        "{name}: max rel. diff M {:.1e}, g {:.1e}, bias {:.1e}, RNEA {:.1e}, FD {:.1e}",
+        w[0], w[1], w[2], w[3], w[4]
+    );
+    for (what, d) in ["M", "gravity", "bias", "RNEA", "forward dynamics"].iter().zip(w) {
+        assert!(d < 1e-10, "{name}: {what} differs from dynibo by {d:e}");
+    }
+}
+
+#[test]
+fn shipped_models_agree_with_dynibo() {
+    for name in ["bodur_sezer_2link", "planar_3r", "puma560", "puma560_3j", "puma560_flex"] {
+        let (ron, urdf) = flexarm_model::sample::shipped_text(name).unwrap();
+        check(name, ron, urdf);
+    }
+}
+
+/// A seeded random spatial chain: revolute, prismatic and fixed joints with tilted axes, rotated
+/// origins, inertial frames with `rpy` and `xyz`, full inertia tensors; one joint fictitious.
+fn random_chain(seed: u64, links: usize) -> (String, String) {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut u = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut urdf = String::from("<robot name=\"rand\">\n  <link name=\"l0\"/>\n");
+    let mut fictitious = String::new();
+    let mut actuators = Vec::new();
+    for i in 1..=links {
+        let kind = if i == 3 {
+            "fixed"
+        } else if i == 2 {
+            "prismatic"
+        } else {
+            "revolute"
+        };
+        let axis = Vector3::new(u() - 0.5, u() - 0.5, u() + 0.2).normalize();
+        let _ = writeln!(
+            urdf,
+            "  <joint name=\"j{i}\" type=\"{kind}\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/><axis xyz=\"{} {} {}\"/></joint>",
+            i - 1,
+            0.3 * (u() - 0.5),
+            0.3 * (u() - 0.5),
+            0.1 + 0.3 * u(),
+            2.0 * (u() - 0.5),
+            2.0 * (u() - 0.5),
+            2.0 * (u() - 0.5),
+            axis.x,
+            axis.y,
+            axis.z
+        );
+        // A physically valid tensor with principal moments (a, b, c), rotated by a random R.
+        let (a, b) = (0.01 + 0.04 * u(), 0.01 + 0.04 * u());
+        let c = (a - b).abs() + 0.9 * u() * (a + b - (a - b).abs()) + 1e-4;
+        let R = Rotation3::from_euler_angles(3.0 * u(), 3.0 * u(), 3.0 * u()).into_inner();
+        let I: Matrix3<f64> = R * Matrix3::from_diagonal(&Vector3::new(a, b, c)) * R.transpose();
+        let _ = writeln!(
+            urdf,
+            "  <link name=\"l{i}\"><inertial><origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/><mass value=\"{}\"/><inertia ixx=\"{}\" ixy=\"{}\" ixz=\"{}\" iyy=\"{}\" iyz=\"{}\" izz=\"{}\"/></inertial></link>",
+            0.2 * (u() - 0.5),
+            0.2 * (u() - 0.5),
+            0.2 * u(),
+            2.0 * (u() - 0.5),
+            2.0 * (u() - 0.5),
+            2.0 * (u() - 0.5),
+            0.5 + 2.5 * u(),
+            I[(0, 0)],
+            I[(0, 1)],
+            I[(0, 2)],
+            I[(1, 1)],
+            I[(1, 2)],
+            I[(2, 2)]
+        );
+        if kind == "fixed" {
+            continue;
+        }
+        if i == 4 {
+            fictitious = format!("(joint: \"j{i}\", stiffness: {}, damping: {})", 100.0 + 400.0 * u(), u());
+        } else {
+            actuators.push(format!(
+                "(joint: \"j{i}\", reflected_inertia: {}, damping: Some({}))",
+                0.3 * u(),
+                0.5 * u()
+            ));
+        }
+    }
+    urdf.push_str("</robot>\n");
+    let ron = format!(
+        "ModelDescription(name: \"rand\", urdf: \"rand.urdf\", fictitious: [{fictitious}], actuators: [{}], end_point: (link: \"l{links}\", offset: (0.1, 0.0, 0.0)), task_space: Position, gravity: (0.0, -9.81, 0.0))",
+        actuators.join(", ")
+    );
+    (ron, urdf)
+}
+
+#[test]
+fn random_spatial_chains_agree_with_dynibo() {
+    for seed in 0..12 {
+        let (ron, urdf) = random_chain(seed, 4 + (seed as usize % 4));
+        check(&format!("random_chain_{seed}"), &ron, &urdf);
+    }
+}
+
+/// The oracle can fail: an inertial `rpy` that flexarm ignored would show. Zeroing every inertial
+/// `rpy` in the URDF given to flexarm only (dynibo keeps the original) changes M visibly.
+#[test]
+fn the_oracle_sees_an_ignored_inertial_rotation() {
+    let (ron, urdf) = random_chain(3, 5);
+    let ron = with_dynibo_gravity(&ron);
+    let mut tampered = String::new();
+    for line in urdf.lines() {
+        if let Some(i) = line.find("<inertial><origin") {
+            let j = line[i..].find("rpy=\"").unwrap() + i + 5;
+            let k = line[j..].find('"').unwrap() + j;
+            tampered.push_str(&line[..j]);
+            tampered.push_str("0 0 0");
+            tampered.push_str(&line[k..]);
+        } else {
+            tampered.push_str(line);
+        }
+        tampered.push('\n');
+    }
+    assert_ne!(tampered, urdf);
+    let model = Model::from_strs(&ron, &tampered, Sources { ron: "t.ron", urdf: "t.urdf" }).unwrap();
+    let mut rb = dynibo::Robot::from_urdf(temp_urdf("tampered_reference", &urdf)).unwrap();
+    let nv = model.nv();
+    let x = pseudo_random(1, nv, 1.0);
+    let perm: Vec<usize> =
+        (0..nv).map(|d| model.coords().coord_of(model.body_by_joint(rb.joint_name(d).unwrap()).unwrap()).0).collect();
+    let q: Vec<f64> = perm.iter().map(|&c| x[c]).collect();
+    let mut mm = vec![0.0; nv * nv];
+    rb.mass_matrix(&q, &mut mm).unwrap();
+    let arm = DVector::from_column_slice(model.armature());
+    let A = dy::inertia(&model, &mut Data::<f64>::new(&model), &x).clone() - DMatrix::from_diagonal(&arm);
+    let d = (0..nv)
+        .flat_map(|r| (0..nv).map(move |c| (r, c)))
+        .map(|(r, c)| (A[(perm[r], perm[c])] - mm[r + c * nv]).abs())
+        .fold(0.0, f64::max);
+    assert!(d > 1e-4, "a dropped inertial rotation must change M visibly: {d:e}");
+}
