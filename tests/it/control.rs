@@ -290,3 +290,37 @@ fn joint_space_steps_allocate_nothing() {
     });
     assert_eq!(count, 0, "computed-torque step allocated {count} times");
 }
+
+/// Sizes derived from user numbers are bounded (a huge duration used to overflow, a huge hold
+/// abort on allocation); unknown fields and non-finite initial states are refused.
+#[test]
+fn bad_scenarios_are_refused_before_running() {
+    let (sc0, model) = load("computed_torque");
+    let field = |sc: &sim::Scenario| match sim::run_scenario(&model, sc) {
+        Err(SimError::BadField { field, .. }) => field,
+        other => panic!("expected a field error, got {other:?}"),
+    };
+    let mut sc = sc0.clone();
+    sc.trajectory.duration = 1e300;
+    assert_eq!(field(&sc), "trajectory.duration + hold_after");
+    let mut sc = sc0.clone();
+    sc.hold_after = 1e15;
+    assert_eq!(field(&sc), "trajectory.duration + hold_after");
+    sc.hold_after = f64::INFINITY;
+    assert_eq!(field(&sc), "hold_after");
+    let mut sc = sc0.clone();
+    sc.T = 1.0;
+    sc.h = 1e-9;
+    sc.hold_after = 1e4;
+    assert_eq!(field(&sc), "h");
+    let mut sc = sc0.clone();
+    sc.initial = Initial::Given { x: vec![0.0, f64::NAN, 0.0], v: vec![0.0; 3] };
+    assert_eq!(field(&sc), "initial");
+    // A misspelled scenario field is a parse error naming it.
+    let text = sc0.to_ron().replace("hold_after", "hold_aftr");
+    let e = sim::Scenario::from_ron(&text, "typo.ron").unwrap_err();
+    assert!(matches!(&e, SimError::Ron { .. }) && e.to_string().contains("hold_aftr"), "{e}");
+    // ... also inside a controller variant.
+    let text = sc0.to_ron().replace("simplified:", "simplifed:");
+    assert!(sim::Scenario::from_ron(&text, "typo.ron").is_err());
+}

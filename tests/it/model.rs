@@ -80,3 +80,64 @@ fn inertia_error_is_seeded_and_bounded() {
     assert!(model.with_inertia_error(1.0, 1).is_err());
     assert!(model.with_inertia_error(f64::NAN, 1).is_err());
 }
+
+/// Every number read from a file is checked finite and in range, names are unique, and a
+/// misspelled RON field is an error, not a silent default: one case per class, each naming the
+/// element and the field.
+#[test]
+fn bad_model_inputs_are_refused_by_name() {
+    use flexarm_model::{Model, ModelError, Sources};
+    let (ron, urdf) = sample::shipped_text("bodur_sezer_2link").unwrap();
+    let load = |r: &str, u: &str| Model::from_strs(r, u, Sources { ron: "m.ron", urdf: "m.urdf" });
+    assert!(load(ron, urdf).is_ok());
+    let msg = |r: &str, u: &str| match load(r, u) {
+        Ok(_) => panic!("accepted a bad model:\n{r}\n{u}"),
+        Err(e) => e.to_string(),
+    };
+    // A misspelled field (a mistyped `fictitious` used to make the arm silently rigid).
+    let e = msg(&ron.replace("fictitious:", "fictitous:"), urdf);
+    assert!(e.contains("fictitous"), "{e}");
+    // Duplicate joint name.
+    let dup = urdf.replacen("name=\"q2\"", "name=\"q1\"", 1);
+    assert!(
+        matches!(
+            load(ron, &dup),
+            Err(ModelError::DuplicateName { kind: "joint", .. }) | Err(ModelError::BadJointRole { .. })
+        ),
+        "{:?}",
+        load(ron, &dup).err()
+    );
+    // Non-finite origin and rpy, huge mass, non-finite end-point offset and gravity.
+    let first_origin = urdf.find("<origin xyz=\"").unwrap();
+    let nan_xyz = format!("{}<origin xyz=\"NaN{}", &urdf[..first_origin], &urdf[first_origin + 14..]);
+    let e = msg(ron, &nan_xyz);
+    assert!(e.contains("origin xyz") && e.contains("finite"), "{e}");
+    let i = urdf.find("rpy=\"").unwrap();
+    let inf_rpy = format!("{}rpy=\"inf{}", &urdf[..i], &urdf[i + 6..]);
+    let e = msg(ron, &inf_rpy);
+    assert!(e.contains("rpy") && e.contains("finite"), "{e}");
+    let i = urdf.find("<mass value=\"").unwrap() + 13;
+    let j = urdf[i..].find('"').unwrap() + i;
+    let heavy = format!("{}1e308{}", &urdf[..i], &urdf[j..]);
+    let e = msg(ron, &heavy);
+    assert!(e.contains("mass") && e.contains("1e6"), "{e}");
+    let e = msg(&ron.replace("offset: (0.0, 0.0, 0.0)", "offset: (0.0, NaN, 0.0)"), urdf);
+    assert!(e.contains("end_point") && e.contains("offset"), "{e}");
+    let e = msg(&ron.replace("gravity: (0.0, -9.81, 0.0)", "gravity: (0.0, -inf, 0.0)"), urdf);
+    assert!(e.contains("gravity") && e.contains("finite"), "{e}");
+    // K_s <= 0 (a zero spring is a free joint, and K_s is divided by).
+    let e = msg(&ron.replace("stiffness: 400.0", "stiffness: 0.0"), urdf);
+    assert!(e.contains("stiffness") && e.contains("> 0"), "{e}");
+    assert!(sample::bodur_sezer_2link().with_stiffness(&[0.0]).is_err());
+    // Negative damping (URDF and RON).
+    let e = msg(ron, &urdf.replace("damping=\"2.12\"", "damping=\"-2.12\""));
+    assert!(e.contains("damping") && e.contains("q1"), "{e}");
+    let e = msg(
+        &ron.replace(
+            "(joint: \"q2\", reflected_inertia: 1.30)",
+            "(joint: \"q2\", reflected_inertia: 1.30, damping: Some(NaN))",
+        ),
+        urdf,
+    );
+    assert!(e.contains("damping") && e.contains("q2"), "{e}");
+}

@@ -38,6 +38,7 @@ fn is_default<T: Default + PartialEq>(v: &T) -> bool {
 /// A controller and its parameters, as a scenario names it. The sampling period and the IK seed
 /// are the scenario's; the `ik_seed` still accepted in a variant is the older place for it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ControllerSpec {
     /// Collocated rigid-model control (5.3)-(5.4), optionally with static compensation (Bodur & Sezer §5.2).
     Collocated {

@@ -99,6 +99,64 @@ fn nonneg(joint: &str, field: &'static str, value: f64) -> Result<(), ModelError
     }
 }
 
+/// The largest mass accepted (kg): beyond it a value is a typo, not a robot link.
+pub(crate) const MAX_LINK_MASS: f64 = 1e6;
+
+/// Every number read from the URDF and the description is finite and in its physical range, and
+/// URDF names are unique.
+fn check_numbers(desc: &ModelDescription, robot: &urdf_rs::Robot, sources: Sources<'_>) -> Result<(), ModelError> {
+    let (u, r) = (sources.urdf.to_string(), sources.ron.to_string());
+    let bad = |file: &str, element: String, field: &str, value: f64, reason: &'static str| {
+        Err(ModelError::BadNumber { file: file.to_string(), element, field: field.into(), value, reason })
+    };
+    let mut seen = std::collections::BTreeSet::new();
+    for j in &robot.joints {
+        if !seen.insert(j.name.as_str()) {
+            return Err(ModelError::DuplicateName { file: u, kind: "joint", name: j.name.clone() });
+        }
+        for (field, vals) in [("origin xyz", j.origin.xyz.0), ("origin rpy", j.origin.rpy.0), ("axis", j.axis.xyz.0)] {
+            if let Some(v) = vals.iter().find(|v| !v.is_finite()) {
+                return bad(&u, format!("joint `{}`", j.name), field, *v, "must be finite");
+            }
+        }
+        if let Some(d) = &j.dynamics
+            && !(d.damping.is_finite() && d.damping >= 0.0)
+        {
+            return bad(&u, format!("joint `{}`", j.name), "dynamics damping", d.damping, "must be finite and >= 0");
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for l in &robot.links {
+        if !seen.insert(l.name.as_str()) {
+            return Err(ModelError::DuplicateName { file: u, kind: "link", name: l.name.clone() });
+        }
+        let i = &l.inertial;
+        for (field, vals) in [("inertial origin xyz", i.origin.xyz.0), ("inertial origin rpy", i.origin.rpy.0)] {
+            if let Some(v) = vals.iter().find(|v| !v.is_finite()) {
+                return bad(&u, format!("link `{}`", l.name), field, *v, "must be finite");
+            }
+        }
+        if i.mass.value > MAX_LINK_MASS {
+            return bad(&u, format!("link `{}`", l.name), "mass", i.mass.value, "is beyond 1e6 kg: not a robot link");
+        }
+    }
+    let (ox, oy, oz) = desc.end_point.offset;
+    if let Some(v) = [ox, oy, oz].iter().find(|v| !v.is_finite()) {
+        return bad(&r, "end_point".into(), "offset", *v, "must be finite");
+    }
+    let (gx, gy, gz) = desc.gravity;
+    if let Some(v) = [gx, gy, gz].iter().find(|v| !v.is_finite()) {
+        return bad(&r, "model".into(), "gravity", *v, "must be finite");
+    }
+    // Actuator reflected inertia and damping are checked where they are read (NegativeParameter).
+    for f in &desc.fictitious {
+        if !(f.damping.is_finite() && f.damping >= 0.0) {
+            return bad(&r, format!("fictitious joint `{}`", f.joint), "damping", f.damping, "must be finite and >= 0");
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn build(
     desc: &ModelDescription,
     robot: &urdf_rs::Robot,
@@ -106,6 +164,7 @@ pub(crate) fn build(
 ) -> Result<Model, ModelError> {
     use urdf_rs::JointType;
     let links: BTreeMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    check_numbers(desc, robot, sources)?;
     for j in &robot.joints {
         match j.joint_type {
             JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Fixed => {}
@@ -174,7 +233,7 @@ pub(crate) fn build(
                 reason: "a fictitious joint must be revolute, continuous or prismatic, not fixed".into(),
             });
         }
-        if !(f.stiffness.is_finite() && f.stiffness >= 0.0) {
+        if !(f.stiffness.is_finite() && f.stiffness > 0.0) {
             return Err(ModelError::NegativeStiffness { joint: f.joint.clone(), value: f.stiffness });
         }
         nonneg(&f.joint, "damping", f.damping)?;

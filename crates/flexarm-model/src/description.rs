@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// A fictitious (spring) joint of eq. (2.2): `tau_delta = -K_s delta - K_d delta_dot`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FictitiousJoint {
     /// URDF joint name (a revolute, continuous or prismatic joint).
     pub joint: String,
@@ -20,6 +21,7 @@ pub struct FictitiousJoint {
 
 /// An actuated joint's drive: reflected rotor inertia (added to the diagonal of `A_qq`) and viscous damping (`B_qq`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Actuator {
     /// URDF joint name.
     pub joint: String,
@@ -61,6 +63,7 @@ impl TaskSpace {
 
 /// Where the end point sits: a point fixed in a link.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EndPointSpec {
     /// URDF link that carries the end point.
     pub link: String,
@@ -71,6 +74,7 @@ pub struct EndPointSpec {
 
 /// A model description as written in RON.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ModelDescription {
     /// Model name.
     pub name: String,

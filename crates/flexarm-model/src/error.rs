@@ -121,7 +121,9 @@ pub enum ModelError {
         reason: String,
     },
     /// A negative (or non-finite) spring stiffness.
-    #[error("fictitious joint `{joint}`: stiffness {value} N m/rad must be finite and >= 0")]
+    #[error(
+        "fictitious joint `{joint}`: stiffness {value} N m/rad must be finite and > 0 (a zero spring is a free joint)"
+    )]
     NegativeStiffness {
         /// The joint.
         joint: String,
@@ -143,6 +145,30 @@ pub enum ModelError {
     BadEndPoint {
         /// The link.
         link: String,
+    },
+    /// A number in a file that is not finite or outside its physical range.
+    #[error("{file}: {element}: {field} = {value} {reason}")]
+    BadNumber {
+        /// The file.
+        file: String,
+        /// The element (joint, link, or `model`).
+        element: String,
+        /// The field.
+        field: String,
+        /// The value as read.
+        value: f64,
+        /// What is allowed.
+        reason: &'static str,
+    },
+    /// Two URDF elements of the same kind share a name.
+    #[error("{file}: two {kind}s are named `{name}`: names must be unique")]
+    DuplicateName {
+        /// The file.
+        file: String,
+        /// `joint` or `link`.
+        kind: &'static str,
+        /// The name.
+        name: String,
     },
     /// The chain has no moving joint.
     #[error("the chain has no moving joint")]

@@ -235,7 +235,7 @@ impl Model {
     pub fn with_stiffness(&self, stiffness: &[f64]) -> Result<Model, ModelError> {
         assert_eq!(stiffness.len(), self.m(), "one stiffness per fictitious joint");
         for (i, &k) in stiffness.iter().enumerate() {
-            if !(k.is_finite() && k >= 0.0) {
+            if !(k.is_finite() && k > 0.0) {
                 let body = self.coords.body_of(CoordIdx(self.n() + i));
                 return Err(ModelError::NegativeStiffness { joint: self.bodies[body.0].joint.clone(), value: k });
             }

@@ -85,6 +85,7 @@ impl VoltageCurve {
 
 /// One armature-controlled dc motor and its gear (Fu eqs. 5.3-14 to 5.3-16).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DcMotor {
     /// Torque constant `K_a` (N m/A).
     pub K_a: f64,

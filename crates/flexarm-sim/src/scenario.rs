@@ -9,6 +9,11 @@ use flexarm_model::Model;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The largest trace a scenario may ask for (bytes).
+pub const MAX_TRACE_BYTES: f64 = 4e9;
+/// The largest number of RK4 steps of a run.
+pub const MAX_RK4_STEPS: f64 = 1e10;
+
 /// Initial state of the plant.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Initial {
@@ -26,6 +31,7 @@ pub enum Initial {
 
 /// Bounds that stop a run as diverged.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DivergenceBounds {
     /// Largest `|delta_j|` (rad).
     pub max_abs_delta: f64,
@@ -35,6 +41,7 @@ pub struct DivergenceBounds {
 
 /// A simulation scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Name (used for output files).
     pub name: String,
@@ -78,6 +85,7 @@ pub struct Scenario {
 
 /// A rigid payload fixed to the end frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Payload {
     /// Mass (kg).
     pub mass: f64,
@@ -91,6 +99,7 @@ pub struct Payload {
 
 /// A seeded inertia error: every body's mass and inertia scaled by `1 + u`, `u` uniform in `[-fraction, fraction]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct InertiaError {
     /// Largest relative error, in `[0, 1)`.
     pub fraction: f64,
@@ -100,6 +109,7 @@ pub struct InertiaError {
 
 /// A variation of a model: a payload and/or an inertia error (applied in that order).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ModelVariation {
     /// A payload on the end frame.
     #[serde(default)]
@@ -189,13 +199,35 @@ impl Scenario {
                 ),
             );
         }
-        if !(self.hold_after >= 0.0) {
-            return bad("hold_after", format!("{} must be >= 0", self.hold_after));
+        if !(self.hold_after >= 0.0 && self.hold_after.is_finite()) {
+            return bad("hold_after", format!("{} must be finite and >= 0", self.hold_after));
         }
-        if let Initial::Given { x, v } = &self.initial
-            && (x.len() != model.nv() || v.len() != model.nv())
-        {
-            return bad("initial", format!("x and v need {} entries", model.nv()));
+        // Sizes derived from user numbers are bounded: the trace is held in memory and every
+        // sample is integrated, so refuse what would not fit or not finish.
+        let samples = (self.trajectory.duration + self.hold_after) / self.T;
+        let row_bytes = 8.0 * (3 * model.nv() + 4 * dim + 3 * model.n() + 2) as f64;
+        if !(samples * row_bytes <= MAX_TRACE_BYTES) {
+            return bad(
+                "trajectory.duration + hold_after",
+                format!(
+                    "{} s at T = {} s is {samples:.3e} samples: the trace would exceed {} GB",
+                    self.trajectory.duration + self.hold_after,
+                    self.T,
+                    MAX_TRACE_BYTES / 1e9
+                ),
+            );
+        }
+        let steps = samples * (self.T / self.h).round();
+        if !(steps <= MAX_RK4_STEPS) {
+            return bad("h", format!("{steps:.3e} RK4 steps in the run, more than the {MAX_RK4_STEPS:.0e} allowed"));
+        }
+        if let Initial::Given { x, v } = &self.initial {
+            if x.len() != model.nv() || v.len() != model.nv() {
+                return bad("initial", format!("x and v need {} entries", model.nv()));
+            }
+            if x.iter().chain(v.iter()).any(|e| !e.is_finite()) {
+                return bad("initial", "x and v must be finite".into());
+            }
         }
         let spec_seed = self.controller.ik_seed();
         if !self.ik_seed.is_empty() && !spec_seed.is_empty() && self.ik_seed != spec_seed {

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// Noise standard deviation and quantisation step of one signal (0 = off).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Channel {
     /// Standard deviation of additive Gaussian noise.
     #[serde(default)]
@@ -26,6 +27,7 @@ impl Channel {
 
 /// Sensor settings for the three measured signals.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SensorConfig {
     /// Joint encoders.
     pub q: Channel,

@@ -98,6 +98,7 @@ pub enum Path {
 
 /// A desired trajectory: a path traversed with a time profile over `duration`, then held.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Trajectory {
     /// The path.
     pub path: Path,
