@@ -44,6 +44,9 @@ fn cpu_model() -> String {
 }
 
 /// Writes docs/benchmarks.md from the criterion medians under `target/criterion` (run `cargo bench` first).
+/// The heading from which docs/benchmarks.md is kept as written by hand.
+const MANUAL: &str = "## Manual comparisons";
+
 pub fn bench_report() -> Result<()> {
     let root = project_root();
     let mut est = Vec::new();
@@ -141,6 +144,13 @@ pub fn bench_report() -> Result<()> {
         let _ = writeln!(s, "| {k} | {v:.1} |");
     }
     let path = root.join("docs/benchmarks.md");
+    // Sections written by hand (comparisons between checkouts) survive the regeneration.
+    if let Ok(old) = fs::read_to_string(&path)
+        && let Some(i) = old.find(MANUAL)
+    {
+        s.push('\n');
+        s.push_str(&old[i..]);
+    }
     fs::write(&path, s)?;
     eprintln!("wrote {}", path.display());
     Ok(())
