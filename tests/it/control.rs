@@ -324,3 +324,211 @@ fn bad_scenarios_are_refused_before_running() {
     let text = sc0.to_ron().replace("simplified:", "simplifed:");
     assert!(sim::Scenario::from_ron(&text, "typo.ron").is_err());
 }
+
+/// The divergence check fires on each of its conditions and names it.
+#[test]
+fn divergence_is_detected_on_each_bound() {
+    let (mut sc, model) = load("collocated");
+    sc.divergence.max_abs_delta = 1e-4;
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    let d = tr.divergence.expect("|delta| beyond 1e-4 rad");
+    assert!(d.what.starts_with("delta_1"), "{}", d.what);
+    let (mut sc, model) = load("collocated");
+    sc.divergence.max_abs_p = 0.5;
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    assert!(tr.divergence.expect("|p| beyond 0.5 m").what.contains("end-point"));
+    // A controller that returns a non-finite torque stops the run at once, without NaN rows after it.
+    struct Nan(DVector<f64>, f64);
+    impl Law<f64> for Nan {
+        fn name(&self) -> &str {
+            "nan"
+        }
+        fn period(&self) -> f64 {
+            self.1
+        }
+        fn reset(&mut self) {}
+        fn step(&mut self, k: usize, _y: &Measurement<f64>, _d: &Desired<'_, f64>) -> &DVector<f64> {
+            self.0.fill(if k == 5 { f64::NAN } else { 0.0 });
+            &self.0
+        }
+        fn report(&self) -> StepReport {
+            StepReport::default()
+        }
+    }
+    let (mut sc, model) = load("collocated");
+    sc.initial = Initial::Given { x: vec![-0.8, 1.6, 0.0], v: vec![0.0; 3] };
+    let mut c = InScalar::new(Nan(DVector::zeros(2), sc.T), 2, 1, 2);
+    let tr = sim::run(&model, &sc, &mut c).unwrap();
+    let d = tr.divergence.clone().expect("a NaN torque is divergence");
+    assert_eq!((d.k, tr.len()), (5, 6));
+    assert!(d.what.contains("non-finite torque"));
+    assert!(tr.x.iter().all(|v| v.is_finite()));
+    // A torque so large that the state overflows is caught as a non-finite or out-of-bound state.
+    struct Huge(DVector<f64>, f64);
+    impl Law<f64> for Huge {
+        fn name(&self) -> &str {
+            "huge"
+        }
+        fn period(&self) -> f64 {
+            self.1
+        }
+        fn reset(&mut self) {}
+        fn step(&mut self, _k: usize, _y: &Measurement<f64>, _d: &Desired<'_, f64>) -> &DVector<f64> {
+            self.0.fill(1e300);
+            &self.0
+        }
+        fn report(&self) -> StepReport {
+            StepReport::default()
+        }
+    }
+    sc.divergence.max_abs_delta = f64::MAX;
+    sc.divergence.max_abs_p = f64::MAX;
+    let mut c = InScalar::new(Huge(DVector::zeros(2), sc.T), 2, 1, 2);
+    let tr = sim::run(&model, &sc, &mut c).unwrap();
+    assert!(tr.divergence.expect("overflow").what.contains("non-finite state"));
+}
+
+/// Given NaN or inf in any measured signal, every controller flags the step and returns a finite
+/// torque (it holds the last one): never NaN into the plant, never a panic.
+#[test]
+fn every_controller_survives_non_finite_measurements() {
+    for name in [
+        "collocated",
+        "collocated_static",
+        "computed_torque",
+        "noncollocated",
+        "adaptive",
+        "puma560_3j_computed_torque",
+    ] {
+        let (sc, model) = load(name);
+        let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+        for precision in [Precision::F64, Precision::F32] {
+            let spec = with_precision(&sc.controller, precision);
+            let mut c = spec.build(&model, sc.T, &sc.seed(&model)).unwrap();
+            let samples = (1.0 / sc.T) as usize;
+            let r = Reference::resolve(&model, &sc.trajectory, sc.T, samples + 2, &sc.seed(&model)).unwrap();
+            let mut j = flexarm_control::JointDesired::zeros(n);
+            let (mut pp, mut p0, mut pn) = (DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim));
+            let mut data = Data::<f64>::new(&model);
+            for (bad_signal, bad_value) in [(0, f64::NAN), (1, f64::INFINITY), (2, f64::NAN), (3, f64::NEG_INFINITY)] {
+                c.reset();
+                for k in 0..20 {
+                    pp.copy_from_slice(r.pd(k as isize - 1));
+                    p0.copy_from_slice(r.pd(k as isize));
+                    pn.copy_from_slice(r.pd(k as isize + 1));
+                    let has_joint = r.joint_at(k, &mut j);
+                    let mut y = Measurement::zeros(n, m, dim);
+                    let mut x = DVector::zeros(model.nv());
+                    if has_joint {
+                        x.rows_mut(0, n).copy_from(&j.now);
+                    } else {
+                        x.rows_mut(0, n).copy_from_slice(&sc.seed(&model));
+                    }
+                    y.q.copy_from(&x.rows(0, n));
+                    y.p.copy_from(dy::end_point(&model, &mut data, &x));
+                    if k == 12 {
+                        match bad_signal {
+                            0 => y.q[0] = bad_value,
+                            1 => y.p[dim - 1] = bad_value,
+                            2 if m > 0 => y.delta[0] = bad_value,
+                            _ => y.qdot[0] = bad_value,
+                        }
+                    }
+                    let d = Desired { next: &pn, now: &p0, prev: &pp, joint: has_joint.then_some(&j) };
+                    let tau = c.step(k, &y, &d).clone();
+                    let rep = c.report();
+                    assert!(
+                        tau.iter().all(|v| v.is_finite()),
+                        "{name} {precision:?} signal {bad_signal} k {k}: torque {tau}"
+                    );
+                    if k == 12 && bad_signal != 3 && !(bad_signal == 2 && m == 0) {
+                        // Flagged where the controller reads the signal: q in all but the adaptive law
+                        // (which reads it only for its prior); p and delta in the non-collocated laws;
+                        // delta also with static compensation.
+                        let reads_p =
+                            matches!(spec, ControllerSpec::Composite { .. } | ControllerSpec::Adaptive { .. });
+                        let reads_delta =
+                            reads_p || matches!(spec, ControllerSpec::Collocated { static_compensation: true, .. });
+                        let used = match bad_signal {
+                            0 => !matches!(spec, ControllerSpec::Adaptive { .. }),
+                            1 => reads_p,
+                            _ => reads_delta,
+                        };
+                        if used {
+                            assert!(
+                                rep.degraded || rep.estimator_rejected,
+                                "{name} {precision:?}: a bad signal {bad_signal} is flagged"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The counting allocator over every controller's branches: normal steps, a degraded step (NaN
+/// measurement), IK failure (a target out of reach), and reset + first step; and the plant with dc
+/// motors. The adaptive controller's first step after a reset computes its prior from the model
+/// (documented, allocates); its later steps, resets included, do not.
+#[test]
+fn every_branch_of_every_step_allocates_nothing() {
+    for name in [
+        "collocated",
+        "collocated_static",
+        "computed_torque",
+        "noncollocated",
+        "adaptive",
+        "puma560_3j_computed_torque",
+    ] {
+        let (sc, model) = load(name);
+        let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+        let mut c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
+        let r = Reference::resolve(&model, &sc.trajectory, sc.T, 200, &sc.seed(&model)).unwrap();
+        let mut j = flexarm_control::JointDesired::zeros(n);
+        let (mut pp, mut p0, mut pn) = (DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim));
+        let far = DVector::from_element(dim, 100.0);
+        let mut data = Data::<f64>::new(&model);
+        let mut y = Measurement::zeros(n, m, dim);
+        let mut x = DVector::zeros(model.nv());
+        if !r.has_joint() {
+            x.rows_mut(0, n).copy_from_slice(&sc.seed(&model));
+        }
+        let mut run = |c: &mut Box<dyn flexarm_control::Controller>, k: usize, bad: bool, out_of_reach: bool| {
+            pp.copy_from_slice(r.pd(k as isize - 1));
+            p0.copy_from_slice(r.pd(k as isize));
+            pn.copy_from_slice(r.pd(k as isize + 1));
+            let has_joint = r.joint_at(k, &mut j);
+            if has_joint {
+                x.rows_mut(0, n).copy_from(&j.now);
+            }
+            y.q.copy_from(&x.rows(0, n));
+            y.p.copy_from(dy::end_point(&model, &mut data, &x));
+            if bad {
+                y.q[0] = f64::NAN;
+                y.p[0] = f64::NAN;
+            }
+            let next = if out_of_reach { &far } else { &pn };
+            let d = Desired { next, now: &p0, prev: &pp, joint: has_joint.then_some(&j) };
+            let _ = c.step(k, &y, &d);
+        };
+        run(&mut c, 0, false, false);
+        let (count, _) = allocations(|| {
+            for k in 1..100 {
+                run(&mut c, k, k == 40, k == 60);
+            }
+            c.reset();
+            if !matches!(sc.controller, ControllerSpec::Adaptive { .. }) {
+                run(&mut c, 0, false, false);
+            }
+        });
+        assert_eq!(count, 0, "{name}: {count} allocations in steps, degraded steps, IK failures and reset");
+    }
+    let (sc, model) = load("puma560_3j_computed_torque_dc_motor");
+    let sim::Actuator::DcMotors(motors) = &sc.actuator else { panic!("motors") };
+    let mut plant = sim::Plant::new(&model);
+    plant.x.copy_from(&dv(&[0.0, 0.8, 3.1]));
+    let volts = dv(&[1.0, 2.0, -1.0]);
+    let (count, _) = allocations(|| plant.hold_voltage(motors, &volts, sc.h, 4));
+    assert_eq!(count, 0, "the plant with dc motors allocated");
+}

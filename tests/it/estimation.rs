@@ -301,3 +301,60 @@ fn batch_initialisation_from_p_samples() {
     degenerate.set_row(3, &Phi.row(2));
     assert!(Rls::<f64>::from_batch(&degenerate, &(&th * &degenerate), RlsConfig::bodur_sezer_1993()).is_none());
 }
+
+/// RLS at gamma < 1 against the batch exponentially weighted least squares it is, in both forms.
+/// With information `S_N = sum_l gamma^(N-l) phi_l phi_l^T + w P_0^-1` and `b_N = sum_l gamma^(N-l) y_l phi_l^T`,
+/// `Theta_N = b_N S_N^-1`: Goodwin & Sin's form (Fu 5.8-14) has prior weight `w = gamma^N` and
+/// `P_N = S_N^-1`; the paper's (4.6), `alpha = 1/(1 + phi^T P phi)` with `P` divided by gamma, is the
+/// same estimate with `w = gamma^(N-1)` and `P_N = (gamma S_N)^-1`. A misplaced forgetting factor or
+/// normalisation fails one of the four comparisons.
+#[test]
+fn forgetting_rls_is_exponentially_weighted_least_squares() {
+    let (p, q, N, gamma, p0) = (3usize, 2usize, 40usize, 0.9f64, 5.0f64);
+    let Phi = DMatrix::from_fn(p, N, |i, j| pseudo_random(j as u64, p, 1.0)[i] + if i == j % p { 0.5 } else { 0.0 });
+    let Y = DMatrix::from_fn(q, N, |i, j| pseudo_random(900 + j as u64, q, 2.0)[i]);
+    for (form, prior_power, p_scale) in
+        [(RlsForm::ExponentiallyWeighted, N as i32, 1.0), (RlsForm::BodurSezer, N as i32 - 1, gamma)]
+    {
+        let config = RlsConfig { forgetting: gamma, p0, reset: ResetRule::Never, form };
+        let mut rls = Rls::<f64>::new(q, p, config);
+        for j in 0..N {
+            rls.update(&Phi.column(j).into_owned(), &Y.column(j).into_owned());
+        }
+        let mut S = DMatrix::<f64>::identity(p, p) * (gamma.powi(prior_power) / p0);
+        let mut b = DMatrix::<f64>::zeros(q, p);
+        for l in 0..N {
+            let w = gamma.powi((N - 1 - l) as i32);
+            let phi = Phi.column(l);
+            S += phi * phi.transpose() * w;
+            b += Y.column(l) * phi.transpose() * w;
+        }
+        let Sinv = S.clone().try_inverse().unwrap();
+        let theta = &b * &Sinv;
+        let d = (rls.theta() - &theta).amax();
+        assert!(d < 1e-10 * (1.0 + theta.amax()), "{form:?}: Theta differs from batch EWLS by {d:e}");
+        let P = Sinv / p_scale;
+        let dP = (rls.covariance() - &P).amax();
+        assert!(dP < 1e-10 * (1.0 + P.amax()), "{form:?}: P differs from batch EWLS by {dP:e}");
+    }
+}
+
+/// One update by hand: P_0 = 2 I, phi = (1, 2), y = 3, Theta_0 = 0, gamma = 0.5 (u = P_0 phi = (2, 4), s = 10).
+#[test]
+fn one_rls_step_by_hand() {
+    let phi = DVector::from_column_slice(&[1.0, 2.0]);
+    let y = DVector::from_column_slice(&[3.0]);
+    for (form, denom) in [(RlsForm::BodurSezer, 11.0), (RlsForm::ExponentiallyWeighted, 10.5)] {
+        let mut rls = Rls::<f64>::new(1, 2, RlsConfig { forgetting: 0.5, p0: 2.0, reset: ResetRule::Never, form });
+        let step = rls.update(&phi, &y);
+        assert_eq!(step.prediction_error, 3.0);
+        let theta = [3.0 * 2.0 / denom, 3.0 * 4.0 / denom];
+        let P = [[(2.0 - 4.0 / denom) / 0.5, (-8.0 / denom) / 0.5], [(-8.0 / denom) / 0.5, (2.0 - 16.0 / denom) / 0.5]];
+        for c in 0..2 {
+            assert!((rls.theta()[(0, c)] - theta[c]).abs() < 1e-15, "{form:?} theta");
+            for r in 0..2 {
+                assert!((rls.covariance()[(r, c)] - P[r][c]).abs() < 1e-14, "{form:?} P");
+            }
+        }
+    }
+}

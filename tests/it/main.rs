@@ -7,6 +7,7 @@ mod control;
 mod dynamics;
 mod estimation;
 mod model;
+mod opcount;
 mod oracle;
 mod sim;
 mod tidy;

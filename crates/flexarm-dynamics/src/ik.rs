@@ -5,6 +5,27 @@ use flexarm_model::Model;
 use flexarm_numeric::{Lu, one_norm};
 use nalgebra::DVector;
 
+/// A task point carried by an error without allocating (task spaces have at most 6 coordinates),
+/// so that a failed solve in a controller step allocates nothing.
+#[derive(Clone, Copy, PartialEq)]
+pub struct TaskPoint {
+    values: [f64; 6],
+    len: usize,
+}
+
+impl TaskPoint {
+    /// The coordinates.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+}
+
+impl core::fmt::Debug for TaskPoint {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        core::fmt::Debug::fmt(self.as_slice(), f)
+    }
+}
+
 /// Why inverse kinematics failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IkError {
@@ -20,7 +41,7 @@ pub enum IkError {
     #[error("target {target:?} not reached (residual {residual:e} m after {iterations} iterations): out of reach?")]
     OutOfReach {
         /// Target end point.
-        target: Vec<f64>,
+        target: TaskPoint,
         /// Remaining residual norm.
         residual: f64,
         /// Iterations done.
@@ -30,7 +51,7 @@ pub enum IkError {
     #[error("target {target:?}: J_q singular or ill-conditioned (condition number {cond:e}) during inverse kinematics")]
     Singular {
         /// Target end point.
-        target: Vec<f64>,
+        target: TaskPoint,
         /// 1-norm condition number reached.
         cond: f64,
     },
@@ -89,7 +110,13 @@ pub fn inverse_kinematics<T: Real>(
         return Err(IkError::TaskDimension { dim, n });
     }
     let to_f64 = |v: T| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN);
-    let target_vec = || target.iter().map(|&v| to_f64(v)).collect::<Vec<f64>>();
+    let target_vec = || {
+        let mut values = [0.0; 6];
+        for (o, &v) in values.iter_mut().zip(target.iter()) {
+            *o = to_f64(v);
+        }
+        TaskPoint { values, len: target.len().min(6) }
+    };
     // The tolerance cannot be below what the scalar resolves: 64 ulps of the target's size (for
     // f64 about 1e-14, under the default 1e-12; for f32 about 1e-5).
     let eps = to_f64(T::default_epsilon());

@@ -44,7 +44,7 @@ pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
     bias, coriolis_matrix, forward_dynamics, gravity, inertia, inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
-pub use ik::{IkError, IkOptions, IkWorkspace, inverse_kinematics};
+pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
 pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
 
 use flexarm_model::{JointKind, Model};
