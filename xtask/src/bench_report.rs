@@ -32,7 +32,7 @@ fn collect_estimates(dir: &Path, prefix: &str, out: &mut Vec<(String, f64)>) -> 
     Ok(())
 }
 
-fn cpu_model() -> String {
+pub fn cpu_model() -> String {
     fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -45,7 +45,7 @@ fn cpu_model() -> String {
 
 /// Writes docs/benchmarks.md from the criterion medians under `target/criterion` (run `cargo bench` first).
 /// The heading from which docs/benchmarks.md is kept as written by hand.
-const MANUAL: &str = "## Manual comparisons";
+pub const MANUAL: &str = "## Manual comparisons";
 
 pub fn bench_report() -> Result<()> {
     let root = project_root();

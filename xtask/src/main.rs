@@ -4,11 +4,13 @@
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
+//! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
 mod bench_report;
 mod figures;
+mod latency;
 mod plot;
 mod reproduce;
 mod tables;
@@ -35,11 +37,23 @@ fn main() -> Result<()> {
             reproduce::run(&out)
         }
         Some("bench-report") => bench_report::bench_report(),
+        Some("latency") => {
+            let mut steps = 1_000_000;
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--steps" => steps = it.next().context("--steps needs a number")?.parse().context("--steps N")?,
+                    other => bail!("unknown option {other}; usage: cargo xtask latency [--steps N]"),
+                }
+            }
+            latency::run(steps)
+        }
         _ => {
             println!("usage: cargo xtask reproduce [--out DIR]   regenerate the paper's figures and tables");
             println!(
                 "       cargo xtask bench-report            write docs/benchmarks.md from target/criterion (run cargo bench first)"
             );
+            println!("       cargo xtask latency [--steps N]     per-step latency tails (median, p99, p99.9, max) into docs/benchmarks.md");
             Ok(())
         }
     }
