@@ -92,7 +92,7 @@ pub fn run(steps: usize) -> Result<()> {
         (steps / 10).max(1000),
         crate::bench_report::cpu_model()
     );
-    s.push_str("| scenario | controller | median | p99 | p99.9 | max | p99.9 / median | first step after reset | plant period median / p99.9 / max |\n|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| scenario | controller | median | p99 | p99.9 | max | p99.9 / median (goal <= 2) | first step after reset | plant period median / p99.9 / max |\n|---|---|---|---|---|---|---|---|---|\n");
     for name in CASES {
         eprint!("[latency] {name:<32}");
         let (c, p, first) = case(name, steps)?;
@@ -101,20 +101,21 @@ pub fn run(steps: usize) -> Result<()> {
         let ctl = sim::build_controller(&model, &sc)?;
         let _ = writeln!(
             s,
-            "| {name} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.0} | {:.0} / {:.0} / {:.0} |",
+            "| {name} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} ({}) | {:.0} | {:.0} / {:.0} / {:.0} |",
             ctl.name(),
             c[0],
             c[1],
             c[2],
             c[3],
             c[2] / c[0],
+            if c[2] <= 2.0 * c[0] { "meets" } else { "misses" },
             first,
             p[0],
             p[2],
             p[3]
         );
     }
-    s.push_str("\nReading the tails. The plant period has no data-dependent branch, yet its p99.9 is several times its median: on this 2-core VM, interrupts and the other tenant put a floor of some tens of µs under the 0.1 % tail of anything that runs for microseconds, so a p99.9 / median above 2 for the µs-long steps (composite, plant) is the machine's before it is the code's. Code-caused outliers: the adaptive controller's first step after each reset computes its prior from the model (one step per replay of the run, 0.08 % of the calls, right at the p99.9 boundary); the collocated and composite steps solve inverse kinematics (the composite three times per sample), whose Newton iteration count varies along the path; the computed-torque step reads the simulator's joint reference and has no iteration, and its p99.9 stays within 2x its median. Isolated maxima: compare p99.9 across runs, not max.\n");
+    s.push_str("\nReading the tails. The plant period has no data-dependent branch, yet its p99.9 is several times its median: on this 2-core VM, interrupts and the other tenant put a floor of some tens of µs under the 0.1 % tail of anything that runs for microseconds, so a p99.9 / median above 2 for the µs-long steps (composite, plant) is the machine's before it is the code's. Code-caused outliers: the adaptive controller's first step after each reset computes its prior from the model (one step per replay of the run, 0.08 % of the calls, right at the p99.9 boundary); the collocated and composite steps solve inverse kinematics (the composite three times per sample), whose Newton iteration count varies along the path; the computed-torque step reads the simulator's joint reference and has no iteration, so its tail is the machine's alone. Isolated maxima: compare p99.9 across runs, not max.\n");
     let path = project_root().join("docs/benchmarks.md");
     let old = fs::read_to_string(&path).unwrap_or_default();
     let marker = "### Step latency";
