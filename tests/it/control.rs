@@ -313,6 +313,11 @@ fn bad_scenarios_are_refused_before_running() {
     sc.h = 1e-9;
     sc.hold_after = 1e4;
     assert_eq!(field(&sc), "h");
+    // A sampling period so long that the single sample integrates 10^12 steps.
+    let mut sc = sc0.clone();
+    sc.T = 1e9;
+    sc.h = 1e-3;
+    assert_eq!(field(&sc), "h");
     let mut sc = sc0.clone();
     sc.initial = Initial::Given { x: vec![0.0, f64::NAN, 0.0], v: vec![0.0; 3] };
     assert_eq!(field(&sc), "initial");

@@ -6,6 +6,7 @@ mod common;
 mod control;
 mod dynamics;
 mod estimation;
+mod fuzz;
 mod model;
 mod opcount;
 mod oracle;

@@ -141,3 +141,21 @@ fn bad_model_inputs_are_refused_by_name() {
     );
     assert!(e.contains("damping") && e.contains("q2"), "{e}");
 }
+
+#[test]
+fn messages_say_what_is_allowed() {
+    use flexarm_model::{Model, Sources};
+    let (ron, urdf) = sample::shipped_text("bodur_sezer_2link").unwrap();
+    let load = |r: &str, u: &str| Model::from_strs(r, u, Sources { ron: "m.ron", urdf: "m.urdf" });
+    // A file with no links is not a robot (it used to be reported as a link `` closing a loop).
+    let e = load(ron, "<robot name=\"empty\"></robot>").unwrap_err().to_string();
+    assert!(e.contains("not a robot description"), "{e}");
+    // The triangle-inequality error names its exemption.
+    let bad = urdf.replacen(
+        "iyy=\"0.010416666666666666\" iyz=\"0\" izz=\"0.010416666666666666\"",
+        "iyy=\"0.01\" iyz=\"0\" izz=\"0.5\"",
+        1,
+    );
+    let e = load(ron, &bad).unwrap_err().to_string();
+    assert!(e.contains("unchecked_inertia_links"), "{e}");
+}

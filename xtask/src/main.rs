@@ -4,12 +4,14 @@
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
+//! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
 //! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
 mod bench_report;
 mod figures;
+mod fuzz;
 mod latency;
 mod plot;
 mod reproduce;
@@ -37,6 +39,18 @@ fn main() -> Result<()> {
             reproduce::run(&out)
         }
         Some("bench-report") => bench_report::bench_report(),
+        Some("fuzz") => {
+            let (mut cases, mut seed) = (1_000_000usize, 1u64);
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--cases" => cases = it.next().context("--cases needs a number")?.parse().context("--cases N")?,
+                    "--seed" => seed = it.next().context("--seed needs a number")?.parse().context("--seed S")?,
+                    other => bail!("unknown option {other}; usage: cargo xtask fuzz [--cases N] [--seed S]"),
+                }
+            }
+            fuzz::run(cases, seed)
+        }
         Some("latency") => {
             let mut steps = 1_000_000;
             let mut it = args[1..].iter();
@@ -53,7 +67,12 @@ fn main() -> Result<()> {
             println!(
                 "       cargo xtask bench-report            write docs/benchmarks.md from target/criterion (run cargo bench first)"
             );
-            println!("       cargo xtask latency [--steps N]     per-step latency tails (median, p99, p99.9, max) into docs/benchmarks.md");
+            println!(
+                "       cargo xtask fuzz [--cases N]        structure-aware fuzzing of the loaders and runs (docs/testing.md)"
+            );
+            println!(
+                "       cargo xtask latency [--steps N]     per-step latency tails (median, p99, p99.9, max) into docs/benchmarks.md"
+            );
             Ok(())
         }
     }

@@ -85,7 +85,9 @@ pub fn check_inertia(link: &str, I: &Matrix3<f64>, degenerate_ok: bool) -> Resul
     }
     for (x, y, z) in [(a, b, c), (b, c, a), (c, a, b)] {
         if x + y < z - tol {
-            return bad(format!("triangle inequality violated: {x:.6e} + {y:.6e} < {z:.6e}"));
+            return bad(format!(
+                "triangle inequality violated: {x:.6e} + {y:.6e} < {z:.6e} (no rigid body has this tensor; a published one kept on purpose goes in the description's `unchecked_inertia_links`)"
+            ));
         }
     }
     Ok(())
@@ -202,6 +204,12 @@ pub(crate) fn build(
         }
     }
     let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parents.contains_key(l)).collect();
+    if robot.links.is_empty() {
+        return Err(ModelError::Urdf {
+            file: sources.urdf.to_string(),
+            msg: "no <link> elements: this is not a robot description".into(),
+        });
+    }
     if roots.is_empty() {
         let link = robot.links.first().map(|l| l.name.clone()).unwrap_or_default();
         return Err(ModelError::ClosedChain { link, parents: 1 });

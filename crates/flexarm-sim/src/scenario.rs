@@ -217,7 +217,8 @@ impl Scenario {
                 ),
             );
         }
-        let steps = samples * (self.T / self.h).round();
+        // Every sample, the first included, integrates T / h steps.
+        let steps = (samples.round() + 1.0) * (self.T / self.h).round();
         if !(steps <= MAX_RK4_STEPS) {
             return bad("h", format!("{steps:.3e} RK4 steps in the run, more than the {MAX_RK4_STEPS:.0e} allowed"));
         }
