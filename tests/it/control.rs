@@ -321,6 +321,17 @@ fn bad_scenarios_are_refused_before_running() {
     let mut sc = sc0.clone();
     sc.initial = Initial::Given { x: vec![0.0, f64::NAN, 0.0], v: vec![0.0; 3] };
     assert_eq!(field(&sc), "initial");
+    // A NaN circle is refused as such (it used to surface as "out of reach" from the IK).
+    let mut sc = sc0.clone();
+    sc.trajectory.path = sim::Path::Circle {
+        center: (f64::NAN, 0.0),
+        radius: 0.2,
+        start_angle: 0.0,
+        turns: 1.0,
+        counter_clockwise: true,
+    };
+    let e = sim::run_scenario(&model, &sc).unwrap_err();
+    assert!(e.to_string().contains("must be finite"), "{e}");
     // A misspelled scenario field is a parse error naming it.
     let text = sc0.to_ron().replace("hold_after", "hold_aftr");
     let e = sim::Scenario::from_ron(&text, "typo.ron").unwrap_err();

@@ -150,8 +150,15 @@ impl Trajectory {
             return Err(format!("trajectory.profile.accel_fraction = {accel_fraction} must be in (0, 0.5]"));
         }
         match &self.path {
-            Path::Circle { radius, .. } if !(*radius > 0.0) => {
-                Err(format!("trajectory.path.radius = {radius} must be positive"))
+            Path::Circle { radius, .. } if !(*radius > 0.0 && radius.is_finite()) => {
+                Err(format!("trajectory.path.radius = {radius} must be finite and positive"))
+            }
+            Path::Circle { center, start_angle, turns, .. }
+                if ![center.0, center.1, *start_angle, *turns].iter().all(|v| v.is_finite()) =>
+            {
+                Err(format!(
+                    "trajectory.path: circle center {center:?}, start_angle {start_angle}, turns {turns} must be finite"
+                ))
             }
             Path::Line { from, to } | Path::JointMove { from, to } if from.len() != to.len() || from.is_empty() => {
                 Err(format!("trajectory.path: endpoints have dimensions {} and {}", from.len(), to.len()))
@@ -166,6 +173,9 @@ impl Trajectory {
                     return Err("trajectory.path.samples: need dt > 0 and at least one point".into());
                 }
                 let d = points[0].len();
+                if let Some(i) = points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+                    return Err(format!("trajectory.path.samples: point {i} has a non-finite entry"));
+                }
                 match points.iter().position(|p| p.len() != d) {
                     Some(i) => {
                         Err(format!("trajectory.path.samples: point {i} has dimension {} not {d}", points[i].len()))
