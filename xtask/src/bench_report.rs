@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::Path;
 
-fn collect_estimates(dir: &Path, prefix: &str, out: &mut Vec<(String, f64)>) -> Result<()> {
+pub fn collect_estimates(dir: &Path, prefix: &str, out: &mut Vec<(String, f64)>) -> Result<()> {
     for e in fs::read_dir(dir)? {
         let p = e?.path();
         if !p.is_dir() {

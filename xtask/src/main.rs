@@ -4,11 +4,13 @@
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
+//! - `cargo xtask bench-compare`: Pinocchio from PyPI timed on this machine beside flexarm and dynibo.
 //! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
 //! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
+mod bench_compare;
 mod bench_report;
 mod figures;
 mod fuzz;
@@ -39,6 +41,7 @@ fn main() -> Result<()> {
             reproduce::run(&out)
         }
         Some("bench-report") => bench_report::bench_report(),
+        Some("bench-compare") => bench_compare::bench_compare(),
         Some("fuzz") => {
             let (mut cases, mut seed) = (1_000_000usize, 1u64);
             let mut it = args[1..].iter();
