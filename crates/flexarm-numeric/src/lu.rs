@@ -148,7 +148,10 @@ mod tests {
         // Needs a row swap at the first column.
         let a = DMatrix::from_row_slice(3, 3, &[0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 4.0]);
         let mut lu = Lu::<f64>::new(3);
+        assert_eq!(lu.dim(), 3);
+        assert!(!lu.is_ok(), "nothing factored yet");
         assert!(lu.factor(&a));
+        assert!(lu.is_ok());
         let mut b = DVector::from_row_slice(&[1.0, 2.0, 3.0]);
         let b0 = b.clone();
         lu.solve_in_place(&mut b);
