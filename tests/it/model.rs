@@ -150,6 +150,11 @@ fn messages_say_what_is_allowed() {
     // A file with no links is not a robot (it used to be reported as a link `` closing a loop).
     let e = load(ron, "<robot name=\"empty\"></robot>").unwrap_err().to_string();
     assert!(e.contains("not a robot description"), "{e}");
+    // An unknown joint type is reported with the joint's name (the URDF parser gave none).
+    let e = load(ron, &urdf.replacen("name=\"q2\" type=\"revolute\"", "name=\"q2\" type=\"revolut\"", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("q2") && e.contains("revolut"), "{e}");
     // The triangle-inequality error names its exemption.
     let bad = urdf.replacen(
         "iyy=\"0.010416666666666666\" iyz=\"0\" izz=\"0.010416666666666666\"",

@@ -320,10 +320,33 @@ impl Model {
         urdf_text: &str,
         sources: Sources<'_>,
     ) -> Result<Model, ModelError> {
+        check_joint_types(urdf_text)?;
         let robot = urdf_rs::read_from_string(urdf_text)
             .map_err(|e| ModelError::Urdf { file: sources.urdf.to_string(), msg: e.to_string() })?;
         build(desc, &robot, sources)
     }
+}
+
+/// Names the joint of an unknown URDF joint type before the URDF parser reports it without a name.
+fn check_joint_types(urdf: &str) -> Result<(), ModelError> {
+    const KNOWN: &[&str] = &["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical"];
+    let attr = |tag: &str, key: &str| -> Option<String> {
+        let i = tag.find(&format!("{key}=\""))? + key.len() + 2;
+        let j = tag[i..].find('"')? + i;
+        Some(tag[i..j].to_string())
+    };
+    let mut rest = urdf;
+    while let Some(i) = rest.find("<joint") {
+        let Some(end) = rest[i..].find('>') else { break };
+        let tag = &rest[i..i + end];
+        if let Some(kind) = attr(tag, "type")
+            && !KNOWN.contains(&kind.as_str())
+        {
+            return Err(ModelError::UnsupportedJoint { joint: attr(tag, "name").unwrap_or_default(), kind });
+        }
+        rest = &rest[i + end..];
+    }
+    Ok(())
 }
 
 fn read(path: &Path) -> Result<String, ModelError> {
