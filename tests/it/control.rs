@@ -353,53 +353,44 @@ fn divergence_is_detected_on_each_bound() {
     sc.divergence.max_abs_p = 0.5;
     let tr = sim::run_scenario(&model, &sc).unwrap();
     assert!(tr.divergence.expect("|p| beyond 0.5 m").what.contains("end-point"));
-    // A controller that returns a non-finite torque stops the run at once, without NaN rows after it.
-    struct Nan(DVector<f64>, f64);
-    impl Law<f64> for Nan {
+    // A law that applies a scripted torque `torque(k)` to every joint.
+    struct Scripted {
+        tau: DVector<f64>,
+        period: f64,
+        torque: fn(usize) -> f64,
+    }
+    impl Law<f64> for Scripted {
         fn name(&self) -> &str {
-            "nan"
+            "scripted"
         }
         fn period(&self) -> f64 {
-            self.1
+            self.period
         }
         fn reset(&mut self) {}
         fn step(&mut self, k: usize, _y: &Measurement<f64>, _d: &Desired<'_, f64>) -> &DVector<f64> {
-            self.0.fill(if k == 5 { f64::NAN } else { 0.0 });
-            &self.0
+            self.tau.fill((self.torque)(k));
+            &self.tau
         }
         fn report(&self) -> StepReport {
             StepReport::default()
         }
     }
+    let scripted = |period: f64, torque: fn(usize) -> f64| {
+        InScalar::new(Scripted { tau: DVector::zeros(2), period, torque }, 2, 1, 2)
+    };
+    // A non-finite torque stops the run at once, without NaN rows after it.
     let (mut sc, model) = load("collocated");
     sc.initial = Initial::Given { x: vec![-0.8, 1.6, 0.0], v: vec![0.0; 3] };
-    let mut c = InScalar::new(Nan(DVector::zeros(2), sc.T), 2, 1, 2);
+    let mut c = scripted(sc.T, |k| if k == 5 { f64::NAN } else { 0.0 });
     let tr = sim::run(&model, &sc, &mut c).unwrap();
     let d = tr.divergence.clone().expect("a NaN torque is divergence");
     assert_eq!((d.k, tr.len()), (5, 6));
     assert!(d.what.contains("non-finite torque"));
     assert!(tr.x.iter().all(|v| v.is_finite()));
-    // A torque so large that the state overflows is caught as a non-finite or out-of-bound state.
-    struct Huge(DVector<f64>, f64);
-    impl Law<f64> for Huge {
-        fn name(&self) -> &str {
-            "huge"
-        }
-        fn period(&self) -> f64 {
-            self.1
-        }
-        fn reset(&mut self) {}
-        fn step(&mut self, _k: usize, _y: &Measurement<f64>, _d: &Desired<'_, f64>) -> &DVector<f64> {
-            self.0.fill(1e300);
-            &self.0
-        }
-        fn report(&self) -> StepReport {
-            StepReport::default()
-        }
-    }
+    // A torque so large that the state overflows is caught as a non-finite state.
     sc.divergence.max_abs_delta = f64::MAX;
     sc.divergence.max_abs_p = f64::MAX;
-    let mut c = InScalar::new(Huge(DVector::zeros(2), sc.T), 2, 1, 2);
+    let mut c = scripted(sc.T, |_| 1e300);
     let tr = sim::run(&model, &sc, &mut c).unwrap();
     assert!(tr.divergence.expect("overflow").what.contains("non-finite state"));
 }

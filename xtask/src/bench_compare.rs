@@ -10,7 +10,7 @@
 //! 4. The flexarm and dynibo medians of the last `cargo bench -p flexarm-dynamics --bench kernels`
 //!    (target/criterion) beside Pinocchio's, ratios into docs/benchmarks.md.
 
-use crate::bench_report::{MANUAL, collect_estimates, cpu_model};
+use crate::bench_report::{collect_estimates, cpu_model, replace_manual_subsection};
 use crate::project_root;
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
@@ -146,23 +146,6 @@ pub fn bench_compare() -> Result<()> {
         }
     }
     s.push_str("\n`fk_end_point` is `framesForwardKinematics` (every joint and frame placement); `jacobian` the 6-row frame Jacobian in the world-aligned frame; `bias` is `nonLinearEffects`; `forward_dynamics` is Pinocchio's ABA (flexarm: CRBA + RNEA + Cholesky). Pinocchio's joint ordering is the URDF chain; flexarm's is `[q; delta]`: the same state values sit in different joints for the split models, which does not change the work.\n");
-    let path = root.join("docs/benchmarks.md");
-    let old = fs::read_to_string(&path).unwrap_or_default();
-    let marker = "### Pinocchio measured here";
-    let new = match old.find(marker) {
-        Some(i) => {
-            let rest = &old[i + marker.len()..];
-            let end = rest.find("\n### ").map(|e| i + marker.len() + e + 1).unwrap_or(old.len());
-            format!("{}{}{}", &old[..i], s, &old[end..])
-        }
-        None if old.contains(MANUAL) => {
-            let i = old.find(MANUAL).unwrap();
-            let after = old[i..].find("\n### ").map(|e| i + e + 1).unwrap_or(old.len());
-            format!("{}{}\n{}", &old[..after], s, &old[after..])
-        }
-        None => format!("{}\n\n{MANUAL}\n\n{s}", old.trim_end()),
-    };
-    fs::write(&path, new)?;
-    eprintln!("wrote {}", path.display());
+    replace_manual_subsection("### Pinocchio measured here", &s)?;
     Ok(())
 }

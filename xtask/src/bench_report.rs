@@ -155,3 +155,31 @@ pub fn bench_report() -> Result<()> {
     eprintln!("wrote {}", path.display());
     Ok(())
 }
+
+/// Replaces the part of the file at `path` from the heading `marker` to the next heading that starts
+/// with `next` (e.g. `"\n### "`) by `section`, or appends `section` when the file has no `marker`.
+pub fn replace_section(path: &Path, marker: &str, next: &str, section: &str) -> Result<()> {
+    let old = fs::read_to_string(path).unwrap_or_default();
+    let new = match old.find(marker) {
+        Some(i) => {
+            let rest = &old[i + marker.len()..];
+            let end = rest.find(next).map(|e| i + marker.len() + e + 1).unwrap_or(old.len());
+            format!("{}{}{}", &old[..i], section, &old[end..])
+        }
+        None => format!("{}\n\n{}", old.trim_end(), section),
+    };
+    fs::write(path, new)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// [`replace_section`] for a `###` subsection of docs/benchmarks.md's hand-kept part ([`MANUAL`]),
+/// which is created if missing.
+pub fn replace_manual_subsection(marker: &str, section: &str) -> Result<()> {
+    let path = project_root().join("docs/benchmarks.md");
+    let old = fs::read_to_string(&path).unwrap_or_default();
+    if !old.contains(MANUAL) {
+        fs::write(&path, format!("{}\n\n{MANUAL}\n", old.trim_end()))?;
+    }
+    replace_section(&path, marker, "\n### ", section)
+}

@@ -4,7 +4,6 @@
 
 use crate::project_root;
 use anyhow::{Context, Result, bail};
-use std::fs;
 use std::process::Command;
 
 pub fn run(cases: usize, seed: u64) -> Result<()> {
@@ -29,7 +28,6 @@ pub fn run(cases: usize, seed: u64) -> Result<()> {
     let panics: Vec<&str> = stdout.lines().filter(|l| l.starts_with("PANIC ")).collect();
     eprintln!("{summary}");
     let path = project_root().join("docs/testing.md");
-    let old = fs::read_to_string(&path).unwrap_or_else(|_| "# Testing\n".into());
     let marker = "## Fuzzing (`cargo xtask fuzz`)";
     let section = format!(
         "{marker}\n\nLast campaign: seed {seed}, {}.\nMutations of the shipped URDF, model RON and scenario RON (numbers replaced by 0, negatives, 1e308, NaN, inf; lines deleted, duplicated, swapped; truncation; random characters), fed to `Model::from_strs`, `Scenario::from_ron` + `validate`, and a shortened run of every scenario that loads. Property: no panic, every case within 10 s (the slowest is reported). CI runs 10^4 cases in `cargo test`.\n{}\n",
@@ -43,16 +41,7 @@ pub fn run(cases: usize, seed: u64) -> Result<()> {
         },
         if panics.is_empty() { String::new() } else { format!("\nPanics:\n{}\n", panics.join("\n")) }
     );
-    let new = match old.find(marker) {
-        Some(i) => {
-            let rest = &old[i + marker.len()..];
-            let end = rest.find("\n## ").map(|e| i + marker.len() + e + 1).unwrap_or(old.len());
-            format!("{}{}{}", &old[..i], section, &old[end..])
-        }
-        None => format!("{}\n\n{}", old.trim_end(), section),
-    };
-    fs::write(&path, new)?;
-    eprintln!("wrote {}", path.display());
+    crate::bench_report::replace_section(&path, marker, "\n## ", &section)?;
     if !out.status.success() {
         bail!("the fuzz campaign failed: {} panics", panics.len());
     }

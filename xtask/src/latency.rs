@@ -12,7 +12,6 @@ use flexarm_control::{Desired, JointDesired, Measurement};
 use flexarm_sim::{self as sim, Reference, Scenario};
 use nalgebra::DVector;
 use std::fmt::Write as _;
-use std::fs;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -116,19 +115,6 @@ pub fn run(steps: usize) -> Result<()> {
         );
     }
     s.push_str("\nReading the tails. The plant period has no data-dependent branch, yet its p99.9 is several times its median: on this 2-core VM, interrupts and the other tenant put a floor of some tens of µs under the 0.1 % tail of anything that runs for microseconds, so a p99.9 / median above 2 for the µs-long steps (composite, plant) is the machine's before it is the code's. Code-caused outliers: the adaptive controller's first step after each reset computes its prior from the model (one step per replay of the run, 0.08 % of the calls, right at the p99.9 boundary); the collocated and composite steps solve inverse kinematics (the composite three times per sample), whose Newton iteration count varies along the path; the computed-torque step reads the simulator's joint reference and has no iteration, so its tail is the machine's alone. Isolated maxima: compare p99.9 across runs, not max.\n");
-    let path = project_root().join("docs/benchmarks.md");
-    let old = fs::read_to_string(&path).unwrap_or_default();
-    let marker = "### Step latency";
-    let new = match old.find(marker) {
-        Some(i) => {
-            let rest = &old[i + marker.len()..];
-            let end = rest.find("\n### ").map(|e| i + marker.len() + e + 1).unwrap_or(old.len());
-            format!("{}{}{}", &old[..i], s, &old[end..])
-        }
-        None if old.contains(crate::bench_report::MANUAL) => format!("{}\n{}", old.trim_end(), s),
-        None => format!("{}\n\n{}\n\n{}", old.trim_end(), crate::bench_report::MANUAL, s),
-    };
-    fs::write(&path, new)?;
-    eprintln!("wrote {}", path.display());
+    crate::bench_report::replace_manual_subsection("### Step latency", &s)?;
     Ok(())
 }

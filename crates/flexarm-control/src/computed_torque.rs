@@ -135,7 +135,10 @@ impl<T: Real> Law<T> for ComputedTorque<T> {
         }
         dy::inertia(&self.model, &mut self.data, &self.x);
         self.A.copy_from(&self.data.A.view((0, 0), (n, n)));
-        dy::bias(&self.model, &mut self.data, &self.x, &self.v);
+        if !self.config.simplified {
+            // h + c; the simplified form needs gravity only (computed below).
+            dy::bias(&self.model, &mut self.data, &self.x, &self.v);
+        }
         // The joint reference: the driver's, or resolved here from p^d.
         let (qn, q0, qp) = match d.joint {
             Some(j) => (&j.next, &j.now, &j.prev),

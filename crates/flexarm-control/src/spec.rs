@@ -188,12 +188,7 @@ impl ControllerSpec {
             ));
         }
         let check_pole = |field: &str, p: Pole| {
-            let z = p.z(T);
-            if z.is_finite() && z.abs() < 1.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("{p:?} gives z = {z} at T = {T} s, outside the unit circle")))
-            }
+            flexarm_timescale::check_pole("double", p.z(T)).map_err(|e| bad(field, format!("{p:?} at T = {T} s: {e}")))
         };
         Ok(match self {
             ControllerSpec::Collocated { pole, static_compensation, precision, .. } => {

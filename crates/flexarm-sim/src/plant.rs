@@ -7,6 +7,13 @@ use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
 use nalgebra::DVector;
 
+/// What drives the joints over a step: held torques, or dc motors under held voltages.
+#[derive(Clone, Copy)]
+enum Drive<'a> {
+    Torque(&'a DVector<f64>),
+    Motors(&'a [DcMotor], &'a DVector<f64>),
+}
+
 /// The simulated arm ("truth"). Its state is `x = [q; delta]`, `v = x_dot`.
 #[derive(Clone, Debug)]
 pub struct Plant {
@@ -81,40 +88,7 @@ impl Plant {
 
     /// One classical RK4 step of length `h` with `tau_q` constant. Allocation-free.
     pub fn rk4_step(&mut self, tau_q: &DVector<f64>, h: f64) {
-        let (m, d) = (&self.model, &mut self.data);
-        let h2 = 0.5 * h;
-        // k1
-        self.k1x.copy_from(&self.v);
-        Self::accel(m, d, &self.x, &self.v, tau_q, &mut self.k1v);
-        // k2
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h2, &self.k1x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h2, &self.k1v, 1.0);
-        self.k2x.copy_from(&self.vt);
-        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k2v);
-        // k3
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h2, &self.k2x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h2, &self.k2v, 1.0);
-        self.k3x.copy_from(&self.vt);
-        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k3v);
-        // k4 (k4x = vt)
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h, &self.k3x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h, &self.k3v, 1.0);
-        Self::accel(m, d, &self.xt, &self.vt, tau_q, &mut self.k4v);
-        let h6 = h / 6.0;
-        self.x.axpy(h6, &self.k1x, 1.0);
-        self.x.axpy(2.0 * h6, &self.k2x, 1.0);
-        self.x.axpy(2.0 * h6, &self.k3x, 1.0);
-        self.x.axpy(h6, &self.vt, 1.0);
-        self.v.axpy(h6, &self.k1v, 1.0);
-        self.v.axpy(2.0 * h6, &self.k2v, 1.0);
-        self.v.axpy(2.0 * h6, &self.k3v, 1.0);
-        self.v.axpy(h6, &self.k4v, 1.0);
+        self.rk4(Drive::Torque(tau_q), h);
     }
 
     /// Holds `tau_q` over one sampling period: `substeps` RK4 steps of `h`. Allocation-free.
@@ -124,78 +98,9 @@ impl Plant {
         }
     }
 
-    /// Joint torques of the motors at rates `v` and currents `i` under the held voltages `volts`, and
-    /// the current rates into `di` (zero where `L_a = 0`: the current is then algebraic).
-    fn motor_torque(
-        motors: &[DcMotor],
-        volts: &DVector<f64>,
-        v: &DVector<f64>,
-        i: &DVector<f64>,
-        tau: &mut DVector<f64>,
-        di: &mut DVector<f64>,
-    ) {
-        for (j, m) in motors.iter().enumerate() {
-            if m.L_a > 0.0 {
-                tau[j] = m.joint_torque(i[j]);
-                di[j] = m.di_dt(volts[j], i[j], v[j]);
-            } else {
-                tau[j] = m.joint_torque(m.static_current(volts[j], v[j]));
-                di[j] = 0.0;
-            }
-        }
-    }
-
     /// One RK4 step of length `h` of the arm and the armature currents, the voltages held. Allocation-free.
     pub fn rk4_step_motors(&mut self, motors: &[DcMotor], volts: &DVector<f64>, h: f64) {
-        let (m, d) = (&self.model, &mut self.data);
-        let h2 = 0.5 * h;
-        let [ki1, ki2, ki3, ki4] = &mut self.ki;
-        // k1
-        self.k1x.copy_from(&self.v);
-        Self::motor_torque(motors, volts, &self.v, &self.current, &mut self.tau_m, ki1);
-        Self::accel(m, d, &self.x, &self.v, &self.tau_m, &mut self.k1v);
-        // k2
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h2, &self.k1x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h2, &self.k1v, 1.0);
-        self.it.copy_from(&self.current);
-        self.it.axpy(h2, ki1, 1.0);
-        self.k2x.copy_from(&self.vt);
-        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki2);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k2v);
-        // k3
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h2, &self.k2x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h2, &self.k2v, 1.0);
-        self.it.copy_from(&self.current);
-        self.it.axpy(h2, ki2, 1.0);
-        self.k3x.copy_from(&self.vt);
-        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki3);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k3v);
-        // k4
-        self.xt.copy_from(&self.x);
-        self.xt.axpy(h, &self.k3x, 1.0);
-        self.vt.copy_from(&self.v);
-        self.vt.axpy(h, &self.k3v, 1.0);
-        self.it.copy_from(&self.current);
-        self.it.axpy(h, ki3, 1.0);
-        Self::motor_torque(motors, volts, &self.vt, &self.it, &mut self.tau_m, ki4);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k4v);
-        let h6 = h / 6.0;
-        self.x.axpy(h6, &self.k1x, 1.0);
-        self.x.axpy(2.0 * h6, &self.k2x, 1.0);
-        self.x.axpy(2.0 * h6, &self.k3x, 1.0);
-        self.x.axpy(h6, &self.vt, 1.0);
-        self.v.axpy(h6, &self.k1v, 1.0);
-        self.v.axpy(2.0 * h6, &self.k2v, 1.0);
-        self.v.axpy(2.0 * h6, &self.k3v, 1.0);
-        self.v.axpy(h6, &self.k4v, 1.0);
-        self.current.axpy(h6, ki1, 1.0);
-        self.current.axpy(2.0 * h6, ki2, 1.0);
-        self.current.axpy(2.0 * h6, ki3, 1.0);
-        self.current.axpy(h6, ki4, 1.0);
+        self.rk4(Drive::Motors(motors, volts), h);
         for (j, mo) in motors.iter().enumerate() {
             if mo.L_a == 0.0 {
                 self.current[j] = mo.static_current(volts[j], self.v[j]);
@@ -210,17 +115,86 @@ impl Plant {
         }
     }
 
-    /// The joint torques the motors apply now under `volts` (for the trace).
-    pub fn motor_torques(&self, motors: &[DcMotor], volts: &DVector<f64>, out: &mut DVector<f64>) {
-        for (j, m) in motors.iter().enumerate() {
-            out[j] = if m.L_a > 0.0 {
-                m.joint_torque(self.current[j])
-            } else {
-                m.joint_torque(m.static_current(volts[j], self.v[j]))
-            };
+    /// The joint torque of the drive at rates `v` and currents `i` into `tau`, the current rates into
+    /// `di` (motors only; zero where `L_a = 0`: the current is then algebraic).
+    fn torque(drive: Drive<'_>, v: &DVector<f64>, i: &DVector<f64>, tau: &mut DVector<f64>, di: &mut DVector<f64>) {
+        match drive {
+            Drive::Torque(t) => tau.copy_from(t),
+            Drive::Motors(motors, volts) => {
+                for (j, m) in motors.iter().enumerate() {
+                    if m.L_a > 0.0 {
+                        tau[j] = m.joint_torque(i[j]);
+                        di[j] = m.di_dt(volts[j], i[j], v[j]);
+                    } else {
+                        tau[j] = m.joint_torque(m.static_current(volts[j], v[j]));
+                        di[j] = 0.0;
+                    }
+                }
+            }
         }
     }
 
+    /// Classical RK4 of the arm (and, with motors, of the armature currents). Allocation-free.
+    fn rk4(&mut self, drive: Drive<'_>, h: f64) {
+        let motors = matches!(drive, Drive::Motors(..));
+        let (m, d) = (&self.model, &mut self.data);
+        let h2 = 0.5 * h;
+        let [ki1, ki2, ki3, ki4] = &mut self.ki;
+        // k1
+        self.k1x.copy_from(&self.v);
+        Self::torque(drive, &self.v, &self.current, &mut self.tau_m, ki1);
+        Self::accel(m, d, &self.x, &self.v, &self.tau_m, &mut self.k1v);
+        // k2
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k1x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k1v, 1.0);
+        self.it.copy_from(&self.current);
+        if motors {
+            self.it.axpy(h2, ki1, 1.0);
+        }
+        self.k2x.copy_from(&self.vt);
+        Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki2);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k2v);
+        // k3
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h2, &self.k2x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h2, &self.k2v, 1.0);
+        self.it.copy_from(&self.current);
+        if motors {
+            self.it.axpy(h2, ki2, 1.0);
+        }
+        self.k3x.copy_from(&self.vt);
+        Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki3);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k3v);
+        // k4 (k4x = vt)
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(h, &self.k3x, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(h, &self.k3v, 1.0);
+        self.it.copy_from(&self.current);
+        if motors {
+            self.it.axpy(h, ki3, 1.0);
+        }
+        Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki4);
+        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k4v);
+        let h6 = h / 6.0;
+        self.x.axpy(h6, &self.k1x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k2x, 1.0);
+        self.x.axpy(2.0 * h6, &self.k3x, 1.0);
+        self.x.axpy(h6, &self.vt, 1.0);
+        self.v.axpy(h6, &self.k1v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k2v, 1.0);
+        self.v.axpy(2.0 * h6, &self.k3v, 1.0);
+        self.v.axpy(h6, &self.k4v, 1.0);
+        if motors {
+            self.current.axpy(h6, ki1, 1.0);
+            self.current.axpy(2.0 * h6, ki2, 1.0);
+            self.current.axpy(2.0 * h6, ki3, 1.0);
+            self.current.axpy(h6, ki4, 1.0);
+        }
+    }
     /// Task-space end point of the current state.
     pub fn end_point(&mut self) -> &DVector<f64> {
         dy::end_point(&self.model, &mut self.data, &self.x)

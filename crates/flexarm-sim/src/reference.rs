@@ -51,8 +51,6 @@ impl Reference {
         let (n, m, nv, dim) = (model.n(), model.m(), model.nv(), model.task_space().dim());
         let rows = samples + 2;
         let t_of = |r: usize| (r as f64 - 1.0) * T;
-        let mut reference =
-            Reference { n, dim, pd: vec![0.0; rows * dim], q: Vec::new(), qd: Vec::new(), qdd: Vec::new() };
         let mut data = Data::<f64>::new(model);
         let mut x = DVector::zeros(nv);
         let mut v = DVector::zeros(nv);
@@ -63,9 +61,8 @@ impl Reference {
                     reason: format!("a joint move needs {n} entries (one per actual joint), has {}", trajectory.dim()),
                 });
             }
-            reference.q = vec![0.0; rows * n];
-            reference.qd = vec![0.0; rows * n];
-            reference.qdd = vec![0.0; rows * n];
+            let z = vec![0.0; rows * n];
+            let mut reference = Reference { n, dim, pd: vec![0.0; rows * dim], q: z.clone(), qd: z.clone(), qdd: z };
             for r in 0..rows {
                 let s = r * n..(r + 1) * n;
                 let (q, rest) = (&mut reference.q[s.clone()], (&mut reference.qd[s.clone()], &mut reference.qdd[s]));
@@ -77,9 +74,7 @@ impl Reference {
             }
             return Ok(reference);
         }
-        for r in 0..rows {
-            trajectory.at(t_of(r), &mut reference.pd[r * dim..(r + 1) * dim]);
-        }
+        let mut reference = Reference::task_only(model, trajectory, T, samples);
         if dim != n {
             // A redundant (or deficient) task: no square inverse kinematics, no joint reference.
             return Ok(reference);
