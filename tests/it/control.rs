@@ -4,7 +4,7 @@
 
 use crate::alloc::allocations;
 use crate::common::*;
-use crate::sim::{fit_second_order, load};
+use crate::sim::load;
 use flexarm_control::scalar::InScalar;
 use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, Real, StepReport};
 use flexarm_dynamics::{self as dy, Data};
@@ -199,29 +199,51 @@ fn a_controller_in_one_file_runs_on_every_rigid_plant() {
     }
 }
 
-/// Computed torque on its exact (rigid) model: the joint error obeys `e'' + K_v e' + K_p e = 0`
-/// sampled; the fitted discrete double pole is `exp(sT)` of the placed `s` (within the sampled
-/// loop's difference-rate approximation), and the proportional gain matters (another `s`, another pole).
+/// Computed torque on its exact (rigid) model, an error-recursion check. The law linearises the
+/// arm: `e_ddot = -K_v e_dot_b - K_p e` with the backward-difference rate `e_dot_b = (e_k - e_(k-1)) / T`
+/// held over the period, so that, exactly for constant coefficients,
+/// `e_(k+1) = e_k + T e_dot_k + T^2/2 alpha_k`, `e_dot_(k+1) = e_dot_k + T alpha_k`,
+/// `alpha_k = -K_v (e_k - e_(k-1)) / T - K_p e_k`. The simulated joint errors follow this recursion
+/// from the initial offset (within 3 % of it: the coefficients of the real arm vary over a period);
+/// a wrong `K_p` or `K_v` (e.g. `K_p = -s` or `1.5 s^2`) leaves it by far more.
 #[test]
-fn computed_torque_places_its_poles() {
+fn computed_torque_follows_its_error_recursion() {
     let (mut sc, model) = load("puma560_3j_computed_torque");
     let q0 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI];
+    let offset = [0.02, -0.03, 0.01];
     sc.trajectory.path = sim::Path::JointMove { from: q0.to_vec(), to: q0.to_vec() };
     sc.hold_after = 0.5;
-    sc.initial = Initial::Given { x: vec![q0[0] + 0.02, q0[1] - 0.03, q0[2] + 0.01], v: vec![0.0; 3] };
+    sc.initial = Initial::Given { x: (0..3).map(|i| q0[i] + offset[i]).collect(), v: vec![0.0; 3] };
+    let predicted = |kp: f64, kv: f64, e0: f64, len: usize| {
+        let T = sc.T;
+        let (mut e, mut ed, mut e_prev) = (e0, 0.0, e0);
+        let mut out = Vec::with_capacity(len);
+        for _ in 0..len {
+            out.push(e);
+            let alpha = -kv * (e - e_prev) / T - kp * e;
+            e_prev = e;
+            e += T * ed + 0.5 * T * T * alpha;
+            ed += T * alpha;
+        }
+        out
+    };
     for s in [-20.0, -8.0] {
         sc.controller =
             ControllerSpec::ComputedTorque { s, simplified: false, ik_seed: vec![], precision: Precision::F64 };
         let tr = sim::run_scenario(&model, &sc).unwrap();
         for joint in 0..3 {
             let e: Vec<f64> = (0..tr.len()).map(|k| tr.joint_error(k, joint).unwrap()).collect();
-            let (a, b) = fit_second_order(&e[..(0.3 / sc.T) as usize]);
-            let z = (s * sc.T).exp();
-            let (mean_root, magnitude) = (-a / 2.0, b.sqrt());
-            // Within 15 % of the decay per sample: the sampled loop (held torque, difference rates) is
-            // not the continuous one, but a wrong gain (e.g. K_p = -s, or K_v = K_p) is far outside.
-            assert!((mean_root - z).abs() < 0.15 * (1.0 - z), "s = {s}, joint {joint}: mean root {mean_root} vs {z}");
-            assert!((magnitude - z).abs() < 0.15 * (1.0 - z), "s = {s}, joint {joint}: |root| {magnitude} vs {z}");
+            let dev = |kp: f64, kv: f64| {
+                let p = predicted(kp, kv, e[0], e.len());
+                e.iter().zip(&p).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / e[0].abs()
+            };
+            let (ours, wrong_kp, wrong_kp2) = (dev(s * s, -2.0 * s), dev(-s, -2.0 * s), dev(1.5 * s * s, -2.0 * s));
+            println!("s = {s}, joint {joint}: deviation {ours:.4} (K_p = -s: {wrong_kp:.3}, 1.5 s^2: {wrong_kp2:.3})");
+            assert!(ours < 0.03, "s = {s}, joint {joint}: the error leaves its recursion by {ours} of the offset");
+            assert!(
+                wrong_kp > 10.0 * ours && wrong_kp2 > 3.0 * ours,
+                "the check separates gains: {wrong_kp}, {wrong_kp2} vs {ours}"
+            );
         }
     }
 }
