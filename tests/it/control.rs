@@ -13,14 +13,7 @@ use flexarm_sim::{self as sim, Initial, Reference, SimError};
 use nalgebra::DVector;
 
 fn with_precision(spec: &ControllerSpec, p: Precision) -> ControllerSpec {
-    let mut s = spec.clone();
-    match &mut s {
-        ControllerSpec::Collocated { precision, .. }
-        | ControllerSpec::ComputedTorque { precision, .. }
-        | ControllerSpec::Composite { precision, .. }
-        | ControllerSpec::Adaptive { precision, .. } => *precision = p,
-    }
-    s
+    spec.with_precision(p)
 }
 
 /// Every paper scenario's controller runs in f64, f32 and the counting scalar through the same

@@ -12,6 +12,7 @@
 //!
 //! Fu's simplified form (§5.3.4 after 5.3-65) keeps only the diagonal of `D` and gravity.
 
+use crate::joint_target::{JointTarget, Load, Rates};
 use crate::reference::IkReference;
 use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
@@ -175,6 +176,107 @@ impl<T: Real> Law<T> for ComputedTorque<T> {
         &self.tau
     }
 
+    fn report(&self) -> StepReport {
+        self.report
+    }
+}
+
+/// Settings of [`ComputedTorqueNe`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ComputedTorqueNeConfig {
+    /// Continuous double pole (1/s): `K_p = s^2`, `K_v = -2s` (diagonal).
+    pub s: f64,
+    /// Where `q_dot` comes from.
+    pub rates: Rates,
+}
+
+/// Fu's computed torque in Newton-Euler form (5.3-69): one RNEA pass of the rigid design model at
+/// the measured `(q, q_dot)` with the joint accelerations `q_ddot^d + K_v (q_dot^d - q_dot) +
+/// K_p (q^d - q)` (the printed `q_dot^d` of its first term is `q_ddot^d`), plus the model's joint
+/// damping `B q_dot`. O(n), against the O(n^2) CRBA form of [`ComputedTorque`]; on the exact
+/// model the error obeys (5.3-67), `e_ddot + K_v e_dot + K_p e = 0`.
+///
+/// The reference rates are the driver's (analytic for a joint move) or, without a joint
+/// reference, central differences of `q^d` by IK ([`JointTarget`]).
+#[derive(Clone, Debug)]
+pub struct ComputedTorqueNe<T: Real = f64> {
+    model: Model,
+    period: f64,
+    data: Data<T>,
+    target: JointTarget<T>,
+    kp: T,
+    kv: T,
+    damping: DVector<T>,
+    report: StepReport,
+    x: DVector<T>,
+    v: DVector<T>,
+    a: DVector<T>,
+    tau: DVector<T>,
+}
+
+impl<T: Real> ComputedTorqueNe<T> {
+    /// A controller for `model` at period `T`; `ik_seed` chooses the IK branch. Panics on `T <= 0`
+    /// or a seed of the wrong length (the registry checks both).
+    #[track_caller]
+    pub fn new(model: &Model, config: &ComputedTorqueNeConfig, T: f64, ik_seed: &[f64]) -> ComputedTorqueNe<T> {
+        assert!(T > 0.0, "T must be positive");
+        let (n, nv) = (model.n(), model.nv());
+        ComputedTorqueNe {
+            model: model.clone(),
+            period: T,
+            data: Data::new(model),
+            target: JointTarget::new(model, T, ik_seed, config.rates),
+            kp: lit(config.s * config.s),
+            kv: lit(-2.0 * config.s),
+            damping: DVector::from_iterator(n, model.damping().iter().map(|&b| lit(b))),
+            report: StepReport::default(),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            a: DVector::zeros(nv),
+            tau: DVector::zeros(n),
+        }
+    }
+}
+
+impl<T: Real> Law<T> for ComputedTorqueNe<T> {
+    fn name(&self) -> &str {
+        "computed_torque_ne"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn wants_joint_reference(&self) -> bool {
+        true
+    }
+    fn reset(&mut self) {
+        self.target.restart();
+        self.report = StepReport::default();
+    }
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let n = self.model.n();
+        self.report = StepReport::default();
+        match self.target.load(&self.model, &mut self.data, y, d) {
+            Load::Ok => {}
+            Load::Extrapolated => self.report.degraded = true,
+            Load::Refused => {
+                self.report.degraded = true;
+                return &self.tau;
+            }
+        }
+        let t = &self.target;
+        for i in 0..n {
+            self.x[i] = y.q[i];
+            self.v[i] = t.qd[i];
+            // (5.3-69)
+            self.a[i] = t.qdd_d[i] + self.kv * (t.qd_d[i] - t.qd[i]) + self.kp * (t.q_d[i] - y.q[i]);
+        }
+        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
+        for i in 0..n {
+            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
+        }
+        self.target.finish(y);
+        &self.tau
+    }
     fn report(&self) -> StepReport {
         self.report
     }

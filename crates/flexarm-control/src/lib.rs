@@ -20,7 +20,12 @@
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
 //! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
 //! - [`adaptive`]: the self-tuning law (4.7) + (4.8) with recursive least squares (§4).
-//! - [`computed_torque`]: Fu et al.'s computed torque (5.3-65), a baseline.
+//! - [`computed_torque`]: Fu et al.'s computed torque, L-E form (5.3-65) and N-E form (5.3-69), baselines.
+//! - [`pd_servo`]: Fu's PUMA-style joint servo (5.3-27), armature voltages from gains (5.3-36)-(5.3-46).
+//! - [`near_min_time`]: Kahn & Roth's near-minimum-time bang-bang on the decoupled linearisation (5.4-13)-(5.4-16).
+//! - [`variable_structure`]: Young's sliding-mode control (5.5-3)-(5.5-7).
+//! - [`nonlinear_decoupled`]: Freund's nonlinear decoupled feedback (5.6-20), by one Newton-Euler pass.
+//! - [`joint_target`]: the joint reference and measured rates the Fu joint-space laws share.
 //! - [`reference`]: the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
 //! - [`scalar`]: a [`Law`] in any scalar behind the f64 [`Controller`] interface.
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
@@ -37,12 +42,22 @@ pub mod collocated;
 pub mod composite;
 #[cfg(feature = "std")]
 pub mod computed_torque;
+#[cfg(feature = "std")]
+pub mod joint_target;
+#[cfg(feature = "std")]
+pub mod near_min_time;
+#[cfg(feature = "std")]
+pub mod nonlinear_decoupled;
+#[cfg(feature = "std")]
+pub mod pd_servo;
 pub mod poles;
 #[cfg(feature = "std")]
 pub mod reference;
 pub mod scalar;
 #[cfg(feature = "std")]
 pub mod spec;
+#[cfg(feature = "std")]
+pub mod variable_structure;
 
 #[cfg(feature = "std")]
 pub use spec::{ControlError, ControllerSpec, Precision};
@@ -144,6 +159,18 @@ pub struct StepReport {
     pub estimator_rejected: bool,
 }
 
+/// What a controller's output means: joint torques (the default; an ideal actuator applies them,
+/// a dc-motor drive converts them to voltages, Fu §5.3.6) or armature voltages (Fu's servo (5.3-27),
+/// which needs dc motors in the plant).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Command {
+    /// Joint torques (N m).
+    #[default]
+    Torque,
+    /// Armature voltages (V), one per joint motor.
+    Voltage,
+}
+
 /// A control law in its own scalar `T` (f64, f32, the counting scalar): what a controller file
 /// implements. [`scalar::InScalar`] puts it behind the f64 [`Controller`] interface.
 pub trait Law<T: Real> {
@@ -151,6 +178,10 @@ pub trait Law<T: Real> {
     fn name(&self) -> &str;
     /// The sampling period `T` (s) the law was designed for.
     fn period(&self) -> f64;
+    /// What the output means (torques unless the law says otherwise).
+    fn command(&self) -> Command {
+        Command::Torque
+    }
     /// Returns to the state just after construction.
     fn reset(&mut self);
     /// Whether the law reads [`Desired::joint`]: the driver then resolves the joint reference of a
@@ -178,6 +209,10 @@ pub trait Controller {
     fn name(&self) -> &str;
     /// The sampling period `T` (s) the controller was designed for; the simulator refuses another.
     fn period(&self) -> f64;
+    /// What the output means (torques unless the law says otherwise).
+    fn command(&self) -> Command {
+        Command::Torque
+    }
     /// Returns to the state just after construction (history, estimates).
     fn reset(&mut self);
     /// Whether the controller reads [`Desired::joint`] (see [`Law::wants_joint_reference`]); a

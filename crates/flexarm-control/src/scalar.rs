@@ -45,12 +45,32 @@ impl<T: Real> Boundary<T> {
         }
     }
 
-    /// Rounds `y` and `d` into `T`.
+    /// Whether `y` and `d` have the sizes these buffers were made for: `q`, `delta`, `p` and the
+    /// three end points exactly; the rates `qdot` with `n` entries or none (a driver without
+    /// tachometers); a joint reference, if any, with `n` entries in each part.
+    pub fn fits(&self, y: &Measurement<f64>, d: &Desired<'_, f64>) -> bool {
+        let n = self.y.q.len();
+        let dim = self.y.p.len();
+        let joint_ok = d.joint.is_none_or(|j| [&j.next, &j.now, &j.prev, &j.qd, &j.qdd].iter().all(|v| v.len() == n));
+        y.q.len() == n
+            && y.delta.len() == self.y.delta.len()
+            && y.p.len() == dim
+            && (y.qdot.len() == n || y.qdot.is_empty())
+            && [d.next, d.now, d.prev].iter().all(|v| v.len() == dim)
+            && joint_ok
+    }
+
+    /// Rounds `y` and `d` into `T`. Missing rates (an empty `qdot`) arrive as NaN, so that a law
+    /// that reads them reports a degraded step and one that does not is unaffected.
     pub fn load(&mut self, y: &Measurement<f64>, d: &Desired<'_, f64>) {
         copy_in(&y.q, &mut self.y.q);
         copy_in(&y.delta, &mut self.y.delta);
         copy_in(&y.p, &mut self.y.p);
-        copy_in(&y.qdot, &mut self.y.qdot);
+        if y.qdot.is_empty() {
+            self.y.qdot.fill(lit(f64::NAN));
+        } else {
+            copy_in(&y.qdot, &mut self.y.qdot);
+        }
         if y.wrench.len() == 6 {
             copy_in(&y.wrench, &mut self.y.wrench);
         } else {
@@ -94,12 +114,13 @@ impl<T: Real> Boundary<T> {
 pub struct InScalar<T: Real, L> {
     law: L,
     io: Boundary<T>,
+    refused: bool,
 }
 
 impl<T: Real, L: Law<T>> InScalar<T, L> {
     /// Wraps `law` for `n` actual and `m` fictitious joints and a task of dimension `dim`.
     pub fn new(law: L, n: usize, m: usize, dim: usize) -> InScalar<T, L> {
-        InScalar { law, io: Boundary::new(n, m, dim) }
+        InScalar { law, io: Boundary::new(n, m, dim), refused: false }
     }
     /// The law.
     pub fn law(&self) -> &L {
@@ -118,19 +139,30 @@ impl<T: Real, L: Law<T>> Controller for InScalar<T, L> {
     fn period(&self) -> f64 {
         self.law.period()
     }
+    fn command(&self) -> crate::Command {
+        self.law.command()
+    }
     fn reset(&mut self) {
         self.law.reset();
     }
     fn wants_joint_reference(&self) -> bool {
         self.law.wants_joint_reference()
     }
+    /// A measurement or reference of the wrong size is refused: the last output is held and the
+    /// step reported degraded (never a panic, never a silently truncated copy).
     fn step(&mut self, k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
+        self.refused = !self.io.fits(y, d);
+        if self.refused {
+            return &self.io.tau;
+        }
         self.io.load(y, d);
         let out = self.law.step(k, &self.io.y, &self.io.desired());
         self.io.store(out)
     }
     fn report(&self) -> StepReport {
-        self.law.report()
+        let mut r = self.law.report();
+        r.degraded |= self.refused;
+        r
     }
     fn diagnostic_names(&self) -> Vec<String> {
         self.law.diagnostic_names()

@@ -9,9 +9,14 @@ use crate::Controller;
 use crate::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
 use crate::collocated::{Collocated, CollocatedConfig};
 use crate::composite::{Composite, CompositeConfig, ParameterSource};
-use crate::computed_torque::{ComputedTorque, ComputedTorqueConfig};
+use crate::computed_torque::{ComputedTorque, ComputedTorqueConfig, ComputedTorqueNe, ComputedTorqueNeConfig};
+use crate::joint_target::Rates;
+use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
+use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
+use crate::pd_servo::{Derivative, MotorConstants, PdServo, PdServoConfig, PdServoDesign, Resonance};
 use crate::poles::Pole;
 use crate::scalar::InScalar;
+use crate::variable_structure::{VariableStructure, VariableStructureConfig};
 use flexarm_dynamics::IkOptions;
 use flexarm_estimation::{ResetRule, RlsConfig, RlsForm};
 use flexarm_model::Model;
@@ -62,6 +67,103 @@ pub enum ControllerSpec {
         /// Initial IK guess of `q` (older place; prefer the scenario's `ik_seed`).
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         ik_seed: Vec<f64>,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Fu et al.'s computed torque in Newton-Euler form (5.3-69): one RNEA pass.
+    ComputedTorqueNe {
+        /// Continuous double pole `s` (1/s): `K_p = s^2`, `K_v = -2s`.
+        s: f64,
+        /// Where `q_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Fu's PUMA-style joint servo (5.3-27): armature voltages (the plant needs dc motors).
+    PdServo {
+        /// Natural frequency per joint (rad/s); empty: `omega_r / 2`.
+        #[serde(default)]
+        omega_n: Vec<f64>,
+        /// Damping ratio, `>= 1`.
+        zeta: f64,
+        /// The motor constants designed with, one per joint.
+        motors: Vec<MotorConstants>,
+        /// What is known of the structural resonance.
+        #[serde(default)]
+        resonance: Resonance,
+        /// Accept `omega_n > omega_r / 2`.
+        #[serde(default)]
+        allow_resonance: bool,
+        /// Gravity feedforward (5.3-63).
+        #[serde(default)]
+        gravity_feedforward: bool,
+        /// Where the derivative acts.
+        #[serde(default)]
+        derivative: Derivative,
+        /// Set-point period (s), a multiple of `T` (Fu §5.2: 0.028 with `T` = 0.000875).
+        #[serde(default)]
+        setpoint_period: Option<f64>,
+        /// Refuse `T` beyond (5.3-70).
+        #[serde(default)]
+        sampling_rule: bool,
+        /// Where `theta_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Kahn & Roth's near-minimum-time control (5.4-12)-(5.4-16) to a target pose.
+    NearMinTime {
+        /// Target pose `q_f` (n).
+        target: Vec<f64>,
+        /// Torque bounds `u_max` (n), N m.
+        u_max: Vec<f64>,
+        /// Where `q_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Young's variable structure control (5.5-3)-(5.5-7).
+    VariableStructure {
+        /// Surface slopes `c_i > 0` (n), 1/s.
+        c: Vec<f64>,
+        /// Declared model-error bounds `rho_i >= 0` in joint acceleration (n), rad/s^2.
+        rho: Vec<f64>,
+        /// Reaching margins `eta_i > 0` (n), rad/s^2.
+        eta: Vec<f64>,
+        /// Boundary layer `phi >= 0` (0: the sign function).
+        #[serde(default)]
+        phi: f64,
+        /// Track the reference's rates (an extension; the seed regulates).
+        #[serde(default)]
+        tracking: bool,
+        /// Where `q_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Freund's nonlinear decoupled feedback (5.6-20).
+    NonlinearDecoupled {
+        /// `alpha_0i > 0` (n).
+        alpha0: Vec<f64>,
+        /// `alpha_1i > 0` (n).
+        alpha1: Vec<f64>,
+        /// `lambda_i != 0` (n).
+        lambda: Vec<f64>,
+        /// The input `w`.
+        #[serde(default)]
+        input: DecoupledInput,
+        /// Where `q_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
         /// Scalar of the controller's arithmetic.
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
@@ -127,6 +229,17 @@ fn bad(field: &str, reason: String) -> ControlError {
     ControlError::BadField { field: field.into(), reason }
 }
 
+/// Checks a per-joint list: `n` finite entries, each passing `ok` (described by `what`).
+fn per_joint(field: &str, v: &[f64], n: usize, ok: impl Fn(f64) -> bool, what: &str) -> Result<(), ControlError> {
+    if v.len() != n {
+        return Err(bad(field, format!("needs {n} entries (one per actual joint), has {}", v.len())));
+    }
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(x.is_finite() && ok(**x))) {
+        return Err(bad(field, format!("entry {i} = {x} must be finite and {what}")));
+    }
+    Ok(())
+}
+
 /// Puts a law in the chosen scalar behind the f64 interface. `$make` builds the law for the scalar `S`.
 macro_rules! in_precision {
     ($precision:expr, $model:expr, |$S:ident| $make:expr) => {{
@@ -157,6 +270,11 @@ impl ControllerSpec {
             | ControllerSpec::ComputedTorque { ik_seed, .. }
             | ControllerSpec::Composite { ik_seed, .. }
             | ControllerSpec::Adaptive { ik_seed, .. } => ik_seed,
+            ControllerSpec::ComputedTorqueNe { .. }
+            | ControllerSpec::PdServo { .. }
+            | ControllerSpec::NearMinTime { .. }
+            | ControllerSpec::VariableStructure { .. }
+            | ControllerSpec::NonlinearDecoupled { .. } => &[],
         }
     }
 
@@ -166,13 +284,35 @@ impl ControllerSpec {
             ControllerSpec::Collocated { precision, .. }
             | ControllerSpec::ComputedTorque { precision, .. }
             | ControllerSpec::Composite { precision, .. }
-            | ControllerSpec::Adaptive { precision, .. } => *precision,
+            | ControllerSpec::Adaptive { precision, .. }
+            | ControllerSpec::ComputedTorqueNe { precision, .. }
+            | ControllerSpec::PdServo { precision, .. }
+            | ControllerSpec::NearMinTime { precision, .. }
+            | ControllerSpec::VariableStructure { precision, .. }
+            | ControllerSpec::NonlinearDecoupled { precision, .. } => *precision,
         }
+    }
+
+    /// The same controller computing in `p`.
+    pub fn with_precision(&self, p: Precision) -> ControllerSpec {
+        let mut s = self.clone();
+        match &mut s {
+            ControllerSpec::Collocated { precision, .. }
+            | ControllerSpec::ComputedTorque { precision, .. }
+            | ControllerSpec::Composite { precision, .. }
+            | ControllerSpec::Adaptive { precision, .. }
+            | ControllerSpec::ComputedTorqueNe { precision, .. }
+            | ControllerSpec::PdServo { precision, .. }
+            | ControllerSpec::NearMinTime { precision, .. }
+            | ControllerSpec::VariableStructure { precision, .. }
+            | ControllerSpec::NonlinearDecoupled { precision, .. } => *precision = p,
+        }
+        s
     }
 
     /// Whether the controller needs the IK seed (it resolves `q^d` or its parameters by inverse kinematics).
     pub fn needs_ik_seed(&self) -> bool {
-        !matches!(self, ControllerSpec::Adaptive { .. })
+        !matches!(self, ControllerSpec::Adaptive { .. } | ControllerSpec::NearMinTime { .. })
     }
 
     /// Builds the controller for `model` at sampling period `T` (s); `ik_seed` (n entries) chooses
@@ -206,6 +346,94 @@ impl ControllerSpec {
                 }
                 let config = ComputedTorqueConfig { s: *s, simplified: *simplified, ik: IkOptions::standard() };
                 in_precision!(precision, model, |S| ComputedTorque::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::ComputedTorqueNe { s, rates, precision } => {
+                if !(*s < 0.0 && s.is_finite()) {
+                    return Err(bad("controller.s", format!("{s} must be negative (a stable pole)")));
+                }
+                let config = ComputedTorqueNeConfig { s: *s, rates: *rates };
+                in_precision!(precision, model, |S| ComputedTorqueNe::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::PdServo {
+                omega_n,
+                zeta,
+                motors,
+                resonance,
+                allow_resonance,
+                gravity_feedforward,
+                derivative,
+                setpoint_period,
+                sampling_rule,
+                rates,
+                precision,
+            } => {
+                let config = PdServoConfig {
+                    omega_n: omega_n.clone(),
+                    zeta: *zeta,
+                    motors: motors.clone(),
+                    resonance: resonance.clone(),
+                    allow_resonance: *allow_resonance,
+                    gravity_feedforward: *gravity_feedforward,
+                    derivative: *derivative,
+                    setpoint_period: *setpoint_period,
+                    sampling_rule: *sampling_rule,
+                    rates: *rates,
+                };
+                let design = PdServoDesign::new(model, &config, T, ik_seed)
+                    .map_err(|(f, r)| bad(&if f == "T" { f } else { format!("controller.{f}") }, r))?;
+                in_precision!(precision, model, |S| PdServo::<S>::new(model, &config, design.clone(), T, ik_seed))
+            }
+            ControllerSpec::NearMinTime { target, u_max, rates, precision } => {
+                let n = model.n();
+                per_joint("controller.target", target, n, |_| true, "finite")?;
+                per_joint("controller.u_max", u_max, n, |v| v > 0.0, "positive")?;
+                let (_, g) = NearMinTime::<f64>::linearisation(model, target);
+                for i in 0..n {
+                    if g[i].abs() >= u_max[i] {
+                        return Err(bad(
+                            "controller.u_max",
+                            format!(
+                                "joint {i}: |c_i| = |g_i(q_f)| = {:.4} N m is not below u_max = {} N m: the arm cannot hold the target (5.4-16)",
+                                g[i].abs(),
+                                u_max[i]
+                            ),
+                        ));
+                    }
+                }
+                let config = NearMinTimeConfig { target: target.clone(), u_max: u_max.clone(), rates: *rates };
+                in_precision!(precision, model, |S| NearMinTime::<S>::new(model, &config, T))
+            }
+            ControllerSpec::VariableStructure { c, rho, eta, phi, tracking, rates, precision } => {
+                let n = model.n();
+                per_joint("controller.c", c, n, |v| v > 0.0, "positive")?;
+                per_joint("controller.rho", rho, n, |v| v >= 0.0, ">= 0")?;
+                per_joint("controller.eta", eta, n, |v| v > 0.0, "positive")?;
+                if !(*phi >= 0.0 && phi.is_finite()) {
+                    return Err(bad("controller.phi", format!("{phi} must be finite and >= 0")));
+                }
+                let config = VariableStructureConfig {
+                    c: c.clone(),
+                    rho: rho.clone(),
+                    eta: eta.clone(),
+                    phi: *phi,
+                    tracking: *tracking,
+                    rates: *rates,
+                };
+                in_precision!(precision, model, |S| VariableStructure::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::NonlinearDecoupled { alpha0, alpha1, lambda, input, rates, precision } => {
+                let n = model.n();
+                per_joint("controller.alpha0", alpha0, n, |v| v > 0.0, "positive")?;
+                per_joint("controller.alpha1", alpha1, n, |v| v > 0.0, "positive")?;
+                per_joint("controller.lambda", lambda, n, |v| v != 0.0, "non-zero")?;
+                let config = NonlinearDecoupledConfig {
+                    alpha0: alpha0.clone(),
+                    alpha1: alpha1.clone(),
+                    lambda: lambda.clone(),
+                    input: *input,
+                    rates: *rates,
+                };
+                in_precision!(precision, model, |S| NonlinearDecoupled::<S>::new(model, &config, T, ik_seed))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
                 let config =

@@ -136,6 +136,17 @@ impl DcMotor {
         self.curve.apply(v_star).clamp(-self.V_max, self.V_max)
     }
 
+    /// The applied voltage for a commanded armature voltage `v` (a voltage-commanding servo): the
+    /// drive's curve, then `|V| <= V_max`.
+    pub fn applied(&self, v: f64) -> f64 {
+        self.curve.apply(v).clamp(-self.V_max, self.V_max)
+    }
+
+    /// The joint torque at rest under the commanded voltage `v` (current `V / R_a`).
+    pub fn stall_torque(&self, v: f64) -> f64 {
+        self.joint_torque(self.static_current(self.applied(v), 0.0))
+    }
+
     /// `di/dt` of the armature (5.3-15); with `L_a = 0` the current follows the voltage at once.
     pub fn di_dt(&self, v: f64, i: f64, qdot: f64) -> f64 {
         (v - self.R_a * i - self.K_b * qdot / self.n) / self.L_a

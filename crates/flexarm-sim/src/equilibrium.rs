@@ -4,6 +4,7 @@
 //! torque the (freshly reset) controller commands when it measures the arm at rest at `x`, by
 //! Newton's method with a finite-difference Jacobian, from the inverse kinematics of `p^d_0`.
 
+use crate::actuator::DcMotor;
 use crate::error::SimError;
 use crate::scenario::Scenario;
 use flexarm_control::{Controller, Desired, Measurement};
@@ -17,6 +18,7 @@ fn residual(
     controller: &mut dyn Controller,
     d: &Desired<'_, f64>,
     x: &DVector<f64>,
+    voltage_motors: Option<&[DcMotor]>,
     out: &mut DVector<f64>,
 ) {
     let (n, m) = (model.n(), model.m());
@@ -26,7 +28,13 @@ fn residual(
     y.delta.copy_from(&x.rows(n, m));
     y.p.copy_from(&p);
     controller.reset();
-    let tau = controller.step(0, &y, d).clone_owned();
+    let mut tau = controller.step(0, &y, d).clone_owned();
+    if let Some(motors) = voltage_motors {
+        // A voltage-commanding servo: the motors' torque at rest.
+        for (t, mo) in tau.iter_mut().zip(motors) {
+            *t = mo.stall_torque(*t);
+        }
+    }
     out.copy_from(dy::gravity(model, data, x));
     for i in 0..n {
         out[i] -= tau[i];
@@ -44,6 +52,10 @@ pub fn static_equilibrium(
     d: &Desired<'_, f64>,
 ) -> Result<DVector<f64>, SimError> {
     let pd_now = d.now;
+    let voltage_motors = match (&scenario.actuator, controller.command()) {
+        (crate::actuator::Actuator::DcMotors(m), flexarm_control::Command::Voltage) => Some(m.as_slice()),
+        _ => None,
+    };
     let (n, nv) = (model.n(), model.nv());
     let mut data = Data::<f64>::new(model);
     let mut x = DVector::zeros(nv);
@@ -56,7 +68,7 @@ pub fn static_equilibrium(
     let mut rm = DVector::zeros(nv);
     let mut Jm = DMatrix::zeros(nv, nv);
     let mut lu = dy::Lu::new(nv);
-    residual(model, &mut data, controller, d, &x, &mut r);
+    residual(model, &mut data, controller, d, &x, voltage_motors, &mut r);
     let scale = 1.0 + r.abs().max();
     for _ in 0..50 {
         let rn = r.norm();
@@ -68,9 +80,9 @@ pub fn static_equilibrium(
         for j in 0..nv {
             let mut xp = x.clone();
             xp[j] += hstep;
-            residual(model, &mut data, controller, d, &xp, &mut rp);
+            residual(model, &mut data, controller, d, &xp, voltage_motors, &mut rp);
             xp[j] -= 2.0 * hstep;
-            residual(model, &mut data, controller, d, &xp, &mut rm);
+            residual(model, &mut data, controller, d, &xp, voltage_motors, &mut rm);
             Jm.set_column(j, &((&rp - &rm) / (2.0 * hstep)));
         }
         if !lu.factor(&Jm) {
@@ -82,7 +94,7 @@ pub fn static_equilibrium(
         let mut alpha = 1.0;
         loop {
             let xt = &x + &dx * alpha;
-            residual(model, &mut data, controller, d, &xt, &mut rp);
+            residual(model, &mut data, controller, d, &xt, voltage_motors, &mut rp);
             if rp.norm() < rn || alpha < 1e-4 {
                 x = xt;
                 r.copy_from(&rp);

@@ -184,6 +184,25 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         actuator::Actuator::Ideal => &[],
         actuator::Actuator::DcMotors(m) => m,
     };
+    let voltage = controller.command() == flexarm_control::Command::Voltage;
+    if voltage && motors.is_empty() {
+        return Err(SimError::BadField {
+            field: "actuator".into(),
+            reason: format!(
+                "{} commands armature voltages: the scenario needs `actuator: DcMotors([...])`, one motor per joint",
+                controller.name()
+            ),
+        });
+    }
+    if voltage && !scenario.torque_limits.is_empty() {
+        return Err(SimError::BadField {
+            field: "torque_limits".into(),
+            reason: format!(
+                "{} commands voltages; its limit is each motor's V_max (torque limits apply to torque commands)",
+                controller.name()
+            ),
+        });
+    }
     let mut volts = DVector::zeros(n);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
     let mut y = Measurement::zeros(n, m, dim);
@@ -286,14 +305,23 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         trace.pd.extend_from_slice(pd_now.as_slice());
         trace.tau.extend_from_slice(tau_buf.as_slice());
         if !motors.is_empty() && finite {
-            // The drive converts the command to voltages at the measured rates (Fu §5.3.6).
+            // The drive converts a torque command to voltages at the measured rates (Fu §5.3.6);
+            // a voltage command goes through the drive's curve and supply limit.
             for (j, mo) in motors.iter().enumerate() {
-                volts[j] = mo.voltage(tau_buf[j], y.qdot[j]);
+                volts[j] = if voltage { mo.applied(tau_buf[j]) } else { mo.voltage(tau_buf[j], y.qdot[j]) };
             }
             if k == 0 {
                 // At rest in equilibrium: the armature carries the current of the first voltage.
                 for (j, mo) in motors.iter().enumerate() {
                     plant.current[j] = mo.static_current(volts[j], plant.v[j]);
+                }
+            }
+            if voltage {
+                // The trace's torque of a voltage servo: the motors' joint torque as the period starts.
+                let i = trace.tau.len() - n;
+                for (j, mo) in motors.iter().enumerate() {
+                    let a = if mo.L_a > 0.0 { plant.current[j] } else { mo.static_current(volts[j], plant.v[j]) };
+                    trace.tau[i + j] = mo.joint_torque(a);
                 }
             }
             trace.volts.extend_from_slice(volts.as_slice());
