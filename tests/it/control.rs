@@ -20,12 +20,29 @@ fn with_precision(spec: &ControllerSpec, p: Precision) -> ControllerSpec {
 /// code: the counting scalar gives the f64 run bit for bit (it only counts), f32 stays close.
 #[test]
 fn every_controller_runs_in_every_precision() {
-    for name in ["collocated", "collocated_static", "computed_torque", "noncollocated", "adaptive"] {
+    for name in [
+        "collocated",
+        "collocated_static",
+        "computed_torque",
+        "noncollocated",
+        "adaptive",
+        "puma560_3j_pd_servo",
+        "puma560_3j_computed_torque_ne",
+        "puma560_3j_near_min_time",
+        "puma560_3j_variable_structure",
+        "puma560_3j_nonlinear_decoupled",
+        "bodur_sezer_2link_variable_structure",
+        "bodur_sezer_2link_pd_servo",
+    ] {
         let (mut sc, model) = load(name);
         sc.hold_after = 0.0;
         let base = sc.controller.clone();
         let tr64 = sim::run_scenario(&model, &sc).unwrap();
         assert!(tr64.divergence.is_none());
+        // The same start for every precision (an f32 controller's torque is too coarse for the
+        // equilibrium solver's 1e-10 tolerance).
+        let nv = model.nv();
+        sc.initial = Initial::Given { x: tr64.x[..nv].to_vec(), v: tr64.v[..nv].to_vec() };
         sc.controller = with_precision(&base, Precision::Counted);
         let trc = sim::run_scenario(&model, &sc).unwrap();
         assert_eq!(tr64.x, trc.x, "{name}: the counting scalar changes no value");
@@ -421,6 +438,13 @@ fn every_controller_survives_non_finite_measurements() {
         "noncollocated",
         "adaptive",
         "puma560_3j_computed_torque",
+        "puma560_3j_pd_servo",
+        "puma560_3j_computed_torque_ne",
+        "puma560_3j_near_min_time",
+        "puma560_3j_variable_structure",
+        "puma560_3j_nonlinear_decoupled",
+        "bodur_sezer_2link_variable_structure",
+        "bodur_sezer_2link_pd_servo",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -502,6 +526,13 @@ fn every_branch_of_every_step_allocates_nothing() {
         "noncollocated",
         "adaptive",
         "puma560_3j_computed_torque",
+        "puma560_3j_pd_servo",
+        "puma560_3j_computed_torque_ne",
+        "puma560_3j_near_min_time",
+        "puma560_3j_variable_structure",
+        "puma560_3j_nonlinear_decoupled",
+        "bodur_sezer_2link_variable_structure",
+        "bodur_sezer_2link_pd_servo",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());

@@ -13,6 +13,7 @@
 mod bench_compare;
 mod bench_report;
 mod figures;
+mod fu;
 mod fuzz;
 mod latency;
 mod plot;

@@ -340,9 +340,11 @@ pub fn run(out: &Path) -> Result<()> {
             composite_run = Some((model, sc, tr));
         }
     }
-    for (i, name) in COMPARISON_ONLY.iter().enumerate() {
+    let names: Vec<String> = COMPARISON_ONLY.iter().map(|s| s.to_string()).chain(crate::fu::scenario_names()).collect();
+    let mut fu_runs = std::collections::BTreeMap::new();
+    for (i, name) in names.iter().enumerate() {
         let file = root.join("models/scenarios").join(format!("{name}.ron"));
-        eprint!("[comparison {}/{}] {:<40}", i + 1, COMPARISON_ONLY.len(), name);
+        eprint!("[comparison {}/{}] {:<40}", i + 1, names.len(), name);
         let t0 = Instant::now();
         let (sc, model) = Scenario::load(&file).with_context(|| format!("loading {}", file.display()))?;
         let tr = sim::run_scenario(&model, &sc).with_context(|| format!("running {name}"))?;
@@ -350,8 +352,15 @@ pub fn run(out: &Path) -> Result<()> {
         let size = sim::metrics::path_size(&sc.trajectory, &tr, model.task_space());
         fs::write(out.join(format!("{name}.csv")), csv(&tr, size))?;
         comparison_row(&sc, &model, &tr, &mut comparison, &mut comparison_table);
+        if i >= COMPARISON_ONLY.len() {
+            fu_runs.insert(name.clone(), (sc, model, tr));
+        }
     }
     report.push_str(&comparison_table);
+    eprintln!("[fu] figures and readings of the joint-space controllers");
+    crate::fu::figures(out, &fu_runs)?;
+    let mut fu_json = serde_json::Map::new();
+    let fu_section = crate::fu::readings(&root, &mut fu_json)?;
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;
@@ -360,6 +369,7 @@ pub fn run(out: &Path) -> Result<()> {
         report.push('\n');
         report.push_str(&notes);
     }
+    report.push_str(&fu_section);
     let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut eigen)?);
@@ -375,6 +385,7 @@ pub fn run(out: &Path) -> Result<()> {
         "comparison": Value::Array(comparison),
         "eigen_analysis": eigen.remove("eigen_analysis").unwrap_or(Value::Null),
         "tables": extra.remove("tables").unwrap_or(Value::Null),
+        "fu_joint_space": Value::Object(fu_json),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     fs::write(out.join("report.md"), &report)?;
