@@ -303,3 +303,36 @@ fn f32_matches_f64() {
     assert!(rel < 1e-3, "f32 vs f64 relative difference {rel:e}");
     assert!(rel > 0.0, "f32 really ran in single precision");
 }
+
+/// Fu's literal Lagrange-Euler equations (5.3-57)-(5.3-61) (4x4 transforms and pseudo-inertias,
+/// built without the kernels' kinematics) equal CRBA and RNEA to 1e-10 on every shipped model and
+/// on generated spatial chains, at seeded random states.
+#[test]
+fn lagrange_euler_equals_crba_and_rnea() {
+    let mut models = shipped();
+    for n in [1, 3, 6] {
+        models.push(("spatial chain", flexarm_model::generate::spatial_chain(n, n.min(2)).unwrap()));
+    }
+    for (name, model) in &models {
+        let nv = model.nv();
+        let mut data = dy::Data::new(model);
+        for seed in 0..3 {
+            let x = pseudo_random(100 + seed, nv, 1.5);
+            let v = pseudo_random(200 + seed, nv, 2.0);
+            let (D, h, c) = dy::reference::lagrange_euler(model, &x, &v);
+            let A = dy::inertia(model, &mut data, &x).clone_owned();
+            let scale = 1.0 + A.abs().max();
+            assert!(maxdiff(&D, &A) < 1e-10 * scale, "{name}: D vs CRBA {:.2e}", maxdiff(&D, &A));
+            let bias = dy::bias(model, &mut data, &x, &v).clone_owned();
+            let g = dy::gravity(model, &mut data, &x).clone_owned();
+            let hc = &h + &c;
+            let s = 1.0 + bias.abs().max();
+            assert!(
+                (&hc - &bias).abs().max() < 1e-10 * s,
+                "{name}: h + c vs RNEA bias {:.2e}",
+                (&hc - &bias).abs().max()
+            );
+            assert!((&c - &g).abs().max() < 1e-10 * s, "{name}: c vs gravity");
+        }
+    }
+}

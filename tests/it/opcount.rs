@@ -69,3 +69,77 @@ fn lu_count_matches_the_hand_count() {
         assert_eq!(ops, Ops { add: tri, mul: tri, div: n as u64, ..Ops::default() }, "solve n = {n}");
     }
 }
+
+/// A spatial chain of `n` identical revolute joints about their local y axes (origins rotated, so
+/// the chain is not planar), full inertia tensors: every body costs the same, so an algorithm's
+/// count is an exact polynomial in `n`.
+fn uniform_chain(n: usize) -> flexarm_model::Model {
+    let mut urdf = String::from("<robot name=\"u\">\n  <link name=\"base\"/>\n");
+    let mut parent = "base".to_string();
+    for i in 0..n {
+        let origin = if i == 0 { "0 0 0.1" } else { "0.3 0 0" };
+        urdf += &format!(
+            "  <joint name=\"j{i}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"l{i}\"/><origin xyz=\"{origin}\" rpy=\"0.3 0 0.2\"/><axis xyz=\"0 1 0\"/></joint>\n  <link name=\"l{i}\"><inertial><origin xyz=\"0.15 0.01 0\"/><mass value=\"2\"/><inertia ixx=\"0.002\" ixy=\"0.0001\" ixz=\"0\" iyy=\"0.015\" iyz=\"0\" izz=\"0.015\"/></inertial></link>\n"
+        );
+        parent = format!("l{i}");
+    }
+    urdf += "</robot>";
+    let ron = format!(
+        "ModelDescription(name: \"u\", urdf: \"u.urdf\", end_point: (link: \"{parent}\", offset: (0.3, 0.0, 0.0)), task_space: Position, gravity: (0.0, 0.0, -9.81))"
+    );
+    flexarm_model::Model::from_strs(&ron, &urdf, flexarm_model::Sources { ron: "u.ron", urdf: "u.urdf" }).unwrap()
+}
+
+/// `k`-th finite differences of a sequence.
+fn differences(v: &[i64], k: usize) -> Vec<i64> {
+    let mut d = v.to_vec();
+    for _ in 0..k {
+        d = d.windows(2).map(|w| w[1] - w[0]).collect();
+    }
+    d
+}
+
+/// The coefficients (constant first) of the polynomial of degree `deg` through `(n, v_n)`, n = 1..=deg+1.
+fn interpolate(v: &[i64], deg: usize) -> Vec<f64> {
+    let k = deg + 1;
+    let V = nalgebra::DMatrix::from_fn(k, k, |r, c| ((r + 1) as f64).powi(c as i32));
+    let b = nalgebra::DVector::from_iterator(k, v[..k].iter().map(|&x| x as f64));
+    V.lu().solve(&b).unwrap().iter().copied().collect()
+}
+
+/// Fu §5.3.4: the L-E computed torque is O(n^4), the N-E one O(n). Counted on uniform chains
+/// n = 1..8: flexarm's literal L-E (`dynamics::reference::lagrange_euler`) is an exact polynomial
+/// of degree 4 (fifth differences zero, fourth not), RNEA an exact polynomial of degree 1; printed
+/// beside the seed's Table 5.1 row for the N-E equations, 117n - 24 multiplications and 103n - 21
+/// additions (the seed gives no polynomial for L-E, only O(n^4)).
+#[test]
+fn lagrange_euler_is_quartic_and_rnea_linear_in_n() {
+    use flexarm_dynamics as dy;
+    let (mut le_mul, mut le_add, mut ne_mul, mut ne_add) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for n in 1..=8 {
+        let model = uniform_chain(n);
+        let vec = |s: f64| nalgebra::DVector::from_fn(n, |i, _| Counted(s * (i as f64 + 1.0).sin()));
+        let (x, v, a) = (vec(0.7), vec(1.3), vec(-0.4));
+        let (ops, _) = measure(|| dy::reference::lagrange_euler(&model, &x, &v));
+        le_mul.push(ops.mul_div() as i64);
+        le_add.push(ops.add as i64);
+        let mut data = dy::Data::<Counted>::new(&model);
+        let (ops, _) = measure(|| {
+            dy::rnea(&model, &mut data, &x, &v, &a);
+        });
+        ne_mul.push(ops.mul_div() as i64);
+        ne_add.push(ops.add as i64);
+    }
+    for (name, v, deg) in
+        [("L-E mul", &le_mul, 4), ("L-E add", &le_add, 4), ("RNEA mul", &ne_mul, 1), ("RNEA add", &ne_add, 1)]
+    {
+        assert!(differences(v, deg + 1).iter().all(|&d| d == 0), "{name}: {v:?} is a polynomial of degree <= {deg}");
+        assert!(differences(v, deg).iter().all(|&d| d != 0), "{name}: of degree exactly {deg}");
+        let c = interpolate(v, deg);
+        let poly: Vec<String> = c.iter().enumerate().rev().map(|(p, a)| format!("{a:.3} n^{p}")).collect();
+        println!("{name}: {v:?} = {}", poly.join(" + "));
+    }
+    let seed_mul: Vec<i64> = (1..=8).map(|n| 117 * n - 24).collect();
+    let seed_add: Vec<i64> = (1..=8).map(|n| 103 * n - 21).collect();
+    println!("seed (Table 5.1, N-E equations): multiplications {seed_mul:?}, additions {seed_add:?}");
+}
