@@ -1,5 +1,6 @@
 //! Criterion benchmarks of one control step on the paper's arm: the adaptive step (kinematics +
-//! RLSE + inversion + control law) in f64 and f32, and the collocated and composite steps.
+//! RLSE + inversion + control law) in f64 and f32, and the collocated and composite steps; Fu's
+//! joint-space laws on the PUMA 560.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, model_theta};
@@ -73,9 +74,101 @@ fn steps(c: &mut Criterion) {
     });
 }
 
+/// Fu's joint-space laws on the six-joint PUMA 560, through the f64 `Controller` interface as the
+/// simulator calls them, at a pose of the shipped move with the reference a little ahead.
+fn fu_steps(c: &mut Criterion) {
+    use flexarm_control::joint_target::Rates;
+    use flexarm_control::pd_servo::{Derivative, MotorConstants, Resonance};
+    use flexarm_control::{ControllerSpec, JointDesired, Precision};
+    let model = flexarm_model::sample::puma560();
+    let q0 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
+    let q_f = [0.8, 1.1853981633974483, 2.541592653589793, 0.5, 1.2, 0.5];
+    let gear = [0.015971, 0.009275, 0.018620, 0.013152, 0.013904, 0.013040];
+    let mut y = Measurement::zeros(6, 0, 6);
+    y.q.copy_from_slice(&q0);
+    y.qdot.copy_from_slice(&[0.01, -0.02, 0.03, 0.0, 0.01, -0.01]);
+    let mut j = JointDesired::zeros(6);
+    for i in 0..6 {
+        j.now[i] = q0[i] + 0.001;
+        j.next[i] = q0[i] + 0.002;
+        j.prev[i] = q0[i];
+        j.qd[i] = 0.5;
+        j.qdd[i] = 0.1;
+    }
+    let pd = DVector::zeros(6);
+    let d = Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
+    let rates = Rates::Tachometer;
+    let precision = Precision::F64;
+    let specs = [
+        (
+            "fu_pd_servo_gravity_ff_puma560",
+            ControllerSpec::PdServo {
+                omega_n: vec![],
+                zeta: 1.0,
+                motors: gear.iter().map(|&n| MotorConstants { K_a: 0.26, K_b: 0.26, R_a: 1.6, n }).collect(),
+                resonance: Resonance::Stiffness(vec![20000.0, 20000.0, 5000.0, 500.0, 200.0, 100.0]),
+                allow_resonance: false,
+                gravity_feedforward: true,
+                derivative: Derivative::Error,
+                setpoint_period: None,
+                sampling_rule: false,
+                rates,
+                precision,
+            },
+        ),
+        ("fu_computed_torque_ne_puma560", ControllerSpec::ComputedTorqueNe { s: -20.0, rates, precision }),
+        (
+            "fu_computed_torque_crba_puma560",
+            ControllerSpec::ComputedTorque { s: -20.0, simplified: false, ik_seed: vec![], precision },
+        ),
+        (
+            "fu_near_min_time_bang_puma560",
+            ControllerSpec::NearMinTime {
+                target: q_f.to_vec(),
+                u_max: vec![60.0, 120.0, 60.0, 10.0, 10.0, 10.0],
+                rates,
+                precision,
+            },
+        ),
+        (
+            "fu_variable_structure_puma560",
+            ControllerSpec::VariableStructure {
+                c: vec![10.0; 6],
+                rho: vec![5.0; 6],
+                eta: vec![5.0; 6],
+                phi: 0.05,
+                tracking: true,
+                rates,
+                precision,
+            },
+        ),
+        (
+            "fu_nonlinear_decoupled_puma560",
+            ControllerSpec::NonlinearDecoupled {
+                alpha0: vec![400.0; 6],
+                alpha1: vec![40.0; 6],
+                lambda: vec![400.0; 6],
+                input: Default::default(),
+                rates,
+                precision,
+            },
+        ),
+    ];
+    for (label, spec) in specs {
+        let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
+        let mut k = 0;
+        c.bench_function(label, |b| {
+            b.iter(|| {
+                k += 1;
+                black_box(ctl.step(k, black_box(&y), &d)[0])
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(50);
-    targets = steps
+    targets = steps, fu_steps
 }
 criterion_main!(benches);
