@@ -33,6 +33,12 @@ fn every_controller_runs_in_every_precision() {
         "puma560_3j_nonlinear_decoupled",
         "bodur_sezer_2link_variable_structure",
         "bodur_sezer_2link_pd_servo",
+        "puma560_rmrc",
+        "puma560_position_rmrc_redundant",
+        "planar_3r_xy_rmrc_redundant",
+        "bodur_sezer_2link_rmrc",
+        "puma560_rmac",
+        "bodur_sezer_2link_rmac",
     ] {
         let (mut sc, model) = load(name);
         sc.hold_after = 0.0;
@@ -445,6 +451,12 @@ fn every_controller_survives_non_finite_measurements() {
         "puma560_3j_nonlinear_decoupled",
         "bodur_sezer_2link_variable_structure",
         "bodur_sezer_2link_pd_servo",
+        "puma560_rmrc",
+        "puma560_position_rmrc_redundant",
+        "planar_3r_xy_rmrc_redundant",
+        "bodur_sezer_2link_rmrc",
+        "puma560_rmac",
+        "bodur_sezer_2link_rmac",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -533,6 +545,12 @@ fn every_branch_of_every_step_allocates_nothing() {
         "puma560_3j_nonlinear_decoupled",
         "bodur_sezer_2link_variable_structure",
         "bodur_sezer_2link_pd_servo",
+        "puma560_rmrc",
+        "puma560_position_rmrc_redundant",
+        "planar_3r_xy_rmrc_redundant",
+        "bodur_sezer_2link_rmrc",
+        "puma560_rmac",
+        "bodur_sezer_2link_rmac",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());

@@ -853,3 +853,38 @@ fn fu_laws_refuse_bad_runs() {
         assert!(c.report().degraded, "{name}: a wrong-sized measurement flagged");
     }
 }
+
+#[test]
+#[ignore = "exploration: prints the metrics of every resolved-motion scenario"]
+fn print_every_resolved_motion_scenario() {
+    for name in [
+        "puma560_rmrc",
+        "puma560_position_rmrc_redundant",
+        "planar_3r_xy_rmrc_redundant",
+        "puma560_flex_rmrc",
+        "puma560_flex_rmrc_measured",
+        "bodur_sezer_2link_rmrc",
+        "puma560_rmac",
+        "puma560_3j_rmac",
+        "puma560_flex_rmac",
+        "bodur_sezer_2link_rmac",
+    ] {
+        let (sc, model) = load(name);
+        match sim::run_scenario(&model, &sc) {
+            Err(e) => println!("{name}: ERROR {e}"),
+            Ok(tr) => {
+                let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+                println!(
+                    "{name}: pos {:.3e} orient {:.3e} vib {:.2e} peak {:.1} div {:?} deg {} us {:.2}",
+                    m.max_pos_err_m,
+                    m.max_orient_err_rad,
+                    m.residual_vibration_rad,
+                    m.peak_abs_tau_nm,
+                    tr.divergence.as_ref().map(|d| (d.t, d.what.clone())),
+                    m.degraded_steps,
+                    m.us_per_step
+                );
+            }
+        }
+    }
+}

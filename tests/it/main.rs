@@ -11,6 +11,7 @@ mod fuzz;
 mod model;
 mod opcount;
 mod oracle;
+mod resolved;
 mod sim;
 mod tidy;
 mod timescale;

@@ -25,6 +25,7 @@
 //! - [`near_min_time`]: Kahn & Roth's near-minimum-time bang-bang on the decoupled linearisation (5.4-13)-(5.4-16).
 //! - [`variable_structure`]: Young's sliding-mode control (5.5-3)-(5.5-7).
 //! - [`nonlinear_decoupled`]: Freund's nonlinear decoupled feedback (5.6-20), by one Newton-Euler pass.
+//! - [`resolved_motion`]: Fu's resolved motion rate (5.7.1) and acceleration (5.7.2) control of the hand.
 //! - [`joint_target`]: the joint reference and measured rates the Fu joint-space laws share.
 //! - [`reference`]: the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
 //! - [`scalar`]: a [`Law`] in any scalar behind the f64 [`Controller`] interface.
@@ -53,6 +54,8 @@ pub mod pd_servo;
 pub mod poles;
 #[cfg(feature = "std")]
 pub mod reference;
+#[cfg(feature = "std")]
+pub mod resolved_motion;
 pub mod scalar;
 #[cfg(feature = "std")]
 pub mod spec;

@@ -15,6 +15,7 @@ use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
 use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
 use crate::pd_servo::{Derivative, MotorConstants, PdServo, PdServoConfig, PdServoDesign, Resonance};
 use crate::poles::Pole;
+use crate::resolved_motion::{HandFeedback, NullSpace, Rmac, RmacConfig, Rmrc, RmrcConfig};
 use crate::scalar::InScalar;
 use crate::variable_structure::{VariableStructure, VariableStructureConfig};
 use flexarm_dynamics::IkOptions;
@@ -34,6 +35,14 @@ pub enum Precision {
     F32,
     /// The counting `f64` of `flexarm-opcount` (same values as f64, operations counted).
     Counted,
+}
+
+fn default_servo_pole() -> f64 {
+    -20.0
+}
+
+fn default_max_condition() -> f64 {
+    1e8
 }
 
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
@@ -168,6 +177,43 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
     },
+    /// Whitney's resolved motion rate control (5.7-18), (5.7-23) with a computed-torque joint servo.
+    Rmrc {
+        /// The weighting `A` of (5.7-23), rows of an n x n symmetric positive definite matrix; empty: identity.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        weighting: Vec<Vec<f64>>,
+        /// Damped least squares `lambda >= 0` (0: none).
+        #[serde(default)]
+        damping: f64,
+        /// Hand feedback (an extension; default open loop, as Whitney).
+        #[serde(default)]
+        feedback: HandFeedback,
+        /// Null-space task (beyond the seed).
+        #[serde(default)]
+        null_space: NullSpace,
+        /// The joint servo's double pole (1/s).
+        #[serde(default = "default_servo_pole")]
+        servo_pole: f64,
+        /// Condition number above which a step is degraded.
+        #[serde(default = "default_max_condition")]
+        max_condition: f64,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Luh, Walker & Paul's resolved motion acceleration control (5.7-36), square tasks.
+    Rmac {
+        /// Velocity gain `k_1 > 0` (1/s).
+        k1: f64,
+        /// Position gain `k_2 > 0` (1/s^2).
+        k2: f64,
+        /// Condition number above which a step is degraded.
+        #[serde(default = "default_max_condition")]
+        max_condition: f64,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
     /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
     Composite {
         /// Slow double pole of (3.13).
@@ -229,6 +275,28 @@ fn bad(field: &str, reason: String) -> ControlError {
     ControlError::BadField { field: field.into(), reason }
 }
 
+/// Refuses a start pose (the IK seed) where the task Jacobian is rank-deficient: condition number
+/// of `N N^T` above `max_condition`.
+fn check_start_rank(model: &Model, seed: &[f64], max_condition: f64) -> Result<(), ControlError> {
+    let (n, dim) = (model.n(), model.task_space().dim());
+    let mut data = flexarm_dynamics::Data::<f64>::new(model);
+    let mut x = nalgebra::DVector::zeros(model.nv());
+    x.rows_mut(0, n).copy_from_slice(seed);
+    let J = flexarm_dynamics::jacobian(model, &mut data, &x).view((0, 0), (dim, n)).clone_owned();
+    let M = &J * J.transpose();
+    let mut lu = flexarm_numeric::Lu::new(dim);
+    let cond = if lu.factor(&M) { flexarm_numeric::one_norm(&M) * lu.inverse_one_norm() } else { f64::INFINITY };
+    if !(cond <= max_condition) {
+        return Err(bad(
+            "ik_seed",
+            format!(
+                "the task Jacobian is rank-deficient at the start pose {seed:?} (condition number of N N^T {cond:.3e} > {max_condition:.1e})"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks a per-joint list: `n` finite entries, each passing `ok` (described by `what`).
 fn per_joint(field: &str, v: &[f64], n: usize, ok: impl Fn(f64) -> bool, what: &str) -> Result<(), ControlError> {
     if v.len() != n {
@@ -274,7 +342,9 @@ impl ControllerSpec {
             | ControllerSpec::PdServo { .. }
             | ControllerSpec::NearMinTime { .. }
             | ControllerSpec::VariableStructure { .. }
-            | ControllerSpec::NonlinearDecoupled { .. } => &[],
+            | ControllerSpec::NonlinearDecoupled { .. }
+            | ControllerSpec::Rmrc { .. }
+            | ControllerSpec::Rmac { .. } => &[],
         }
     }
 
@@ -289,7 +359,9 @@ impl ControllerSpec {
             | ControllerSpec::PdServo { precision, .. }
             | ControllerSpec::NearMinTime { precision, .. }
             | ControllerSpec::VariableStructure { precision, .. }
-            | ControllerSpec::NonlinearDecoupled { precision, .. } => *precision,
+            | ControllerSpec::NonlinearDecoupled { precision, .. }
+            | ControllerSpec::Rmrc { precision, .. }
+            | ControllerSpec::Rmac { precision, .. } => *precision,
         }
     }
 
@@ -305,7 +377,9 @@ impl ControllerSpec {
             | ControllerSpec::PdServo { precision, .. }
             | ControllerSpec::NearMinTime { precision, .. }
             | ControllerSpec::VariableStructure { precision, .. }
-            | ControllerSpec::NonlinearDecoupled { precision, .. } => *precision = p,
+            | ControllerSpec::NonlinearDecoupled { precision, .. }
+            | ControllerSpec::Rmrc { precision, .. }
+            | ControllerSpec::Rmac { precision, .. } => *precision = p,
         }
         s
     }
@@ -434,6 +508,102 @@ impl ControllerSpec {
                     rates: *rates,
                 };
                 in_precision!(precision, model, |S| NonlinearDecoupled::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::Rmrc { weighting, damping, feedback, null_space, servo_pole, max_condition, precision } => {
+                let (n, dim) = (model.n(), model.task_space().dim());
+                if dim > n {
+                    return Err(bad(
+                        "controller",
+                        format!(
+                            "resolved motion needs at least as many joints as task coordinates: the task has {dim}, the arm {n}"
+                        ),
+                    ));
+                }
+                let A = if weighting.is_empty() {
+                    None
+                } else {
+                    if weighting.len() != n || weighting.iter().any(|r| r.len() != n) {
+                        return Err(bad("controller.weighting", format!("needs {n} rows of {n} entries")));
+                    }
+                    let A = nalgebra::DMatrix::from_fn(n, n, |r, c| weighting[r][c]);
+                    let sym = (0..n)
+                        .all(|r| (0..n).all(|c| (A[(r, c)] - A[(c, r)]).abs() <= 1e-12 * (1.0 + A[(r, c)].abs())));
+                    if !sym || A.iter().any(|v| !v.is_finite()) || A.clone().cholesky().is_none() {
+                        return Err(bad("controller.weighting", "must be symmetric positive definite (5.7-23)".into()));
+                    }
+                    Some(A)
+                };
+                if !(*damping >= 0.0 && damping.is_finite()) {
+                    return Err(bad("controller.damping", format!("{damping} must be finite and >= 0")));
+                }
+                match feedback {
+                    HandFeedback::Open => {}
+                    HandFeedback::Commanded { gain } | HandFeedback::Measured { gain } => {
+                        if !(*gain >= 0.0 && gain.is_finite()) {
+                            return Err(bad("controller.feedback", format!("gain {gain} must be finite and >= 0")));
+                        }
+                    }
+                }
+                match null_space {
+                    NullSpace::None => {}
+                    NullSpace::RestPosture { rest, gain } => {
+                        per_joint("controller.null_space", rest, n, |_| true, "finite")?;
+                        if !(*gain >= 0.0 && gain.is_finite()) {
+                            return Err(bad("controller.null_space", format!("gain {gain} must be finite and >= 0")));
+                        }
+                    }
+                    NullSpace::JointLimits { lower, upper, gain } => {
+                        per_joint("controller.null_space", lower, n, |_| true, "finite")?;
+                        per_joint("controller.null_space", upper, n, |_| true, "finite")?;
+                        if let Some(i) = (0..n).find(|&i| !(upper[i] > lower[i])) {
+                            return Err(bad(
+                                "controller.null_space",
+                                format!("joint {i}: upper limit must exceed the lower"),
+                            ));
+                        }
+                        if !(*gain >= 0.0 && gain.is_finite()) {
+                            return Err(bad("controller.null_space", format!("gain {gain} must be finite and >= 0")));
+                        }
+                    }
+                }
+                if !(*servo_pole < 0.0 && servo_pole.is_finite()) {
+                    return Err(bad("controller.servo_pole", format!("{servo_pole} must be negative (a stable pole)")));
+                }
+                if !(*max_condition > 1.0) {
+                    return Err(bad("controller.max_condition", format!("{max_condition} must exceed 1")));
+                }
+                check_start_rank(model, ik_seed, *max_condition)?;
+                let config = RmrcConfig {
+                    weighting: A,
+                    damping: *damping,
+                    feedback: *feedback,
+                    null_space: null_space.clone(),
+                    servo_pole: *servo_pole,
+                    max_condition: *max_condition,
+                };
+                in_precision!(precision, model, |S| Rmrc::<S>::new(model, &config, T))
+            }
+            ControllerSpec::Rmac { k1, k2, max_condition, precision } => {
+                let (n, dim) = (model.n(), model.task_space().dim());
+                if dim != n {
+                    return Err(bad(
+                        "controller",
+                        format!(
+                            "RMAC (5.7-36) inverts N: it needs a square task, here {dim} coordinates for {n} joints"
+                        ),
+                    ));
+                }
+                for (f, v) in [("controller.k1", k1), ("controller.k2", k2)] {
+                    if !(*v > 0.0 && v.is_finite()) {
+                        return Err(bad(f, format!("{v} must be positive (5.7-32)")));
+                    }
+                }
+                if !(*max_condition > 1.0) {
+                    return Err(bad("controller.max_condition", format!("{max_condition} must exceed 1")));
+                }
+                check_start_rank(model, ik_seed, *max_condition)?;
+                let config = RmacConfig { k1: *k1, k2: *k2, max_condition: *max_condition };
+                in_precision!(precision, model, |S| Rmac::<S>::new(model, &config, T))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
                 let config =

@@ -184,10 +184,14 @@ fn write_task_column<T: Real>(
     }
 }
 
-/// Velocity-product term `J_dot x_dot` of eq. (2.4): the task acceleration at `x_ddot = 0`, into `data.Jdv`.
-///
-/// Computed by the classical acceleration recursion (world frame), not by differentiating `J`.
-pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>, v: &DVector<T>) -> &'a DVector<T> {
+/// The end point's linear acceleration, the end frame's angular acceleration and angular velocity
+/// at `x_ddot = 0` (world frame), by the classical acceleration recursion; computes the placements.
+fn end_accelerations<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+) -> (Vector3<T>, Vector3<T>, Vector3<T>) {
     check_sizes(model, data, v);
     end_point(model, data, x);
     let mut w_p = Vector3::zeros();
@@ -212,6 +216,27 @@ pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>,
     }
     let r = data.end_pos - o_p;
     let a_e = a_p + al_p.cross(&r) + w_p.cross(&w_p.cross(&r));
+    (a_e, al_p, w_p)
+}
+
+/// Geometric velocity-product term `N_dot q_dot` of the end frame (Fu 5.7-33): the end point's
+/// linear acceleration (rows 0..3) and the end frame's angular acceleration (rows 3..6) at
+/// `x_ddot = 0`, in base axes. Also computes the placements.
+pub fn frame_jdot_v<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+) -> nalgebra::Vector6<T> {
+    let (a_e, al, _) = end_accelerations(model, data, x, v);
+    nalgebra::Vector6::new(a_e.x, a_e.y, a_e.z, al.x, al.y, al.z)
+}
+
+/// Velocity-product term `J_dot x_dot` of eq. (2.4): the task acceleration at `x_ddot = 0`, into `data.Jdv`.
+///
+/// Computed by the classical acceleration recursion (world frame), not by differentiating `J`.
+pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>, v: &DVector<T>) -> &'a DVector<T> {
+    let (a_e, al_p, w_p) = end_accelerations(model, data, x, v);
     match model.task_space() {
         TaskSpace::PlanarXY => {
             data.Jdv[0] = a_e.x;

@@ -16,6 +16,7 @@
 //! | [`frame_jacobian`] | geometric 6-row end-frame Jacobian | `computeFrameJacobian` |
 //! | [`jacobian`] | task Jacobian `[J_q J_delta]`, eq. (2.4) | |
 //! | [`jdot_v`] | `J_dot x_dot`, eq. (2.4) | `getFrameClassicalAcceleration` at `x_ddot = 0` |
+//! | [`frame_jdot_v`] | `N_dot q_dot` of the end frame, Fu (5.7-33) | `getFrameClassicalAcceleration` (LOCAL_WORLD_ALIGNED) at `x_ddot = 0` |
 //! | [`rnea`] | `A x_ddot + C`, eq. (2.1) | `rnea` |
 //! | [`bias`] | `C` (Coriolis, centrifugal, gravity) | `nonLinearEffects` |
 //! | [`inertia`] | `A` (CRBA, with reflected actuator inertias) | `crba` |
@@ -45,7 +46,9 @@ pub use dynamics::{
     bias, coriolis_matrix, forward_dynamics, gravity, inertia, inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
 pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
-pub use kinematics::{end_point, forward_kinematics, frame_jacobian, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map};
+pub use kinematics::{
+    end_point, forward_kinematics, frame_jacobian, frame_jdot_v, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map,
+};
 
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};

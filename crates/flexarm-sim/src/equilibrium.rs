@@ -63,6 +63,15 @@ pub fn static_equilibrium(
     let mut ws = IkWorkspace::new(model);
     dy::inverse_kinematics(model, &mut data, &mut ws, pd_now, &mut x, &IkOptions::standard())
         .map_err(|e| SimError::Initial(format!("start of the trajectory: {e}")))?;
+    let start = x.clone();
+    // An equilibrium far from the start is not the one the scenario means: a controller whose first
+    // command holds (almost) any pose leaves the residual flat, and Newton wanders.
+    let near_start = |x: &DVector<f64>| (0..n).all(|i| (x[i] - start[i]).abs() <= 0.5);
+    let wandered = || {
+        SimError::Initial(
+            "the controller's first torque does not pin a static equilibrium within 0.5 rad of the start (it holds almost any pose); give Initial::Given".into(),
+        )
+    };
     let mut r = DVector::zeros(nv);
     let mut rp = DVector::zeros(nv);
     let mut rm = DVector::zeros(nv);
@@ -74,7 +83,7 @@ pub fn static_equilibrium(
         let rn = r.norm();
         if rn < 1e-10 * scale {
             controller.reset();
-            return Ok(x);
+            return if near_start(&x) { Ok(x) } else { Err(wandered()) };
         }
         let hstep = 1e-6;
         for j in 0..nv {
@@ -109,7 +118,7 @@ pub fn static_equilibrium(
     let torque_scale = scale.max(1.0 + dy::gravity(model, &mut data, &x).amax());
     if r.norm() < 1e-6 * torque_scale {
         controller.reset();
-        return Ok(x);
+        return if near_start(&x) { Ok(x) } else { Err(wandered()) };
     }
     Err(SimError::Initial(format!(
         "no static equilibrium under the controller's first torque (residual {:e}); give Initial::Given",

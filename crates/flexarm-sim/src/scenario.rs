@@ -202,6 +202,15 @@ impl Scenario {
         if !(self.hold_after >= 0.0 && self.hold_after.is_finite()) {
             return bad("hold_after", format!("{} must be finite and >= 0", self.hold_after));
         }
+        if let Some((t, beta)) = self.pitch_singularity(model) {
+            return bad(
+                "trajectory",
+                format!(
+                    "the path's pitch beta reaches {:.4} deg at t = {t:.4} s: yaw-pitch-roll rates (Fu 5.7-7) are singular at +-90 deg (within 1 deg refused)",
+                    beta.to_degrees()
+                ),
+            );
+        }
         // Sizes derived from user numbers are bounded: the trace is held in memory and every
         // sample is integrated, so refuse what would not fit or not finish.
         let samples = (self.trajectory.duration + self.hold_after) / self.T;
@@ -270,6 +279,34 @@ impl Scenario {
 }
 
 impl Scenario {
+    /// For a yaw-pitch-roll task, the first sample (of 1000 along the path, and its ends) where the
+    /// pitch `beta` comes within 1 degree of +-90 deg, where `S(Phi)` of (5.7-7) is singular.
+    fn pitch_singularity(&self, model: &Model) -> Option<(f64, f64)> {
+        use flexarm_model::TaskSpace;
+        if !matches!(model.task_space(), TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch) {
+            return None;
+        }
+        let limit = std::f64::consts::FRAC_PI_2 - 1f64.to_radians();
+        let d = self.trajectory.duration;
+        let mut data = flexarm_dynamics::Data::<f64>::new(model);
+        let mut x = nalgebra::DVector::zeros(model.nv());
+        let mut out = vec![0.0; self.trajectory.dim()];
+        for i in 0..=1000 {
+            let t = d * i as f64 / 1000.0;
+            self.trajectory.at(t, &mut out);
+            let beta = if self.trajectory.is_joint_space() {
+                x.rows_mut(0, model.n()).copy_from_slice(&out);
+                flexarm_dynamics::end_point(model, &mut data, &x)[4]
+            } else {
+                out[4]
+            };
+            if !(beta.abs() < limit) {
+                return Some((t, beta));
+            }
+        }
+        None
+    }
+
     /// The IK seed in use: the scenario's, else the controller variant's, else zeros.
     pub fn seed(&self, model: &Model) -> Vec<f64> {
         if !self.ik_seed.is_empty() {

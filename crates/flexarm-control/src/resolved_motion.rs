@@ -1,0 +1,642 @@
+//! Resolved motion control, Fu, Gonzalez & Lee §5.7: rate (Whitney, 5.7.1) and acceleration
+//! (Luh, Walker & Paul, 5.7.2) control of the hand, on the rigid design model.
+//!
+//! **RMRC** ([`Rmrc`]). The hand rate `x_dot^d` of the path (central differences of the sampled
+//! `p^d`, in task coordinates) is resolved into joint rates: `q_dot = N^-1 x_dot` (5.7-18) for a
+//! square task, `q_dot = A^-1 N^T (N A^-1 N^T)^-1 x_dot` (5.7-23) for a redundant one (the
+//! minimum of `q_dot^T A q_dot`; with `A = I` it reduces to (5.7-18) only when `N` is square),
+//! optionally damped (`(N A^-1 N^T + lambda^2 I)^-1`). `N` is the task Jacobian of the commanded
+//! posture `q^d`; the rates are integrated to `q^d` (Euler, one sample), and the joint servo is
+//! computed torque in N-E form (5.3-69) on `(q^d, q_dot^d, q_ddot^d)`, with `q_ddot^d` the
+//! backward difference of the resolved rates. Whitney's scheme is open loop in `x`; the
+//! correction `x_dot^d + K_x (x^d - x)` ([`HandFeedback`]) is an extension. The null-space term
+//! `q_dot += (I - N^+ N) z`, `z = -k grad H` ([`NullSpace`]: rest posture or joint limits) is
+//! beyond the seed. The condition number of `N A^-1 N^T` (1-norm) is a diagnostic; above
+//! `max_condition` (or singular) the step is degraded and keeps the last rates.
+//!
+//! **RMAC** ([`Rmac`]). The commanded hand acceleration (5.7-36):
+//! `a = x_ddot^d + k_1 (x_dot^d - x_dot) + k_2 e`, with the position error `e_p = p^d - p` (5.7-27)
+//! and, for yaw-pitch-roll tasks, the orientation error `e_o = (n x n^d + s x s^d + a x a^d)/2`
+//! (5.7-28) with the desired angular velocity and acceleration converted from the path's
+//! yaw-pitch-roll rates by (5.7-6) and its derivative; then `q_ddot = N^-1 (a - N_dot q_dot)` and the
+//! torque by one Newton-Euler pass at the measured `(q, q_dot)`. On the exact model the errors obey
+//! (5.7-32), `e_ddot + k_1 e_dot + k_2 e = 0`. Square tasks only.
+
+use crate::{Desired, Law, Measurement, StepReport};
+use alloc::string::String;
+use alloc::vec::Vec;
+use flexarm_dynamics::{self as dy, Data, Lu, Real, lit};
+use flexarm_model::{Model, TaskSpace};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// The hand-position feedback of RMRC.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum HandFeedback {
+    /// Whitney's scheme: open loop in `x` (the seed).
+    #[default]
+    Open,
+    /// `x_dot^d + K_x (x^d - f(q^d))`: the commanded posture's hand (drift-free integration; an extension).
+    Commanded {
+        /// `K_x` (1/s).
+        gain: f64,
+    },
+    /// `x_dot^d + K_x (x^d - p)` with the measured end point `p` (non-collocated on a flexible arm; an extension).
+    Measured {
+        /// `K_x` (1/s).
+        gain: f64,
+    },
+}
+
+/// The secondary task of a redundant RMRC, projected into the null space of `N` (beyond the seed).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum NullSpace {
+    /// None.
+    #[default]
+    None,
+    /// `H = |q - q_rest|^2 / 2`, `z = -k (q - q_rest)`.
+    RestPosture {
+        /// `q_rest` (n).
+        rest: Vec<f64>,
+        /// `k` (1/s).
+        gain: f64,
+    },
+    /// `H = sum ((q_i - mid_i) / (upper_i - lower_i))^2`, `z = -k grad H` (Liegeois).
+    JointLimits {
+        /// Lower limits (n).
+        lower: Vec<f64>,
+        /// Upper limits (n).
+        upper: Vec<f64>,
+        /// `k` (rad^2/s).
+        gain: f64,
+    },
+}
+
+/// Settings of [`Rmrc`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RmrcConfig {
+    /// The weighting `A` of (5.7-23) (n x n, symmetric positive definite); `None`: identity.
+    pub weighting: Option<DMatrix<f64>>,
+    /// Damping `lambda >= 0` of the resolution (0: none).
+    pub damping: f64,
+    /// Hand feedback (an extension).
+    pub feedback: HandFeedback,
+    /// Null-space task.
+    pub null_space: NullSpace,
+    /// The joint servo's double pole `s < 0` (computed torque, N-E form).
+    pub servo_pole: f64,
+    /// Condition number of `N A^-1 N^T` above which the step is degraded.
+    pub max_condition: f64,
+}
+
+impl RmrcConfig {
+    /// Unweighted, undamped, open loop, servo pole -20, condition bound 1e8.
+    pub fn whitney() -> RmrcConfig {
+        RmrcConfig {
+            weighting: None,
+            damping: 0.0,
+            feedback: HandFeedback::Open,
+            null_space: NullSpace::None,
+            servo_pole: -20.0,
+            max_condition: 1e8,
+        }
+    }
+}
+
+/// Allocation-free weighted resolution of task rates, shared by RMRC and its tests.
+#[derive(Clone, Debug)]
+pub struct Resolver<T: Real> {
+    A_inv: DMatrix<T>,
+    lambda2: T,
+    W: DMatrix<T>,
+    M: DMatrix<T>,
+    lu: Lu<T>,
+    y: DVector<T>,
+    Jz: DVector<T>,
+    /// The 1-norm condition number of `N A^-1 N^T (+ lambda^2 I)` of the last resolution.
+    pub condition: T,
+}
+
+impl<T: Real> Resolver<T> {
+    /// For tasks of dimension `d` on `n` joints, weighting `A^-1` (n x n), damping `lambda`.
+    pub fn new(d: usize, n: usize, A_inv: DMatrix<T>, lambda: T) -> Resolver<T> {
+        Resolver {
+            A_inv,
+            lambda2: lambda * lambda,
+            W: DMatrix::zeros(d, n),
+            M: DMatrix::zeros(d, d),
+            lu: Lu::new(d),
+            y: DVector::zeros(d),
+            Jz: DVector::zeros(d),
+            condition: T::zero(),
+        }
+    }
+
+    /// Factors `N A^-1 N^T (+ lambda^2 I)` for the Jacobian `N` (d x n, its first n columns used);
+    /// false if singular.
+    pub fn factor<S: nalgebra::RawStorage<T, nalgebra::Dyn, nalgebra::Dyn>>(
+        &mut self,
+        N: &nalgebra::Matrix<T, nalgebra::Dyn, nalgebra::Dyn, S>,
+    ) -> bool {
+        let (d, n) = (self.W.nrows(), self.W.ncols());
+        // W = N A^-1, M = W N^T.
+        for r in 0..d {
+            for c in 0..n {
+                let mut acc = T::zero();
+                for k in 0..n {
+                    acc += N[(r, k)] * self.A_inv[(k, c)];
+                }
+                self.W[(r, c)] = acc;
+            }
+        }
+        for r in 0..d {
+            for c in 0..d {
+                let mut acc = T::zero();
+                for k in 0..n {
+                    acc += self.W[(r, k)] * N[(c, k)];
+                }
+                self.M[(r, c)] = acc + if r == c { self.lambda2 } else { T::zero() };
+            }
+        }
+        let norm = flexarm_numeric::one_norm(&self.M);
+        if !self.lu.factor(&self.M) {
+            self.condition = T::max_value().unwrap_or_else(T::one);
+            return false;
+        }
+        self.condition = norm * self.lu.inverse_one_norm();
+        true
+    }
+
+    /// `q_dot = A^-1 N^T M^-1 x_dot` (5.7-23), plus `(I - N^+ N) z` if `z` is given, into `q_dot`.
+    pub fn resolve<S: nalgebra::RawStorage<T, nalgebra::Dyn, nalgebra::Dyn>>(
+        &mut self,
+        N: &nalgebra::Matrix<T, nalgebra::Dyn, nalgebra::Dyn, S>,
+        x_dot: &DVector<T>,
+        z: Option<&DVector<T>>,
+        q_dot: &mut DVector<T>,
+    ) {
+        let (d, n) = (self.W.nrows(), self.W.ncols());
+        self.y.copy_from(x_dot);
+        if let Some(z) = z {
+            // y = M^-1 (x_dot - N z); q_dot = z + W^T y.
+            for r in 0..d {
+                let mut acc = T::zero();
+                for k in 0..n {
+                    acc += N[(r, k)] * z[k];
+                }
+                self.Jz[r] = acc;
+                self.y[r] -= acc;
+            }
+        }
+        self.lu.solve_in_place(&mut self.y);
+        for c in 0..n {
+            let mut acc = z.map_or(T::zero(), |z| z[c]);
+            for r in 0..d {
+                acc += self.W[(r, c)] * self.y[r];
+            }
+            q_dot[c] = acc;
+        }
+    }
+}
+
+/// Whitney's resolved motion rate control with a computed-torque joint servo, generic over the scalar.
+#[derive(Clone, Debug)]
+pub struct Rmrc<T: Real = f64> {
+    model: Model,
+    period: f64,
+    config: RmrcConfig,
+    data: Data<T>,
+    resolver: Resolver<T>,
+    Tp: T,
+    kp: T,
+    kv: T,
+    kx: T,
+    damping: DVector<T>,
+    started: bool,
+    report: StepReport,
+    q_d: DVector<T>,
+    qd_d: DVector<T>,
+    qd_prev: DVector<T>,
+    x_dot: DVector<T>,
+    z: DVector<T>,
+    ns: [DVector<T>; 3],
+    x: DVector<T>,
+    v: DVector<T>,
+    a: DVector<T>,
+    tau: DVector<T>,
+    diag: [f64; 1],
+}
+
+impl<T: Real> Rmrc<T> {
+    /// A controller for `model` at period `T`. Panics on sizes the registry checks (weighting n x n).
+    pub fn new(model: &Model, config: &RmrcConfig, T: f64) -> Rmrc<T> {
+        let (n, nv, d) = (model.n(), model.nv(), model.task_space().dim());
+        let A_inv = match &config.weighting {
+            None => DMatrix::identity(n, n),
+            Some(A) => A.clone().try_inverse().expect("the registry checks A is positive definite"),
+        };
+        let vec = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|&x| lit::<T>(x)));
+        let ns = match &config.null_space {
+            NullSpace::None => [DVector::zeros(0), DVector::zeros(0), DVector::zeros(0)],
+            NullSpace::RestPosture { rest, gain } => {
+                [vec(rest), DVector::zeros(0), DVector::from_element(1, lit(*gain))]
+            }
+            NullSpace::JointLimits { lower, upper, gain } => {
+                [vec(lower), vec(upper), DVector::from_element(1, lit(*gain))]
+            }
+        };
+        let kx = match config.feedback {
+            HandFeedback::Open => 0.0,
+            HandFeedback::Commanded { gain } | HandFeedback::Measured { gain } => gain,
+        };
+        Rmrc {
+            model: model.clone(),
+            period: T,
+            config: config.clone(),
+            data: Data::new(model),
+            resolver: Resolver::new(d, n, A_inv.map(lit), lit(config.damping)),
+            Tp: lit(T),
+            kp: lit(config.servo_pole * config.servo_pole),
+            kv: lit(-2.0 * config.servo_pole),
+            kx: lit(kx),
+            damping: DVector::from_iterator(n, model.damping().iter().map(|&b| lit(b))),
+            started: false,
+            report: StepReport::default(),
+            q_d: DVector::zeros(n),
+            qd_d: DVector::zeros(n),
+            qd_prev: DVector::zeros(n),
+            x_dot: DVector::zeros(d),
+            z: DVector::zeros(n),
+            ns,
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            a: DVector::zeros(nv),
+            tau: DVector::zeros(n),
+            diag: [0.0],
+        }
+    }
+
+    /// The commanded posture `q^d` (the integral of the resolved rates).
+    pub fn commanded(&self) -> &DVector<T> {
+        &self.q_d
+    }
+}
+
+impl<T: Real> Law<T> for Rmrc<T> {
+    fn name(&self) -> &str {
+        if self.model.task_space().dim() < self.model.n() { "rmrc_redundant" } else { "rmrc" }
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn reset(&mut self) {
+        self.started = false;
+        self.report = StepReport::default();
+    }
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let (n, m) = (self.model.n(), self.model.m());
+        let dim = self.x_dot.len();
+        self.report = StepReport::default();
+        let measured_ok = y.q.iter().chain(y.qdot.iter()).all(|v| v.is_finite())
+            && (!matches!(self.config.feedback, HandFeedback::Measured { .. }) || y.p.iter().all(|v| v.is_finite()));
+        let path_ok = d.next.iter().chain(d.prev.iter()).chain(d.now.iter()).all(|v| v.is_finite());
+        if !measured_ok || !path_ok {
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        if !self.started {
+            self.q_d.copy_from(&y.q);
+            self.qd_d.fill(T::zero());
+            self.qd_prev.fill(T::zero());
+            self.started = true;
+        }
+        let Tp = self.Tp;
+        // The path's hand rate (central difference), and the hand feedback (an extension).
+        for r in 0..dim {
+            self.x_dot[r] = (d.next[r] - d.prev[r]) / (Tp + Tp);
+        }
+        self.x.fill(T::zero());
+        for i in 0..n {
+            self.x[i] = self.q_d[i];
+        }
+        match self.config.feedback {
+            HandFeedback::Open => {}
+            HandFeedback::Commanded { .. } => {
+                let p = dy::end_point(&self.model, &mut self.data, &self.x);
+                for r in 0..dim {
+                    self.x_dot[r] += self.kx * (d.now[r] - p[r]);
+                }
+            }
+            HandFeedback::Measured { .. } => {
+                for r in 0..dim {
+                    self.x_dot[r] += self.kx * (d.now[r] - y.p[r]);
+                }
+            }
+        }
+        // N at the commanded posture; resolve (5.7-18) / (5.7-23).
+        let J = dy::jacobian(&self.model, &mut self.data, &self.x);
+        let Nq = J.view((0, 0), (dim, n));
+        let ok = self.resolver.factor(&Nq);
+        self.diag[0] = nalgebra::try_convert::<T, f64>(self.resolver.condition).unwrap_or(f64::NAN);
+        let cond_ok = ok && self.resolver.condition <= lit(self.config.max_condition);
+        if ok {
+            let z = match &self.config.null_space {
+                NullSpace::None => None,
+                NullSpace::RestPosture { .. } => {
+                    let k = self.ns[2][0];
+                    for i in 0..n {
+                        self.z[i] = -k * (self.q_d[i] - self.ns[0][i]);
+                    }
+                    Some(&self.z)
+                }
+                NullSpace::JointLimits { .. } => {
+                    let k = self.ns[2][0];
+                    let two = T::one() + T::one();
+                    for i in 0..n {
+                        let (lo, hi) = (self.ns[0][i], self.ns[1][i]);
+                        let range = hi - lo;
+                        self.z[i] = -k * two * (self.q_d[i] - (lo + hi) / two) / (range * range);
+                    }
+                    Some(&self.z)
+                }
+            };
+            if cond_ok {
+                self.resolver.resolve(&Nq, &self.x_dot, z, &mut self.qd_d);
+            }
+        }
+        if !cond_ok {
+            // Near a singularity: keep the last rates, say so.
+            self.report.degraded = true;
+        }
+        // The joint servo: computed torque, N-E form, on (q^d, q_dot^d, q_ddot^d).
+        for i in 0..n {
+            let qdd = (self.qd_d[i] - self.qd_prev[i]) / Tp;
+            self.a[i] = qdd + self.kv * (self.qd_d[i] - y.qdot[i]) + self.kp * (self.q_d[i] - y.q[i]);
+            self.x[i] = y.q[i];
+            self.v[i] = y.qdot[i];
+        }
+        for j in 0..m {
+            self.x[n + j] = T::zero();
+        }
+        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
+        for i in 0..n {
+            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
+        }
+        // Integrate the resolved rates for the next sample.
+        for i in 0..n {
+            self.q_d[i] += Tp * self.qd_d[i];
+        }
+        self.qd_prev.copy_from(&self.qd_d);
+        &self.tau
+    }
+    fn report(&self) -> StepReport {
+        self.report
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        alloc::vec!["condition".into()]
+    }
+    /// The 1-norm condition number of `N A^-1 N^T` at the commanded posture.
+    fn diagnostics(&self) -> &[f64] {
+        &self.diag
+    }
+}
+
+/// Settings of [`Rmac`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RmacConfig {
+    /// Velocity gain `k_1 > 0` (1/s).
+    pub k1: f64,
+    /// Position gain `k_2 > 0` (1/s^2).
+    pub k2: f64,
+    /// Condition number of `N` above which the step is degraded.
+    pub max_condition: f64,
+}
+
+impl RmacConfig {
+    /// Critically damped at `omega` rad/s: `k_1 = 2 omega`, `k_2 = omega^2`.
+    pub fn critically_damped(omega: f64) -> RmacConfig {
+        RmacConfig { k1: 2.0 * omega, k2: omega * omega, max_condition: 1e8 }
+    }
+}
+
+/// The orientation error (5.7-28): `e_o = (n x n^d + s x s^d + a x a^d) / 2` of the columns of `R`, `R^d`.
+pub fn orientation_error<T: Real>(R: &Matrix3<T>, Rd: &Matrix3<T>) -> Vector3<T> {
+    let half = lit::<T>(0.5);
+    let mut e = Vector3::zeros();
+    for c in 0..3 {
+        let (r, rd): (Vector3<T>, Vector3<T>) = (R.column(c).into_owned(), Rd.column(c).into_owned());
+        e += r.cross(&rd);
+    }
+    e * half
+}
+
+/// `R = Rz(gamma) Ry(beta) Rx(alpha)` of the yaw-pitch-roll angles (5.7-2).
+pub fn ypr_rotation<T: Real>(phi: &Vector3<T>) -> Matrix3<T> {
+    let (sa, ca) = phi.x.sin_cos();
+    let (sb, cb) = phi.y.sin_cos();
+    let (sg, cg) = phi.z.sin_cos();
+    Matrix3::new(
+        cg * cb,
+        cg * sb * sa - sg * ca,
+        cg * sb * ca + sg * sa,
+        sg * cb,
+        sg * sb * sa + cg * ca,
+        sg * sb * ca - cg * sa,
+        -sb,
+        cb * sa,
+        cb * ca,
+    )
+}
+
+/// `B(Phi)` of (5.7-6), `Omega = B Phi_dot`, and its time derivative at `Phi_dot`.
+fn ypr_omega_map<T: Real>(phi: &Vector3<T>, phid: &Vector3<T>) -> (Matrix3<T>, Matrix3<T>) {
+    let (sb, cb) = phi.y.sin_cos();
+    let (sg, cg) = phi.z.sin_cos();
+    let (bd, gd) = (phid.y, phid.z);
+    let z = T::zero();
+    let B = Matrix3::new(cg * cb, -sg, z, sg * cb, cg, z, -sb, z, T::one());
+    let Bdot = Matrix3::new(
+        -cg * sb * bd - sg * cb * gd,
+        -cg * gd,
+        z,
+        -sg * sb * bd + cg * cb * gd,
+        -sg * gd,
+        z,
+        -cb * bd,
+        z,
+        z,
+    );
+    (B, Bdot)
+}
+
+/// Luh, Walker & Paul's resolved motion acceleration control, generic over the scalar.
+#[derive(Clone, Debug)]
+pub struct Rmac<T: Real = f64> {
+    model: Model,
+    period: f64,
+    config: RmacConfig,
+    data: Data<T>,
+    lu: Lu<T>,
+    Tp: T,
+    k1: T,
+    k2: T,
+    damping: DVector<T>,
+    report: StepReport,
+    x: DVector<T>,
+    v: DVector<T>,
+    a: DVector<T>,
+    acc: DVector<T>,
+    N: DMatrix<T>,
+    tw: DVector<T>,
+    jdv: DVector<T>,
+    tau: DVector<T>,
+    diag: [f64; 1],
+}
+
+impl<T: Real> Rmac<T> {
+    /// A controller for `model` at period `T` (square tasks; the registry checks).
+    pub fn new(model: &Model, config: &RmacConfig, T: f64) -> Rmac<T> {
+        let (n, nv) = (model.n(), model.nv());
+        Rmac {
+            model: model.clone(),
+            period: T,
+            config: *config,
+            data: Data::new(model),
+            lu: Lu::new(n),
+            Tp: lit(T),
+            k1: lit(config.k1),
+            k2: lit(config.k2),
+            damping: DVector::from_iterator(n, model.damping().iter().map(|&b| lit(b))),
+            report: StepReport::default(),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            a: DVector::zeros(nv),
+            acc: DVector::zeros(n),
+            N: DMatrix::zeros(n, n),
+            tw: DVector::zeros(n),
+            jdv: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            diag: [0.0],
+        }
+    }
+}
+
+impl<T: Real> Law<T> for Rmac<T> {
+    fn name(&self) -> &str {
+        "rmac"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn reset(&mut self) {
+        self.report = StepReport::default();
+    }
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let (n, m) = (self.model.n(), self.model.m());
+        let ts = self.model.task_space();
+        self.report = StepReport::default();
+        let finite =
+            y.q.iter()
+                .chain(y.qdot.iter())
+                .chain(d.next.iter())
+                .chain(d.now.iter())
+                .chain(d.prev.iter())
+                .all(|v| v.is_finite());
+        if !finite {
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        let Tp = self.Tp;
+        let two = T::one() + T::one();
+        self.x.fill(T::zero());
+        self.v.fill(T::zero());
+        for i in 0..n {
+            self.x[i] = y.q[i];
+            self.v[i] = y.qdot[i];
+        }
+        let ypr = matches!(ts, TaskSpace::PositionYawPitchRoll);
+        if ypr {
+            // Geometric form: N (6 x n), N_dot q_dot, e_p and e_o (5.7-27), (5.7-28).
+            let ndq = dy::frame_jdot_v(&self.model, &mut self.data, &self.x, &self.v);
+            let J6 = dy::frame_jacobian(&self.model, &mut self.data, &self.x);
+            self.N.copy_from(&J6.view((0, 0), (n, n)));
+            self.tw.gemv(T::one(), &self.N, &y.qdot, T::zero());
+            let twist = &self.tw;
+            let p = self.data.end_pos;
+            let R = self.data.end_rot_world;
+            for r in 0..3 {
+                let pdd = (d.next[r] - two * d.now[r] + d.prev[r]) / (Tp * Tp);
+                let pd = (d.next[r] - d.prev[r]) / (Tp + Tp);
+                self.acc[r] = pdd + self.k1 * (pd - twist[r]) + self.k2 * (d.now[r] - p[r]) - ndq[r];
+            }
+            let phi = Vector3::new(d.now[3], d.now[4], d.now[5]);
+            let phid = Vector3::new(
+                (d.next[3] - d.prev[3]) / (Tp + Tp),
+                (d.next[4] - d.prev[4]) / (Tp + Tp),
+                (d.next[5] - d.prev[5]) / (Tp + Tp),
+            );
+            let phidd = Vector3::new(
+                (d.next[3] - two * d.now[3] + d.prev[3]) / (Tp * Tp),
+                (d.next[4] - two * d.now[4] + d.prev[4]) / (Tp * Tp),
+                (d.next[5] - two * d.now[5] + d.prev[5]) / (Tp * Tp),
+            );
+            // Angular rates, not Euler rates: (5.7-6) and its derivative.
+            let (B, Bdot) = ypr_omega_map(&phi, &phid);
+            let w_d = B * phid;
+            let wd_d = B * phidd + Bdot * phid;
+            let e_o = orientation_error(&R, &ypr_rotation(&phi));
+            for r in 0..3 {
+                self.acc[3 + r] = wd_d[r] + self.k1 * (w_d[r] - twist[3 + r]) + self.k2 * e_o[r] - ndq[3 + r];
+            }
+        } else {
+            // Task coordinates (position, or planar position and angle).
+            self.jdv.copy_from(dy::jdot_v(&self.model, &mut self.data, &self.x, &self.v));
+            let jdv = &self.jdv;
+            let J = dy::jacobian(&self.model, &mut self.data, &self.x);
+            self.N.copy_from(&J.view((0, 0), (n, n)));
+            self.tw.gemv(T::one(), &self.N, &y.qdot, T::zero());
+            let xd = &self.tw;
+            let p = &self.data.p;
+            for r in 0..n {
+                let pdd = (d.next[r] - two * d.now[r] + d.prev[r]) / (Tp * Tp);
+                let pd = (d.next[r] - d.prev[r]) / (Tp + Tp);
+                self.acc[r] = pdd + self.k1 * (pd - xd[r]) + self.k2 * (d.now[r] - p[r]) - jdv[r];
+            }
+        }
+        // q_ddot = N^-1 (a - N_dot q_dot) (5.7-36).
+        let norm = flexarm_numeric::one_norm(&self.N);
+        if !self.lu.factor(&self.N) {
+            self.diag[0] = f64::INFINITY;
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        let cond = norm * self.lu.inverse_one_norm();
+        self.diag[0] = nalgebra::try_convert::<T, f64>(cond).unwrap_or(f64::NAN);
+        if !(cond <= lit(self.config.max_condition)) {
+            self.report.degraded = true;
+            return &self.tau;
+        }
+        self.lu.solve_in_place(&mut self.acc);
+        for i in 0..n {
+            self.a[i] = self.acc[i];
+        }
+        for j in 0..m {
+            self.a[n + j] = T::zero();
+        }
+        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
+        for i in 0..n {
+            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
+        }
+        &self.tau
+    }
+    fn report(&self) -> StepReport {
+        self.report
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        alloc::vec!["condition".into()]
+    }
+    /// The 1-norm condition number of `N`.
+    fn diagnostics(&self) -> &[f64] {
+        &self.diag
+    }
+}

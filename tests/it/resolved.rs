@@ -1,0 +1,295 @@
+//! Fu's resolved motion control (§5.7): the weighted resolution (5.7-23) against its optimality
+//! and null-space properties, the orientation error (5.7-28) against the rotation vector, the
+//! error dynamics (5.7-32) of RMAC against the placed roots, the singularity handling, refusals.
+
+use crate::common::*;
+use crate::sim::load;
+use flexarm_control::resolved_motion::{Resolver, orientation_error};
+use flexarm_control::{ControllerSpec, Desired, Measurement, Precision};
+use flexarm_dynamics as dy;
+use flexarm_sim::plant::Plant;
+use flexarm_sim::{self as sim};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+fn puma_start() -> Vec<f64> {
+    vec![0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2]
+}
+
+/// A seeded symmetric positive definite `n x n` weighting.
+fn spd(seed: u64, n: usize) -> DMatrix<f64> {
+    let B = DMatrix::from_column_slice(n, n, pseudo_random(seed, n * n, 1.0).as_slice());
+    &B * B.transpose() + DMatrix::identity(n, n) * 0.5
+}
+
+/// (5.7-23) minimises `q_dot^T A q_dot` among the rates that make the hand rate: 1000 seeded
+/// null-space perturbations never lower it; the projector's image is in the null space of `N`.
+#[test]
+fn weighted_resolution_is_the_minimum_and_the_projector_annihilates() {
+    let model = flexarm_model::Model::from_file(sim_root().join("models/puma560_position.ron")).unwrap();
+    let mut data = dy::Data::new(&model);
+    let x = dv(&puma_start());
+    let N = dy::jacobian(&model, &mut data, &x).clone_owned();
+    assert_eq!((N.nrows(), N.ncols()), (3, 6));
+    let A = spd(3, 6);
+    let mut res = Resolver::new(3, 6, A.clone().try_inverse().unwrap(), 0.0);
+    assert!(res.factor(&N));
+    let xdot = dv(&[0.1, -0.2, 0.05]);
+    let mut q_star = DVector::zeros(6);
+    res.resolve(&N, &xdot, None, &mut q_star);
+    assert!((&N * &q_star - &xdot).norm() < 1e-12, "the rates make the hand rate");
+    let cost = |q: &DVector<f64>| (q.transpose() * &A * q)[0];
+    let best = cost(&q_star);
+    let mut null = DVector::zeros(6);
+    let mut worst_null: f64 = 0.0;
+    for k in 0..1000 {
+        let z = pseudo_random(1000 + k, 6, 1.0);
+        res.resolve(&N, &DVector::zeros(3), Some(&z), &mut null);
+        worst_null = worst_null.max((&N * &null).norm());
+        let q = &q_star + &null;
+        assert!(cost(&q) >= best - 1e-12 * best, "perturbation {k} lowered the cost");
+    }
+    println!("min q_dot^T A q_dot = {best:.6}; max |N (I - N+ N) z| over 1000 z = {worst_null:.2e}");
+    assert!(worst_null < 1e-12);
+}
+
+fn sim_root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Integrating the null-space rates alone (RK4 of `q_dot = (I - N+ N) z`, `z = -k (q - q_rest)`)
+/// moves the posture by at least 0.2 rad while the hand stays within 1e-6 m.
+#[test]
+fn null_space_motion_moves_the_posture_not_the_hand() {
+    let model = flexarm_model::Model::from_file(sim_root().join("models/puma560_position.ron")).unwrap();
+    let mut data = dy::Data::new(&model);
+    let q0 = dv(&puma_start());
+    let rest = dv(&[0.3, 0.6, 3.0, 1.0, 1.2, -0.6]);
+    let mut res = Resolver::new(3, 6, DMatrix::identity(6, 6), 0.0);
+    let zero = DVector::zeros(3);
+    let mut rate = |q: &DVector<f64>, out: &mut DVector<f64>| {
+        let N = dy::jacobian(&model, &mut data, q).clone_owned();
+        assert!(res.factor(&N));
+        let z = (&rest - q) * 2.0;
+        res.resolve(&N, &zero, Some(&z), out);
+    };
+    let (h, steps) = (0.001, 2000);
+    let mut q = q0.clone();
+    let (mut k1, mut k2, mut k3, mut k4) = (DVector::zeros(6), DVector::zeros(6), DVector::zeros(6), DVector::zeros(6));
+    for _ in 0..steps {
+        rate(&q, &mut k1);
+        rate(&(&q + &k1 * (h / 2.0)), &mut k2);
+        rate(&(&q + &k2 * (h / 2.0)), &mut k3);
+        rate(&(&q + &k3 * h), &mut k4);
+        q += (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+    }
+    let p0 = dy::end_point(&model, &mut data, &q0).clone_owned();
+    let p1 = dy::end_point(&model, &mut data, &q).clone_owned();
+    let moved = (&q - &q0).amax();
+    let hand = (&p1 - &p0).norm();
+    println!("null-space motion over 2 s: posture moved {moved:.3} rad, hand {hand:.2e} m");
+    assert!(moved >= 0.2 && hand < 1e-6);
+}
+
+/// (5.7-28) is the rotation-vector error to second order: `|e_o - R phi| = O(|phi|^3)` for
+/// seeded small rotations `R^d = R exp([phi])`.
+#[test]
+fn orientation_error_is_the_rotation_vector_to_second_order() {
+    for seed in 0..20 {
+        let a = pseudo_random(50 + seed, 3, 1.0);
+        let R = nalgebra::Rotation3::from_scaled_axis(Vector3::new(a[0], a[1], a[2]) * 2.0).into_inner();
+        let dir = pseudo_random(80 + seed, 3, 1.0);
+        let dir = Vector3::new(dir[0], dir[1], dir[2]).normalize();
+        for eps in [1e-1, 1e-2, 1e-3] {
+            let phi = dir * eps;
+            let Rd: Matrix3<f64> = R * nalgebra::Rotation3::from_scaled_axis(phi).into_inner();
+            let e = orientation_error(&R, &Rd);
+            let err = (e - R * phi).norm();
+            assert!(err <= 0.2 * eps * eps * eps + 1e-15, "seed {seed} eps {eps}: |e_o - R phi| = {err:e}");
+        }
+    }
+}
+
+/// A closed loop of a task-space controller on `model` from rest at `x0`, the task reference held at `pd`.
+fn hold_task(
+    model: &flexarm_model::Model,
+    c: &mut dyn flexarm_control::Controller,
+    x0: &[f64],
+    pd: &DVector<f64>,
+    T: f64,
+    steps: usize,
+) -> Vec<DVector<f64>> {
+    let mut plant = Plant::new(model);
+    plant.x.copy_from_slice(x0);
+    let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+    let mut y = Measurement::zeros(n, m, dim);
+    let mut xs = Vec::new();
+    c.reset();
+    for k in 0..steps {
+        y.q.copy_from(&plant.x.rows(0, n));
+        y.qdot.copy_from(&plant.v.rows(0, n));
+        y.p.copy_from(plant.end_point());
+        xs.push(plant.x.clone());
+        let d = Desired::task(pd, pd, pd);
+        let tau = c.step(k, &y, &d).clone_owned();
+        plant.hold(&tau, T / 4.0, 4);
+    }
+    xs
+}
+
+fn fit_roots(e: &[f64], range: std::ops::Range<usize>, T: f64) -> (f64, f64) {
+    let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in range {
+        let (x1, x2, y) = (e[k], e[k - 1], e[k + 1]);
+        a11 += x1 * x1;
+        a12 += x1 * x2;
+        a22 += x2 * x2;
+        b1 += x1 * y;
+        b2 += x2 * y;
+    }
+    let det = a11 * a22 - a12 * a12;
+    let (c1, c2) = ((b1 * a22 - b2 * a12) / det, (a11 * b2 - a12 * b1) / det);
+    let disc = nalgebra::Complex::new(c1 * c1 + 4.0 * c2, 0.0).sqrt();
+    let z1 = (nalgebra::Complex::new(c1, 0.0) + disc) / 2.0;
+    let z2 = (nalgebra::Complex::new(c1, 0.0) - disc) / 2.0;
+    let (s1, s2) = (z1.ln() / T, z2.ln() / T);
+    // s^2 + k1 s + k2: k1 = -(s1 + s2), k2 = s1 s2.
+    (-(s1 + s2).re, (s1 * s2).re)
+}
+
+/// RMAC on the exact PUMA 560 from a 1-cm, 2-degree start offset: each component of `e_p` and
+/// `e_o` follows (5.7-32); the fitted `k_1`, `k_2` of `s^2 + k_1 s + k_2` are within 2 % of the
+/// placed ones.
+#[test]
+fn rmac_errors_follow_5_7_32() {
+    let model = flexarm_model::sample::puma560();
+    let (w, T) = (10.0, 0.0005);
+    let spec = ControllerSpec::Rmac { k1: 2.0 * w, k2: w * w, max_condition: 1e8, precision: Precision::F64 };
+    let q0 = dv(&puma_start());
+    let mut c = spec.build(&model, T, q0.as_slice()).unwrap();
+    let mut data = dy::Data::new(&model);
+    let pd = dy::end_point(&model, &mut data, &q0).clone_owned();
+    // The start: the hand 1 cm and 2 degrees off, along a direction with every component non-zero.
+    let J6 = dy::frame_jacobian(&model, &mut data, &q0).clone_owned();
+    let lin = Vector3::new(0.01, -0.006, 0.008).normalize() * 0.01;
+    let ang = Vector3::new(0.02, 0.025, -0.015).normalize() * 2f64.to_radians();
+    let twist = DVector::from_column_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
+    let dq = J6.lu().solve(&twist).unwrap();
+    let x0 = &q0 - dq;
+    let xs = hold_task(&model, c.as_mut(), x0.as_slice(), &pd, T, 1600);
+    let R_d = flexarm_control::resolved_motion::ypr_rotation(&Vector3::new(pd[3], pd[4], pd[5]));
+    let mut ep: Vec<Vec<f64>> = vec![Vec::new(); 3];
+    let mut eo: Vec<Vec<f64>> = vec![Vec::new(); 3];
+    for x in &xs {
+        dy::forward_kinematics(&model, &mut data, x);
+        let p = dy::end_point(&model, &mut data, x).clone_owned();
+        let R = data.end_rot_world;
+        let e_o = orientation_error(&R, &R_d);
+        for r in 0..3 {
+            ep[r].push(pd[r] - p[r]);
+            eo[r].push(e_o[r]);
+        }
+    }
+    let e0p = (0..3).map(|r| ep[r][0] * ep[r][0]).sum::<f64>().sqrt();
+    let e0o = (0..3).map(|r| eo[r][0] * eo[r][0]).sum::<f64>().sqrt();
+    println!("start offset: |e_p| = {:.4} m, |e_o| = {:.3} deg", e0p, e0o.to_degrees());
+    for (label, e) in [("e_p", &ep), ("e_o", &eo)] {
+        for (r, comp) in e.iter().enumerate() {
+            let (k1, k2) = fit_roots(comp, 5..1200, T);
+            println!("{label}[{r}]: fitted k1 = {k1:.3} (placed {}), k2 = {k2:.2} (placed {})", 2.0 * w, w * w);
+            assert!((k1 / (2.0 * w) - 1.0).abs() < 0.02 && (k2 / (w * w) - 1.0).abs() < 0.02, "{label}[{r}]");
+        }
+    }
+}
+
+/// Approaching the PUMA's wrist singularity (theta_5 -> 0) RMRC reports degraded steps and the
+/// condition number, never NaN; damped least squares keeps it usable.
+#[test]
+fn rmrc_at_the_wrist_singularity_degrades_without_nan() {
+    let (mut sc, model) = load("puma560_rmrc");
+    let from = puma_start();
+    let mut to = from.clone();
+    to[4] = 0.0;
+    to[0] = 0.3;
+    sc.trajectory.path = sim::Path::JointMove { from: from.clone(), to };
+    for damping in [0.0, 0.02] {
+        if let ControllerSpec::Rmrc { damping: d, max_condition, .. } = &mut sc.controller {
+            *d = damping;
+            *max_condition = 1e6;
+        }
+        let tr = sim::run_scenario(&model, &sc).unwrap();
+        assert!(tr.tau.iter().all(|v| v.is_finite()), "no NaN");
+        let degraded = tr.degraded.iter().filter(|d| **d).count();
+        let cond_max = tr.diag.iter().copied().fold(0.0, f64::max);
+        let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+        println!(
+            "damping {damping}: {degraded} degraded steps, max condition {cond_max:.2e}, max hand error {:.3e} m, diverged {}",
+            m.max_pos_err_m, m.diverged
+        );
+        if damping == 0.0 {
+            assert!(degraded > 0 && cond_max > 1e6, "the singularity is seen and reported");
+        }
+    }
+}
+
+/// Every bad resolved-motion parameter is refused naming the field.
+#[test]
+fn resolved_motion_refuses_bad_parameters_by_field() {
+    let model = flexarm_model::sample::puma560();
+    let seed = puma_start();
+    let field = |spec: &ControllerSpec, model: &flexarm_model::Model, seed: &[f64]| match spec.build(model, 0.002, seed)
+    {
+        Err(flexarm_control::ControlError::BadField { field, .. }) => field,
+        Err(e) => panic!("unexpected {e}"),
+        Ok(_) => panic!("accepted {spec:?}"),
+    };
+    let rmrc = |weighting: Vec<Vec<f64>>| ControllerSpec::Rmrc {
+        weighting,
+        damping: 0.0,
+        feedback: Default::default(),
+        null_space: Default::default(),
+        servo_pole: -20.0,
+        max_condition: 1e8,
+        precision: Precision::F64,
+    };
+    let mut not_spd = vec![vec![0.0; 6]; 6];
+    for i in 0..6 {
+        not_spd[i][i] = 1.0;
+    }
+    not_spd[0][1] = 0.5;
+    assert_eq!(field(&rmrc(not_spd.clone()), &model, &seed), "controller.weighting", "not symmetric");
+    not_spd[1][0] = 0.5;
+    not_spd[2][2] = -1.0;
+    assert_eq!(field(&rmrc(not_spd), &model, &seed), "controller.weighting", "not positive definite");
+    // Rank-deficient N at the start: the wrist singularity theta_5 = 0.
+    let mut singular = seed.clone();
+    singular[4] = 0.0;
+    assert_eq!(field(&rmrc(vec![]), &model, &singular), "ik_seed");
+    // Task dimension above the joints: a 2-joint arm asked for (x, y, theta).
+    let (ron, urdf) = flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap();
+    let ron = ron.replace("task_space: PlanarXY", "task_space: PlanarXYTheta");
+    let over =
+        flexarm_model::Model::from_strs(&ron, urdf, flexarm_model::Sources { ron: "x.ron", urdf: "x.urdf" }).unwrap();
+    assert_eq!(field(&rmrc(vec![]), &over, &[0.0, 1.0]), "controller");
+    let rmac = |k1: f64, k2: f64| ControllerSpec::Rmac { k1, k2, max_condition: 1e8, precision: Precision::F64 };
+    assert_eq!(field(&rmac(0.0, 100.0), &model, &seed), "controller.k1");
+    assert_eq!(field(&rmac(20.0, -1.0), &model, &seed), "controller.k2");
+    let redundant = flexarm_model::Model::from_file(sim_root().join("models/puma560_position.ron")).unwrap();
+    assert_eq!(field(&rmac(20.0, 100.0), &redundant, &seed), "controller", "RMAC needs a square task");
+}
+
+/// A yaw-pitch-roll path through beta = +-90 deg, where (5.7-7) is singular, is refused at load,
+/// naming the trajectory and the time; the shipped PUMA moves stay clear of it.
+#[test]
+fn a_path_through_the_pitch_singularity_is_refused_at_load() {
+    let (mut sc, model) = load("puma560_rmac");
+    assert!(sc.validate(&model).is_ok());
+    sc.trajectory.path =
+        sim::Path::Line { from: vec![0.6, -0.15, 0.0, 0.2, 0.0, 0.3], to: vec![0.6, -0.15, 0.0, 0.2, 1.8, 0.3] };
+    match sc.validate(&model) {
+        Err(sim::SimError::BadField { field, reason }) => {
+            assert_eq!(field, "trajectory");
+            assert!(reason.contains("beta") && reason.contains("t = "), "{reason}");
+        }
+        other => panic!("accepted a path through beta = 90 deg: {other:?}"),
+    }
+}
