@@ -24,9 +24,108 @@ pub const PLANTS: [&str; 4] = ["puma560", "puma560_3j", "puma560_flex", "bodur_s
 
 const COLORS: [&str; 6] = ["#1f4e9c", "#b22222", "#2e8b57", "#8b5a00", "#6a3d9a", "#444444"];
 
-/// The scenario names of the Fu joint-space comparison rows.
+/// Fu's resolved motion scenarios (§5.7): rate control on square, redundant and flexible plants
+/// (collocated and, on the flexible PUMA, with the measured end point), acceleration control.
+pub const RESOLVED: [&str; 10] = [
+    "puma560_rmrc",
+    "puma560_position_rmrc_redundant",
+    "planar_3r_xy_rmrc_redundant",
+    "puma560_flex_rmrc",
+    "puma560_flex_rmrc_measured",
+    "bodur_sezer_2link_rmrc",
+    "puma560_rmac",
+    "puma560_3j_rmac",
+    "puma560_flex_rmac",
+    "bodur_sezer_2link_rmac",
+];
+
+/// The scenario names of the Fu comparison rows: the joint-space laws on their plants, then §5.7.
 pub fn scenario_names() -> Vec<String> {
-    PLANTS.iter().flat_map(|p| LAWS.iter().map(move |l| format!("{p}_{l}"))).collect()
+    PLANTS
+        .iter()
+        .flat_map(|p| LAWS.iter().map(move |l| format!("{p}_{l}")))
+        .chain(RESOLVED.iter().map(|s| s.to_string()))
+        .collect()
+}
+
+/// The hand position error `|p^d - p|` (m) along a run.
+fn hand_error(tr: &Trace, np: usize) -> Vec<f64> {
+    (0..tr.len()).map(|k| (0..np).map(|i| tr.error(k, i).powi(2)).sum::<f64>().sqrt()).collect()
+}
+
+/// The resolved-motion figures: hand error on every plant and the joint rates of the square PUMA
+/// run, per controller; and the redundancy figure (with and without the null-space posture cost).
+pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenario, Model, Trace)>) -> Result<()> {
+    for (law, caption) in [
+        ("rmrc", "Fu (5.7-18), (5.7-23): resolved motion rate control, hand error and joint rates"),
+        ("rmac", "Fu (5.7-36): resolved motion acceleration control, hand error and joint rates"),
+    ] {
+        let mut a = Panel::new("(a) hand position error", "t (s)", "|p^d - p| (mm)");
+        let mut c = 0;
+        for name in RESOLVED.iter().filter(|n| n.contains(law)) {
+            let Some((_, model, tr)) = runs.get(*name) else { continue };
+            let np = sim::metrics::task_position_dims(model.task_space());
+            let e: Vec<f64> = hand_error(tr, np).iter().map(|v| v * 1e3).collect();
+            a = a.line(name, &tr.t, &e, Style::Solid, COLORS[c % COLORS.len()]);
+            c += 1;
+        }
+        let mut panels = vec![a];
+        if let Some((_, _, tr)) = runs.get(&format!("puma560_{law}")) {
+            let nv = tr.n + tr.m;
+            let mut b = Panel::new("(b) joint rates, puma560", "t (s)", "q_dot (rad/s)");
+            for i in 0..tr.n {
+                let v: Vec<f64> = (0..tr.len()).map(|k| tr.v[k * nv + i]).collect();
+                b = b.line(&format!("joint {}", i + 1), &tr.t, &v, Style::Solid, COLORS[i % COLORS.len()]);
+            }
+            panels.push(b);
+        }
+        write_figure(out, &format!("fu_{law}"), caption, &panels, 760.0, 260.0)?;
+    }
+    // Redundancy: the same redundant run with and without the null-space cost.
+    let (sc, model) = load(root, "puma560_position_rmrc_redundant")?;
+    let mut plain = sc.clone();
+    if let ControllerSpec::Rmrc { null_space, .. } = &mut plain.controller {
+        *null_space = flexarm_control::resolved_motion::NullSpace::None;
+    }
+    let with = sim::run_scenario(&model, &sc)?;
+    let without = sim::run_scenario(&model, &plain)?;
+    let rest = match &sc.controller {
+        ControllerSpec::Rmrc {
+            null_space: flexarm_control::resolved_motion::NullSpace::RestPosture { rest, .. },
+            ..
+        } => rest.clone(),
+        _ => anyhow::bail!("the redundant scenario has a rest-posture cost"),
+    };
+    let posture = |tr: &Trace| -> Vec<f64> {
+        let nv = tr.n + tr.m;
+        (0..tr.len()).map(|k| (0..tr.n).map(|i| (tr.x[k * nv + i] - rest[i]).powi(2)).sum::<f64>().sqrt()).collect()
+    };
+    let a = Panel::new("(a) hand position error", "t (s)", "|p^d - p| (mm)")
+        .line(
+            "with the rest-posture cost",
+            &with.t,
+            &hand_error(&with, 3).iter().map(|v| v * 1e3).collect::<Vec<_>>(),
+            Style::Solid,
+            COLORS[0],
+        )
+        .line(
+            "without",
+            &without.t,
+            &hand_error(&without, 3).iter().map(|v| v * 1e3).collect::<Vec<_>>(),
+            Style::Dashed,
+            COLORS[1],
+        );
+    let b = Panel::new("(b) distance of the posture from q_rest", "t (s)", "|q - q_rest| (rad)")
+        .line("with the rest-posture cost", &with.t, &posture(&with), Style::Solid, COLORS[0])
+        .line("without", &without.t, &posture(&without), Style::Dashed, COLORS[1]);
+    write_figure(
+        out,
+        "fu_rmrc_redundancy",
+        "Redundant RMRC (5.7-23) on the PUMA 560 with task Position: the null-space posture cost (beyond the seed)",
+        &[a, b],
+        760.0,
+        260.0,
+    )
 }
 
 /// The joint error the figure shows: `q^d - q` along the reference, or `q_f - q` for the
@@ -284,6 +383,53 @@ pub fn readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> R
         ne.push(json!({"plant": label, "max_joint_err_rad": mt.max_joint_err_rad, "max_pos_err_m": mt.max_pos_err_m}));
     }
     json_out.insert("computed_torque_ne_model_error".into(), Value::Array(ne));
+    s.push_str(&resolved_readings(root, json_out)?);
+    Ok(s)
+}
+
+/// Resolved motion readings: tracking on every plant (exact, 10 % inertia error, 2.5-kg payload),
+/// and whether the non-collocated RMRC on the flexible PUMA is stable.
+fn resolved_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    let mut s = String::from(
+        "\n### Resolved motion (5.7): tracking under model error\n\nMax hand position error (m) and orientation error (rad, yaw-pitch-roll tasks) of each scenario with the plant exact, with a +-10 % inertia error (seed 7) and with a 2.5-kg payload (the PUMA 560's rated maximum; 1 kg on the planar arms), the design model kept.\n\n| scenario | exact | 10 % inertia error | payload | diverged |\n|---|---|---|---|---|\n",
+    );
+    let mut rows = Vec::new();
+    for name in RESOLVED {
+        let (sc, model) = load(root, name)?;
+        let payload_kg = if name.starts_with("puma") { 2.5 } else { 1.0 };
+        let mut cells = Vec::new();
+        let mut any_div = Vec::new();
+        let mut js = serde_json::Map::new();
+        for (label, inertia, payload) in
+            [("exact", None, None), ("inertia_error", Some(0.1), None), ("payload", None, Some(payload_kg))]
+        {
+            let mut sc = sc.clone();
+            sc.plant.inertia_error = inertia.map(|fraction| sim::InertiaError { fraction, seed: 7 });
+            sc.plant.payload =
+                payload.map(|mass| sim::Payload { mass, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) });
+            let tr = sim::run_scenario(&model, &sc)?;
+            let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+            cells.push(if m.max_orient_err_rad.is_finite() {
+                format!("{:.2e} / {:.2e}", m.max_pos_err_m, m.max_orient_err_rad)
+            } else {
+                format!("{:.2e}", m.max_pos_err_m)
+            });
+            if let Some(d) = &tr.divergence {
+                any_div.push(format!("{label}: t = {:.3} s", d.t));
+            }
+            js.insert(label.into(), json!({"max_pos_err_m": m.max_pos_err_m, "max_orient_err_rad": m.max_orient_err_rad, "diverged": m.diverged, "residual_vibration_rad": m.residual_vibration_rad}));
+        }
+        let _ = writeln!(
+            s,
+            "| `{name}` | {} | {} | {} | {} |",
+            cells[0],
+            cells[1],
+            cells[2],
+            if any_div.is_empty() { "no".into() } else { any_div.join(", ") }
+        );
+        rows.push(json!({"scenario": name, "runs": Value::Object(js)}));
+    }
+    json_out.insert("resolved_motion".into(), Value::Array(rows));
     Ok(s)
 }
 

@@ -359,6 +359,7 @@ pub fn run(out: &Path) -> Result<()> {
     report.push_str(&comparison_table);
     eprintln!("[fu] figures and readings of the joint-space controllers");
     crate::fu::figures(out, &fu_runs)?;
+    crate::fu::resolved_figures(&root, out, &fu_runs)?;
     let mut fu_json = serde_json::Map::new();
     let fu_section = crate::fu::readings(&root, &mut fu_json)?;
     if let Some((model, sc, tr)) = &drawing {

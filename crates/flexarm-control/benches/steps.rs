@@ -99,6 +99,15 @@ fn fu_steps(c: &mut Criterion) {
     let d = Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
     let rates = Rates::Tachometer;
     let precision = Precision::F64;
+    let rmrc = |null_space| ControllerSpec::Rmrc {
+        weighting: vec![],
+        damping: 0.0,
+        feedback: Default::default(),
+        null_space,
+        servo_pole: -20.0,
+        max_condition: 1e8,
+        precision,
+    };
     let specs = [
         (
             "fu_pd_servo_gravity_ff_puma560",
@@ -154,6 +163,10 @@ fn fu_steps(c: &mut Criterion) {
             },
         ),
     ];
+    let mut specs = specs.to_vec();
+    use flexarm_control::resolved_motion::NullSpace;
+    specs.push(("fu_rmrc_square_puma560", rmrc(NullSpace::None)));
+    specs.push(("fu_rmac_puma560", ControllerSpec::Rmac { k1: 40.0, k2: 400.0, max_condition: 1e8, precision }));
     for (label, spec) in specs {
         let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
         let mut k = 0;
@@ -166,9 +179,45 @@ fn fu_steps(c: &mut Criterion) {
     }
 }
 
+/// Redundant RMRC (5.7-23) with the rest-posture null-space cost: the PUMA 560 with task Position.
+fn fu_redundant(c: &mut Criterion) {
+    use flexarm_control::resolved_motion::NullSpace;
+    use flexarm_control::{ControllerSpec, Precision};
+    let text = include_str!("../../../models/puma560_position.ron");
+    let urdf = include_str!("../../../models/puma560.urdf");
+    let model = flexarm_model::Model::from_strs(
+        text,
+        urdf,
+        flexarm_model::Sources { ron: "puma560_position.ron", urdf: "puma560.urdf" },
+    )
+    .expect("the shipped model");
+    let q0 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
+    let spec = ControllerSpec::Rmrc {
+        weighting: vec![],
+        damping: 0.0,
+        feedback: Default::default(),
+        null_space: NullSpace::RestPosture { rest: q0.to_vec(), gain: 2.0 },
+        servo_pole: -20.0,
+        max_condition: 1e8,
+        precision: Precision::F64,
+    };
+    let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
+    let mut y = Measurement::zeros(6, 0, 3);
+    y.q.copy_from_slice(&q0);
+    let (p0, p1) = (DVector::from_column_slice(&[0.5, -0.1, 0.3]), DVector::from_column_slice(&[0.5, -0.1, 0.301]));
+    let d = Desired::task(&p1, &p0, &p0);
+    let mut k = 0;
+    c.bench_function("fu_rmrc_redundant_null_space_puma560", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(ctl.step(k, black_box(&y), &d)[0])
+        })
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(50);
-    targets = steps, fu_steps
+    targets = steps, fu_steps, fu_redundant
 }
 criterion_main!(benches);

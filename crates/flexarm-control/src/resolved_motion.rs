@@ -107,20 +107,27 @@ impl RmrcConfig {
 #[derive(Clone, Debug)]
 pub struct Resolver<T: Real> {
     A_inv: DMatrix<T>,
+    identity: bool,
+    square: bool,
     lambda2: T,
     W: DMatrix<T>,
     M: DMatrix<T>,
     lu: Lu<T>,
     y: DVector<T>,
     Jz: DVector<T>,
-    /// The 1-norm condition number of `N A^-1 N^T (+ lambda^2 I)` of the last resolution.
+    /// The conditioning of the last resolution: the 1-norm condition number of `N A^-1 N^T
+    /// (+ lambda^2 I)`, or, when `N` is square and the resolution unweighted and undamped (then
+    /// (5.7-23) is `N^-1`, solved without forming `N N^T`), `kappa_1(N)^2`, the same order.
     pub condition: T,
 }
 
 impl<T: Real> Resolver<T> {
     /// For tasks of dimension `d` on `n` joints, weighting `A^-1` (n x n), damping `lambda`.
     pub fn new(d: usize, n: usize, A_inv: DMatrix<T>, lambda: T) -> Resolver<T> {
+        let identity = (0..n).all(|r| (0..n).all(|c| A_inv[(r, c)] == if r == c { T::one() } else { T::zero() }));
         Resolver {
+            identity,
+            square: d == n && identity && lambda == T::zero(),
             A_inv,
             lambda2: lambda * lambda,
             W: DMatrix::zeros(d, n),
@@ -139,9 +146,24 @@ impl<T: Real> Resolver<T> {
         N: &nalgebra::Matrix<T, nalgebra::Dyn, nalgebra::Dyn, S>,
     ) -> bool {
         let (d, n) = (self.W.nrows(), self.W.ncols());
+        if self.square {
+            // (5.7-18): factor N itself.
+            let norm = flexarm_numeric::one_norm(&N.view((0, 0), (d, n)));
+            if !self.lu.factor(&N.view((0, 0), (d, n))) {
+                self.condition = T::max_value().unwrap_or_else(T::one);
+                return false;
+            }
+            let k = norm * self.lu.inverse_one_norm();
+            self.condition = k * k;
+            return true;
+        }
         // W = N A^-1, M = W N^T.
         for r in 0..d {
             for c in 0..n {
+                if self.identity {
+                    self.W[(r, c)] = N[(r, c)];
+                    continue;
+                }
                 let mut acc = T::zero();
                 for k in 0..n {
                     acc += N[(r, k)] * self.A_inv[(k, c)];
@@ -176,6 +198,13 @@ impl<T: Real> Resolver<T> {
         q_dot: &mut DVector<T>,
     ) {
         let (d, n) = (self.W.nrows(), self.W.ncols());
+        if self.square {
+            // N^-1 x_dot; the null space of a square N is {0}.
+            self.y.copy_from(x_dot);
+            self.lu.solve_in_place(&mut self.y);
+            q_dot.copy_from(&self.y);
+            return;
+        }
         self.y.copy_from(x_dot);
         if let Some(z) = z {
             // y = M^-1 (x_dot - N z); q_dot = z + W^T y.
