@@ -121,7 +121,7 @@ pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenar
     write_figure(
         out,
         "fu_rmrc_redundancy",
-        "Redundant RMRC (5.7-23) on the PUMA 560 with task Position: the null-space posture cost (beyond the seed)",
+        "Redundant RMRC (5.7-23), PUMA 560, task Position: null-space posture cost",
         &[a, b],
         760.0,
         260.0,
