@@ -39,6 +39,8 @@ fn every_controller_runs_in_every_precision() {
         "bodur_sezer_2link_rmrc",
         "puma560_rmac",
         "bodur_sezer_2link_rmac",
+        "puma560_rmfc",
+        "puma560_rmfc_contact",
     ] {
         let (mut sc, model) = load(name);
         sc.hold_after = 0.0;
@@ -57,7 +59,10 @@ fn every_controller_runs_in_every_precision() {
         let tr32 = sim::run_scenario(&model, &sc).unwrap();
         assert!(tr32.divergence.is_none(), "{name} f32: {:?}", tr32.divergence);
         let dx = tr64.x.iter().zip(&tr32.x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(dx < 2e-3, "{name}: f32 run within 2 mrad of f64, got {dx}");
+        // Force control integrates the sensed wrench (5.7-45) on a marginally damped loop: its f32
+        // rounding accumulates to about 2e-2 rad over the run (measured 1.8e-2 on puma560_rmfc).
+        let bound = if name.contains("rmfc") { 5e-2 } else { 2e-3 };
+        assert!(dx < bound, "{name}: f32 run within {bound} rad of f64, got {dx}");
         assert!(dx > 0.0, "{name}: f32 is really another arithmetic");
     }
 }
@@ -457,6 +462,8 @@ fn every_controller_survives_non_finite_measurements() {
         "bodur_sezer_2link_rmrc",
         "puma560_rmac",
         "bodur_sezer_2link_rmac",
+        "puma560_rmfc",
+        "puma560_rmfc_contact",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -551,6 +558,8 @@ fn every_branch_of_every_step_allocates_nothing() {
         "bodur_sezer_2link_rmrc",
         "puma560_rmac",
         "bodur_sezer_2link_rmac",
+        "puma560_rmfc",
+        "puma560_rmfc_contact",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -602,4 +611,17 @@ fn every_branch_of_every_step_allocates_nothing() {
     let volts = dv(&[1.0, 2.0, -1.0]);
     let (count, _) = allocations(|| plant.hold_voltage(motors, &volts, sc.h, 4));
     assert_eq!(count, 0, "the plant with dc motors allocated");
+    // The plant in contact with an environment, and the wrist sensor's reading.
+    let (sc, model) = load("puma560_rmfc_contact");
+    let mut plant = sim::Plant::new(&model);
+    plant.x.copy_from_slice(&sc.seed(&model));
+    plant.environment = sc.environment.clone();
+    let tau = DVector::from_element(6, 1.0);
+    let load = flexarm_sim::contact::Load { mass: 2.0, ..Default::default() };
+    let mut w = [0.0; 6];
+    let (count, _) = allocations(|| {
+        plant.hold(&tau, sc.h, 4);
+        plant.wrench(&tau, &load, &mut w);
+    });
+    assert_eq!(count, 0, "the plant in contact or the wrist sensor allocated");
 }

@@ -868,6 +868,10 @@ fn print_every_resolved_motion_scenario() {
         "puma560_3j_rmac",
         "puma560_flex_rmac",
         "bodur_sezer_2link_rmac",
+        "puma560_rmfc",
+        "puma560_rmfc_plain",
+        "bodur_sezer_2link_rmfc",
+        "puma560_rmfc_contact",
     ] {
         let (sc, model) = load(name);
         match sim::run_scenario(&model, &sc) {

@@ -293,3 +293,171 @@ fn a_path_through_the_pitch_singularity_is_refused_at_load() {
         other => panic!("accepted a path through beta = 90 deg: {other:?}"),
     }
 }
+
+/// The wrist sensor, checked against forces written down by hand: at rest under its own weight a
+/// load reads its weight held up (and its moment about the end point); pressed statically into a
+/// plane with no load, the sensor reads `-f_env`.
+#[test]
+fn the_wrist_sensor_reads_the_load_weight_and_the_contact() {
+    use flexarm_sim::contact::{Environment, Load};
+    let base = flexarm_model::sample::puma560();
+    let (m, c) = (2.5, Vector3::new(0.01, -0.02, 0.05));
+    let model = base.with_payload(m, c, Matrix3::from_diagonal(&Vector3::new(0.002, 0.002, 0.001))).unwrap();
+    let load = Load { mass: m, com: c, inertia: Matrix3::from_diagonal(&Vector3::new(0.002, 0.002, 0.001)) };
+    let mut plant = Plant::new(&model);
+    plant.x.copy_from_slice(&puma_start());
+    let mut data = dy::Data::new(&model);
+    let g_tau = dy::gravity(&model, &mut data, &plant.x).clone_owned();
+    let mut w = [0.0; 6];
+    plant.wrench(&g_tau, &load, &mut w);
+    dy::forward_kinematics(&model, &mut data, &plant.x);
+    let R = data.end_rot_world;
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let f_expect = R.transpose() * (-g * m);
+    let m_expect = c.cross(&f_expect);
+    let got_f = Vector3::new(w[0], w[1], w[2]);
+    let got_m = Vector3::new(w[3], w[4], w[5]);
+    println!("at rest: sensor F {got_f:?}, expected {f_expect:?}; M {got_m:?}, expected {m_expect:?}");
+    assert!((got_f - f_expect).norm() < 1e-9 && (got_m - m_expect).norm() < 1e-9);
+    assert!((got_f.norm() - m * 9.81).abs() < 1e-9, "the weight");
+    // Static contact, no load: the end point 3 mm into a plane, the torques balancing gravity and the contact.
+    let mut plant = Plant::new(&base);
+    plant.x.copy_from_slice(&puma_start());
+    let p = dy::end_point(&base, &mut data, &plant.x).clone_owned();
+    let env = Environment { point: (0.0, 0.0, p[2] + 0.003), normal: (0.0, 0.0, 1.0), stiffness: 2e4, damping: 50.0 };
+    plant.environment = Some(env.clone());
+    let f_env = plant.contact_force();
+    assert!((f_env - Vector3::new(0.0, 0.0, 60.0)).norm() < 1e-9, "k_e d = 2e4 x 3 mm");
+    let J = dy::frame_jacobian(&base, &mut data, &plant.x).clone_owned();
+    let grav = dy::gravity(&base, &mut data, &plant.x).clone_owned();
+    let tau = DVector::from_iterator(
+        6,
+        (0..6).map(|c| grav[c] - (J[(0, c)] * f_env.x + J[(1, c)] * f_env.y + J[(2, c)] * f_env.z)),
+    );
+    plant.wrench(&tau, &Load::default(), &mut w);
+    dy::forward_kinematics(&base, &mut data, &plant.x);
+    let expect = data.end_rot_world.transpose() * (-f_env);
+    println!("static contact: sensor F {:?}, expected {expect:?}", &w[..3]);
+    assert!((Vector3::new(w[0], w[1], w[2]) - expect).norm() < 1e-8);
+    assert!(w[3..].iter().all(|v| v.abs() < 1e-9), "no moment from a force at the end point");
+}
+
+/// Free motion: force convergence (5.7-45) restores the tracking that plain (5.7-44) loses on a
+/// loaded PUMA (the arm's own weight is not in (5.7-44)).
+#[test]
+fn force_convergence_restores_free_motion() {
+    let (sc, model) = load("puma560_rmfc");
+    let (plain, _) = load("puma560_rmfc_plain");
+    let a = sim::run_scenario(&model, &sc).unwrap();
+    let b = sim::run_scenario(&model, &plain).unwrap();
+    let end = |tr: &sim::Trace| (0..3).map(|i| tr.error(tr.len() - 1, i).powi(2)).sum::<f64>().sqrt();
+    let ma = sim::RunMetrics::of(&a, &sc.trajectory, model.task_space());
+    let mb = sim::RunMetrics::of(&b, &plain.trajectory, model.task_space());
+    println!(
+        "RMFC, 2-kg load: final hand error {:.2e} m with convergence, {:.2e} m plain; max {:.2e} / {:.2e} m",
+        end(&a),
+        end(&b),
+        ma.max_pos_err_m,
+        mb.max_pos_err_m
+    );
+    assert!(a.divergence.is_none() && end(&a) < 0.1 * end(&b), "a factor of ten at least");
+}
+
+/// Contact (an extension): 20 N pressed on the plane converges within 2 % without losing contact
+/// (over 0.5-2 s); the settling time, the error at the end of the 3-s run and the force error for
+/// k_e from 1e4 to 1e5 N/m are reported.
+#[test]
+fn rmfc_presses_the_commanded_force() {
+    let (sc, model) = load("puma560_rmfc_contact");
+    for k_e in [1e4, 3e4, 1e5] {
+        let mut sc = sc.clone();
+        if let Some(e) = &mut sc.environment {
+            e.stiffness = k_e;
+        }
+        let tr = sim::run_scenario(&model, &sc).unwrap();
+        let f: Vec<f64> = (0..tr.len()).map(|k| tr.contact_force[k * 3 + 2]).collect();
+        let lost = f.iter().skip(1).filter(|v| **v <= 0.0).count();
+        let window = |t0: f64, t1: f64| {
+            (0..tr.len())
+                .filter(|&k| tr.t[k] >= t0 && tr.t[k] <= t1)
+                .map(|k| (f[k] - 20.0).abs() / 20.0)
+                .fold(0.0, f64::max)
+        };
+        let settle = (0..tr.len())
+            .find(|&k| (k..tr.len()).filter(|&j| tr.t[j] <= 2.0).all(|j| (f[j] - 20.0).abs() <= 0.4))
+            .map_or(f64::NAN, |k| tr.t[k]);
+        let (mid, late) = (window(0.5, 2.0), window(2.0, 3.0));
+        println!(
+            "k_e = {k_e:.0e} N/m: within 2 % of 20 N from {settle:.3} s to 2 s; max error {:.2} % over 0.5-2 s, {:.2} % over 2-3 s; {lost} samples out of contact; diverged {:?}",
+            mid * 100.0,
+            late * 100.0,
+            tr.divergence.as_ref().map(|d| d.t)
+        );
+        if k_e == 1e4 {
+            assert!(tr.divergence.is_none() && lost == 0 && mid < 0.02, "converges without losing contact");
+        }
+    }
+}
+
+/// Bad force-control parameters and scenarios are refused by field.
+#[test]
+fn rmfc_refuses_bad_parameters_and_scenarios() {
+    let (sc, model) = load("puma560_rmfc");
+    let field = |spec: &ControllerSpec| match spec.build(&model, sc.T, &sc.seed(&model)) {
+        Err(flexarm_control::ControlError::BadField { field, .. }) => field,
+        other => panic!("expected a refusal, got {:?}", other.map(|_| ())),
+    };
+    let edit = |f: &dyn Fn(&mut ControllerSpec)| {
+        let mut s = sc.controller.clone();
+        f(&mut s);
+        field(&s)
+    };
+    use flexarm_control::resolved_motion::ForceConvergence;
+    assert_eq!(
+        edit(&|s| if let ControllerSpec::Rmfc { mass, .. } = s {
+            *mass = 0.0
+        }),
+        "controller.mass"
+    );
+    assert_eq!(
+        edit(&|s| if let ControllerSpec::Rmfc { inertia, .. } = s {
+            inertia.1 = -1.0
+        }),
+        "controller.inertia"
+    );
+    assert_eq!(
+        edit(&|s| if let ControllerSpec::Rmfc { kp, .. } = s {
+            *kp = 0.0
+        }),
+        "controller.kp"
+    );
+    assert_eq!(
+        edit(&|s| if let ControllerSpec::Rmfc { convergence, .. } = s {
+            *convergence = Some(ForceConvergence { threshold: -1.0, iterations: 1 })
+        }),
+        "controller.convergence.threshold"
+    );
+    assert_eq!(
+        edit(&|s| if let ControllerSpec::Rmfc { convergence, .. } = s {
+            *convergence = Some(ForceConvergence { threshold: 0.1, iterations: 0 })
+        }),
+        "controller.convergence.iterations"
+    );
+    // A force scenario without its sensor, a contact scenario without its environment, k_e <= 0.
+    let mut no_sensor = sc.clone();
+    no_sensor.force_sensor = None;
+    assert!(
+        matches!(sim::run_scenario(&model, &no_sensor), Err(sim::SimError::BadField { field, .. }) if field == "force_sensor")
+    );
+    let (contact, cmodel) = load("puma560_rmfc_contact");
+    let mut no_env = contact.clone();
+    no_env.environment = None;
+    assert!(
+        matches!(sim::run_scenario(&cmodel, &no_env), Err(sim::SimError::BadField { field, .. }) if field == "environment")
+    );
+    let mut soft = contact.clone();
+    if let Some(e) = &mut soft.environment {
+        e.stiffness = 0.0;
+    }
+    assert!(matches!(soft.validate(&cmodel), Err(sim::SimError::BadField { field, .. }) if field == "environment"));
+}

@@ -26,7 +26,7 @@ const COLORS: [&str; 6] = ["#1f4e9c", "#b22222", "#2e8b57", "#8b5a00", "#6a3d9a"
 
 /// Fu's resolved motion scenarios (§5.7): rate control on square, redundant and flexible plants
 /// (collocated and, on the flexible PUMA, with the measured end point), acceleration control.
-pub const RESOLVED: [&str; 10] = [
+pub const RESOLVED: [&str; 14] = [
     "puma560_rmrc",
     "puma560_position_rmrc_redundant",
     "planar_3r_xy_rmrc_redundant",
@@ -37,6 +37,10 @@ pub const RESOLVED: [&str; 10] = [
     "puma560_3j_rmac",
     "puma560_flex_rmac",
     "bodur_sezer_2link_rmac",
+    "puma560_rmfc",
+    "puma560_rmfc_plain",
+    "bodur_sezer_2link_rmfc",
+    "puma560_rmfc_contact",
 ];
 
 /// The scenario names of the Fu comparison rows: the joint-space laws on their plants, then §5.7.
@@ -81,6 +85,38 @@ pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenar
         }
         write_figure(out, &format!("fu_{law}"), caption, &panels, 760.0, 260.0)?;
     }
+    // RMFC: hand error, joint rates, and the force (sensor reading and contact force).
+    let mut a = Panel::new("(a) hand position error", "t (s)", "|p^d - p| (mm)");
+    for (c, name) in ["puma560_rmfc", "puma560_rmfc_plain", "bodur_sezer_2link_rmfc"].iter().enumerate() {
+        if let Some((_, model, tr)) = runs.get(*name) {
+            let np = sim::metrics::task_position_dims(model.task_space());
+            let e: Vec<f64> = hand_error(tr, np).iter().map(|v| v * 1e3).collect();
+            a = a.line(name, &tr.t, &e, Style::Solid, COLORS[c]);
+        }
+    }
+    let mut panels = vec![a];
+    if let Some((_, _, tr)) = runs.get("puma560_rmfc") {
+        let nv = tr.n + tr.m;
+        let mut b = Panel::new("(b) joint rates, puma560_rmfc", "t (s)", "q_dot (rad/s)");
+        for i in 0..tr.n {
+            let v: Vec<f64> = (0..tr.len()).map(|k| tr.v[k * nv + i]).collect();
+            b = b.line(&format!("joint {}", i + 1), &tr.t, &v, Style::Solid, COLORS[i % COLORS.len()]);
+        }
+        panels.push(b);
+    }
+    if let Some((_, _, tr)) = runs.get("puma560_rmfc_contact") {
+        let f: Vec<f64> = (0..tr.len()).map(|k| tr.contact_force[k * 3 + 2]).collect();
+        let w: Vec<f64> =
+            (0..tr.len()).map(|k| (0..3).map(|i| tr.wrench[k * 6 + i].powi(2)).sum::<f64>().sqrt()).collect();
+        let target = vec![20.0; tr.len()];
+        panels.push(
+            Panel::new("(c) puma560_rmfc_contact: force on the plane", "t (s)", "N")
+                .line("contact force f_env (normal)", &tr.t, &f, Style::Solid, COLORS[0])
+                .line("commanded 20 N", &tr.t, &target, Style::Dashed, COLORS[5])
+                .line("|wrist sensor force|", &tr.t, &w, Style::Dotted, COLORS[1]),
+        );
+    }
+    write_figure(out, "fu_rmfc", "Fu (5.7-44), (5.7-45): resolved motion force control", &panels, 760.0, 240.0)?;
     // Redundancy: the same redundant run with and without the null-space cost.
     let (sc, model) = load(root, "puma560_position_rmrc_redundant")?;
     let mut plain = sc.clone();
@@ -430,6 +466,74 @@ fn resolved_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>)
         rows.push(json!({"scenario": name, "runs": Value::Object(js)}));
     }
     json_out.insert("resolved_motion".into(), Value::Array(rows));
+    s.push_str(&rmfc_readings(root, json_out)?);
+    Ok(s)
+}
+
+/// RMFC: the steady hand error against the load with and without force convergence (free
+/// motion), and the contact force against the environment's stiffness.
+fn rmfc_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    let (sc, model) = load(root, "puma560_rmfc")?;
+    let arm_mass = model.total_mass();
+    let mut s = format!(
+        "\n### Resolved motion force control (5.7.3)\n\nFree motion (`puma560_rmfc`): the load beyond the wrist sensor varied, the controller's `M` (5.7-43) matched to it; hand position error at the end of the run (2 s after the move) and its maximum, with force convergence (N = 1) and plain (5.7-44). The PUMA 560's links weigh {arm_mass:.2} kg.\n\n| load (kg) | final error, converged (m) | max, converged (m) | final error, plain (m) | max, plain (m) |\n|---|---|---|---|---|\n"
+    );
+    let end = |tr: &Trace| (0..3).map(|i| tr.error(tr.len() - 1, i).powi(2)).sum::<f64>().sqrt();
+    let mut free = Vec::new();
+    for mass in [0.5, 2.0, 5.0, 10.0, 20.0] {
+        let mut cells = Vec::new();
+        let mut js = serde_json::Map::new();
+        for converged in [true, false] {
+            let mut sc = sc.clone();
+            if let ControllerSpec::Rmfc { mass: m, convergence, .. } = &mut sc.controller {
+                *m = mass;
+                if !converged {
+                    *convergence = None;
+                }
+            }
+            if let Some(p) = &mut sc.plant.payload {
+                p.mass = mass;
+            }
+            let tr = sim::run_scenario(&model, &sc)?;
+            let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+            let div = tr.divergence.as_ref().map(|d| format!(" (diverged at {:.2} s)", d.t)).unwrap_or_default();
+            cells.push(format!("{:.2e}{div}", end(&tr)));
+            cells.push(format!("{:.2e}", m.max_pos_err_m));
+            js.insert(
+                if converged { "converged" } else { "plain" }.into(),
+                json!({"final_err_m": end(&tr), "max_err_m": m.max_pos_err_m, "diverged": m.diverged}),
+            );
+        }
+        let _ = writeln!(s, "| {mass} | {} | {} | {} | {} |", cells[0], cells[1], cells[2], cells[3]);
+        free.push(json!({"load_kg": mass, "runs": Value::Object(js)}));
+    }
+    json_out.insert("rmfc_free_motion".into(), Value::Array(free));
+    s.push_str("\nContact (`puma560_rmfc_contact`, an extension): 20 N commanded along the plane's normal, position control tangentially, contact damping 200 N s/m; the first time after which the contact force stays within 2 % of 20 N up to t = 2 s, the largest error over 0.5-2 s and over 2-3 s, and the samples out of contact.\n\n| k_e (N/m) | within 2 % from (s) | max error 0.5-2 s | max error 2-3 s | samples out of contact |\n|---|---|---|---|---|\n");
+    let (sc, model) = load(root, "puma560_rmfc_contact")?;
+    let mut contact = Vec::new();
+    for k_e in [1e4, 3e4, 1e5] {
+        let mut sc = sc.clone();
+        if let Some(e) = &mut sc.environment {
+            e.stiffness = k_e;
+        }
+        let tr = sim::run_scenario(&model, &sc)?;
+        let f: Vec<f64> = (0..tr.len()).map(|k| tr.contact_force[k * 3 + 2]).collect();
+        let lost = f.iter().skip(1).filter(|v| **v <= 0.0).count();
+        let window = |t0: f64, t1: f64| {
+            (0..tr.len())
+                .filter(|&k| tr.t[k] >= t0 && tr.t[k] <= t1)
+                .map(|k| (f[k] - 20.0).abs() / 20.0)
+                .fold(0.0, f64::max)
+        };
+        let settle = (0..tr.len())
+            .find(|&k| (k..tr.len()).filter(|&j| tr.t[j] <= 2.0).all(|j| (f[j] - 20.0).abs() <= 0.4))
+            .map_or(f64::NAN, |k| tr.t[k]);
+        let (mid, late) = (window(0.5, 2.0), window(2.0, 3.0));
+        let _ =
+            writeln!(s, "| {k_e:.0e} | {} | {:.2} % | {:.2} % | {lost} |", fmt(settle, 3), mid * 100.0, late * 100.0);
+        contact.push(json!({"k_e": k_e, "settle_s": settle, "max_rel_err_0_5_2s": mid, "max_rel_err_2_3s": late, "samples_out_of_contact": lost}));
+    }
+    json_out.insert("rmfc_contact".into(), Value::Array(contact));
     Ok(s)
 }
 

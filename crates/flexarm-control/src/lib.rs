@@ -185,6 +185,15 @@ pub trait Law<T: Real> {
     fn command(&self) -> Command {
         Command::Torque
     }
+    /// Whether the law reads the wrist force/torque sensor ([`Measurement::wrench`]); the
+    /// simulator refuses a scenario without one.
+    fn needs_force_sensor(&self) -> bool {
+        false
+    }
+    /// Whether the law commands a contact force, so that the scenario needs an environment.
+    fn needs_environment(&self) -> bool {
+        false
+    }
     /// Returns to the state just after construction.
     fn reset(&mut self);
     /// Whether the law reads [`Desired::joint`]: the driver then resolves the joint reference of a
@@ -215,6 +224,15 @@ pub trait Controller {
     /// What the output means (torques unless the law says otherwise).
     fn command(&self) -> Command {
         Command::Torque
+    }
+    /// Whether the law reads the wrist force/torque sensor ([`Measurement::wrench`]); the
+    /// simulator refuses a scenario without one.
+    fn needs_force_sensor(&self) -> bool {
+        false
+    }
+    /// Whether the law commands a contact force, so that the scenario needs an environment.
+    fn needs_environment(&self) -> bool {
+        false
     }
     /// Returns to the state just after construction (history, estimates).
     fn reset(&mut self);

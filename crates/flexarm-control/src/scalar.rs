@@ -142,6 +142,12 @@ impl<T: Real, L: Law<T>> Controller for InScalar<T, L> {
     fn command(&self) -> crate::Command {
         self.law.command()
     }
+    fn needs_force_sensor(&self) -> bool {
+        self.law.needs_force_sensor()
+    }
+    fn needs_environment(&self) -> bool {
+        self.law.needs_environment()
+    }
     fn reset(&mut self) {
         self.law.reset();
     }

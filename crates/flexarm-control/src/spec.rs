@@ -15,7 +15,9 @@ use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
 use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
 use crate::pd_servo::{Derivative, MotorConstants, PdServo, PdServoConfig, PdServoDesign, Resonance};
 use crate::poles::Pole;
-use crate::resolved_motion::{HandFeedback, NullSpace, Rmac, RmacConfig, Rmrc, RmrcConfig};
+use crate::resolved_motion::{
+    ContactCommand, ForceConvergence, HandFeedback, NullSpace, Rmac, RmacConfig, Rmfc, RmfcConfig, Rmrc, RmrcConfig,
+};
 use crate::scalar::InScalar;
 use crate::variable_structure::{VariableStructure, VariableStructureConfig};
 use flexarm_dynamics::IkOptions;
@@ -214,6 +216,26 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
     },
+    /// Wu & Paul's resolved motion force control (5.7-37)-(5.7-45).
+    Rmfc {
+        /// `K_v > 0` of (5.7-41) (1/s).
+        kv: f64,
+        /// `K_p > 0` of (5.7-41) (1/s^2).
+        kp: f64,
+        /// The load's mass `m` (kg) of (5.7-43).
+        mass: f64,
+        /// The load's principal moments `(I_xx, I_yy, I_zz)` (kg m^2).
+        inertia: (f64, f64, f64),
+        /// Force convergence (5.7-45); `None`: plain (5.7-44).
+        #[serde(default)]
+        convergence: Option<ForceConvergence>,
+        /// A commanded contact force along a surface normal (an extension).
+        #[serde(default)]
+        contact: Option<ContactCommand>,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
     /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
     Composite {
         /// Slow double pole of (3.13).
@@ -344,7 +366,8 @@ impl ControllerSpec {
             | ControllerSpec::VariableStructure { .. }
             | ControllerSpec::NonlinearDecoupled { .. }
             | ControllerSpec::Rmrc { .. }
-            | ControllerSpec::Rmac { .. } => &[],
+            | ControllerSpec::Rmac { .. }
+            | ControllerSpec::Rmfc { .. } => &[],
         }
     }
 
@@ -361,7 +384,8 @@ impl ControllerSpec {
             | ControllerSpec::VariableStructure { precision, .. }
             | ControllerSpec::NonlinearDecoupled { precision, .. }
             | ControllerSpec::Rmrc { precision, .. }
-            | ControllerSpec::Rmac { precision, .. } => *precision,
+            | ControllerSpec::Rmac { precision, .. }
+            | ControllerSpec::Rmfc { precision, .. } => *precision,
         }
     }
 
@@ -379,7 +403,8 @@ impl ControllerSpec {
             | ControllerSpec::VariableStructure { precision, .. }
             | ControllerSpec::NonlinearDecoupled { precision, .. }
             | ControllerSpec::Rmrc { precision, .. }
-            | ControllerSpec::Rmac { precision, .. } => *precision = p,
+            | ControllerSpec::Rmac { precision, .. }
+            | ControllerSpec::Rmfc { precision, .. } => *precision = p,
         }
         s
     }
@@ -604,6 +629,61 @@ impl ControllerSpec {
                 check_start_rank(model, ik_seed, *max_condition)?;
                 let config = RmacConfig { k1: *k1, k2: *k2, max_condition: *max_condition };
                 in_precision!(precision, model, |S| Rmac::<S>::new(model, &config, T))
+            }
+            ControllerSpec::Rmfc { kv, kp, mass, inertia, convergence, contact, precision } => {
+                for (f, v) in [("controller.kv", kv), ("controller.kp", kp)] {
+                    if !(*v > 0.0 && v.is_finite()) {
+                        return Err(bad(f, format!("{v} must be positive (5.7-42)")));
+                    }
+                }
+                if !(*mass > 0.0 && mass.is_finite()) {
+                    return Err(bad("controller.mass", format!("{mass} must be positive (5.7-43)")));
+                }
+                let I = [inertia.0, inertia.1, inertia.2];
+                if I.iter().any(|v| !(*v > 0.0 && v.is_finite())) {
+                    return Err(bad(
+                        "controller.inertia",
+                        format!("{inertia:?}: each moment must be positive (5.7-43)"),
+                    ));
+                }
+                if let Some(fc) = convergence {
+                    if !(fc.threshold >= 0.0 && fc.threshold.is_finite()) {
+                        return Err(bad(
+                            "controller.convergence.threshold",
+                            format!("{} must be finite and >= 0", fc.threshold),
+                        ));
+                    }
+                    if fc.iterations == 0 {
+                        return Err(bad("controller.convergence.iterations", "N must be at least 1 (5.7-45)".into()));
+                    }
+                }
+                if let Some(c) = contact {
+                    let nn = [c.normal.0, c.normal.1, c.normal.2];
+                    if !(nn.iter().all(|v| v.is_finite()) && nn.iter().any(|v| *v != 0.0)) {
+                        return Err(bad(
+                            "controller.contact.normal",
+                            format!("{:?} must be finite and non-zero", c.normal),
+                        ));
+                    }
+                    if !(c.force > 0.0 && c.force.is_finite()) {
+                        return Err(bad("controller.contact.force", format!("{} must be positive", c.force)));
+                    }
+                    if convergence.is_none() {
+                        return Err(bad(
+                            "controller.convergence",
+                            "a contact force needs force convergence (the sensor closes the force loop)".into(),
+                        ));
+                    }
+                }
+                let config = RmfcConfig {
+                    kv: *kv,
+                    kp: *kp,
+                    mass: *mass,
+                    inertia: I,
+                    convergence: *convergence,
+                    contact: *contact,
+                };
+                in_precision!(precision, model, |S| Rmfc::<S>::new(model, &config, T))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
                 let config =

@@ -219,6 +219,42 @@ pub fn forward_dynamics<'a, T: Real>(
     &data.ddq
 }
 
+/// [`forward_dynamics`] with an external generalised force `f_ext` on every coordinate (`n + m`
+/// entries, e.g. `J^T f` of a contact at the end point): `x_ddot = A^-1 ([tau_q; -K_s delta -
+/// K_d delta_dot] + f_ext - B x_dot - C)`, into `data.ddq`.
+pub fn forward_dynamics_ext<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    tau_q: &DVector<T>,
+    f_ext: &DVector<T>,
+) -> &'a DVector<T> {
+    check_sizes(model, data, f_ext);
+    forward_dynamics(model, data, x, v, tau_q);
+    // A is linear: add A^-1 f_ext with the factor just made (L holds the Cholesky factor of A).
+    data.rhs.copy_from(f_ext);
+    let n = data.rhs.len();
+    for i in 0..n {
+        let mut s = data.rhs[i];
+        for k in 0..i {
+            s -= data.L[(i, k)] * data.rhs[k];
+        }
+        data.rhs[i] = s / data.L[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = data.rhs[i];
+        for k in i + 1..n {
+            s -= data.L[(k, i)] * data.rhs[k];
+        }
+        data.rhs[i] = s / data.L[(i, i)];
+    }
+    for i in 0..n {
+        data.ddq[i] += data.rhs[i];
+    }
+    &data.ddq
+}
+
 /// Solves `A y = b` in place (`b <- y`) for symmetric positive definite `A`, using `L` as scratch.
 ///
 /// A non-positive pivot (a singular `A`, or NaN input) propagates NaN into the result, which the

@@ -43,7 +43,8 @@ mod tests;
 
 pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
-    bias, coriolis_matrix, forward_dynamics, gravity, inertia, inverse_dynamics, kinetic_energy, potential_energy, rnea,
+    bias, coriolis_matrix, forward_dynamics, forward_dynamics_ext, gravity, inertia, inverse_dynamics, kinetic_energy,
+    potential_energy, rnea,
 };
 pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
 pub use kinematics::{

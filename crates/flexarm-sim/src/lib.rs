@@ -10,6 +10,7 @@
 #![allow(non_snake_case)]
 
 pub mod actuator;
+pub mod contact;
 mod equilibrium;
 pub mod error;
 pub mod metrics;
@@ -73,8 +74,13 @@ pub struct Trace {
     /// Desired end point `p^d_k` (dim per row).
     pub pd: Vec<f64>,
     /// Torque over `[t_k, t_(k+1))` (n per row): the command after the torque limits; with ideal
-    /// actuators the torque applied, with dc motors the torque asked of them (applied: `K_a i / n`).
+    /// actuators the torque applied, with dc motors the torque asked of them (applied: `K_a i / n`);
+    /// for a voltage-commanding servo, the motors' joint torque `K_a i / n` as the period starts.
     pub tau: Vec<f64>,
+    /// With a wrist force sensor: its reading `[F; M]` in hand axes at `t_k` (6 per row), else empty.
+    pub wrench: Vec<f64>,
+    /// With an environment: the contact force on the end point at `t_k` (3 per row, base axes), else empty.
+    pub contact_force: Vec<f64>,
     /// Dc motors only: the voltage held over `[t_k, t_(k+1))` (n per row), else empty.
     pub volts: Vec<f64>,
     /// Dc motors only: the armature currents at `t_k` (n per row), else empty.
@@ -180,10 +186,36 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     let plant_model = scenario.plant.apply(model, "plant")?;
     let model = &plant_model;
     let mut plant = Plant::new(model);
+    plant.environment = scenario.environment.clone();
+    // The load beyond the wrist sensor: the plant's payload.
+    let sensor_load = scenario.plant.payload.as_ref().map_or_else(contact::Load::default, |p| contact::Load {
+        mass: p.mass,
+        com: nalgebra::Vector3::new(p.com.0, p.com.1, p.com.2),
+        inertia: nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(p.inertia.0, p.inertia.1, p.inertia.2)),
+    });
+    let mut w6 = [0.0; 6];
     let motors: &[actuator::DcMotor] = match &scenario.actuator {
         actuator::Actuator::Ideal => &[],
         actuator::Actuator::DcMotors(m) => m,
     };
+    if controller.needs_force_sensor() && scenario.force_sensor.is_none() {
+        return Err(SimError::BadField {
+            field: "force_sensor".into(),
+            reason: format!(
+                "{} reads a wrist force/torque sensor: give `force_sensor: Some(ForceSensor())`",
+                controller.name()
+            ),
+        });
+    }
+    if controller.needs_environment() && scenario.environment.is_none() {
+        return Err(SimError::BadField {
+            field: "environment".into(),
+            reason: format!(
+                "{} commands a contact force: give `environment: Some(Environment(...))`",
+                controller.name()
+            ),
+        });
+    }
     let voltage = controller.command() == flexarm_control::Command::Voltage;
     if voltage && motors.is_empty() {
         return Err(SimError::BadField {
@@ -206,6 +238,9 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     let mut volts = DVector::zeros(n);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
     let mut y = Measurement::zeros(n, m, dim);
+    if scenario.force_sensor.is_some() {
+        y.wrench = DVector::zeros(6);
+    }
     let (mut pd_prev, mut pd_now, mut pd_next) = (DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim));
     let mut joint = JointDesired::zeros(n);
     let has_joint = reference.has_joint();
@@ -245,6 +280,8 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         p_meas: Vec::with_capacity(n_samples * dim),
         pd: Vec::with_capacity(n_samples * dim),
         tau: Vec::with_capacity(n_samples * n),
+        wrench: Vec::with_capacity(if scenario.force_sensor.is_some() { n_samples * 6 } else { 0 }),
+        contact_force: Vec::with_capacity(if scenario.environment.is_some() { n_samples * 3 } else { 0 }),
         volts: Vec::with_capacity(if motors.is_empty() { 0 } else { n_samples * n }),
         current: Vec::with_capacity(if motors.is_empty() { 0 } else { n_samples * n }),
         qd: Vec::with_capacity(if has_joint { n_samples * n } else { 0 }),
@@ -262,6 +299,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     let div = &scenario.divergence;
     let mut p_true = DVector::zeros(dim);
     let mut tau_buf = DVector::zeros(n);
+    // The torque acting as the first sample is read: the arm at rest under its weight.
+    {
+        let mut data = flexarm_dynamics::Data::new(model);
+        tau_buf.copy_from(&flexarm_dynamics::gravity(model, &mut data, &plant.x).rows(0, n));
+    }
     for k in 0..n_samples {
         let t = k as f64 * T;
         load(k, &mut pd_prev, &mut pd_now, &mut pd_next, &mut joint);
@@ -281,6 +323,22 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
             break;
         }
         sensors::measure(&scenario.sensors, &mut rng, n, &plant.x, &plant.v, &p_true, &mut y);
+        if let Some(fs) = &scenario.force_sensor {
+            // Under the torque still applied (the last period's).
+            plant.wrench(&tau_buf, &sensor_load, &mut w6);
+            for (j, w) in w6.iter_mut().enumerate() {
+                let std = if j < 3 { fs.force_noise_std } else { fs.moment_noise_std };
+                if std > 0.0 {
+                    *w += std * rng.normal();
+                }
+            }
+            y.wrench.copy_from_slice(&w6);
+            trace.wrench.extend_from_slice(&w6);
+        }
+        if scenario.environment.is_some() {
+            let f = plant.contact_force();
+            trace.contact_force.extend_from_slice(f.as_slice());
+        }
         let d = Desired { next: &pd_next, now: &pd_now, prev: &pd_prev, joint: has_joint.then_some(&joint) };
         let started = std::time::Instant::now();
         tau_buf.copy_from(controller.step(k, &y, &d));

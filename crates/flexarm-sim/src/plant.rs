@@ -3,6 +3,7 @@
 //! a held voltage.
 
 use crate::actuator::DcMotor;
+use crate::contact::{Environment, Load};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
 use nalgebra::DVector;
@@ -37,6 +38,10 @@ pub struct Plant {
     k4v: DVector<f64>,
     xt: DVector<f64>,
     vt: DVector<f64>,
+    /// A plane the end point can touch (none: free space).
+    pub environment: Option<Environment>,
+    tau_env: DVector<f64>,
+    qdd: DVector<f64>,
 }
 
 impl Plant {
@@ -62,6 +67,9 @@ impl Plant {
             k4v: z(),
             xt: z(),
             vt: z(),
+            environment: None,
+            tau_env: z(),
+            qdd: z(),
         }
     }
 
@@ -75,15 +83,90 @@ impl Plant {
         &mut self.data
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn accel(
         model: &Model,
         data: &mut Data<f64>,
+        env: Option<&Environment>,
+        tau_env: &mut DVector<f64>,
         x: &DVector<f64>,
         v: &DVector<f64>,
         tau: &DVector<f64>,
         out: &mut DVector<f64>,
     ) {
-        out.copy_from(dy::forward_dynamics(model, data, x, v, tau));
+        match env {
+            None => out.copy_from(dy::forward_dynamics(model, data, x, v, tau)),
+            Some(e) => {
+                Self::contact_torque(model, data, e, x, v, tau_env);
+                out.copy_from(dy::forward_dynamics_ext(model, data, x, v, tau, tau_env));
+            }
+        }
+    }
+
+    /// `J^T f_env` over all coordinates into `out`, and the contact force.
+    fn contact_torque(
+        model: &Model,
+        data: &mut Data<f64>,
+        e: &Environment,
+        x: &DVector<f64>,
+        v: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) -> nalgebra::Vector3<f64> {
+        let J = dy::frame_jacobian(model, data, x);
+        let mut pv = nalgebra::Vector3::zeros();
+        for c in 0..J.ncols() {
+            for r in 0..3 {
+                pv[r] += J[(r, c)] * v[c];
+            }
+        }
+        let f = e.force(&data.end_pos, &pv);
+        let J = &data.J6;
+        for c in 0..J.ncols() {
+            out[c] = J[(0, c)] * f.x + J[(1, c)] * f.y + J[(2, c)] * f.z;
+        }
+        f
+    }
+
+    /// The contact force on the end point in the current state (zero without an environment).
+    pub fn contact_force(&mut self) -> nalgebra::Vector3<f64> {
+        match &self.environment {
+            None => nalgebra::Vector3::zeros(),
+            Some(e) => Self::contact_torque(&self.model, &mut self.data, e, &self.x, &self.v, &mut self.tau_env),
+        }
+    }
+
+    /// The wrist sensor's reading (hand axes, `[F; M]`) in the current state under the joint
+    /// torques `tau` (n) now applied: see [`crate::contact`]. Allocation-free.
+    pub fn wrench(&mut self, tau: &DVector<f64>, load: &Load, out: &mut [f64; 6]) {
+        let f_env = self.contact_force();
+        // x_ddot of the whole state under tau and the contact.
+        if self.environment.is_none() {
+            self.tau_env.fill(0.0);
+        }
+        self.qdd.copy_from(dy::forward_dynamics_ext(&self.model, &mut self.data, &self.x, &self.v, tau, &self.tau_env));
+        let jdv = dy::frame_jdot_v(&self.model, &mut self.data, &self.x, &self.v);
+        let J = dy::frame_jacobian(&self.model, &mut self.data, &self.x);
+        let (mut a, mut al, mut w) =
+            (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+        for c in 0..J.ncols() {
+            for r in 0..3 {
+                a[r] += J[(r, c)] * self.qdd[c];
+                al[r] += J[(r + 3, c)] * self.qdd[c];
+                w[r] += J[(r + 3, c)] * self.v[c];
+            }
+        }
+        a += jdv.fixed_rows::<3>(0);
+        al += jdv.fixed_rows::<3>(3);
+        let R = self.data.end_rot_world;
+        let r = R * load.com;
+        let a_c = a + al.cross(&r) + w.cross(&w.cross(&r));
+        let g = self.model.gravity();
+        let F = (a_c - g) * load.mass - f_env;
+        let I = R * load.inertia * R.transpose();
+        let M = I * al + w.cross(&(I * w)) + r.cross(&((a_c - g) * load.mass));
+        let (Fh, Mh) = (R.transpose() * F, R.transpose() * M);
+        out[..3].copy_from_slice(Fh.as_slice());
+        out[3..].copy_from_slice(Mh.as_slice());
     }
 
     /// One classical RK4 step of length `h` with `tau_q` constant. Allocation-free.
@@ -138,12 +221,13 @@ impl Plant {
     fn rk4(&mut self, drive: Drive<'_>, h: f64) {
         let motors = matches!(drive, Drive::Motors(..));
         let (m, d) = (&self.model, &mut self.data);
+        let env = self.environment.as_ref();
         let h2 = 0.5 * h;
         let [ki1, ki2, ki3, ki4] = &mut self.ki;
         // k1
         self.k1x.copy_from(&self.v);
         Self::torque(drive, &self.v, &self.current, &mut self.tau_m, ki1);
-        Self::accel(m, d, &self.x, &self.v, &self.tau_m, &mut self.k1v);
+        Self::accel(m, d, env, &mut self.tau_env, &self.x, &self.v, &self.tau_m, &mut self.k1v);
         // k2
         self.xt.copy_from(&self.x);
         self.xt.axpy(h2, &self.k1x, 1.0);
@@ -155,7 +239,7 @@ impl Plant {
         }
         self.k2x.copy_from(&self.vt);
         Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki2);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k2v);
+        Self::accel(m, d, env, &mut self.tau_env, &self.xt, &self.vt, &self.tau_m, &mut self.k2v);
         // k3
         self.xt.copy_from(&self.x);
         self.xt.axpy(h2, &self.k2x, 1.0);
@@ -167,7 +251,7 @@ impl Plant {
         }
         self.k3x.copy_from(&self.vt);
         Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki3);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k3v);
+        Self::accel(m, d, env, &mut self.tau_env, &self.xt, &self.vt, &self.tau_m, &mut self.k3v);
         // k4 (k4x = vt)
         self.xt.copy_from(&self.x);
         self.xt.axpy(h, &self.k3x, 1.0);
@@ -178,7 +262,7 @@ impl Plant {
             self.it.axpy(h, ki3, 1.0);
         }
         Self::torque(drive, &self.vt, &self.it, &mut self.tau_m, ki4);
-        Self::accel(m, d, &self.xt, &self.vt, &self.tau_m, &mut self.k4v);
+        Self::accel(m, d, env, &mut self.tau_env, &self.xt, &self.vt, &self.tau_m, &mut self.k4v);
         let h6 = h / 6.0;
         self.x.axpy(h6, &self.k1x, 1.0);
         self.x.axpy(2.0 * h6, &self.k2x, 1.0);

@@ -81,6 +81,12 @@ pub struct Scenario {
     /// How the controller's design model differs from the scenario's model.
     #[serde(default, skip_serializing_if = "ModelVariation::is_none")]
     pub controller_model: ModelVariation,
+    /// A plane the end point can touch (Fu §5.7.3); none: free space.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<crate::contact::Environment>,
+    /// A wrist force/torque sensor between the last link and the load (the plant's payload).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_sensor: Option<crate::contact::ForceSensor>,
 }
 
 /// A rigid payload fixed to the end frame.
@@ -274,6 +280,12 @@ impl Scenario {
         self.actuator.validate(model.n()).or_else(|reason| bad("actuator", reason))?;
         self.plant.apply(model, "plant")?;
         self.controller_model.apply(model, "controller_model")?;
+        if let Some(e) = &self.environment {
+            e.validate().or_else(|reason| bad("environment", reason))?;
+        }
+        if let Some(f) = &self.force_sensor {
+            f.validate().or_else(|reason| bad("force_sensor", reason))?;
+        }
         Ok(())
     }
 }
