@@ -461,3 +461,4 @@ fn rmfc_refuses_bad_parameters_and_scenarios() {
     }
     assert!(matches!(soft.validate(&cmodel), Err(sim::SimError::BadField { field, .. }) if field == "environment"));
 }
+

@@ -167,6 +167,18 @@ fn fu_steps(c: &mut Criterion) {
     use flexarm_control::resolved_motion::NullSpace;
     specs.push(("fu_rmrc_square_puma560", rmrc(NullSpace::None)));
     specs.push(("fu_rmac_puma560", ControllerSpec::Rmac { k1: 40.0, k2: 400.0, max_condition: 1e8, precision }));
+    specs.push((
+        "fu_rmfc_two_iterations_puma560",
+        ControllerSpec::Rmfc {
+            kv: 40.0,
+            kp: 400.0,
+            mass: 2.0,
+            inertia: (0.01, 0.01, 0.01),
+            convergence: Some(flexarm_control::resolved_motion::ForceConvergence { threshold: 0.0, iterations: 2 }),
+            contact: None,
+            precision,
+        },
+    ));
     for (label, spec) in specs {
         let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
         let mut k = 0;
