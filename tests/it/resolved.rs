@@ -462,3 +462,28 @@ fn rmfc_refuses_bad_parameters_and_scenarios() {
     assert!(matches!(soft.validate(&cmodel), Err(sim::SimError::BadField { field, .. }) if field == "environment"));
 }
 
+/// Hand-frame rates (5.7-24), (5.7-25): resolving `N^-1 diag(R, R) h_x_dot` moves the hand with
+/// the twist `h_x_dot` in hand axes (checked by finite differences of the pose).
+#[test]
+fn hand_frame_rates_move_the_hand_in_hand_axes() {
+    use flexarm_control::resolved_motion::hand_to_base;
+    let model = flexarm_model::sample::puma560();
+    let mut data = dy::Data::new(&model);
+    let q = dv(&puma_start());
+    let N = dy::frame_jacobian(&model, &mut data, &q).clone_owned();
+    let R = data.end_rot_world;
+    let p0 = data.end_pos;
+    let hand = nalgebra::Vector6::new(0.02, -0.01, 0.03, 0.1, -0.2, 0.05);
+    let base = hand_to_base(&R, &hand);
+    let qdot = N.lu().solve(&DVector::from_column_slice(base.as_slice())).unwrap();
+    let h = 1e-6;
+    let q1 = &q + &qdot * h;
+    dy::forward_kinematics(&model, &mut data, &q1);
+    let (p1, R1) = (data.end_pos, data.end_rot_world);
+    let v_hand = R.transpose() * (p1 - p0) / h;
+    let dR = R.transpose() * R1;
+    let w_hand = Vector3::new(dR[(2, 1)] - dR[(1, 2)], dR[(0, 2)] - dR[(2, 0)], dR[(1, 0)] - dR[(0, 1)]) / (2.0 * h);
+    let err = (v_hand - Vector3::new(hand[0], hand[1], hand[2])).norm()
+        + (w_hand - Vector3::new(hand[3], hand[4], hand[5])).norm();
+    assert!(err < 1e-5, "the hand moves with the commanded hand-frame twist: {err:e}");
+}

@@ -430,6 +430,15 @@ impl<T: Real> Law<T> for Rmrc<T> {
     }
 }
 
+/// Hand-frame rates to base axes, (5.7-24): `x_dot = diag(0R_h, 0R_h) h_x_dot` with `0R_h` the
+/// hand's rotation `[n s a]`; resolving them by (5.7-25), `q_dot = N^-1 diag(0R_h, 0R_h) h_x_dot`,
+/// is (5.7-18) of the rotated rates.
+pub fn hand_to_base<T: Real>(R_h: &Matrix3<T>, hand: &nalgebra::Vector6<T>) -> nalgebra::Vector6<T> {
+    let v = R_h * Vector3::new(hand[0], hand[1], hand[2]);
+    let w = R_h * Vector3::new(hand[3], hand[4], hand[5]);
+    nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
 /// Settings of [`Rmac`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RmacConfig {
