@@ -41,6 +41,9 @@ fn every_controller_runs_in_every_precision() {
         "bodur_sezer_2link_rmac",
         "puma560_rmfc",
         "puma560_rmfc_contact",
+        "puma560_3j_mrac",
+        // Not "puma560_3j_ar_self_tuning": in f32 its RLS loses b^1 (about 4e-7 against torques of
+        // 50 N m) and the run diverges at t = 1.3 s (docs/reproduction.md); f64 and Counted only.
     ] {
         let (mut sc, model) = load(name);
         sc.hold_after = 0.0;
@@ -464,6 +467,8 @@ fn every_controller_survives_non_finite_measurements() {
         "bodur_sezer_2link_rmac",
         "puma560_rmfc",
         "puma560_rmfc_contact",
+        "puma560_3j_mrac",
+        "puma560_3j_ar_self_tuning",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -560,6 +565,8 @@ fn every_branch_of_every_step_allocates_nothing() {
         "bodur_sezer_2link_rmac",
         "puma560_rmfc",
         "puma560_rmfc_contact",
+        "puma560_3j_mrac",
+        "puma560_3j_ar_self_tuning",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());

@@ -872,6 +872,9 @@ fn print_every_resolved_motion_scenario() {
         "puma560_rmfc_plain",
         "bodur_sezer_2link_rmfc",
         "puma560_rmfc_contact",
+        "puma560_3j_mrac",
+        "puma560_3j_ar_self_tuning",
+        "puma560_3j_ar_self_tuning_effort",
     ] {
         let (sc, model) = load(name);
         match sim::run_scenario(&model, &sc) {

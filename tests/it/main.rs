@@ -6,6 +6,7 @@ mod common;
 mod control;
 mod dynamics;
 mod estimation;
+mod fu_adaptive;
 mod fu_joint;
 mod fuzz;
 mod model;

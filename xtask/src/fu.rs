@@ -26,7 +26,7 @@ const COLORS: [&str; 6] = ["#1f4e9c", "#b22222", "#2e8b57", "#8b5a00", "#6a3d9a"
 
 /// Fu's resolved motion scenarios (§5.7): rate control on square, redundant and flexible plants
 /// (collocated and, on the flexible PUMA, with the measured end point), acceleration control.
-pub const RESOLVED: [&str; 14] = [
+pub const RESOLVED: [&str; 17] = [
     "puma560_rmrc",
     "puma560_position_rmrc_redundant",
     "planar_3r_xy_rmrc_redundant",
@@ -41,6 +41,9 @@ pub const RESOLVED: [&str; 14] = [
     "puma560_rmfc_plain",
     "bodur_sezer_2link_rmfc",
     "puma560_rmfc_contact",
+    "puma560_3j_mrac",
+    "puma560_3j_ar_self_tuning",
+    "puma560_3j_ar_self_tuning_effort",
 ];
 
 /// The scenario names of the Fu comparison rows: the joint-space laws on their plants, then §5.7.

@@ -26,6 +26,7 @@
 //! - [`variable_structure`]: Young's sliding-mode control (5.5-3)-(5.5-7).
 //! - [`nonlinear_decoupled`]: Freund's nonlinear decoupled feedback (5.6-20), by one Newton-Euler pass.
 //! - [`resolved_motion`]: Fu's resolved motion rate (5.7.1) and acceleration (5.7.2) control of the hand.
+//! - [`fu_adaptive`]: Fu's adaptive joint controllers: MRAC (5.8-1)-(5.8-8) and AR self-tuning (5.8-9)-(5.8-17).
 //! - [`joint_target`]: the joint reference and measured rates the Fu joint-space laws share.
 //! - [`reference`]: the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
 //! - [`scalar`]: a [`Law`] in any scalar behind the f64 [`Controller`] interface.
@@ -43,6 +44,8 @@ pub mod collocated;
 pub mod composite;
 #[cfg(feature = "std")]
 pub mod computed_torque;
+#[cfg(feature = "std")]
+pub mod fu_adaptive;
 #[cfg(feature = "std")]
 pub mod joint_target;
 #[cfg(feature = "std")]

@@ -10,6 +10,7 @@ use crate::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
 use crate::collocated::{Collocated, CollocatedConfig};
 use crate::composite::{Composite, CompositeConfig, ParameterSource};
 use crate::computed_torque::{ComputedTorque, ComputedTorqueConfig, ComputedTorqueNe, ComputedTorqueNeConfig};
+use crate::fu_adaptive::{ArSelfTuning, ArSelfTuningConfig, Mrac, MracConfig};
 use crate::joint_target::Rates;
 use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
 use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
@@ -236,6 +237,40 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
     },
+    /// Dubowsky & DesForges' model-referenced adaptive control (5.8-1)-(5.8-8).
+    Mrac {
+        /// Model natural frequencies `omega_n > 0` (n), rad/s.
+        omega_n: Vec<f64>,
+        /// Model damping ratios `zeta > 0` (n).
+        zeta: Vec<f64>,
+        /// Weights `(k_0, k_1, k_2)` of (5.8-4), not all zero.
+        weights: (f64, f64, f64),
+        /// Adaptation rate `mu > 0`.
+        rate: f64,
+        /// Where `x_dot` comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        rates: Rates,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
+    /// Koivo & Guo's autoregressive self-tuning control (5.8-9)-(5.8-17).
+    ArSelfTuning {
+        /// AR order `n >= 1`.
+        order: usize,
+        /// Forgetting factor `mu` in (0, 1].
+        forgetting: f64,
+        /// Initial covariance `P_0 = p0 I`.
+        p0: f64,
+        /// Effort weights `gamma_i >= 0` (n).
+        gamma: Vec<f64>,
+        /// Declared excitation amplitude (N m), or none.
+        #[serde(default)]
+        excitation: Option<f64>,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
     /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
     Composite {
         /// Slow double pole of (3.13).
@@ -367,7 +402,9 @@ impl ControllerSpec {
             | ControllerSpec::NonlinearDecoupled { .. }
             | ControllerSpec::Rmrc { .. }
             | ControllerSpec::Rmac { .. }
-            | ControllerSpec::Rmfc { .. } => &[],
+            | ControllerSpec::Rmfc { .. }
+            | ControllerSpec::Mrac { .. }
+            | ControllerSpec::ArSelfTuning { .. } => &[],
         }
     }
 
@@ -385,7 +422,9 @@ impl ControllerSpec {
             | ControllerSpec::NonlinearDecoupled { precision, .. }
             | ControllerSpec::Rmrc { precision, .. }
             | ControllerSpec::Rmac { precision, .. }
-            | ControllerSpec::Rmfc { precision, .. } => *precision,
+            | ControllerSpec::Rmfc { precision, .. }
+            | ControllerSpec::Mrac { precision, .. }
+            | ControllerSpec::ArSelfTuning { precision, .. } => *precision,
         }
     }
 
@@ -404,7 +443,9 @@ impl ControllerSpec {
             | ControllerSpec::NonlinearDecoupled { precision, .. }
             | ControllerSpec::Rmrc { precision, .. }
             | ControllerSpec::Rmac { precision, .. }
-            | ControllerSpec::Rmfc { precision, .. } => *precision = p,
+            | ControllerSpec::Rmfc { precision, .. }
+            | ControllerSpec::Mrac { precision, .. }
+            | ControllerSpec::ArSelfTuning { precision, .. } => *precision = p,
         }
         s
     }
@@ -684,6 +725,52 @@ impl ControllerSpec {
                     contact: *contact,
                 };
                 in_precision!(precision, model, |S| Rmfc::<S>::new(model, &config, T))
+            }
+            ControllerSpec::Mrac { omega_n, zeta, weights, rate, rates, precision } => {
+                let n = model.n();
+                per_joint("controller.omega_n", omega_n, n, |v| v > 0.0, "positive")?;
+                per_joint("controller.zeta", zeta, n, |v| v > 0.0, "positive")?;
+                let k = [weights.0, weights.1, weights.2];
+                if k.iter().any(|v| !v.is_finite()) || k.iter().all(|v| *v == 0.0) {
+                    return Err(bad("controller.weights", format!("{weights:?}: finite and not all zero (5.8-4)")));
+                }
+                if !(*rate > 0.0 && rate.is_finite()) {
+                    return Err(bad("controller.rate", format!("{rate} must be positive")));
+                }
+                let config = MracConfig {
+                    omega_n: omega_n.clone(),
+                    zeta: zeta.clone(),
+                    weights: *weights,
+                    rate: *rate,
+                    rates: *rates,
+                };
+                in_precision!(precision, model, |S| Mrac::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::ArSelfTuning { order, forgetting, p0, gamma, excitation, precision } => {
+                let n = model.n();
+                if *order == 0 {
+                    return Err(bad("controller.order", "the AR order must be at least 1 (5.8-9)".into()));
+                }
+                if !(*forgetting > 0.0 && *forgetting <= 1.0) {
+                    return Err(bad("controller.forgetting", format!("mu = {forgetting} must be in (0, 1] (5.8-14)")));
+                }
+                if !(*p0 > 0.0 && p0.is_finite()) {
+                    return Err(bad("controller.p0", format!("{p0} must be positive")));
+                }
+                per_joint("controller.gamma", gamma, n, |v| v >= 0.0, ">= 0 (5.8-16)")?;
+                if let Some(a) = excitation
+                    && !(a.is_finite() && *a >= 0.0)
+                {
+                    return Err(bad("controller.excitation", format!("{a} must be a finite amplitude >= 0")));
+                }
+                let config = ArSelfTuningConfig {
+                    order: *order,
+                    forgetting: *forgetting,
+                    p0: *p0,
+                    gamma: gamma.clone(),
+                    excitation: *excitation,
+                };
+                in_precision!(precision, model, |S| ArSelfTuning::<S>::new(model, &config, T, ik_seed))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
                 let config =
