@@ -120,6 +120,59 @@ pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenar
         );
     }
     write_figure(out, "fu_rmfc", "Fu (5.7-44), (5.7-45): resolved motion force control", &panels, 760.0, 240.0)?;
+    // MRAC: joint errors against q^d and against the reference model's output.
+    if let Some((_, _, tr)) = runs.get("puma560_3j_mrac") {
+        let n = tr.n;
+        let nd = tr.diag_names.len();
+        let mut a = Panel::new("(a) q^d - q", "t (s)", "mrad");
+        let mut b = Panel::new("(b) model-following error y - q (5.8-4)", "t (s)", "mrad");
+        for i in 0..n {
+            let e: Vec<f64> = (0..tr.len()).map(|k| tr.joint_error(k, i).unwrap_or(f64::NAN) * 1e3).collect();
+            let m: Vec<f64> =
+                (0..tr.len()).map(|k| (tr.diag[k * nd + 2 * n + i] - tr.x[k * (tr.n + tr.m) + i]) * 1e3).collect();
+            a = a.line(&format!("joint {}", i + 1), &tr.t, &e, Style::Solid, COLORS[i]);
+            b = b.line(&format!("joint {}", i + 1), &tr.t, &m, Style::Solid, COLORS[i]);
+        }
+        write_figure(
+            out,
+            "fu_mrac",
+            "Fu (5.8-1)-(5.8-8): model-referenced adaptive control, puma560_3j",
+            &[a, b],
+            760.0,
+            260.0,
+        )?;
+    }
+    // AR self-tuning: joint errors with and without the effort weight, and the b^1 estimates.
+    if let (Some((_, m0, t0)), Some((_, _, t1))) =
+        (runs.get("puma560_3j_ar_self_tuning"), runs.get("puma560_3j_ar_self_tuning_effort"))
+    {
+        let n = t0.n;
+        let mut a = Panel::new("(a) q^d - q, gamma = 0 (solid) and 1e-14 (dashed)", "t (s)", "urad");
+        for i in 0..n {
+            let e0: Vec<f64> = (0..t0.len()).map(|k| t0.joint_error(k, i).unwrap_or(f64::NAN) * 1e6).collect();
+            let e1: Vec<f64> = (0..t1.len()).map(|k| t1.joint_error(k, i).unwrap_or(f64::NAN) * 1e6).collect();
+            a = a.line(&format!("joint {}", i + 1), &t0.t, &e0, Style::Solid, COLORS[i]);
+            a = a.line(&format!("joint {}, gamma > 0", i + 1), &t1.t, &e1, Style::Dashed, COLORS[i]);
+        }
+        let nd = t0.diag_names.len();
+        let per = nd / n;
+        let order = (per - 1) / 2;
+        let mut b = Panel::new("(b) b^1 estimate over its design-model ZOH value", "t (s)", "ratio");
+        for i in 0..n {
+            let first = t0.diag[i * per + 1 + order];
+            let r: Vec<f64> = (0..t0.len()).map(|k| t0.diag[k * nd + i * per + 1 + order] / first).collect();
+            b = b.line(&format!("joint {}", i + 1), &t0.t, &r, Style::Solid, COLORS[i]);
+        }
+        let _ = m0;
+        write_figure(
+            out,
+            "fu_ar_self_tuning",
+            "Fu (5.8-9)-(5.8-17): AR self-tuning control, puma560_3j",
+            &[a, b],
+            760.0,
+            260.0,
+        )?;
+    }
     // Redundancy: the same redundant run with and without the null-space cost.
     let (sc, model) = load(root, "puma560_position_rmrc_redundant")?;
     let mut plain = sc.clone();
@@ -430,7 +483,7 @@ pub fn readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> R
 /// and whether the non-collocated RMRC on the flexible PUMA is stable.
 fn resolved_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
     let mut s = String::from(
-        "\n### Resolved motion (5.7): tracking under model error\n\nMax hand position error (m) and orientation error (rad, yaw-pitch-roll tasks) of each scenario with the plant exact, with a +-10 % inertia error (seed 7) and with a 2.5-kg payload (the PUMA 560's rated maximum; 1 kg on the planar arms), the design model kept.\n\n| scenario | exact | 10 % inertia error | payload | diverged |\n|---|---|---|---|---|\n",
+        "\n### Resolved motion (5.7): tracking under model error\n\nMax hand position error (m) and orientation error (rad, yaw-pitch-roll tasks) of each scenario with the plant exact, with a +-10 % inertia error (seed 7) and with a 2.5-kg payload (the PUMA 560's rated maximum; 1 kg on the planar arms; added to the force-control scenarios' own load), the design model kept; the varied runs start where the exact run started.\n\n| scenario | exact | 10 % inertia error | payload | diverged |\n|---|---|---|---|---|\n",
     );
     let mut rows = Vec::new();
     for name in RESOLVED {
@@ -439,14 +492,21 @@ fn resolved_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>)
         let mut cells = Vec::new();
         let mut any_div = Vec::new();
         let mut js = serde_json::Map::new();
+        let exact = sim::run_scenario(&model, &sc)?;
         for (label, inertia, payload) in
             [("exact", None, None), ("inertia_error", Some(0.1), None), ("payload", None, Some(payload_kg))]
         {
-            let mut sc = sc.clone();
+            // The varied plants start where the exact run started (a changed plant may have no
+            // static equilibrium under the controller's first torque), and keep the scenario's
+            // own payload (the force-control load): a payload variation adds to it.
+            let mut sc = if label == "exact" { sc.clone() } else { start_as(sc.clone(), &exact) };
             sc.plant.inertia_error = inertia.map(|fraction| sim::InertiaError { fraction, seed: 7 });
-            sc.plant.payload =
-                payload.map(|mass| sim::Payload { mass, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) });
-            let tr = sim::run_scenario(&model, &sc)?;
+            if let Some(mass) = payload {
+                let own = sc.plant.payload.as_ref().map_or(0.0, |p| p.mass);
+                let inertia = sc.plant.payload.as_ref().map_or((0.0, 0.0, 0.0), |p| p.inertia);
+                sc.plant.payload = Some(sim::Payload { mass: own + mass, com: (0.0, 0.0, 0.0), inertia });
+            }
+            let tr = if label == "exact" { exact.clone() } else { sim::run_scenario(&model, &sc)? };
             let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
             cells.push(if m.max_orient_err_rad.is_finite() {
                 format!("{:.2e} / {:.2e}", m.max_pos_err_m, m.max_orient_err_rad)

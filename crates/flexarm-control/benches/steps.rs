@@ -227,9 +227,57 @@ fn fu_redundant(c: &mut Criterion) {
     });
 }
 
+/// Fu's adaptive joint laws: MRAC on the three-joint PUMA, AR self-tuning (order 2) on the six-joint one.
+fn fu_adaptive(c: &mut Criterion) {
+    use flexarm_control::{ControllerSpec, JointDesired, Precision};
+    let q6 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
+    for (label, model, spec) in [
+        (
+            "fu_mrac_puma560_3j",
+            flexarm_model::sample::puma560_3j(),
+            ControllerSpec::Mrac {
+                omega_n: vec![10.0; 3],
+                zeta: vec![1.0; 3],
+                weights: (1.0, 0.1, 0.0),
+                rate: 1.0,
+                rates: Default::default(),
+                precision: Precision::F64,
+            },
+        ),
+        (
+            "fu_ar_self_tuning_puma560",
+            flexarm_model::sample::puma560(),
+            ControllerSpec::ArSelfTuning {
+                order: 2,
+                forgetting: 0.99,
+                p0: 100.0,
+                gamma: vec![0.0; 6],
+                excitation: None,
+                precision: Precision::F64,
+            },
+        ),
+    ] {
+        let n = model.n();
+        let mut ctl = spec.build(&model, 0.002, &q6[..n]).expect("a valid controller");
+        let mut y = Measurement::zeros(n, 0, model.task_space().dim());
+        y.q.copy_from_slice(&q6[..n]);
+        let mut j = JointDesired::zeros(n);
+        j.now.copy_from_slice(&q6[..n]);
+        let pd = DVector::zeros(model.task_space().dim());
+        let d = Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
+        let mut k = 0;
+        c.bench_function(label, |b| {
+            b.iter(|| {
+                k += 1;
+                black_box(ctl.step(k, black_box(&y), &d)[0])
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(50);
-    targets = steps, fu_steps, fu_redundant
+    targets = steps, fu_steps, fu_redundant, fu_adaptive
 }
 criterion_main!(benches);
