@@ -4,7 +4,7 @@
 
 use crate::common::*;
 use flexarm_dynamics::{self as dy, Data};
-use flexarm_model::sample;
+use flexarm_model::{Model, sample};
 use nalgebra::{DVector, Matrix3, Vector3};
 
 /// `puma560_3j` folds links 4-6 into link 3 at q4..6 = 0; `puma560` keeps them as moving joints.
@@ -163,4 +163,121 @@ fn messages_say_what_is_allowed() {
     );
     let e = load(ron, &bad).unwrap_err().to_string();
     assert!(e.contains("unchecked_inertia_links"), "{e}");
+}
+
+/// A robot description written the way ROS packages publish them: a `world` link, a fixed `base`
+/// frame off `base_link`, an arm of three revolute joints, a camera on a fixed joint off link 2,
+/// `tool0` and `ee_link` frames on the last link, a two-finger prismatic gripper, meshes,
+/// transmissions and gazebo tags.
+fn ros_style_urdf() -> String {
+    let inertial = |m: f64, x: f64| {
+        format!(
+            r#"<inertial><origin xyz="{x} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#
+        )
+    };
+    format!(
+        r#"<?xml version="1.0"?>
+<robot name="rosarm">
+  <link name="world"/>
+  <joint name="world_joint" type="fixed"><parent link="world"/><child link="base_link"/><origin xyz="0 0 0.1"/></joint>
+  <link name="base_link">{b}<visual><geometry><mesh filename="package://rosarm/meshes/base.dae"/></geometry></visual></link>
+  <joint name="base_link-base_fixed_joint" type="fixed"><parent link="base_link"/><child link="base"/><origin rpy="0 0 3.14159"/></joint>
+  <link name="base"/>
+  <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="link1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="link1">{l1}</link>
+  <joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="0.3 0 0" rpy="1.5708 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="link2">{l2}</link>
+  <joint name="camera_joint" type="fixed"><parent link="link2"/><child link="camera_link"/><origin xyz="0.1 0.05 0"/></joint>
+  <link name="camera_link"><inertial><origin xyz="0 0 0.02"/><mass value="0.3"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
+  <joint name="wrist" type="revolute"><parent link="link2"/><child link="link3"/><origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="5" velocity="1"/></joint>
+  <link name="link3">{l3}</link>
+  <joint name="tool0_joint" type="fixed"><parent link="link3"/><child link="tool0"/><origin xyz="0.1 0 0"/></joint>
+  <link name="tool0"/>
+  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee_link"/><origin xyz="0.12 0 0"/></joint>
+  <link name="ee_link"/>
+  <joint name="finger_joint1" type="prismatic"><parent link="tool0"/><child link="finger1"/><origin xyz="0.02 0 0"/><axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
+  <link name="finger1"><inertial><origin xyz="0.01 0 0"/><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <joint name="finger_joint2" type="prismatic"><parent link="tool0"/><child link="finger2"/><origin xyz="0.02 0 0"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/><mimic joint="finger_joint1"/></joint>
+  <link name="finger2"><inertial><origin xyz="0.01 0 0"/><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <transmission name="tran1"><type>transmission_interface/SimpleTransmission</type><joint name="shoulder"><hardwareInterface>EffortJointInterface</hardwareInterface></joint></transmission>
+  <gazebo reference="link1"><material>Gazebo/Orange</material></gazebo>
+</robot>"#,
+        b = inertial(4.0, 0.0),
+        l1 = inertial(3.0, 0.15),
+        l2 = inertial(2.0, 0.12),
+        l3 = inertial(1.0, 0.05)
+    )
+}
+
+fn ros_style(locked: &str) -> Result<Model, flexarm_model::ModelError> {
+    let ron = format!(
+        r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "ee_link"), task_space: Position,
+            gravity: (0.0, 0.0, -9.81), locked: [{locked}])"#
+    );
+    Model::from_strs(&ron, &ros_style_urdf(), flexarm_model::Sources { ron: "rosarm.ron", urdf: "rosarm.urdf" })
+}
+
+/// The chain is found in the tree: three coordinates; the fixed camera and frames and the locked
+/// gripper are folded (the moving mass is every link's but the fixed base's); the mimic finger on
+/// the locked branch is accepted; unlocked fingers are refused with a message naming them.
+#[test]
+fn a_ros_style_tree_loads_its_chain() {
+    let e = ros_style("").unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, flexarm_model::ModelError::MovingBranch { .. }), "{msg}");
+    assert!(msg.contains("finger_joint1") && msg.contains("locked"), "{msg}");
+    let m = ros_style(r#"(joint: "finger_joint1", position: 0.01), (joint: "finger_joint2", position: 0.01)"#).unwrap();
+    assert_eq!(m.n(), 3);
+    let names: Vec<&str> = m.bodies().iter().map(|b| b.joint.as_str()).collect();
+    assert_eq!(names, ["shoulder", "elbow", "wrist"]);
+    // Moving mass: links 1-3, the camera and the fingers (the base and world are fixed to the ground).
+    assert!((m.total_mass() - (3.0 + 2.0 + 1.0 + 0.3 + 0.05 + 0.05)).abs() < 1e-12, "{}", m.total_mass());
+}
+
+/// Locking a finger at two positions changes the hand's folded inertia by the parallel-axis
+/// amount of the finger's mass moved by the difference (closed form).
+#[test]
+fn locking_a_finger_moves_its_mass_by_the_parallel_axis_amount() {
+    let lock = |p: f64| {
+        ros_style(&format!(r#"(joint: "finger_joint1", position: {p}), (joint: "finger_joint2", position: 0.0)"#))
+            .unwrap()
+    };
+    let (a, b) = (lock(0.0), lock(0.04));
+    let (ba, bb) = (&a.bodies()[2], &b.bodies()[2]);
+    // Inertia about the body origin: I_c + m (|c|^2 I - c c^T).
+    let about_origin = |body: &flexarm_model::Body| {
+        body.inertia_com
+            + (nalgebra::Matrix3::identity() * body.com.norm_squared() - body.com * body.com.transpose()) * body.mass
+    };
+    // The finger's centre in link3's frame: tool0 at x = 0.1, the finger joint 0.02 further, its COM 0.01 further, and y = position.
+    let m_f = 0.05;
+    let r = |y: f64| nalgebra::Vector3::new(0.13, y, 0.0);
+    let pa = |r: nalgebra::Vector3<f64>| (nalgebra::Matrix3::identity() * r.norm_squared() - r * r.transpose()) * m_f;
+    let expect = pa(r(0.04)) - pa(r(0.0));
+    let got = about_origin(bb) - about_origin(ba);
+    assert!((got - expect).abs().max() < 1e-12, "got {got}, expected {expect}");
+    assert!((ba.mass - bb.mass).abs() < 1e-15);
+}
+
+/// Bad locks and a mimic joint on the chain are refused, each naming the joint.
+#[test]
+fn bad_locks_and_a_mimic_on_the_chain_are_refused() {
+    use flexarm_model::ModelError;
+    let f2 = r#"(joint: "finger_joint2", position: 0.0)"#;
+    let e = ros_style(&format!(r#"(joint: "finger_joint1", position: 0.5), {f2}"#)).unwrap_err();
+    assert!(matches!(e, ModelError::BadLock { ref joint, .. } if joint == "finger_joint1"), "{e}");
+    let e = ros_style(&format!(r#"(joint: "no_such", position: 0.0), {f2}"#)).unwrap_err();
+    assert!(matches!(e, ModelError::BadLock { ref joint, .. } if joint == "no_such"), "{e}");
+    let e = ros_style(&format!(r#"(joint: "camera_joint", position: 0.0), {f2}"#)).unwrap_err();
+    assert!(matches!(e, ModelError::BadLock { ref joint, .. } if joint == "camera_joint"), "{e}");
+    // The end point on a finger puts the mimic finger on the chain.
+    let ron = r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "finger2"), task_space: Position,
+        gravity: (0.0, 0.0, -9.81), locked: [(joint: "finger_joint1", position: 0.0)])"#;
+    let e =
+        Model::from_strs(ron, &ros_style_urdf(), flexarm_model::Sources { ron: "r.ron", urdf: "r.urdf" }).unwrap_err();
+    assert!(matches!(e, ModelError::MimicOnChain { ref joint } if joint == "finger_joint2"), "{e}");
+    // A frozen wrist on the chain removes its coordinate.
+    let m = ros_style(&format!(r#"(joint: "finger_joint1", position: 0.0), {f2}, (joint: "wrist", position: 0.3)"#))
+        .unwrap();
+    assert_eq!(m.n(), 2);
 }

@@ -198,11 +198,6 @@ pub(crate) fn build(
             return Err(ModelError::ClosedChain { link: l.to_string(), parents: c });
         }
     }
-    for (l, js) in &children {
-        if js.len() > 1 {
-            return Err(ModelError::Branching { link: l.to_string(), children: js.len() });
-        }
-    }
     let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parents.contains_key(l)).collect();
     if robot.links.is_empty() {
         return Err(ModelError::Urdf {
@@ -217,16 +212,39 @@ pub(crate) fn build(
     if roots.len() > 1 {
         return Err(ModelError::MultipleRoots { count: roots.len(), names: roots.join(", ") });
     }
-    // Walk the chain from the root.
+    // Every link must hang from the root: with at most one parent each, a link that does not is
+    // on a loop of its own (a closed chain).
+    {
+        let mut seen: std::collections::BTreeSet<&str> = std::collections::BTreeSet::new();
+        let mut stack = vec![roots[0]];
+        while let Some(l) = stack.pop() {
+            if seen.insert(l)
+                && let Some(js) = children.get(l)
+            {
+                stack.extend(js.iter().map(|j| j.child.link.as_str()));
+            }
+        }
+        if let Some(l) = robot.links.iter().find(|l| !seen.contains(l.name.as_str())) {
+            return Err(ModelError::ClosedChain { link: l.name.clone(), parents: 1 });
+        }
+    }
+    if !links.contains_key(desc.end_point.link.as_str()) {
+        return Err(ModelError::UnknownLink { file: sources.ron.to_string(), link: desc.end_point.link.clone() });
+    }
+    // The chain: the path from the root to the end-point link (a tree's other branches hang on it).
+    let parent_joint: BTreeMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
     let mut chain: Vec<&urdf_rs::Joint> = Vec::new();
-    let mut cur = roots[0];
-    while let Some(js) = children.get(cur) {
-        chain.push(js[0]);
-        cur = js[0].child.link.as_str();
+    let mut cur = desc.end_point.link.as_str();
+    while let Some(j) = parent_joint.get(cur) {
+        chain.push(j);
+        cur = j.parent.link.as_str();
         if chain.len() > robot.joints.len() {
             return Err(ModelError::ClosedChain { link: cur.to_string(), parents: 1 });
         }
     }
+    chain.reverse();
+    let on_chain: std::collections::BTreeSet<&str> = chain.iter().map(|j| j.name.as_str()).collect();
     // Roles from the description.
     let urdf_joint = |name: &str| robot.joints.iter().find(|j| j.name == name);
     let mut fict: BTreeMap<&str, &FictitiousJoint> = BTreeMap::new();
@@ -288,6 +306,84 @@ pub(crate) fn build(
     if !links.contains_key(desc.end_point.link.as_str()) {
         return Err(ModelError::UnknownLink { file: sources.ron.to_string(), link: desc.end_point.link.clone() });
     }
+    // Locked joints: moving joints held at a position within their limits.
+    let mut locked: BTreeMap<&str, f64> = BTreeMap::new();
+    for l in &desc.locked {
+        let bad =
+            |reason: String| ModelError::BadLock { file: sources.ron.to_string(), joint: l.joint.clone(), reason };
+        let Some(j) = urdf_joint(&l.joint) else {
+            return Err(bad("no such joint in the URDF".into()));
+        };
+        if j.joint_type == JointType::Fixed {
+            return Err(bad("it is a fixed joint already".into()));
+        }
+        if !l.position.is_finite() {
+            return Err(bad(format!("position {} must be finite", l.position)));
+        }
+        if j.joint_type != JointType::Continuous {
+            let (lo, hi) = (j.limit.lower, j.limit.upper);
+            if hi > lo && !(l.position >= lo && l.position <= hi) {
+                return Err(bad(format!("position {} is outside the joint's limits [{lo}, {hi}]", l.position)));
+            }
+        }
+        if fict.contains_key(l.joint.as_str()) || acts.contains_key(l.joint.as_str()) {
+            return Err(bad("a locked joint cannot also be fictitious or actuated".into()));
+        }
+        if locked.insert(l.joint.as_str(), l.position).is_some() {
+            return Err(bad("listed twice".into()));
+        }
+    }
+    for j in &chain {
+        if j.mimic.is_some() && j.joint_type != JointType::Fixed && !locked.contains_key(j.name.as_str()) {
+            return Err(ModelError::MimicOnChain { joint: j.name.clone() });
+        }
+    }
+    // The transform of a fixed or locked joint: its origin, then its motion at the locked position.
+    let joint_iso = |j: &urdf_rs::Joint| -> Iso {
+        let origin = Iso::from_pose(&j.origin);
+        match (j.joint_type.clone(), locked.get(j.name.as_str())) {
+            (JointType::Fixed, _) | (_, None) => origin,
+            (JointType::Prismatic, Some(&x)) => {
+                let a = Vector3::from(j.axis.xyz.0).normalize();
+                origin.then(&Iso { r: Matrix3::identity(), p: a * x })
+            }
+            (_, Some(&th)) => {
+                let a = nalgebra::Unit::new_normalize(Vector3::from(j.axis.xyz.0));
+                origin.then(&Iso { r: *Rotation3::from_axis_angle(&a, th).matrix(), p: Vector3::zeros() })
+            }
+        }
+    };
+    // Side branches: every joint off the chain must be fixed or locked (its subtree is folded).
+    for j in &robot.joints {
+        if !on_chain.contains(j.name.as_str())
+            && j.joint_type != JointType::Fixed
+            && !locked.contains_key(j.name.as_str())
+        {
+            // The chain link it hangs on, for the message.
+            let mut l = j.parent.link.as_str();
+            while let Some(p) = parent_joint.get(l) {
+                if on_chain.contains(p.name.as_str()) || chain.iter().any(|c| c.child.link == l) {
+                    break;
+                }
+                l = p.parent.link.as_str();
+            }
+            let moving: Vec<String> = robot
+                .joints
+                .iter()
+                .filter(|k| {
+                    !on_chain.contains(k.name.as_str())
+                        && k.joint_type != JointType::Fixed
+                        && !locked.contains_key(k.name.as_str())
+                })
+                .map(|k| format!("`{}`", k.name))
+                .collect();
+            return Err(ModelError::MovingBranch {
+                link: l.to_string(),
+                joints: moving.join(", "),
+                first: j.name.clone(),
+            });
+        }
+    }
     // Check every link's own inertia, and masses >= 0.
     for l in &robot.links {
         let m = l.inertial.mass.value;
@@ -295,7 +391,10 @@ pub(crate) fn build(
             return Err(ModelError::NonPositiveMass { link: l.name.clone(), mass: m });
         }
         let MassProps { inertia, .. } = MassProps::of_link(l, &Iso::identity());
-        let exempt = desc.massless_links.contains(&l.name) || desc.unchecked_inertia_links.contains(&l.name);
+        // A link without <inertial> (a frame: base, tool0, a sensor) has zero mass and inertia.
+        let frame_only = m == 0.0 && inertia.iter().all(|v| *v == 0.0);
+        let exempt =
+            frame_only || desc.massless_links.contains(&l.name) || desc.unchecked_inertia_links.contains(&l.name);
         check_inertia(&l.name, &inertia, exempt)?;
     }
 
@@ -316,18 +415,39 @@ pub(crate) fn build(
     // Link name -> (body index, or None for base-fixed; transform body->link).
     let mut link_frame: BTreeMap<&str, (Option<usize>, Iso)> = BTreeMap::new();
     link_frame.insert(roots[0], (None, Iso::identity()));
+    // Folds the side branches hanging on chain link `link` (frame `t` in body `body`).
+    let fold_side = |link: &str, t: Iso, body: Option<&mut Pending>| {
+        let mut body = body;
+        let mut stack: Vec<(&str, Iso)> = vec![(link, t)];
+        while let Some((l, tl)) = stack.pop() {
+            for j in children.get(l).map_or(&[][..], |v| v.as_slice()) {
+                if on_chain.contains(j.name.as_str()) {
+                    continue;
+                }
+                let tc = tl.then(&joint_iso(j));
+                let child = links[j.child.link.as_str()];
+                if let Some(b) = body.as_deref_mut() {
+                    b.props = b.props.merge(&MassProps::of_link(child, &tc));
+                }
+                stack.push((child.name.as_str(), tc));
+            }
+        }
+    };
+    fold_side(roots[0], Iso::identity(), None);
     for j in &chain {
-        let origin = Iso::from_pose(&j.origin);
+        let origin = joint_iso(j);
         let child = links[j.child.link.as_str()];
-        match j.joint_type {
-            JointType::Fixed => {
+        let fixed_like = j.joint_type == JointType::Fixed || locked.contains_key(j.name.as_str());
+        match fixed_like {
+            true => {
                 t = t.then(&origin);
                 if let Some(b) = bodies.last_mut() {
                     b.props = b.props.merge(&MassProps::of_link(child, &t));
                 }
                 link_frame.insert(child.name.as_str(), (bodies.len().checked_sub(1), t));
+                fold_side(child.name.as_str(), t, bodies.last_mut());
             }
-            _ => {
+            false => {
                 let a = Vector3::from(j.axis.xyz.0);
                 let norm = a.norm();
                 if !(norm.is_finite() && norm > 1e-12) {
@@ -345,6 +465,7 @@ pub(crate) fn build(
                 });
                 t = Iso::identity();
                 link_frame.insert(child.name.as_str(), (Some(bodies.len() - 1), t));
+                fold_side(child.name.as_str(), t, bodies.last_mut());
             }
         }
     }

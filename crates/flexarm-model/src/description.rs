@@ -99,4 +99,18 @@ pub struct ModelDescription {
     /// (its principal moments must still be >= 0). Each entry is a deliberate, documented exception.
     #[serde(default)]
     pub unchecked_inertia_links: Vec<String>,
+    /// Moving joints held fixed at a position (a gripper's fingers on a side branch, a frozen wrist
+    /// joint on the chain): treated as fixed joints there, their subtrees folded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub locked: Vec<LockedJoint>,
+}
+
+/// A joint held fixed at a position (rad or m).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LockedJoint {
+    /// The URDF joint.
+    pub joint: String,
+    /// Its position.
+    pub position: f64,
 }

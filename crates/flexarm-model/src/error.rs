@@ -60,6 +60,36 @@ pub enum ModelError {
         /// Why the role does not fit.
         reason: String,
     },
+    /// A side branch off the chain to the end point holds a moving joint that is not locked.
+    #[error(
+        "link `{link}` carries a side branch with the moving joint(s) {joints}, off the chain to the end point: flexarm simulates the chain only; lock them in the RON, e.g. `locked: [(joint: \"{first}\", position: 0.0)]`"
+    )]
+    MovingBranch {
+        /// The chain link the branch hangs on.
+        link: String,
+        /// The branch's moving joints, comma-separated.
+        joints: String,
+        /// The first of them (for the example).
+        first: String,
+    },
+    /// A `locked` entry does not fit its joint.
+    #[error("{file}: locked joint `{joint}`: {reason}")]
+    BadLock {
+        /// The RON file.
+        file: String,
+        /// The joint.
+        joint: String,
+        /// Why.
+        reason: String,
+    },
+    /// A `mimic` joint on the chain (unsupported; lock it or its leader).
+    #[error(
+        "joint `{joint}` on the chain mimics another joint: mimic joints are supported only on locked side branches"
+    )]
+    MimicOnChain {
+        /// The joint.
+        joint: String,
+    },
     /// A link has more than one child joint: only serial chains are supported.
     #[error("link `{link}` has {children} child joints: flexarm supports serial chains only (a branching tree)")]
     Branching {

@@ -34,7 +34,7 @@ use std::path::Path;
 
 pub use build::check_inertia;
 use build::{MassProps, build};
-pub use description::{Actuator, EndPointSpec, FictitiousJoint, ModelDescription, TaskSpace};
+pub use description::{Actuator, EndPointSpec, FictitiousJoint, LockedJoint, ModelDescription, TaskSpace};
 pub use error::ModelError;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 

@@ -110,8 +110,34 @@ fn branching_and_closed_chains() {
         "</robot>",
         "<link name=\"extra\"/><joint name=\"x\" type=\"fixed\"><parent link=\"link1a\"/><child link=\"extra\"/></joint></robot>",
     );
-    let e = load(&ron, &branch).unwrap_err();
-    assert!(matches!(e, ModelError::Branching { ref link, children: 2 } if link == "link1a"), "{e}");
+    // A fixed side branch (here a massless frame) folds into the body it hangs on.
+    let plain = load(&ron, &urdf).unwrap();
+    let folded = load(&ron, &branch).unwrap();
+    assert_eq!(plain.bodies(), folded.bodies());
+    // A moving side branch is refused naming the link and the joint, unless locked.
+    let moving = urdf.replace(
+        "</robot>",
+        "<link name=\"finger\"><inertial><mass value=\"0.1\"/><inertia ixx=\"1e-4\" ixy=\"0\" ixz=\"0\" iyy=\"1e-4\" iyz=\"0\" izz=\"1e-4\"/></inertial></link><joint name=\"x\" type=\"prismatic\"><parent link=\"link1a\"/><child link=\"finger\"/><axis xyz=\"0 1 0\"/><limit lower=\"0\" upper=\"0.04\" effort=\"1\" velocity=\"1\"/></joint></robot>",
+    );
+    let e = load(&ron, &moving).unwrap_err();
+    assert!(
+        matches!(e, ModelError::MovingBranch { ref link, ref joints, .. } if link == "link1a" && joints.contains("`x`")),
+        "{e}"
+    );
+    let locked_ron =
+        ron.replacen("ModelDescription(", "ModelDescription(locked: [(joint: \"x\", position: 0.02)], ", 1);
+    let m = load(&locked_ron, &moving).unwrap();
+    assert!((m.total_mass() - plain.total_mass() - 0.1).abs() < 1e-12, "the finger's mass is folded");
+    let outside = ron.replacen("ModelDescription(", "ModelDescription(locked: [(joint: \"x\", position: 0.05)], ", 1);
+    assert!(matches!(load(&outside, &moving).unwrap_err(), ModelError::BadLock { ref joint, .. } if joint == "x"));
+    // A loop of links disconnected from the root (each with one parent) is a closed chain, not a hang.
+    let island = urdf.replace(
+        "</robot>",
+        "<link name=\"p\"/><link name=\"r\"/><joint name=\"pq\" type=\"fixed\"><parent link=\"p\"/><child link=\"r\"/></joint><joint name=\"qp\" type=\"fixed\"><parent link=\"r\"/><child link=\"p\"/></joint></robot>",
+    );
+    assert!(matches!(load(&ron, &island).unwrap_err(), ModelError::ClosedChain { .. }));
+    let unknown = ron.replacen("ModelDescription(", "ModelDescription(locked: [(joint: \"nope\", position: 0.0)], ", 1);
+    assert!(matches!(load(&unknown, &moving).unwrap_err(), ModelError::BadLock { ref joint, .. } if joint == "nope"));
     let closed = urdf.replace(
         "</robot>",
         "<joint name=\"x\" type=\"fixed\"><parent link=\"tip\"/><child link=\"link1b\"/></joint></robot>",
