@@ -6,47 +6,6 @@
 use crate::sim::load;
 use flexarm_sim as sim;
 
-const PLANTS: [&str; 4] = ["puma560", "puma560_3j", "puma560_flex", "bodur_sezer_2link"];
-const LAWS: [&str; 5] =
-    ["pd_servo", "computed_torque_ne", "near_min_time", "variable_structure", "nonlinear_decoupled"];
-
-#[test]
-#[ignore = "exploration: prints the metrics of every Fu joint-space scenario"]
-fn print_every_fu_scenario() {
-    for plant in PLANTS {
-        for law in LAWS {
-            let name = format!("{plant}_{law}");
-            let (sc, model) = load(&name);
-            let t0 = std::time::Instant::now();
-            let tr = sim::run_scenario(&model, &sc);
-            match tr {
-                Err(e) => println!("{name}: ERROR {e}"),
-                Ok(mut tr) => {
-                    if tr.qd.is_empty() {
-                        let samples = (((sc.trajectory.duration + sc.hold_after) / sc.T).round() as usize) + 1;
-                        if let Ok(r) = sim::Reference::resolve(&model, &sc.trajectory, sc.T, samples, &sc.seed(&model))
-                        {
-                            tr.attach_joint_reference(&r);
-                        }
-                    }
-                    let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
-                    println!(
-                        "{name}: joint {:.5} pos {:.5} vib {:.2e} peak {:.1} div {:?} sat {} deg {} ({:.1} s)",
-                        m.max_joint_err_rad,
-                        m.max_pos_err_m,
-                        m.residual_vibration_rad,
-                        m.peak_abs_tau_nm,
-                        tr.divergence.as_ref().map(|d| (d.t, d.what.clone())),
-                        m.saturated_steps,
-                        m.degraded_steps,
-                        t0.elapsed().as_secs_f64()
-                    );
-                }
-            }
-        }
-    }
-}
-
 use flexarm_control::pd_servo::{Derivative, MotorConstants, PdServoConfig, PdServoDesign, Resonance};
 use flexarm_control::{Controller, ControllerSpec, Desired, JointDesired, Measurement};
 use flexarm_model::{Model, Sources};
@@ -851,47 +810,5 @@ fn fu_laws_refuse_bad_runs() {
         let d = Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
         let _ = c.step(3, &y, &d);
         assert!(c.report().degraded, "{name}: a wrong-sized measurement flagged");
-    }
-}
-
-#[test]
-#[ignore = "exploration: prints the metrics of every resolved-motion scenario"]
-fn print_every_resolved_motion_scenario() {
-    for name in [
-        "puma560_rmrc",
-        "puma560_position_rmrc_redundant",
-        "planar_3r_xy_rmrc_redundant",
-        "puma560_flex_rmrc",
-        "puma560_flex_rmrc_measured",
-        "bodur_sezer_2link_rmrc",
-        "puma560_rmac",
-        "puma560_3j_rmac",
-        "puma560_flex_rmac",
-        "bodur_sezer_2link_rmac",
-        "puma560_rmfc",
-        "puma560_rmfc_plain",
-        "bodur_sezer_2link_rmfc",
-        "puma560_rmfc_contact",
-        "puma560_3j_mrac",
-        "puma560_3j_ar_self_tuning",
-        "puma560_3j_ar_self_tuning_effort",
-    ] {
-        let (sc, model) = load(name);
-        match sim::run_scenario(&model, &sc) {
-            Err(e) => println!("{name}: ERROR {e}"),
-            Ok(tr) => {
-                let m = sim::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
-                println!(
-                    "{name}: pos {:.3e} orient {:.3e} vib {:.2e} peak {:.1} div {:?} deg {} us {:.2}",
-                    m.max_pos_err_m,
-                    m.max_orient_err_rad,
-                    m.residual_vibration_rad,
-                    m.peak_abs_tau_nm,
-                    tr.divergence.as_ref().map(|d| (d.t, d.what.clone())),
-                    m.degraded_steps,
-                    m.us_per_step
-                );
-            }
-        }
     }
 }

@@ -12,7 +12,7 @@
 //!
 //! Fu's simplified form (§5.3.4 after 5.3-65) keeps only the diagonal of `D` and gravity.
 
-use crate::joint_target::{JointTarget, Load, Rates};
+use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::reference::IkReference;
 use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
@@ -255,13 +255,8 @@ impl<T: Real> Law<T> for ComputedTorqueNe<T> {
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.tau;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.tau;
         }
         let t = &self.target;
         for i in 0..n {
@@ -270,10 +265,7 @@ impl<T: Real> Law<T> for ComputedTorqueNe<T> {
             // (5.3-69)
             self.a[i] = t.qdd_d[i] + self.kv * (t.qd_d[i] - t.qd[i]) + self.kp * (t.q_d[i] - y.q[i]);
         }
-        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
-        for i in 0..n {
-            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
-        }
+        rnea_with_damping(&self.model, &mut self.data, &self.x, &self.v, &self.a, &self.damping, &mut self.tau);
         self.target.finish(y);
         &self.tau
     }

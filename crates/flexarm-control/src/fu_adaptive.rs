@@ -27,7 +27,7 @@
 //! excitation adds a seeded +-amplitude sequence to `u`. `|b^1| <= 1e-9` with `gamma = 0`
 //! degrades the step (the last torque is held).
 
-use crate::joint_target::{JointTarget, Load, Rates};
+use crate::joint_target::{JointTarget, Rates};
 use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
@@ -178,13 +178,8 @@ impl<T: Real> Law<T> for Mrac<T> {
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.tau;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.tau;
         }
         if !self.started {
             // The model starts where the arm is, at rest.
@@ -434,13 +429,8 @@ impl<T: Real> Law<T> for ArSelfTuning<T> {
         let n = self.model.n();
         let order = self.config.order;
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.u_now;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.u_now;
         }
         if !self.started {
             // Start at rest: the history holds the present sample; the first torque is the model's gravity.

@@ -129,11 +129,52 @@ impl<T: Real> JointTarget<T> {
         if ok { Load::Ok } else { Load::Extrapolated }
     }
 
+    /// [`JointTarget::load`], with the outcome written into `report`: false when refused (the
+    /// caller holds its last output).
+    pub fn load_reporting(
+        &mut self,
+        model: &Model,
+        data: &mut Data<T>,
+        y: &Measurement<T>,
+        d: &Desired<'_, T>,
+        report: &mut crate::StepReport,
+    ) -> bool {
+        match self.load(model, data, y, d) {
+            Load::Ok => true,
+            Load::Extrapolated => {
+                report.degraded = true;
+                true
+            }
+            Load::Refused => {
+                report.degraded = true;
+                false
+            }
+        }
+    }
+
     /// Moves the history on by one sample (after the law has used this sample's values).
     pub fn finish(&mut self, y: &Measurement<T>) {
         if self.from_ik {
             self.reference.shift();
         }
         self.q_prev.copy_from(&y.q);
+    }
+}
+
+/// One Newton-Euler pass of the rigid design model at `(x, v)` with the accelerations `a`, plus
+/// the model's joint damping `B q_dot`, into `tau` (n): the torque of every law written as
+/// "accelerations into N-E" (5.3-69, 5.5-6, 5.6-20, 5.7-36). Allocation-free.
+pub fn rnea_with_damping<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    a: &DVector<T>,
+    damping: &DVector<T>,
+    tau: &mut DVector<T>,
+) {
+    let t = flexarm_dynamics::rnea(model, data, x, v, a);
+    for i in 0..tau.len() {
+        tau[i] = t[i] + damping[i] * v[i];
     }
 }

@@ -13,9 +13,9 @@
 //! `w = (q_ddot^d + alpha_1 q_dot^d + alpha_0 q^d) / lambda`, which makes the law computed torque
 //! with `K_p = alpha_0`, `K_v = alpha_1` (an extension: the seed does not track).
 
-use crate::joint_target::{JointTarget, Load, Rates};
+use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::{Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{Data, Real, lit};
 use flexarm_model::Model;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -132,13 +132,8 @@ impl<T: Real> Law<T> for NonlinearDecoupled<T> {
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.tau;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.tau;
         }
         let t = &self.target;
         for i in 0..n {
@@ -152,10 +147,7 @@ impl<T: Real> Law<T> for NonlinearDecoupled<T> {
             // theta_ddot_i := lambda_i w_i - alpha_1i theta_dot_i - alpha_0i theta_i, into N-E (5.6-20).
             self.a[i] = l * self.w[i] - a1 * t.qd[i] - a0 * y.q[i];
         }
-        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
-        for i in 0..n {
-            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
-        }
+        rnea_with_damping(&self.model, &mut self.data, &self.x, &self.v, &self.a, &self.damping, &mut self.tau);
         self.target.finish(y);
         &self.tau
     }

@@ -23,7 +23,7 @@
 //!
 //! The output is armature voltages ([`Command::Voltage`]): the plant needs dc motors.
 
-use crate::joint_target::{JointTarget, Load, Rates};
+use crate::joint_target::{JointTarget, Rates};
 use crate::{Command, Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -340,13 +340,8 @@ impl<T: Real> Law<T> for PdServo<T> {
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.volts;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.volts;
         }
         let ratio = self.design.ratio;
         // Two rates: a new set point every `ratio` periods, interpolated from the last one.

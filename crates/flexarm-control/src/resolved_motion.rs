@@ -22,6 +22,7 @@
 //! torque by one Newton-Euler pass at the measured `(q, q_dot)`. On the exact model the errors obey
 //! (5.7-32), `e_ddot + k_1 e_dot + k_2 e = 0`. Square tasks only.
 
+use crate::joint_target::rnea_with_damping;
 use crate::{Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -407,10 +408,7 @@ impl<T: Real> Law<T> for Rmrc<T> {
         for j in 0..m {
             self.x[n + j] = T::zero();
         }
-        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
-        for i in 0..n {
-            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
-        }
+        rnea_with_damping(&self.model, &mut self.data, &self.x, &self.v, &self.a, &self.damping, &mut self.tau);
         // Integrate the resolved rates for the next sample.
         for i in 0..n {
             self.q_d[i] += Tp * self.qd_d[i];
@@ -661,10 +659,7 @@ impl<T: Real> Law<T> for Rmac<T> {
         for j in 0..m {
             self.a[n + j] = T::zero();
         }
-        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
-        for i in 0..n {
-            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
-        }
+        rnea_with_damping(&self.model, &mut self.data, &self.x, &self.v, &self.a, &self.damping, &mut self.tau);
         &self.tau
     }
     fn report(&self) -> StepReport {

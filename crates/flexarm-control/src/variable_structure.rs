@@ -15,12 +15,12 @@
 //! Tracking (`tracking: true`, an extension beyond the seed): `v = q_dot - q_dot^d` and the pass
 //! adds `q_ddot^d`.
 
-use crate::joint_target::{JointTarget, Load, Rates};
+use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{Data, Real, lit};
 use flexarm_model::Model;
 use nalgebra::DVector;
 
@@ -111,13 +111,8 @@ impl<T: Real> Law<T> for VariableStructure<T> {
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
         self.report = StepReport::default();
-        match self.target.load(&self.model, &mut self.data, y, d) {
-            Load::Ok => {}
-            Load::Extrapolated => self.report.degraded = true,
-            Load::Refused => {
-                self.report.degraded = true;
-                return &self.tau;
-            }
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.tau;
         }
         let t = &self.target;
         let one = T::one();
@@ -148,10 +143,7 @@ impl<T: Real> Law<T> for VariableStructure<T> {
             // u = h + c - D (C v + K sat(s/phi)) (+ D q_ddot^d when tracking): (5.5-3), (5.5-6).
             self.a[i] = acc_d - self.c[i] * ve - self.k[i] * sw;
         }
-        let tau = dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a);
-        for i in 0..n {
-            self.tau[i] = tau[i] + self.damping[i] * self.v[i];
-        }
+        rnea_with_damping(&self.model, &mut self.data, &self.x, &self.v, &self.a, &self.damping, &mut self.tau);
         self.target.finish(y);
         &self.tau
     }
