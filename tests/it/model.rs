@@ -169,7 +169,7 @@ fn messages_say_what_is_allowed() {
 /// frame off `base_link`, an arm of three revolute joints, a camera on a fixed joint off link 2,
 /// `tool0` and `ee_link` frames on the last link, a two-finger prismatic gripper, meshes,
 /// transmissions and gazebo tags.
-fn ros_style_urdf() -> String {
+pub(crate) fn ros_style_urdf() -> String {
     let inertial = |m: f64, x: f64| {
         format!(
             r#"<inertial><origin xyz="{x} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#
@@ -280,4 +280,153 @@ fn bad_locks_and_a_mimic_on_the_chain_are_refused() {
     let m = ros_style(&format!(r#"(joint: "finger_joint1", position: 0.0), {f2}, (joint: "wrist", position: 0.3)"#))
         .unwrap();
     assert_eq!(m.n(), 2);
+}
+
+/// The ROS-style tree with the fingers locked at 0.01 and 0.03 m, and the same arm written by hand
+/// as a serial chain of three bodies whose single `<inertial>` each is the test's own sum of the
+/// links rigidly attached (parallel-axis theorem, computed here): the inertia matrix, gravity,
+/// bias and end point agree to 1e-12 on random states.
+#[test]
+fn a_ros_style_tree_matches_a_hand_built_serial_arm() {
+    let tree =
+        ros_style(r#"(joint: "finger_joint1", position: 0.01), (joint: "finger_joint2", position: 0.03)"#).unwrap();
+    // (mass, centre in the body frame, diagonal inertia about the centre), all inertial rpy = 0.
+    type Part = (f64, Vector3<f64>, Vector3<f64>);
+    let lump = |parts: &[Part]| {
+        let m: f64 = parts.iter().map(|p| p.0).sum();
+        let c = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / m;
+        let mut i = Matrix3::zeros();
+        for (mi, ci, di) in parts {
+            let r = ci - c;
+            i += Matrix3::from_diagonal(di) + (Matrix3::identity() * r.norm_squared() - r * r.transpose()) * *mi;
+        }
+        (m, c, i)
+    };
+    let link = Vector3::new(0.002, 0.01, 0.01);
+    let b1 = lump(&[(3.0, Vector3::new(0.15, 0.0, 0.0), link)]);
+    let b2 =
+        lump(&[(2.0, Vector3::new(0.12, 0.0, 0.0), link), (0.3, Vector3::new(0.1, 0.05, 0.02), Vector3::repeat(1e-4))]);
+    let b3 = lump(&[
+        (1.0, Vector3::new(0.05, 0.0, 0.0), link),
+        (0.05, Vector3::new(0.13, 0.01, 0.0), Vector3::repeat(1e-5)),
+        (0.05, Vector3::new(0.13, -0.03, 0.0), Vector3::repeat(1e-5)),
+    ]);
+    let inertial = |(m, c, i): (f64, Vector3<f64>, Matrix3<f64>)| {
+        format!(
+            r#"<inertial><origin xyz="{:e} {:e} {:e}"/><mass value="{m:e}"/><inertia ixx="{:e}" ixy="{:e}" ixz="{:e}" iyy="{:e}" iyz="{:e}" izz="{:e}"/></inertial>"#,
+            c.x,
+            c.y,
+            c.z,
+            i[(0, 0)],
+            i[(0, 1)],
+            i[(0, 2)],
+            i[(1, 1)],
+            i[(1, 2)],
+            i[(2, 2)]
+        )
+    };
+    let serial = format!(
+        r#"<robot name="serial">
+  <link name="base_link"/>
+  <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="link1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="link1">{}</link>
+  <joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="0.3 0 0" rpy="1.5708 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="link2">{}</link>
+  <joint name="wrist" type="revolute"><parent link="link2"/><child link="link3"/><origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="5" velocity="1"/></joint>
+  <link name="link3">{}</link>
+</robot>"#,
+        inertial(b1),
+        inertial(b2),
+        inertial(b3)
+    );
+    let ron = r#"ModelDescription(name: "serial", urdf: "s.urdf", end_point: (link: "link3", offset: (0.12, 0.0, 0.0)),
+        task_space: Position, gravity: (0.0, 0.0, -9.81))"#;
+    let hand = Model::from_strs(ron, &serial, flexarm_model::Sources { ron: "s.ron", urdf: "s.urdf" }).unwrap();
+    assert!((tree.total_mass() - hand.total_mass()).abs() < 1e-12);
+    let (mut dt, mut dh) = (Data::<f64>::new(&tree), Data::<f64>::new(&hand));
+    for seed in 0..6 {
+        let x = pseudo_random(seed, 3, 2.0);
+        let v = pseudo_random(seed + 50, 3, 1.5);
+        let At = dy::inertia(&tree, &mut dt, &x).clone();
+        let Ah = dy::inertia(&hand, &mut dh, &x).clone();
+        assert!(maxdiff(&At, &Ah) < 1e-12, "M: {}", maxdiff(&At, &Ah));
+        let gt = dy::gravity(&tree, &mut dt, &x).clone();
+        assert!((gt - dy::gravity(&hand, &mut dh, &x)).amax() < 1e-12);
+        let bt = dy::bias(&tree, &mut dt, &x, &v).clone();
+        assert!((bt - dy::bias(&hand, &mut dh, &x, &v)).amax() < 1e-12);
+        // The tree's world joint lifts the base by 0.1 m.
+        let pt = dy::end_point(&tree, &mut dt, &x).clone();
+        let ph = dy::end_point(&hand, &mut dh, &x).clone() + DVector::from_vec(vec![0.0, 0.0, 0.1]);
+        assert!((pt - ph).amax() < 1e-12);
+    }
+}
+
+/// The model summary lists every folded link with the body it went to, the folded mass per body,
+/// and the locks (side branch or chain); the folded masses add up to the bodies' masses.
+#[test]
+fn the_model_summary_lists_what_was_folded_and_locked() {
+    let m = ros_style(
+        r#"(joint: "finger_joint1", position: 0.01), (joint: "finger_joint2", position: 0.03), (joint: "wrist", position: 0.2)"#,
+    )
+    .unwrap();
+    let s = m.summary();
+    println!("{s}");
+    for want in [
+        "camera_link",
+        "finger1",
+        "tool0",
+        "ee_link",
+        "(fixed base)",
+        "locked joint `finger_joint1` at 0.01 (on a side branch)",
+        "locked joint `wrist` at 0.2 (on the chain: its coordinate removed)",
+    ] {
+        assert!(s.contains(want), "summary lacks {want:?}:\n{s}");
+    }
+    let onto = |link: &str| m.folded().iter().find(|f| f.link == link).unwrap().onto.clone();
+    assert_eq!(onto("camera_link").as_deref(), Some("link2"));
+    // With the wrist locked, link3 and the fingers fold into link2's body.
+    assert_eq!(onto("link3").as_deref(), Some("link2"));
+    assert_eq!(onto("finger2").as_deref(), Some("link2"));
+    assert_eq!(onto("base_link"), None);
+    let f2 = m.folded().iter().find(|f| f.link == "finger2").unwrap();
+    assert!(f2.side_branch && f2.behind_lock);
+    for b in m.bodies() {
+        let folded: f64 =
+            m.folded().iter().filter(|f| f.onto.as_deref() == Some(b.link.as_str())).map(|f| f.mass).sum();
+        let own = if b.link == "link1" { 3.0 } else { 2.0 };
+        assert!((b.mass - own - folded).abs() < 1e-12, "{}: {} != {own} + {folded}", b.link, b.mass);
+    }
+    assert!((m.bodies()[1].mass - (2.0 + 0.3 + 1.0 + 0.1)).abs() < 1e-12);
+}
+
+/// The end point below a gripper's leading finger joint: its mimicking twin would have to move
+/// with a coordinate while held rigid; refused naming both (locking the leader makes it load).
+/// Two roots and an end-point link that is not in the tree are refused naming the links.
+#[test]
+fn an_end_point_below_a_finger_two_roots_and_a_missing_end_link_are_refused() {
+    use flexarm_model::{ModelError, Sources};
+    let src = Sources { ron: "r.ron", urdf: "r.urdf" };
+    let ron = |end: &str, locked: &str| {
+        format!(
+            r#"ModelDescription(name: "rosarm", urdf: "r.urdf", end_point: (link: "{end}"), task_space: Position,
+            gravity: (0.0, 0.0, -9.81), locked: [{locked}])"#
+        )
+    };
+    for locked in ["", r#"(joint: "finger_joint2", position: 0.0)"#] {
+        let e = Model::from_strs(&ron("finger1", locked), &ros_style_urdf(), src).unwrap_err();
+        assert!(
+            matches!(e, ModelError::MimicOfChainJoint { ref joint, ref leader } if joint == "finger_joint2" && leader == "finger_joint1"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("end point"), "{e}");
+    }
+    let both = r#"(joint: "finger_joint1", position: 0.02), (joint: "finger_joint2", position: 0.02)"#;
+    let m = Model::from_strs(&ron("finger1", both), &ros_style_urdf(), src).unwrap();
+    assert_eq!(m.n(), 3, "with the leader locked the finger is a rigid part of the hand");
+    let e = Model::from_strs(&ron("gripper_pad", both), &ros_style_urdf(), src).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownLink { ref link, .. } if link == "gripper_pad"), "{e}");
+    let two_roots = ros_style_urdf().replace("</robot>", r#"<link name="table"/></robot>"#);
+    let e = Model::from_strs(&ron("ee_link", both), &two_roots, src).unwrap_err();
+    assert!(matches!(e, ModelError::MultipleRoots { count: 2, .. }), "{e}");
+    assert!(e.to_string().contains("table") && e.to_string().contains("world"), "{e}");
 }

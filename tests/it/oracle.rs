@@ -251,3 +251,232 @@ fn the_oracle_sees_an_ignored_inertial_rotation() {
         .fold(0.0, f64::max);
     assert!(d > 1e-4, "a dropped inertial rotation must change M visibly: {d:e}");
 }
+
+/// The ROS-style tree (world link, base frame, camera, tool frames, a two-finger gripper) loaded by
+/// dynibo as the whole tree, fingers as moving joints held at the positions flexarm locks them at
+/// with zero rate and acceleration: the chain block of dynibo's inertia, its gravity, bias and
+/// inverse dynamics on the chain joints equal flexarm's folded chain, and flexarm's forward
+/// dynamics solves dynibo's chain block (the fingers held by their constraint forces). dynibo
+/// cannot load a `<mimic>`, so it reads the file without that element.
+#[test]
+fn a_ros_style_tree_agrees_with_dynibo_loading_the_whole_tree() {
+    let (p1, p2) = (0.01, 0.03);
+    let ron = format!(
+        r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "ee_link"), task_space: Position,
+            {G}, locked: [(joint: "finger_joint1", position: {p1}), (joint: "finger_joint2", position: {p2})])"#
+    );
+    let urdf = crate::model::ros_style_urdf();
+    let model = Model::from_strs(&ron, &urdf, Sources { ron: "rosarm.ron", urdf: "rosarm.urdf" }).unwrap();
+    // dynibo refuses `<mimic>`; with both fingers held the constraint does no work, so dynibo
+    // loads the same file without that one element.
+    let mimic = r#"<mimic joint="finger_joint1"/>"#;
+    assert!(urdf.contains(mimic));
+    let mut rb = dynibo::Robot::from_urdf(temp_urdf("rosarm_tree", &urdf.replace(mimic, ""))).unwrap();
+    let nd = rb.generalized_count();
+    assert_eq!(nd, 5, "dynibo moves the three arm joints and both fingers");
+    // dynibo DOF -> Some(flexarm coordinate) or None for a finger (with its locked position).
+    let map: Vec<(Option<usize>, f64)> = (0..nd)
+        .map(|d| match rb.joint_name(d).unwrap() {
+            "finger_joint1" => (None, p1),
+            "finger_joint2" => (None, p2),
+            j => (Some(model.coords().coord_of(model.body_by_joint(j).unwrap()).0), 0.0),
+        })
+        .collect();
+    let spread = |v: &DVector<f64>, locked: bool| -> Vec<f64> {
+        map.iter().map(|&(c, p)| c.map_or(if locked { p } else { 0.0 }, |c| v[c])).collect()
+    };
+    let gather = |v: &[f64]| {
+        let mut out = DVector::zeros(3);
+        for (d, &(c, _)) in map.iter().enumerate() {
+            if let Some(c) = c {
+                out[c] = v[d];
+            }
+        }
+        out
+    };
+    let mut data = Data::<f64>::new(&model);
+    let mut worst: f64 = 0.0;
+    for seed in 0..8 {
+        let x = pseudo_random(seed, 3, 2.0);
+        let v = pseudo_random(seed + 10, 3, 1.5);
+        let a = pseudo_random(seed + 20, 3, 2.0);
+        let (q, qd, qdd) = (spread(&x, true), spread(&v, false), spread(&a, false));
+        let mut mm = vec![0.0; nd * nd];
+        rb.mass_matrix(&q, &mut mm).unwrap();
+        let A = dy::inertia(&model, &mut data, &x).clone();
+        let mut Mc = DMatrix::zeros(3, 3);
+        for (r, &(cr, _)) in map.iter().enumerate() {
+            for (c, &(cc, _)) in map.iter().enumerate() {
+                if let (Some(i), Some(j)) = (cr, cc) {
+                    Mc[(i, j)] = mm[r + c * nd];
+                }
+            }
+        }
+        worst = worst.max((&A - &Mc).amax());
+        let mut g = vec![0.0; nd];
+        rb.gravity(&q, &[], &mut g).unwrap();
+        worst = worst.max((dy::gravity(&model, &mut data, &x) - gather(&g)).amax());
+        let mut c = vec![0.0; nd];
+        rb.velocity_product_forces(&q, &qd, &mut c).unwrap();
+        let bias = gather(&c) + gather(&g);
+        worst = worst.max((dy::bias(&model, &mut data, &x, &v) - &bias).amax());
+        let mut tau = vec![0.0; nd];
+        rb.inverse_dynamics(&q, &qd, &qdd, &[], &mut tau).unwrap();
+        worst = worst.max((dy::rnea(&model, &mut data, &x, &v, &a) - gather(&tau)).amax());
+        let u = pseudo_random(seed + 30, 3, 10.0);
+        let xdd = dy::forward_dynamics(&model, &mut data, &x, &v, &u).clone();
+        let expect = Mc.clone().lu().solve(&(&u - &bias)).unwrap();
+        worst = worst.max((xdd - expect).amax());
+    }
+    println!("rosarm tree vs dynibo: max abs diff {worst:.1e}");
+    assert!(worst < 1e-10, "the tree differs from dynibo by {worst:e}");
+}
+
+/// The public descriptions of common arms, as their ROS packages publish them (the copies in
+/// example-robot-data, which `.ci/run` fetches from PyPI and names in `FLEXARM_PUBLIC_URDFS`):
+/// each loads with the RON a user would write (end point, the gripper locked), and its chain
+/// agrees with dynibo loading the whole file with the locked joints held.
+const PUBLIC_ARMS: &[(&str, &str, &str, &str)] = &[
+    // (name, file under robots/, end-point link, locked)
+    ("UR3", "ur_description/urdf/ur3_robot.urdf", "tool0", ""),
+    ("UR5", "ur_description/urdf/ur5_robot.urdf", "tool0", ""),
+    ("UR10", "ur_description/urdf/ur10_robot.urdf", "tool0", ""),
+    (
+        "Franka Panda",
+        "panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        r#"(joint: "panda_finger_joint1", position: 0.02), (joint: "panda_finger_joint2", position: 0.02)"#,
+    ),
+    ("Kinova Jaco j2s6s200", "kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", ""),
+    ("Unitree Z1", "z1_description/urdf/z1.urdf", "link06", r#"(joint: "jointGripper", position: 0.0)"#),
+    ("UFactory xArm7", "xarm_description/urdf/xarm7.urdf", "link_eef", ""),
+    ("SO-101", "so_arm_description/urdf/so101.urdf", "gripper_frame_link", r#"(joint: "gripper", position: 0.0)"#),
+];
+
+#[test]
+fn public_arm_descriptions_load_and_agree_with_dynibo() {
+    let Some(dir) = std::env::var_os("FLEXARM_PUBLIC_URDFS") else {
+        println!("FLEXARM_PUBLIC_URDFS is not set: the public descriptions are not checked here (.ci/run sets it)");
+        return;
+    };
+    let dir = PathBuf::from(dir);
+    for &(name, file, end, locked) in PUBLIC_ARMS {
+        let path = dir.join(file);
+        let urdf = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{name}: {}: {e}", path.display()));
+        let ron = format!(
+            r#"ModelDescription(name: "{name}", urdf: "{file}", end_point: (link: "{end}"), task_space: Position, {G}, locked: [{locked}])"#
+        );
+        let model = Model::from_strs(&ron, &urdf, Sources { ron: "public.ron", urdf: file })
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        if !locked.is_empty() {
+            // Without the locks the gripper is refused, naming its joint.
+            let bare = ron.replace(locked, "");
+            let e = Model::from_strs(&bare, &urdf, Sources { ron: "public.ron", urdf: file }).unwrap_err();
+            assert!(e.to_string().contains("locked"), "{name}: {e}");
+        }
+        let w = held_tree_agreement(&model, &urdf, name, 16);
+        println!(
+            "{name}: n = {}, mass {:.3} kg: max rel. diff M {:.1e}, g {:.1e}, bias {:.1e}, RNEA {:.1e}, FD {:.1e}",
+            model.n(),
+            model.total_mass(),
+            w[0],
+            w[1],
+            w[2],
+            w[3],
+            w[4]
+        );
+        for (what, d) in ["M", "gravity", "bias", "RNEA", "forward dynamics"].iter().zip(w) {
+            assert!(d < 1e-10, "{name}: {what} differs from dynibo by {d:e}");
+        }
+    }
+}
+
+/// dynibo loads the whole tree (without `<mimic>`, which it refuses; held joints make it moot),
+/// the locked joints held at their positions with zero rate and acceleration; flexarm's chain is
+/// compared with the chain block (relative differences: M, gravity, bias, RNEA, forward dynamics
+/// with the URDF damping and the armature).
+fn held_tree_agreement(model: &Model, urdf: &str, name: &str, states: u64) -> [f64; 5] {
+    let mut text = urdf.to_string();
+    while let Some(i) = text.find("<mimic") {
+        let j = i + text[i..].find("/>").expect("<mimic .../>") + 2;
+        text.replace_range(i..j, "");
+    }
+    let file: String = name.chars().filter(|c| c.is_ascii_alphanumeric()).collect();
+    let mut rb = dynibo::Robot::from_urdf(temp_urdf(&format!("held_{file}"), &text))
+        .unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
+    let nd = rb.generalized_count();
+    let nv = model.nv();
+    let map: Vec<(Option<usize>, f64)> = (0..nd)
+        .map(|d| {
+            let j = rb.joint_name(d).unwrap();
+            match model.body_by_joint(j) {
+                Some(b) => (Some(model.coords().coord_of(b).0), 0.0),
+                None => {
+                    let l = model.locked().iter().find(|l| l.joint == j);
+                    (
+                        None,
+                        l.unwrap_or_else(|| panic!("{name}: dynibo's joint {j} is neither moving nor locked")).position,
+                    )
+                }
+            }
+        })
+        .collect();
+    let spread = |v: &DVector<f64>, held: bool| -> Vec<f64> {
+        map.iter().map(|&(c, p)| c.map_or(if held { p } else { 0.0 }, |c| v[c])).collect()
+    };
+    let gather = |v: &[f64]| {
+        let mut out = DVector::zeros(nv);
+        for (d, &(c, _)) in map.iter().enumerate() {
+            if let Some(c) = c {
+                out[c] = v[d];
+            }
+        }
+        out
+    };
+    let rel = |a: &DVector<f64>, b: &DVector<f64>| (a - b).amax() / (1.0 + b.amax());
+    let arm = DMatrix::from_diagonal(&DVector::from_column_slice(model.armature()));
+    let mut data = Data::<f64>::new(model);
+    let mut w = [0.0f64; 5];
+    for seed in 0..states {
+        let x = pseudo_random(seed, nv, 1.5);
+        let v = pseudo_random(seed + 100, nv, 1.5);
+        let a = pseudo_random(seed + 200, nv, 2.0);
+        let (q, qd, qdd) = (spread(&x, true), spread(&v, false), spread(&a, false));
+        let mut mm = vec![0.0; nd * nd];
+        rb.mass_matrix(&q, &mut mm).unwrap();
+        let mut Mc = DMatrix::zeros(nv, nv);
+        for (r, &(cr, _)) in map.iter().enumerate() {
+            for (c, &(cc, _)) in map.iter().enumerate() {
+                if let (Some(i), Some(j)) = (cr, cc) {
+                    Mc[(i, j)] = mm[r + c * nd];
+                }
+            }
+        }
+        let A = dy::inertia(model, &mut data, &x).clone() - &arm;
+        w[0] = w[0].max((&A - &Mc).amax() / (1.0 + Mc.amax()));
+        let mut g = vec![0.0; nd];
+        rb.gravity(&q, &[], &mut g).unwrap();
+        let g = gather(&g);
+        w[1] = w[1].max(rel(dy::gravity(model, &mut data, &x), &g));
+        let mut c = vec![0.0; nd];
+        rb.velocity_product_forces(&q, &qd, &mut c).unwrap();
+        let bias = gather(&c) + &g;
+        w[2] = w[2].max(rel(dy::bias(model, &mut data, &x, &v), &bias));
+        let mut tau = vec![0.0; nd];
+        rb.inverse_dynamics(&q, &qd, &qdd, &[], &mut tau).unwrap();
+        let ours = dy::rnea(model, &mut data, &x, &v, &a).clone() - &arm * &a;
+        w[3] = w[3].max(rel(&ours, &gather(&tau)));
+        let u = pseudo_random(seed + 300, model.n(), 5.0);
+        let xdd = dy::forward_dynamics(model, &mut data, &x, &v, &u).clone();
+        let mut F = -&bias;
+        for i in 0..model.n() {
+            F[i] += u[i] - model.damping()[i] * v[i];
+        }
+        for k in 0..model.m() {
+            F[model.n() + k] -= model.stiffness()[k] * x[model.n() + k] + model.spring_damping()[k] * v[model.n() + k];
+        }
+        let expect = (Mc + &arm).lu().solve(&F).expect("a positive definite chain block");
+        w[4] = w[4].max(rel(&xdd, &expect));
+    }
+    w
+}

@@ -338,6 +338,19 @@ pub(crate) fn build(
             return Err(ModelError::MimicOnChain { joint: j.name.clone() });
         }
     }
+    // A side joint that mimics a moving chain joint would move with a coordinate while the
+    // loader holds it rigid: the end point was put below a gripper's leading finger joint.
+    for j in &robot.joints {
+        if let Some(mimic) = &j.mimic
+            && !on_chain.contains(j.name.as_str())
+            && j.joint_type != JointType::Fixed
+            && let Some(leader) = chain.iter().find(|c| c.name == mimic.joint)
+            && leader.joint_type != JointType::Fixed
+            && !locked.contains_key(leader.name.as_str())
+        {
+            return Err(ModelError::MimicOfChainJoint { joint: j.name.clone(), leader: leader.name.clone() });
+        }
+    }
     // The transform of a fixed or locked joint: its origin, then its motion at the locked position.
     let joint_iso = |j: &urdf_rs::Joint| -> Iso {
         let origin = Iso::from_pose(&j.origin);
@@ -416,24 +429,33 @@ pub(crate) fn build(
     let mut link_frame: BTreeMap<&str, (Option<usize>, Iso)> = BTreeMap::new();
     link_frame.insert(roots[0], (None, Iso::identity()));
     // Folds the side branches hanging on chain link `link` (frame `t` in body `body`).
-    let fold_side = |link: &str, t: Iso, body: Option<&mut Pending>| {
+    let mut folded: Vec<FoldedLink> = Vec::new();
+    let fold_side = |link: &str, t: Iso, body: Option<&mut Pending>, folded: &mut Vec<FoldedLink>| {
         let mut body = body;
-        let mut stack: Vec<(&str, Iso)> = vec![(link, t)];
-        while let Some((l, tl)) = stack.pop() {
+        let mut stack: Vec<(&str, Iso, bool)> = vec![(link, t, false)];
+        while let Some((l, tl, behind)) = stack.pop() {
             for j in children.get(l).map_or(&[][..], |v| v.as_slice()) {
                 if on_chain.contains(j.name.as_str()) {
                     continue;
                 }
                 let tc = tl.then(&joint_iso(j));
                 let child = links[j.child.link.as_str()];
+                let behind = behind || locked.contains_key(j.name.as_str());
                 if let Some(b) = body.as_deref_mut() {
                     b.props = b.props.merge(&MassProps::of_link(child, &tc));
                 }
-                stack.push((child.name.as_str(), tc));
+                folded.push(FoldedLink {
+                    link: child.name.clone(),
+                    onto: body.as_deref().map(|b| b.link.clone()),
+                    mass: child.inertial.mass.value,
+                    side_branch: true,
+                    behind_lock: behind,
+                });
+                stack.push((child.name.as_str(), tc, behind));
             }
         }
     };
-    fold_side(roots[0], Iso::identity(), None);
+    fold_side(roots[0], Iso::identity(), None, &mut folded);
     for j in &chain {
         let origin = joint_iso(j);
         let child = links[j.child.link.as_str()];
@@ -444,8 +466,15 @@ pub(crate) fn build(
                 if let Some(b) = bodies.last_mut() {
                     b.props = b.props.merge(&MassProps::of_link(child, &t));
                 }
+                folded.push(FoldedLink {
+                    link: child.name.clone(),
+                    onto: bodies.last().map(|b| b.link.clone()),
+                    mass: child.inertial.mass.value,
+                    side_branch: false,
+                    behind_lock: locked.contains_key(j.name.as_str()),
+                });
                 link_frame.insert(child.name.as_str(), (bodies.len().checked_sub(1), t));
-                fold_side(child.name.as_str(), t, bodies.last_mut());
+                fold_side(child.name.as_str(), t, bodies.last_mut(), &mut folded);
             }
             false => {
                 let a = Vector3::from(j.axis.xyz.0);
@@ -465,7 +494,7 @@ pub(crate) fn build(
                 });
                 t = Iso::identity();
                 link_frame.insert(child.name.as_str(), (Some(bodies.len() - 1), t));
-                fold_side(child.name.as_str(), t, bodies.last_mut());
+                fold_side(child.name.as_str(), t, bodies.last_mut(), &mut folded);
             }
         }
     }
@@ -564,5 +593,15 @@ pub(crate) fn build(
         damping,
         stiffness,
         spring_damping,
+        folded,
+        locked: desc
+            .locked
+            .iter()
+            .map(|l| Locked {
+                joint: l.joint.clone(),
+                position: l.position,
+                on_chain: on_chain.contains(l.joint.as_str()),
+            })
+            .collect(),
     })
 }

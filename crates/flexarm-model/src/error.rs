@@ -90,6 +90,17 @@ pub enum ModelError {
         /// The joint.
         joint: String,
     },
+    /// A joint off the chain mimics a moving joint on it: the end point sits below a leading
+    /// joint (a gripper finger) whose followers cannot be held rigid.
+    #[error(
+        "joint `{joint}` off the chain mimics `{leader}`, a moving joint on the chain to the end point: the end point is below a side mechanism (a gripper finger?); put the end point on the arm's last link or lock `{leader}`"
+    )]
+    MimicOfChainJoint {
+        /// The mimicking joint off the chain.
+        joint: String,
+        /// The chain joint it follows.
+        leader: String,
+    },
     /// A link has more than one child joint: only serial chains are supported.
     #[error("link `{link}` has {children} child joints: flexarm supports serial chains only (a branching tree)")]
     Branching {

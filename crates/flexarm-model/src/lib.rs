@@ -156,6 +156,35 @@ pub struct Model {
     damping: Vec<f64>,
     stiffness: Vec<f64>,
     spring_damping: Vec<f64>,
+    folded: Vec<FoldedLink>,
+    locked: Vec<Locked>,
+}
+
+/// A joint the description locked: treated as fixed at `position`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Locked {
+    /// The URDF joint.
+    pub joint: String,
+    /// Its position (rad or m).
+    pub position: f64,
+    /// On the chain to the end point (its coordinate removed) rather than on a side branch.
+    pub on_chain: bool,
+}
+
+/// A URDF link that is not the first link of a body: its mass was merged into the body it hangs
+/// on (a fixed joint on the chain, a fixed or locked side branch), or into the fixed base.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FoldedLink {
+    /// The URDF link.
+    pub link: String,
+    /// The first link of the body it was folded into, or `None` for the fixed base.
+    pub onto: Option<String>,
+    /// Its mass (kg); 0 for a frame-only link.
+    pub mass: f64,
+    /// Whether it hangs on a side branch (off the path from the root to the end point).
+    pub side_branch: bool,
+    /// Whether a locked joint lies between it and the body.
+    pub behind_lock: bool,
 }
 
 /// Where a description's text came from, for error messages.
@@ -227,6 +256,103 @@ impl Model {
     /// Total mass of the moving bodies (kg).
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
+    }
+    /// The links folded into a body (or into the fixed base) at load time, in tree order.
+    pub fn folded(&self) -> &[FoldedLink] {
+        &self.folded
+    }
+    /// The joints the description locked (treated as fixed at `position`).
+    pub fn locked(&self) -> &[Locked] {
+        &self.locked
+    }
+
+    /// A plain-text summary: the bodies in chain order with their joint, coordinate, kind,
+    /// `K_s`/`K_d`, armature, damping and mass; then what was folded into each body (and the
+    /// folded mass per body), what was locked, the end point, the task space and the total mass.
+    pub fn summary(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(s, "model `{}`: n = {} actual, m = {} fictitious joints", self.name, self.n(), self.m());
+        let _ = writeln!(
+            s,
+            "{:<3} {:<24} {:<20} {:>5} {:<10} {:>10} {:>8} {:>9} {:>8} {:>9} {:>10}",
+            "#",
+            "joint",
+            "body (first link)",
+            "coord",
+            "kind",
+            "K_s",
+            "K_d",
+            "armature",
+            "damping",
+            "mass kg",
+            "folded kg"
+        );
+        for (i, b) in self.bodies.iter().enumerate() {
+            let c = b.coord.0;
+            let (kind, ks, kd, arm, damp) = match b.coord_kind {
+                CoordKind::Actual => (
+                    "actual",
+                    "-".into(),
+                    "-".into(),
+                    format!("{:.4}", self.armature[c]),
+                    format!("{:.4}", self.damping[c]),
+                ),
+                CoordKind::Fictitious => (
+                    "fictitious",
+                    format!("{:.4e}", self.stiffness[c - self.n()]),
+                    format!("{:.4}", self.spring_damping[c - self.n()]),
+                    "-".into(),
+                    "-".into(),
+                ),
+            };
+            let folded: f64 = 0.0
+                + self
+                    .folded
+                    .iter()
+                    .filter(|f| f.onto.as_deref() == Some(b.link.as_str()))
+                    .map(|f| f.mass)
+                    .sum::<f64>();
+            let _ = writeln!(
+                s,
+                "{:<3} {:<24} {:<20} {:>5} {:<10} {:>10} {:>8} {:>9} {:>8} {:>9.4} {:>10.4}",
+                i, b.joint, b.link, c, kind, ks, kd, arm, damp, b.mass, folded
+            );
+        }
+        if !self.folded.is_empty() {
+            let _ = writeln!(s, "folded links (mass merged into the body they hang on):");
+            for f in &self.folded {
+                let _ = writeln!(
+                    s,
+                    "  {:<24} -> {:<20} {:>9.4} kg{}{}",
+                    f.link,
+                    f.onto.as_deref().unwrap_or("(fixed base)"),
+                    f.mass,
+                    if f.side_branch { "  side branch" } else { "  on the chain" },
+                    if f.behind_lock { ", behind a locked joint" } else { "" }
+                );
+            }
+        }
+        for l in &self.locked {
+            let place = if l.on_chain { "on the chain: its coordinate removed" } else { "on a side branch" };
+            let _ = writeln!(s, "locked joint `{}` at {} ({place})", l.joint, l.position);
+        }
+        let ep = &self.end_point;
+        let _ = writeln!(
+            s,
+            "end point: body {} (`{}`), offset ({:.4}, {:.4}, {:.4}) m; task space {:?}; gravity ({}, {}, {}) m/s^2",
+            ep.body.0,
+            self.bodies[ep.body.0].link,
+            ep.offset.x,
+            ep.offset.y,
+            ep.offset.z,
+            self.task_space,
+            self.gravity.x,
+            self.gravity.y,
+            self.gravity.z
+        );
+        let _ = writeln!(s, "total moving mass {:.4} kg", self.total_mass());
+        s
     }
 
     /// A copy of this model with other spring constants `K_s` (one per fictitious joint).
