@@ -12,6 +12,7 @@ mod fuzz;
 mod model;
 mod opcount;
 mod oracle;
+mod perturbation;
 mod resolved;
 mod sim;
 mod tidy;

@@ -54,6 +54,8 @@ pub mod near_min_time;
 pub mod nonlinear_decoupled;
 #[cfg(feature = "std")]
 pub mod pd_servo;
+#[cfg(feature = "std")]
+pub mod perturbation;
 pub mod poles;
 #[cfg(feature = "std")]
 pub mod reference;

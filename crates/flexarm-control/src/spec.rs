@@ -15,6 +15,7 @@ use crate::joint_target::Rates;
 use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
 use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
 use crate::pd_servo::{Derivative, MotorConstants, PdServo, PdServoConfig, PdServoDesign, Resonance};
+use crate::perturbation::{AdaptivePerturbation, AdaptivePerturbationConfig, CovarianceUpdate, Discretisation};
 use crate::poles::Pole;
 use crate::resolved_motion::{
     ContactCommand, ForceConvergence, HandFeedback, NullSpace, Rmac, RmacConfig, Rmfc, RmfcConfig, Rmrc, RmrcConfig,
@@ -271,6 +272,29 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
     },
+    /// Lee & Chung's adaptive perturbation control (5.8-18)-(5.8-39), on a rigid design model.
+    AdaptivePerturbation {
+        /// Weighting factor `rho` in (0, 1) (5.8-34).
+        forgetting: f64,
+        /// `P(0) = alpha I`, `alpha > 0` (5.8-35).
+        alpha: f64,
+        /// Diagonal of `Q >= 0` (2n), not all zero (5.8-38).
+        q: Vec<f64>,
+        /// Diagonal of `R > 0` (n) (5.8-38).
+        r: Vec<f64>,
+        /// How `F(0)`, `G(0)` are discretised ((5.8-36)/(5.8-37) printed, series, exact).
+        #[serde(default)]
+        discretisation: Discretisation,
+        /// Which covariance update (5.8-33): with the `1/rho` of forgetting, or as printed.
+        #[serde(default)]
+        covariance: CovarianceUpdate,
+        /// Declared dither amplitude added to the feedback torque (N m), or none.
+        #[serde(default)]
+        dither: Option<f64>,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
     /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
     Composite {
         /// Slow double pole of (3.13).
@@ -404,7 +428,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmac { .. }
             | ControllerSpec::Rmfc { .. }
             | ControllerSpec::Mrac { .. }
-            | ControllerSpec::ArSelfTuning { .. } => &[],
+            | ControllerSpec::ArSelfTuning { .. }
+            | ControllerSpec::AdaptivePerturbation { .. } => &[],
         }
     }
 
@@ -424,7 +449,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmac { precision, .. }
             | ControllerSpec::Rmfc { precision, .. }
             | ControllerSpec::Mrac { precision, .. }
-            | ControllerSpec::ArSelfTuning { precision, .. } => *precision,
+            | ControllerSpec::ArSelfTuning { precision, .. }
+            | ControllerSpec::AdaptivePerturbation { precision, .. } => *precision,
         }
     }
 
@@ -445,7 +471,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmac { precision, .. }
             | ControllerSpec::Rmfc { precision, .. }
             | ControllerSpec::Mrac { precision, .. }
-            | ControllerSpec::ArSelfTuning { precision, .. } => *precision = p,
+            | ControllerSpec::ArSelfTuning { precision, .. }
+            | ControllerSpec::AdaptivePerturbation { precision, .. } => *precision = p,
         }
         s
     }
@@ -771,6 +798,64 @@ impl ControllerSpec {
                     excitation: *excitation,
                 };
                 in_precision!(precision, model, |S| ArSelfTuning::<S>::new(model, &config, T, ik_seed))
+            }
+            ControllerSpec::AdaptivePerturbation {
+                forgetting,
+                alpha,
+                q,
+                r,
+                discretisation,
+                covariance,
+                dither,
+                precision,
+            } => {
+                let n = model.n();
+                if model.m() != 0 {
+                    return Err(bad(
+                        "controller_model",
+                        format!(
+                            "adaptive perturbation identifies the [q; q_dot] map of a rigid design model; this one has {} fictitious joints",
+                            model.m()
+                        ),
+                    ));
+                }
+                if !(*forgetting > 0.0 && *forgetting < 1.0) {
+                    return Err(bad("controller.forgetting", format!("rho = {forgetting} must be in (0, 1) (5.8-34)")));
+                }
+                if !(*alpha > 0.0 && alpha.is_finite()) {
+                    return Err(bad(
+                        "controller.alpha",
+                        format!("P(0) = alpha I needs alpha > 0, not {alpha} (5.8-35)"),
+                    ));
+                }
+                per_joint("controller.q", q, 2 * n, |v| v >= 0.0, ">= 0 (Q positive semidefinite, 5.8-38)").map_err(
+                    |e| match e {
+                        ControlError::BadField { field, reason } => ControlError::BadField {
+                            field,
+                            reason: reason.replace("one per actual joint", "2n: positions then rates"),
+                        },
+                        e => e,
+                    },
+                )?;
+                if q.iter().all(|v| *v == 0.0) {
+                    return Err(bad("controller.q", "Q = 0 asks for no feedback at all (5.8-38)".into()));
+                }
+                per_joint("controller.r", r, n, |v| v > 0.0, "> 0 (R positive definite, 5.8-38)")?;
+                if let Some(a) = dither
+                    && !(a.is_finite() && *a >= 0.0)
+                {
+                    return Err(bad("controller.dither", format!("{a} must be a finite amplitude >= 0")));
+                }
+                let config = AdaptivePerturbationConfig {
+                    forgetting: *forgetting,
+                    alpha: *alpha,
+                    q: q.clone(),
+                    r: r.clone(),
+                    discretisation: *discretisation,
+                    covariance: *covariance,
+                    dither: *dither,
+                };
+                in_precision!(precision, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, ik_seed))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
                 let config =

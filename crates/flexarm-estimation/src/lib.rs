@@ -35,6 +35,10 @@ pub enum RlsForm {
     BodurSezer,
     /// `alpha = 1 / (gamma + phi^T P phi)`: exact exponentially weighted least squares (Goodwin & Sin; Fu 5.8-14).
     ExponentiallyWeighted,
+    /// Fu (5.8-32)-(5.8-34) as printed: `alpha = 1 / (rho + phi^T P phi)` but
+    /// `P <- P - alpha P phi phi^T P`, without the `1/rho` of exponential forgetting (a misprint:
+    /// this `P` only shrinks, so old data is never forgotten). Kept to run the seed both ways.
+    PrintedNoForgetting,
 }
 
 /// When the covariance is reset to `P_0`.
@@ -181,7 +185,7 @@ impl<T: RealField + Copy> Rls<T> {
         let gamma: T = nalgebra::convert(self.config.forgetting);
         let denom = match self.config.form {
             RlsForm::BodurSezer => T::one() + s,
-            RlsForm::ExponentiallyWeighted => gamma + s,
+            RlsForm::ExponentiallyWeighted | RlsForm::PrintedNoForgetting => gamma + s,
         };
         if !(denom > T::zero()) || !denom.is_finite() {
             step.rejected = true;
@@ -195,7 +199,10 @@ impl<T: RealField + Copy> Rls<T> {
         // Theta += alpha e u^T  (phi^T P = u^T).
         self.theta.ger(alpha, &self.err, &self.u, T::one());
         // P = (P - alpha u u^T) / gamma, upper triangle mirrored: exactly symmetric.
-        let inv_gamma = T::one() / gamma;
+        let inv_gamma = match self.config.form {
+            RlsForm::PrintedNoForgetting => T::one(),
+            _ => T::one() / gamma,
+        };
         for j in 0..p {
             for i in 0..=j {
                 let v = (self.P[(i, j)] - alpha * self.u[i] * self.u[j]) * inv_gamma;

@@ -420,6 +420,32 @@ impl Model {
         Ok(out)
     }
 
+    /// A copy whose body `i` has its mass and rotational inertia scaled by `scales[i]` (one per
+    /// body in chain order, each finite and > 0): a declared inertia error, e.g. Fu's Table 5.2
+    /// "+-10 % error in the inertia tensor" as `[1.1, 0.9, 1.1]`.
+    pub fn with_inertia_scales(&self, scales: &[f64]) -> Result<Model, ModelError> {
+        if scales.len() != self.bodies.len() {
+            return Err(ModelError::NegativeParameter {
+                joint: "(all bodies)".into(),
+                field: "inertia scales: one per body",
+                value: scales.len() as f64,
+            });
+        }
+        let mut out = self.clone();
+        for (body, &k) in out.bodies.iter_mut().zip(scales) {
+            if !(k.is_finite() && k > 0.0) {
+                return Err(ModelError::NegativeParameter {
+                    joint: body.joint.clone(),
+                    field: "inertia scale (> 0)",
+                    value: k,
+                });
+            }
+            body.mass *= k;
+            body.inertia_com *= k;
+        }
+        Ok(out)
+    }
+
     /// Loads a model from a RON description file; its `urdf` path is relative to the RON file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();

@@ -8,10 +8,16 @@
 //! `mul_add` counts one multiplication and one addition.
 //!
 //! The counter is thread-local and exact: [`measure`] resets it, runs a closure and returns the counts.
+//!
+//! Beside it, [`Dual`]: a forward-mode dual number, the same kind of drop-in scalar, that carries
+//! one exact directional derivative (for linearisations such as Fu's F(0) and G(0), 5.8-36/37).
 
 #![allow(clippy::should_implement_trait)]
 // The operator impls count operations (`c.add += 1` inside `Mul` etc.), which clippy finds suspicious.
 #![allow(clippy::suspicious_arithmetic_impl)]
+
+mod dual;
+pub use dual::Dual;
 
 use approx::{AbsDiffEq, RelativeEq, UlpsEq};
 use num_traits::{FromPrimitive, Num, One, Signed, Zero};

@@ -1,0 +1,418 @@
+//! Lee & Chung's adaptive perturbation control (Fu, Gonzalez & Lee §5.8.3, (5.8-18)-(5.8-39)).
+//!
+//! **Feedforward.** `u_n = N-E(q^d, q_dot^d, q_ddot^d)` plus the design model's joint damping:
+//! one Newton-Euler pass on the nominal trajectory (5.8-18).
+//!
+//! **Perturbation model.** `dx(k+1) = F dx(k) + G du(k)` (5.8-20), `dx = [q - q^d; q_dot - q_dot^d]`
+//! (2n), `du = u - u_n` (n). Its rows are identified by one recursive least-squares estimator
+//! with a shared covariance (5.8-32)-(5.8-34) on `z = [dx (2n); du (n)]`: the printed (5.8-26)
+//! stops at `x_n`; it runs to `x_2n` here, as (5.8-24) and (5.8-27) need. `P(0) = alpha I`
+//! (5.8-35). The covariance update is (5.8-33) with the `1/rho` of exponential forgetting
+//! ([`CovarianceUpdate::Exponential`], default) or as printed ([`CovarianceUpdate::Printed`]).
+//!
+//! **Initial estimates.** `F(0)`, `G(0)` from `A = df/dx`, `B = df/du` of the state equation
+//! `x_dot = [q_dot; D^-1 (u - h - c - B q_dot)]` at `x_n(0) = [q_seed; 0]`, `u_n(0) = c(q_seed)`
+//! (the move starts at rest at the IK seed), computed exactly by the forward-mode dual scalar
+//! [`flexarm_opcount::Dual`] through `forward_dynamics`. Discretised as printed (5.8-36)/(5.8-37)
+//! (which lack `T^2/2` and `T^3/6` in `G`), as the series `I + AT + A^2T^2/2`,
+//! `BT + ABT^2/2 + A^2BT^3/6`, or by the exact zero-order hold ([`Discretisation`]).
+//!
+//! **Feedback.** The one-step optimal law (5.8-39):
+//! `du = -(R + G^T Q G)^-1 G^T Q F dx`, with `Q >= 0` (2n) and `R > 0` (n) diagonal. A singular
+//! `R + G^T Q G` degrades the step (`du = 0`, reported). An optional declared dither (a seeded
+//! `+-amplitude` sequence added to `du`) keeps the identification excited; it is off by default.
+
+use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
+use crate::{Desired, Law, Measurement, StepReport};
+use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
+use flexarm_model::Model;
+use flexarm_numeric::Lu;
+use flexarm_opcount::Dual;
+use nalgebra::{DMatrix, DVector};
+
+/// How `F(0)`, `G(0)` are obtained from `A = df/dx`, `B = df/du` over the period `T`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Discretisation {
+    /// (5.8-36)/(5.8-37) as printed: `F = I + AT + A^2 T^2/2`, `G = BT + AB T^2 + A^2 B T^3`.
+    Printed,
+    /// The truncated series: `F = I + AT + A^2 T^2/2`, `G = BT + AB T^2/2 + A^2 B T^3/6`.
+    Series,
+    /// The exact zero-order hold: `[F G; 0 I] = exp([A B; 0 0] T)`.
+    #[default]
+    Exact,
+}
+
+/// Which covariance update (5.8-33) runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum CovarianceUpdate {
+    /// `P <- (P - gamma P z z^T P) / rho`: exponential forgetting, as (5.8-30) implies.
+    #[default]
+    Exponential,
+    /// `P <- P - gamma P z z^T P`, as printed (no forgetting of the covariance).
+    Printed,
+}
+
+/// Settings of [`AdaptivePerturbation`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptivePerturbationConfig {
+    /// Weighting factor `rho` in (0, 1) (5.8-30), (5.8-34).
+    pub forgetting: f64,
+    /// `P(0) = alpha I`, `alpha > 0` (5.8-35).
+    pub alpha: f64,
+    /// Diagonal of `Q` (2n entries, `>= 0`, not all zero) (5.8-38).
+    pub q: Vec<f64>,
+    /// Diagonal of `R` (n entries, `> 0`) (5.8-38).
+    pub r: Vec<f64>,
+    /// How `F(0)`, `G(0)` are discretised.
+    pub discretisation: Discretisation,
+    /// Which (5.8-33).
+    pub covariance: CovarianceUpdate,
+    /// Declared dither amplitude added to `du` (N m), or none.
+    pub dither: Option<f64>,
+}
+
+/// `A = df/dx` (2n x 2n) and `B = df/du` (2n x n) of `x_dot = [q_dot; q_ddot(q, q_dot, u)]` on a
+/// rigid model (`m = 0`) at `x = [q; q_dot]`, `u`: exact, by one dual-number forward-dynamics
+/// pass per input direction (3n passes).
+pub fn linearise(model: &Model, q: &[f64], qd: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = model.n();
+    assert!(model.m() == 0 && q.len() == n && qd.len() == n && u.len() == n, "a rigid model and n-vectors");
+    let mut data = Data::<Dual>::new(model);
+    let mut A = DMatrix::zeros(2 * n, 2 * n);
+    let mut B = DMatrix::zeros(2 * n, n);
+    for dir in 0..3 * n {
+        let seed = |i: usize, base: usize, v: f64| if dir == base + i { Dual::variable(v) } else { Dual::constant(v) };
+        let xq = DVector::from_fn(n, |i, _| seed(i, 0, q[i]));
+        let xv = DVector::from_fn(n, |i, _| seed(i, n, qd[i]));
+        let xu = DVector::from_fn(n, |i, _| seed(i, 2 * n, u[i]));
+        let qdd = dy::forward_dynamics(model, &mut data, &xq, &xv, &xu);
+        let col = if dir < 2 * n { A.column_mut(dir) } else { B.column_mut(dir - 2 * n) };
+        let mut col = col;
+        for i in 0..n {
+            // d(q_dot_i)/d(direction) and d(q_ddot_i)/d(direction).
+            col[i] = xv[i].du;
+            col[n + i] = qdd[i].du;
+        }
+    }
+    (A, B)
+}
+
+/// `exp(M)` by scaling and squaring with a degree-16 Taylor polynomial (f64, at construction).
+pub fn expm(M: &DMatrix<f64>) -> DMatrix<f64> {
+    let norm = M.iter().map(|v| v.abs()).fold(0.0, f64::max) * M.nrows() as f64;
+    let s = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
+    let X = M / 2f64.powi(s);
+    let mut E = DMatrix::identity(M.nrows(), M.ncols());
+    let mut term = E.clone();
+    for k in 1..=16 {
+        term = &term * &X / k as f64;
+        E += &term;
+    }
+    for _ in 0..s {
+        E = &E * &E;
+    }
+    E
+}
+
+/// `F`, `G` of `x(k+1) = F x(k) + G u(k)` from `A`, `B` over `T` by `how`.
+pub fn discretise(A: &DMatrix<f64>, B: &DMatrix<f64>, T: f64, how: Discretisation) -> (DMatrix<f64>, DMatrix<f64>) {
+    let p = A.nrows();
+    let n = B.ncols();
+    let I = DMatrix::<f64>::identity(p, p);
+    let A2 = A * A;
+    match how {
+        Discretisation::Printed => (&I + A * T + &A2 * (T * T / 2.0), B * T + A * B * (T * T) + &A2 * B * (T * T * T)),
+        Discretisation::Series => {
+            (&I + A * T + &A2 * (T * T / 2.0), B * T + A * B * (T * T / 2.0) + &A2 * B * (T * T * T / 6.0))
+        }
+        Discretisation::Exact => {
+            let mut M = DMatrix::zeros(p + n, p + n);
+            M.view_mut((0, 0), (p, p)).copy_from(&(A * T));
+            M.view_mut((0, p), (p, n)).copy_from(&(B * T));
+            let E = expm(&M);
+            (E.view((0, 0), (p, p)).into_owned(), E.view((0, p), (p, n)).into_owned())
+        }
+    }
+}
+
+/// Lee & Chung's adaptive perturbation controller, generic over the scalar.
+#[derive(Clone, Debug)]
+pub struct AdaptivePerturbation<T: Real = f64> {
+    model: Model,
+    period: f64,
+    config: AdaptivePerturbationConfig,
+    data: Data<T>,
+    target: JointTarget<T>,
+    rls: Rls<T>,
+    prior: DMatrix<T>,
+    q_w: DVector<T>,
+    r_w: DVector<T>,
+    damping: DVector<T>,
+    started: bool,
+    z: DVector<T>,
+    dx: DVector<T>,
+    Fdx: DVector<T>,
+    QG: DMatrix<T>,
+    H: DMatrix<T>,
+    du: DVector<T>,
+    lu: Lu<T>,
+    x: DVector<T>,
+    v: DVector<T>,
+    tau: DVector<T>,
+    rng: u64,
+    report: StepReport,
+    diag: alloc::vec::Vec<f64>,
+}
+
+impl<T: Real> AdaptivePerturbation<T> {
+    /// A controller for the rigid `model` at period `T`; `F(0)`, `G(0)` at rest at `ik_seed`
+    /// (the registry checks the parameters).
+    pub fn new(model: &Model, config: &AdaptivePerturbationConfig, T: f64, ik_seed: &[f64]) -> AdaptivePerturbation<T> {
+        let n = model.n();
+        let (F0, G0) = initial_estimates(model, ik_seed, T, config.discretisation);
+        // Theta: row i = theta_i^T = [f_i1..f_ip, g_i1..g_in] (5.8-24).
+        let mut theta = DMatrix::<f64>::zeros(2 * n, 3 * n);
+        theta.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&F0);
+        theta.view_mut((0, 2 * n), (2 * n, n)).copy_from(&G0);
+        let prior: DMatrix<T> = theta.map(lit);
+        let form = match config.covariance {
+            CovarianceUpdate::Exponential => RlsForm::ExponentiallyWeighted,
+            CovarianceUpdate::Printed => RlsForm::PrintedNoForgetting,
+        };
+        let rls_config = RlsConfig { forgetting: config.forgetting, p0: config.alpha, reset: ResetRule::Never, form };
+        AdaptivePerturbation {
+            model: model.clone(),
+            period: T,
+            config: config.clone(),
+            data: Data::new(model),
+            target: JointTarget::new(model, T, ik_seed, Rates::Tachometer),
+            rls: Rls::with_prior(prior.clone(), rls_config),
+            prior,
+            q_w: DVector::from_iterator(2 * n, config.q.iter().map(|&v| lit(v))),
+            r_w: DVector::from_iterator(n, config.r.iter().map(|&v| lit(v))),
+            damping: DVector::from_iterator(n, model.damping().iter().map(|&v| lit(v))),
+            started: false,
+            z: DVector::zeros(3 * n),
+            dx: DVector::zeros(2 * n),
+            Fdx: DVector::zeros(2 * n),
+            QG: DMatrix::zeros(2 * n, n),
+            H: DMatrix::zeros(n, n),
+            du: DVector::zeros(n),
+            lu: Lu::new(n),
+            x: DVector::zeros(n),
+            v: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            rng: 0x2545_F491_4F6C_DD1D,
+            report: StepReport::default(),
+            diag: alloc::vec![0.0; 6 * n * n + 2],
+        }
+    }
+
+    /// The current estimates `[F | G]` (2n x 3n).
+    pub fn estimates(&self) -> &DMatrix<T> {
+        self.rls.theta()
+    }
+
+    /// Overwrites the estimates `[F | G]` (for studies and tests).
+    pub fn set_estimates(&mut self, theta: &DMatrix<T>) {
+        self.rls.set_theta(theta);
+    }
+
+    fn dither(&mut self) -> f64 {
+        self.rng ^= self.rng << 13;
+        self.rng ^= self.rng >> 7;
+        self.rng ^= self.rng << 17;
+        if self.rng & 1 == 0 { 1.0 } else { -1.0 }
+    }
+}
+
+/// `F(0)`, `G(0)`: the linearisation at rest at `q0` under `u = c(q0)`, discretised by `how`.
+pub fn initial_estimates(model: &Model, q0: &[f64], T: f64, how: Discretisation) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = model.n();
+    let mut d = Data::<f64>::new(model);
+    let x = DVector::from_column_slice(q0);
+    let g = dy::gravity(model, &mut d, &x).clone_owned();
+    let (A, B) = linearise(model, q0, &alloc::vec![0.0; n], g.as_slice());
+    discretise(&A, &B, T, how)
+}
+
+impl<T: Real> Law<T> for AdaptivePerturbation<T> {
+    fn name(&self) -> &str {
+        "adaptive_perturbation"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn wants_joint_reference(&self) -> bool {
+        true
+    }
+    fn reset(&mut self) {
+        self.target.restart();
+        self.started = false;
+        self.report = StepReport::default();
+        self.rls.set_theta(&self.prior);
+        self.rls.reset_covariance();
+        self.rng = 0x2545_F491_4F6C_DD1D;
+    }
+    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
+        let n = self.model.n();
+        self.report = StepReport::default();
+        if !self.target.load_reporting(&self.model, &mut self.data, y, d, &mut self.report) {
+            return &self.tau;
+        }
+        // dx(k) = x(k) - x_n(k).
+        for i in 0..n {
+            self.dx[i] = y.q[i] - self.target.q_d[i];
+            self.dx[n + i] = self.target.qd[i] - self.target.qd_d[i];
+        }
+        // Identify with z(k-1) and dx(k) (5.8-32)-(5.8-34); the residual (5.8-29) is the one-step
+        // prediction error of the estimates held before this update.
+        if self.started {
+            let step = self.rls.update(&self.z, &self.dx);
+            if step.rejected {
+                self.report.estimator_rejected = true;
+            }
+            self.diag[6 * n * n] = to_f64(step.prediction_error);
+        } else {
+            self.diag[6 * n * n] = 0.0;
+        }
+        self.diag[6 * n * n + 1] = to_f64(self.dx.norm());
+        // (5.8-39): du = -(R + G^T Q G)^-1 G^T Q F dx.
+        let ok = one_step_optimal(
+            self.rls.theta(),
+            &self.q_w,
+            &self.r_w,
+            &self.dx,
+            &mut self.Fdx,
+            &mut self.QG,
+            &mut self.H,
+            &mut self.lu,
+            &mut self.du,
+        );
+        if !ok {
+            self.report.degraded = true;
+        }
+        if let Some(amp) = self.config.dither {
+            for i in 0..n {
+                let s = self.dither();
+                self.du[i] += lit::<T>(amp * s);
+            }
+        }
+        // Feedforward: u_n = N-E(q^d, q_dot^d, q_ddot^d) + B q_dot^d.
+        for i in 0..n {
+            self.x[i] = self.target.q_d[i];
+            self.v[i] = self.target.qd_d[i];
+        }
+        rnea_with_damping(
+            &self.model,
+            &mut self.data,
+            &self.x,
+            &self.v,
+            &self.target.qdd_d,
+            &self.damping,
+            &mut self.tau,
+        );
+        for i in 0..n {
+            self.tau[i] += self.du[i];
+        }
+        // z(k) = [dx(k); du(k)] for the next identification.
+        for i in 0..2 * n {
+            self.z[i] = self.dx[i];
+        }
+        for i in 0..n {
+            self.z[2 * n + i] = self.du[i];
+        }
+        let th = self.rls.theta();
+        for (k, v) in th.iter().enumerate() {
+            self.diag[k] = to_f64(*v);
+        }
+        self.started = true;
+        self.target.finish(y);
+        &self.tau
+    }
+    fn report(&self) -> StepReport {
+        self.report
+    }
+    fn diagnostic_names(&self) -> alloc::vec::Vec<alloc::string::String> {
+        let n = self.model.n();
+        let mut v = alloc::vec::Vec::new();
+        // Column-major over [F | G] (2n x 3n).
+        for c in 0..3 * n {
+            for r in 0..2 * n {
+                if c < 2 * n {
+                    v.push(alloc::format!("F_{}_{}", r + 1, c + 1));
+                } else {
+                    v.push(alloc::format!("G_{}_{}", r + 1, c - 2 * n + 1));
+                }
+            }
+        }
+        v.push("prediction_error".into());
+        v.push("dx_norm".into());
+        v
+    }
+    /// The estimates `[F | G]` column by column, then the one-step prediction error `|e(k)|`
+    /// (5.8-29) and `|dx(k)|`.
+    fn diagnostics(&self) -> &[f64] {
+        &self.diag
+    }
+}
+
+/// The one-step optimal feedback (5.8-39) from the estimates `theta = [F | G]` (2n x 3n):
+/// `du = -(R + G^T Q G)^-1 G^T Q F dx` with `Q = diag(q_w)`, `R = diag(r_w)`, into `du`, using the
+/// scratch `Fdx` (2n), `QG` (2n x n), `H` (n x n) and `lu` (n). Allocation-free. Returns false
+/// (and `du = 0`) when `R + G^T Q G` is singular or the result is not finite.
+#[allow(clippy::too_many_arguments)]
+pub fn one_step_optimal<T: Real>(
+    theta: &DMatrix<T>,
+    q_w: &DVector<T>,
+    r_w: &DVector<T>,
+    dx: &DVector<T>,
+    Fdx: &mut DVector<T>,
+    QG: &mut DMatrix<T>,
+    H: &mut DMatrix<T>,
+    lu: &mut Lu<T>,
+    du: &mut DVector<T>,
+) -> bool {
+    let n = du.len();
+    let p = 2 * n;
+    // Q F dx (2n) and Q G (2n x n).
+    for i in 0..p {
+        let mut s = T::zero();
+        for j in 0..p {
+            s += theta[(i, j)] * dx[j];
+        }
+        Fdx[i] = s * q_w[i];
+        for j in 0..n {
+            QG[(i, j)] = q_w[i] * theta[(i, p + j)];
+        }
+    }
+    // H = R + G^T (Q G) (symmetric: one triangle), du = -G^T (Q F dx).
+    for a in 0..n {
+        for b in a..n {
+            let mut s = if a == b { r_w[a] } else { T::zero() };
+            for i in 0..p {
+                s += theta[(i, p + a)] * QG[(i, b)];
+            }
+            H[(a, b)] = s;
+            H[(b, a)] = s;
+        }
+        let mut s = T::zero();
+        for i in 0..p {
+            s += theta[(i, p + a)] * Fdx[i];
+        }
+        du[a] = -s;
+    }
+    if lu.factor(H) {
+        lu.solve_in_place(du);
+        if du.iter().all(|v| v.is_finite()) {
+            return true;
+        }
+    }
+    du.fill(T::zero());
+    false
+}
+
+fn to_f64<T: Real>(v: T) -> f64 {
+    nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN)
+}

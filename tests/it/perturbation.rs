@@ -1,0 +1,223 @@
+//! Lee & Chung's adaptive perturbation control (Fu §5.8.3): the dual-number linearisation
+//! against central differences, the discretisations against the simulated one-sample map, both
+//! covariance updates against their closed forms, the refusals and the degraded step.
+
+use crate::common::*;
+use crate::sim::load;
+use flexarm_control::perturbation::{self as ap, CovarianceUpdate, Discretisation};
+use flexarm_control::{ControllerSpec, Desired, JointDesired, Measurement, Precision};
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
+use flexarm_model::{Model, sample};
+use flexarm_sim::plant::Plant;
+use nalgebra::{DMatrix, DVector};
+
+/// `A = df/dx`, `B = df/du` from the dual scalar against central differences of the f64 forward
+/// dynamics (step 1e-6), at moving states of the three- and six-joint PUMA: agreement to 1e-6.
+#[test]
+fn the_dual_linearisation_matches_central_differences() {
+    for model in [sample::puma560_3j(), sample::puma560()] {
+        let n = model.n();
+        let mut data = Data::<f64>::new(&model);
+        for seed in 0..3 {
+            let q = pseudo_random(seed, n, 1.2);
+            let qd = pseudo_random(seed + 10, n, 1.0);
+            let u = pseudo_random(seed + 20, n, 20.0);
+            let (A, B) = ap::linearise(&model, q.as_slice(), qd.as_slice(), u.as_slice());
+            let mut f = |q: &DVector<f64>, qd: &DVector<f64>, u: &DVector<f64>| {
+                let a = dy::forward_dynamics(&model, &mut data, q, qd, u).clone();
+                DVector::from_iterator(2 * n, qd.iter().copied().chain(a.iter().copied()))
+            };
+            let h = 1e-6;
+            let mut worst: f64 = 0.0;
+            for dir in 0..3 * n {
+                let (mut qp, mut qm, mut vp, mut vm, mut up, mut um) =
+                    (q.clone(), q.clone(), qd.clone(), qd.clone(), u.clone(), u.clone());
+                match dir {
+                    d if d < n => {
+                        qp[d] += h;
+                        qm[d] -= h;
+                    }
+                    d if d < 2 * n => {
+                        vp[d - n] += h;
+                        vm[d - n] -= h;
+                    }
+                    d => {
+                        up[d - 2 * n] += h;
+                        um[d - 2 * n] -= h;
+                    }
+                }
+                let fd = (f(&qp, &vp, &up) - f(&qm, &vm, &um)) / (2.0 * h);
+                let col = if dir < 2 * n { A.column(dir).into_owned() } else { B.column(dir - 2 * n).into_owned() };
+                worst = worst.max((&col - &fd).amax() / (1.0 + fd.amax()));
+            }
+            assert!(worst < 1e-6, "n = {n}, seed {seed}: dual vs central differences {worst:e}");
+        }
+    }
+}
+
+/// At rest under the gravity torque the arm is at an equilibrium, where the Jacobian of the
+/// one-sample map of the nonlinear plant is exactly `[F G] = exp([A B; 0 0] T)`. Central
+/// differences of the simulated map (RK4, h = T/64) agree with the exact zero-order hold to 1e-6;
+/// the printed (5.8-36)/(5.8-37) and the truncated series are further off, the printed G most.
+#[test]
+fn the_exact_discretisation_is_the_simulated_one_sample_map() {
+    let model = sample::puma560_3j();
+    let n = model.n();
+    let T = 0.01;
+    let q0 = [0.3, 0.9, 2.6];
+    let mut d = Data::<f64>::new(&model);
+    let g = dy::gravity(&model, &mut d, &DVector::from_column_slice(&q0)).clone();
+    let map = |x: &DVector<f64>, u: &DVector<f64>| {
+        let mut p = Plant::new(&model);
+        p.x.copy_from(&x.rows(0, n));
+        p.v.copy_from(&x.rows(n, n));
+        p.hold(u, T / 64.0, 64);
+        DVector::from_iterator(2 * n, p.x.iter().copied().chain(p.v.iter().copied()))
+    };
+    let x0 = DVector::from_iterator(2 * n, q0.iter().copied().chain([0.0; 3]));
+    let h = 1e-6;
+    let mut J = DMatrix::zeros(2 * n, 3 * n);
+    for dir in 0..3 * n {
+        let (mut xp, mut xm, mut up, mut um) = (x0.clone(), x0.clone(), g.clone(), g.clone());
+        if dir < 2 * n {
+            xp[dir] += h;
+            xm[dir] -= h;
+        } else {
+            up[dir - 2 * n] += h;
+            um[dir - 2 * n] -= h;
+        }
+        J.set_column(dir, &((map(&xp, &up) - map(&xm, &um)) / (2.0 * h)));
+    }
+    let (Fs, Gs) = (J.columns(0, 2 * n).into_owned(), J.columns(2 * n, n).into_owned());
+    let err = |how| {
+        let (F, G) = ap::initial_estimates(&model, &q0, T, how);
+        ((&F - &Fs).amax() / Fs.amax(), (&G - &Gs).amax() / Gs.amax())
+    };
+    let (ex, se, pr) = (err(Discretisation::Exact), err(Discretisation::Series), err(Discretisation::Printed));
+    println!("relative error against the simulated map (F, G): exact {ex:?}, series {se:?}, printed {pr:?}");
+    assert!(ex.0 < 1e-6 && ex.1 < 1e-6, "exact: {ex:?}");
+    assert!(se.1 > ex.1 && pr.1 > 10.0 * se.1, "G: the printed form lacks T^2/2 and T^3/6: {se:?} {pr:?}");
+}
+
+/// The two covariance updates against their closed forms in information form, on random
+/// regressors: exponential forgetting `P^-1(k+1) = rho P^-1(k) + z z^T`; the printed (5.8-33)
+/// `P^-1(k+1) = P^-1(k) + z z^T / rho`, which never forgets.
+#[test]
+fn both_covariance_updates_match_their_information_forms() {
+    let (p, rho, p0) = (6, 0.9, 10.0);
+    for (form, forgets) in [(RlsForm::ExponentiallyWeighted, true), (RlsForm::PrintedNoForgetting, false)] {
+        let mut rls = Rls::<f64>::new(2, p, RlsConfig { forgetting: rho, p0, reset: ResetRule::Never, form });
+        let mut info = DMatrix::<f64>::identity(p, p) / p0;
+        for k in 0..40 {
+            let z = pseudo_random(k, p, 1.0);
+            let y = pseudo_random(k + 500, 2, 1.0);
+            rls.update(&z, &y);
+            info = if forgets { &info * rho + &z * z.transpose() } else { &info + &z * z.transpose() / rho };
+        }
+        let expect = info.try_inverse().unwrap();
+        let d = (rls.covariance() - &expect).amax() / expect.amax();
+        assert!(d < 1e-9, "{form:?}: P differs from the closed form by {d:e}");
+    }
+}
+
+fn spec(q: Vec<f64>, r: Vec<f64>) -> ControllerSpec {
+    ControllerSpec::AdaptivePerturbation {
+        forgetting: 0.98,
+        alpha: 1000.0,
+        q,
+        r,
+        discretisation: Discretisation::Exact,
+        covariance: CovarianceUpdate::Exponential,
+        dither: None,
+        precision: Precision::F64,
+    }
+}
+
+/// Each bad parameter is refused naming its field; a flexible design model is refused.
+#[test]
+fn bad_adaptive_perturbation_parameters_are_refused() {
+    let model = sample::puma560_3j();
+    let seed = [0.0, 0.8, 3.1];
+    let good = spec(vec![1e6, 1e6, 1e6, 1.0, 1.0, 1.0], vec![1e-4; 3]);
+    assert!(good.build(&model, 0.002, &seed).is_ok());
+    let field = |s: ControllerSpec, m: &Model| match s.build(m, 0.002, &seed[..m.n()]) {
+        Err(flexarm_control::ControlError::BadField { field, reason }) => format!("{field}: {reason}"),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("accepted"),
+    };
+    let with = |f: &dyn Fn(&mut ControllerSpec)| {
+        let mut s = good.clone();
+        f(&mut s);
+        s
+    };
+    type Edit = Box<dyn Fn(&mut ControllerSpec)>;
+    let cases: Vec<(&str, Edit)> = vec![
+        ("controller.forgetting", Box::new(|s| set(s, |f, _, _, _| *f = 1.0))),
+        ("controller.forgetting", Box::new(|s| set(s, |f, _, _, _| *f = 0.0))),
+        ("controller.alpha", Box::new(|s| set(s, |_, a, _, _| *a = 0.0))),
+        ("controller.q", Box::new(|s| set(s, |_, _, q, _| q[4] = -1.0))),
+        ("controller.q", Box::new(|s| set(s, |_, _, q, _| q.fill(0.0)))),
+        ("controller.q", Box::new(|s| set(s, |_, _, q, _| q.truncate(3)))),
+        ("controller.r", Box::new(|s| set(s, |_, _, _, r| r[1] = 0.0))),
+        ("controller.r", Box::new(|s| set(s, |_, _, _, r| r.push(1.0)))),
+    ];
+    for (want, edit) in cases {
+        let msg = field(with(&*edit), &model);
+        assert!(msg.starts_with(want), "{msg}");
+    }
+    let msg = field(good.clone(), &sample::bodur_sezer_2link());
+    assert!(msg.starts_with("controller_model"), "{msg}");
+}
+
+fn set(s: &mut ControllerSpec, f: impl Fn(&mut f64, &mut f64, &mut Vec<f64>, &mut Vec<f64>)) {
+    if let ControllerSpec::AdaptivePerturbation { forgetting, alpha, q, r, .. } = s {
+        f(forgetting, alpha, q, r);
+    }
+}
+
+/// Estimates that make `R + G^T Q G` overflow degrade the step: reported, the feedback dropped,
+/// the torque the finite Newton-Euler feedforward.
+#[test]
+fn a_singular_feedback_matrix_degrades_the_step() {
+    let model = sample::puma560_3j();
+    let cfg = ap::AdaptivePerturbationConfig {
+        forgetting: 0.98,
+        alpha: 1000.0,
+        q: vec![1e6, 1e6, 1e6, 1.0, 1.0, 1.0],
+        r: vec![1e-4; 3],
+        discretisation: Discretisation::Exact,
+        covariance: CovarianceUpdate::Exponential,
+        dither: None,
+    };
+    let seed = [0.0, 0.8, 3.1];
+    let mut c = ap::AdaptivePerturbation::<f64>::new(&model, &cfg, 0.002, &seed);
+    let mut th = c.estimates().clone();
+    th.column_mut(6).fill(1e200);
+    c.set_estimates(&th);
+    let mut y = Measurement::zeros(3, 0, 3);
+    y.q.copy_from_slice(&[0.01, 0.81, 3.1]);
+    let mut j = JointDesired::zeros(3);
+    for v in [&mut j.now, &mut j.next, &mut j.prev] {
+        v.copy_from_slice(&seed);
+    }
+    let pd = DVector::zeros(3);
+    use flexarm_control::Law;
+    let tau = c.step(0, &y, &Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) }).clone();
+    assert!(c.report().degraded);
+    let mut d = Data::<f64>::new(&model);
+    let g = dy::gravity(&model, &mut d, &DVector::from_column_slice(&seed)).clone();
+    assert!((tau - g).amax() < 1e-9, "the feedforward alone");
+}
+
+/// The scenario runs: the N-E feedforward on the exact design model leaves the one-step law only
+/// the integration's residue, under 0.01 deg.
+#[test]
+fn adaptive_perturbation_tracks_the_quintic_move() {
+    let (sc, model) = load("puma560_3j_adaptive_perturbation");
+    let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
+    let m = flexarm_sim::metrics::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+    println!("{m:?}");
+    assert!(!m.diverged && m.degraded_steps == 0);
+    assert!(m.max_joint_err_rad.to_degrees() < 0.01, "{}", m.max_joint_err_rad.to_degrees());
+}
