@@ -142,6 +142,11 @@ fn scenario_refusals_name_the_field() {
     let mut sc = sc0.clone();
     sc.controller_model.inertia_error = Some(sim::InertiaError { fraction: 1.5, seed: 1 });
     assert_eq!(field(&sc), "controller_model");
+    for bad in [vec![1.1, 0.9], vec![1.1, 0.0, 1.0], vec![1.0, f64::NAN, 1.0]] {
+        let mut sc = sc0.clone();
+        sc.plant.inertia_scales = Some(bad);
+        assert_eq!(field(&sc), "plant.inertia_scales");
+    }
     let mut sc = sc0;
     sc.trajectory.path = sim::Path::JointMove { from: vec![0.0; 3], to: vec![0.1; 3] };
     assert_eq!(field(&sc), "trajectory");

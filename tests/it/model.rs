@@ -81,6 +81,31 @@ fn inertia_error_is_seeded_and_bounded() {
     assert!(model.with_inertia_error(f64::NAN, 1).is_err());
 }
 
+/// A declared inertia error scales each body's mass and inertia by its own factor, exactly.
+#[test]
+fn declared_inertia_scales_scale_each_body() {
+    let model = sample::puma560_3j();
+    let k = [1.1, 0.9, 1.1];
+    let s = model.with_inertia_scales(&k).unwrap();
+    for ((o, e), k) in model.bodies().iter().zip(s.bodies()).zip(k) {
+        assert_eq!(e.mass, o.mass * k);
+        assert_eq!(e.inertia_com, o.inertia_com * k);
+        assert_eq!(e.com, o.com);
+    }
+    // Scaling every body by the same factor scales the links' part of the inertia matrix (not the
+    // motors' reflected inertia, the armature) and the gravity torque by it.
+    let u = model.with_inertia_scales(&[1.3; 3]).unwrap();
+    let (mut d0, mut d1) = (Data::<f64>::new(&model), Data::<f64>::new(&u));
+    let x = DVector::from_vec(vec![0.3, 0.9, 2.4]);
+    let arm = nalgebra::DMatrix::from_diagonal(&DVector::from_column_slice(model.armature()));
+    let (A0, A1) = (dy::inertia(&model, &mut d0, &x).clone() - &arm, dy::inertia(&u, &mut d1, &x).clone() - &arm);
+    assert!(maxdiff(&(A0 * 1.3), &A1) < 1e-12);
+    let (g0, g1) = (dy::gravity(&model, &mut d0, &x).clone(), dy::gravity(&u, &mut d1, &x).clone());
+    assert!((g0 * 1.3 - g1).amax() < 1e-12);
+    assert!(model.with_inertia_scales(&[1.0, 1.0]).is_err());
+    assert!(model.with_inertia_scales(&[1.0, -1.0, 1.0]).is_err());
+}
+
 /// Every number read from a file is checked finite and in range, names are unique, and a
 /// misspelled RON field is an error, not a silent default: one case per class, each naming the
 /// element and the field.

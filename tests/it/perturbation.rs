@@ -130,6 +130,7 @@ fn spec(q: Vec<f64>, r: Vec<f64>) -> ControllerSpec {
         discretisation: Discretisation::Exact,
         covariance: CovarianceUpdate::Exponential,
         dither: None,
+        affine: false,
         precision: Precision::F64,
     }
 }
@@ -189,6 +190,7 @@ fn a_singular_feedback_matrix_degrades_the_step() {
         discretisation: Discretisation::Exact,
         covariance: CovarianceUpdate::Exponential,
         dither: None,
+        affine: false,
     };
     let seed = [0.0, 0.8, 3.1];
     let mut c = ap::AdaptivePerturbation::<f64>::new(&model, &cfg, 0.002, &seed);
@@ -220,4 +222,37 @@ fn adaptive_perturbation_tracks_the_quintic_move() {
     println!("{m:?}");
     assert!(!m.diverged && m.degraded_steps == 0);
     assert!(m.max_joint_err_rad.to_degrees() < 0.01, "{}", m.max_joint_err_rad.to_degrees());
+}
+
+/// Table 5.2's maximum-load case (2.27 kg at the end point, the controllers' models scaled by
+/// 1.1, 0.9, 1.1): the seed's model (5.8-20) ends the move far off; the affine extension tracks,
+/// and on joint 3 better than PD (5.3-65), as report.md's table shows.
+#[test]
+fn under_model_error_the_affine_model_tracks_where_the_seeds_does_not() {
+    use flexarm_sim::scenario::{ModelVariation, Payload};
+    let (ap_sc, model) = load("puma560_3j_adaptive_perturbation");
+    let (pd_sc, _) = load("puma560_3j_computed_torque");
+    let case = |base: &flexarm_sim::Scenario, affine_on: bool| {
+        let mut sc = base.clone();
+        sc.plant = ModelVariation {
+            payload: Some(Payload { mass: 2.27, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) }),
+            ..Default::default()
+        };
+        sc.controller_model = ModelVariation { inertia_scales: Some(vec![1.1, 0.9, 1.1]), ..Default::default() };
+        if let ControllerSpec::AdaptivePerturbation { affine, .. } = &mut sc.controller {
+            *affine = affine_on;
+        }
+        let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
+        assert!(tr.divergence.is_none());
+        let path: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] <= tr.trajectory_duration).collect();
+        (0..3)
+            .map(|i| path.iter().map(|&k| tr.joint_error(k, i).unwrap().abs()).fold(0.0, f64::max).to_degrees())
+            .collect::<Vec<f64>>()
+    };
+    let (pd, seed, affine) = (case(&pd_sc, false), case(&ap_sc, false), case(&ap_sc, true));
+    println!("max joint errors (deg): PD {pd:.4?}, seed's model {seed:.4?}, affine {affine:.4?}");
+    let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    assert!(worst(&seed) > 1.0, "the seed's model loses the move");
+    assert!(worst(&affine) < 0.3 && worst(&affine) < worst(&pd));
+    assert!(affine[2] < pd[2] / 5.0);
 }

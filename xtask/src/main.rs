@@ -14,6 +14,7 @@ mod bench_compare;
 mod bench_report;
 mod figures;
 mod fu;
+mod fu_perturbation;
 mod fuzz;
 mod latency;
 mod plot;

@@ -362,6 +362,9 @@ pub fn run(out: &Path) -> Result<()> {
     crate::fu::resolved_figures(&root, out, &fu_runs)?;
     let mut fu_json = serde_json::Map::new();
     let fu_section = crate::fu::readings(&root, &mut fu_json)?;
+    eprintln!("[fu] adaptive perturbation: Tables 5.1 and 5.2");
+    let mut ap_json = serde_json::Map::new();
+    let ap_section = crate::fu_perturbation::readings(&root, out, &mut ap_json)?;
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;
@@ -371,6 +374,7 @@ pub fn run(out: &Path) -> Result<()> {
         report.push_str(&notes);
     }
     report.push_str(&fu_section);
+    report.push_str(&ap_section);
     let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut eigen)?);
@@ -380,12 +384,16 @@ pub fn run(out: &Path) -> Result<()> {
     crate::tables::tables(&mut report, &mut extra)?;
     report.push_str("\nPaper values are read from the text of §5 (the figures give no tabulated numbers).\n");
     report.push_str("Errors are `e = p^d - p` of the true end point. The arm starts at rest in static equilibrium under the controller's first torque, so the initial error is the static deflection the controller leaves (column *initial*).\n");
+    let mut tables_json = extra.remove("tables").unwrap_or(Value::Null);
+    if let Value::Object(t) = &mut tables_json {
+        t.extend(ap_json);
+    }
     let summary = json!({
         "generated_by": "cargo xtask reproduce",
         "cases": Value::Object(cases_json),
         "comparison": Value::Array(comparison),
         "eigen_analysis": eigen.remove("eigen_analysis").unwrap_or(Value::Null),
-        "tables": extra.remove("tables").unwrap_or(Value::Null),
+        "tables": tables_json,
         "fu_joint_space": Value::Object(fu_json),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;

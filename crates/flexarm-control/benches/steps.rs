@@ -227,7 +227,8 @@ fn fu_redundant(c: &mut Criterion) {
     });
 }
 
-/// Fu's adaptive joint laws: MRAC on the three-joint PUMA, AR self-tuning (order 2) on the six-joint one.
+/// Fu's adaptive joint laws: MRAC on the three-joint PUMA, AR self-tuning (order 2) on the six-joint one,
+/// adaptive perturbation on both (n = 3 and 6).
 fn fu_adaptive(c: &mut Criterion) {
     use flexarm_control::{ControllerSpec, JointDesired, Precision};
     let q6 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
@@ -256,7 +257,27 @@ fn fu_adaptive(c: &mut Criterion) {
                 precision: Precision::F64,
             },
         ),
-    ] {
+    ]
+    .into_iter()
+    .chain([(3usize, "fu_adaptive_perturbation_puma560_3j"), (6, "fu_adaptive_perturbation_puma560")].map(
+        |(n, label)| {
+            (
+                label,
+                if n == 3 { flexarm_model::sample::puma560_3j() } else { flexarm_model::sample::puma560() },
+                ControllerSpec::AdaptivePerturbation {
+                    forgetting: 0.98,
+                    alpha: 1000.0,
+                    q: [vec![1e6; n], vec![1.0; n]].concat(),
+                    r: vec![1e-4; n],
+                    discretisation: Default::default(),
+                    covariance: Default::default(),
+                    dither: None,
+                    affine: false,
+                    precision: Precision::F64,
+                },
+            )
+        },
+    )) {
         let n = model.n();
         let mut ctl = spec.build(&model, 0.002, &q6[..n]).expect("a valid controller");
         let mut y = Measurement::zeros(n, 0, model.task_space().dim());

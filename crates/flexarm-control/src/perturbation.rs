@@ -70,6 +70,11 @@ pub struct AdaptivePerturbationConfig {
     pub covariance: CovarianceUpdate,
     /// Declared dither amplitude added to `du` (N m), or none.
     pub dither: Option<f64>,
+    /// An extension: identify an affine model `dx(k+1) = F dx + G du + b` (a constant regressor
+    /// appended to `z`), so that the torque the feedforward's model error leaves, which (5.8-20)
+    /// has no term for, is estimated in `b` instead of bending `F` and `G`; (5.8-39) then uses
+    /// `F dx + b`. Off: the seed's model.
+    pub affine: bool,
 }
 
 /// `A = df/dx` (2n x 2n) and `B = df/du` (2n x n) of `x_dot = [q_dot; q_ddot(q, q_dot, u)]` on a
@@ -172,7 +177,8 @@ impl<T: Real> AdaptivePerturbation<T> {
         let n = model.n();
         let (F0, G0) = initial_estimates(model, ik_seed, T, config.discretisation);
         // Theta: row i = theta_i^T = [f_i1..f_ip, g_i1..g_in] (5.8-24).
-        let mut theta = DMatrix::<f64>::zeros(2 * n, 3 * n);
+        let extra = usize::from(config.affine);
+        let mut theta = DMatrix::<f64>::zeros(2 * n, 3 * n + extra);
         theta.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&F0);
         theta.view_mut((0, 2 * n), (2 * n, n)).copy_from(&G0);
         let prior: DMatrix<T> = theta.map(lit);
@@ -193,7 +199,7 @@ impl<T: Real> AdaptivePerturbation<T> {
             r_w: DVector::from_iterator(n, config.r.iter().map(|&v| lit(v))),
             damping: DVector::from_iterator(n, model.damping().iter().map(|&v| lit(v))),
             started: false,
-            z: DVector::zeros(3 * n),
+            z: DVector::zeros(3 * n + extra),
             dx: DVector::zeros(2 * n),
             Fdx: DVector::zeros(2 * n),
             QG: DMatrix::zeros(2 * n, n),
@@ -205,11 +211,11 @@ impl<T: Real> AdaptivePerturbation<T> {
             tau: DVector::zeros(n),
             rng: 0x2545_F491_4F6C_DD1D,
             report: StepReport::default(),
-            diag: alloc::vec![0.0; 6 * n * n + 2],
+            diag: alloc::vec![0.0; 2 * n * (3 * n + extra) + 2],
         }
     }
 
-    /// The current estimates `[F | G]` (2n x 3n).
+    /// The current estimates `[F | G]` (2n x 3n), `[F | G | b]` with the affine extension.
     pub fn estimates(&self) -> &DMatrix<T> {
         self.rls.theta()
     }
@@ -273,11 +279,14 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
             if step.rejected {
                 self.report.estimator_rejected = true;
             }
-            self.diag[6 * n * n] = to_f64(step.prediction_error);
+            let at = self.diag.len() - 2;
+            self.diag[at] = to_f64(step.prediction_error);
         } else {
-            self.diag[6 * n * n] = 0.0;
+            let at = self.diag.len() - 2;
+            self.diag[at] = 0.0;
         }
-        self.diag[6 * n * n + 1] = to_f64(self.dx.norm());
+        let at = self.diag.len() - 1;
+        self.diag[at] = to_f64(self.dx.norm());
         // (5.8-39): du = -(R + G^T Q G)^-1 G^T Q F dx.
         let ok = one_step_optimal(
             self.rls.theta(),
@@ -323,6 +332,9 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
         for i in 0..n {
             self.z[2 * n + i] = self.du[i];
         }
+        if self.config.affine {
+            self.z[3 * n] = T::one();
+        }
         let th = self.rls.theta();
         for (k, v) in th.iter().enumerate() {
             self.diag[k] = to_f64(*v);
@@ -338,12 +350,14 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
         let n = self.model.n();
         let mut v = alloc::vec::Vec::new();
         // Column-major over [F | G] (2n x 3n).
-        for c in 0..3 * n {
+        for c in 0..3 * n + usize::from(self.config.affine) {
             for r in 0..2 * n {
                 if c < 2 * n {
                     v.push(alloc::format!("F_{}_{}", r + 1, c + 1));
-                } else {
+                } else if c < 3 * n {
                     v.push(alloc::format!("G_{}_{}", r + 1, c - 2 * n + 1));
+                } else {
+                    v.push(alloc::format!("b_{}", r + 1));
                 }
             }
         }
@@ -359,7 +373,7 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
 }
 
 /// The one-step optimal feedback (5.8-39) from the estimates `theta = [F | G]` (2n x 3n):
-/// `du = -(R + G^T Q G)^-1 G^T Q F dx` with `Q = diag(q_w)`, `R = diag(r_w)`, into `du`, using the
+/// `du = -(R + G^T Q G)^-1 G^T Q F dx` (`F dx + b` when `theta = [F | G | b]`, 2n x (3n + 1)) with `Q = diag(q_w)`, `R = diag(r_w)`, into `du`, using the
 /// scratch `Fdx` (2n), `QG` (2n x n), `H` (n x n) and `lu` (n). Allocation-free. Returns false
 /// (and `du = 0`) when `R + G^T Q G` is singular or the result is not finite.
 #[allow(clippy::too_many_arguments)]
@@ -378,7 +392,8 @@ pub fn one_step_optimal<T: Real>(
     let p = 2 * n;
     // Q F dx (2n) and Q G (2n x n).
     for i in 0..p {
-        let mut s = T::zero();
+        // F dx, plus b when theta carries the affine column.
+        let mut s = if theta.ncols() > p + n { theta[(i, p + n)] } else { T::zero() };
         for j in 0..p {
             s += theta[(i, j)] * dx[j];
         }

@@ -291,6 +291,9 @@ pub enum ControllerSpec {
         /// Declared dither amplitude added to the feedback torque (N m), or none.
         #[serde(default)]
         dither: Option<f64>,
+        /// An extension: identify `dx(k+1) = F dx + G du + b` (see `AdaptivePerturbationConfig::affine`).
+        #[serde(default, skip_serializing_if = "is_default")]
+        affine: bool,
         /// Scalar of the controller's arithmetic.
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
@@ -807,6 +810,7 @@ impl ControllerSpec {
                 discretisation,
                 covariance,
                 dither,
+                affine,
                 precision,
             } => {
                 let n = model.n();
@@ -854,6 +858,7 @@ impl ControllerSpec {
                     discretisation: *discretisation,
                     covariance: *covariance,
                     dither: *dither,
+                    affine: *affine,
                 };
                 in_precision!(precision, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, ik_seed))
             }

@@ -123,12 +123,16 @@ pub struct ModelVariation {
     /// A seeded inertia error.
     #[serde(default)]
     pub inertia_error: Option<InertiaError>,
+    /// A declared inertia error: body `i`'s mass and inertia scaled by `inertia_scales[i]` (one
+    /// per body in chain order, > 0), e.g. `[1.1, 0.9, 1.1]` for Fu's "+-10 %". Applied last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_scales: Option<Vec<f64>>,
 }
 
 impl ModelVariation {
     /// No variation.
     pub fn is_none(&self) -> bool {
-        self.payload.is_none() && self.inertia_error.is_none()
+        self.payload.is_none() && self.inertia_error.is_none() && self.inertia_scales.is_none()
     }
 
     /// The varied copy of `model`; `field` names the scenario field in errors.
@@ -143,6 +147,11 @@ impl ModelVariation {
         }
         if let Some(e) = &self.inertia_error {
             out = out.with_inertia_error(e.fraction, e.seed).map_err(wrap)?;
+        }
+        if let Some(k) = &self.inertia_scales {
+            out = out
+                .with_inertia_scales(k)
+                .map_err(|e| SimError::BadField { field: format!("{field}.inertia_scales"), reason: e.to_string() })?;
         }
         Ok(out)
     }
