@@ -43,6 +43,7 @@ fn every_controller_runs_in_every_precision() {
         "puma560_rmfc_contact",
         "puma560_3j_mrac",
         "puma560_3j_adaptive_perturbation",
+        "puma560_resolved_motion_adaptive",
         // Not "puma560_3j_ar_self_tuning": in f32 its RLS loses b^1 (about 4e-7 against torques of
         // 50 N m) and the run diverges at t = 1.3 s (docs/reproduction.md); f64 and Counted only.
     ] {
@@ -476,6 +477,7 @@ fn every_controller_survives_non_finite_measurements() {
         "puma560_3j_mrac",
         "puma560_3j_ar_self_tuning",
         "puma560_3j_adaptive_perturbation",
+        "puma560_resolved_motion_adaptive",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -575,6 +577,7 @@ fn every_branch_of_every_step_allocates_nothing() {
         "puma560_3j_mrac",
         "puma560_3j_ar_self_tuning",
         "puma560_3j_adaptive_perturbation",
+        "puma560_resolved_motion_adaptive",
     ] {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());

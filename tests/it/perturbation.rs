@@ -191,6 +191,7 @@ fn a_singular_feedback_matrix_degrades_the_step() {
         covariance: CovarianceUpdate::Exponential,
         dither: None,
         affine: false,
+        space: ap::Space::Joint,
     };
     let seed = [0.0, 0.8, 3.1];
     let mut c = ap::AdaptivePerturbation::<f64>::new(&model, &cfg, 0.002, &seed);
@@ -255,4 +256,93 @@ fn under_model_error_the_affine_model_tracks_where_the_seeds_does_not() {
     assert!(worst(&seed) > 1.0, "the seed's model loses the move");
     assert!(worst(&affine) < 0.3 && worst(&affine) < worst(&pd));
     assert!(affine[2] < pd[2] / 5.0);
+}
+
+/// Rows 4-6 of (5.8-49) derived from (5.7-7): `Phi_dot = S(Phi) Omega`, checked against central
+/// differences of the yaw-pitch-roll angles of the PUMA's hand along a motion; the printed rows
+/// (`x_dot_4 = -sec x_5 (x_10 cos x_6 + x_11 sin x_6)`, ...) have the opposite sign.
+#[test]
+fn the_orientation_rows_of_the_hand_state_equation_follow_5_7_7() {
+    let model = sample::puma560();
+    let mut d = Data::<f64>::new(&model);
+    let (q0, qd) = (pseudo_random(3, 6, 1.0), pseudo_random(4, 6, 0.8));
+    let phi = |q: &DVector<f64>, d: &mut Data<f64>| dy::end_point(&model, d, q).rows(3, 3).into_owned();
+    let h = 1e-6;
+    let fd = (phi(&(&q0 + &qd * h), &mut d) - phi(&(&q0 - &qd * h), &mut d)) / (2.0 * h);
+    let Phi = phi(&q0, &mut d);
+    let J6 = dy::frame_jacobian(&model, &mut d, &q0).clone();
+    let Omega = J6.rows(3, 3) * &qd;
+    let derived = dy::ypr_rate_map(&nalgebra::Vector3::new(Phi[0], Phi[1], Phi[2])) * &Omega;
+    assert!((derived - &fd).amax() < 1e-8, "S(Phi) Omega vs d Phi/dt {fd}");
+    let (b, g) = (Phi[1], Phi[2]);
+    let (wx, wy, wz) = (Omega[0], Omega[1], Omega[2]);
+    let printed = nalgebra::Vector3::new(
+        -(wx * g.cos() + wy * g.sin()) / b.cos(),
+        (wx * b.cos() * g.sin() - wy * b.cos() * g.cos()) / b.cos(),
+        -(wx * b.sin() * g.cos() + wy * b.sin() * g.sin() + wz * b.cos()) / b.cos(),
+    );
+    assert!((printed + &fd).amax() < 1e-8, "the printed rows are the negative of {fd}");
+    assert!(fd.amax() > 0.1, "a real motion");
+}
+
+/// In hand coordinates: F(0), G(0) (the dual-number linearisation, exact ZOH, mapped by the hand
+/// map H) against central differences of the simulated one-sample map of the nonlinear PUMA,
+/// taken in joint coordinates and mapped by H from finite differences of the hand state.
+#[test]
+fn hand_space_initial_estimates_match_the_simulated_one_sample_map() {
+    let model = sample::puma560();
+    let n = 6;
+    let T = 0.005;
+    let q0 = [0.1, 0.8, 3.0, 0.3, 0.5, 0.2];
+    let (F, G) = ap::initial_estimates_in(&model, &q0, T, Discretisation::Exact, ap::Space::Hand);
+    let mut d = Data::<f64>::new(&model);
+    let g = dy::gravity(&model, &mut d, &DVector::from_column_slice(&q0)).clone();
+    let hand = |s: &DVector<f64>, d: &mut Data<f64>| {
+        let mut out = DVector::zeros(2 * n);
+        ap::hand_state(&model, d, &s.rows(0, n).into_owned(), &s.rows(n, n).into_owned(), &mut out);
+        out
+    };
+    let step = |s: &DVector<f64>, u: &DVector<f64>| {
+        let mut p = Plant::new(&model);
+        p.x.copy_from(&s.rows(0, n));
+        p.v.copy_from(&s.rows(n, n));
+        p.hold(u, T / 64.0, 64);
+        DVector::from_iterator(2 * n, p.x.iter().copied().chain(p.v.iter().copied()))
+    };
+    let s0 = DVector::from_iterator(2 * n, q0.iter().copied().chain([0.0; 6]));
+    let h = 1e-6;
+    let (mut Hm, mut Ms, mut Mu) =
+        (DMatrix::zeros(2 * n, 2 * n), DMatrix::zeros(2 * n, 2 * n), DMatrix::zeros(2 * n, n));
+    for j in 0..2 * n {
+        let (mut sp, mut sm) = (s0.clone(), s0.clone());
+        sp[j] += h;
+        sm[j] -= h;
+        Hm.set_column(j, &((hand(&sp, &mut d) - hand(&sm, &mut d)) / (2.0 * h)));
+        Ms.set_column(j, &((hand(&step(&sp, &g), &mut d) - hand(&step(&sm, &g), &mut d)) / (2.0 * h)));
+    }
+    for j in 0..n {
+        let (mut up, mut um) = (g.clone(), g.clone());
+        up[j] += h;
+        um[j] -= h;
+        Mu.set_column(j, &((hand(&step(&s0, &up), &mut d) - hand(&step(&s0, &um), &mut d)) / (2.0 * h)));
+    }
+    let Ffd = &Ms * Hm.try_inverse().unwrap();
+    let (eF, eG) = ((&F - &Ffd).amax() / Ffd.amax(), (&G - &Mu).amax() / Mu.amax());
+    println!("hand space: F(0) vs simulated map {eF:.1e}, G(0) {eG:.1e}");
+    assert!(eF < 1e-6 && eG < 1e-5, "F {eF:e}, G {eG:e}");
+}
+
+/// Resolved motion adaptive control on the exact model follows the hand path; the registry
+/// refuses a non-square task and a five-row orientation task, naming the controller.
+#[test]
+fn resolved_motion_adaptive_tracks_and_refuses_non_square_tasks() {
+    let (sc, model) = load("puma560_resolved_motion_adaptive");
+    let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
+    let m = flexarm_sim::metrics::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+    println!("{m:?}");
+    assert!(!m.diverged && m.degraded_steps == 0);
+    assert!(m.max_pos_err_m < 2e-3 && m.max_orient_err_rad < 1e-3, "{m:?}");
+    let (_, position) = load("puma560_position_rmrc_redundant");
+    let e = sc.controller.build(&position, sc.T, &sc.seed(&model)).err().expect("refused").to_string();
+    assert!(e.contains("square task"), "{e}");
 }

@@ -26,7 +26,7 @@ use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, Real, lit};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
-use flexarm_model::Model;
+use flexarm_model::{Model, TaskSpace};
 use flexarm_numeric::Lu;
 use flexarm_opcount::Dual;
 use nalgebra::{DMatrix, DVector};
@@ -43,6 +43,17 @@ pub enum Discretisation {
     Exact,
 }
 
+/// The coordinates of the perturbation state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Space {
+    /// `dx = [q - q^d; q_dot - q_dot^d]`: adaptive perturbation control (§5.8.3).
+    #[default]
+    Joint,
+    /// The hand state (5.8-46), `x = (p, Phi, v, Omega)` (orientation tasks) or `(p, v)`
+    /// (position tasks) of a square task (`dim = n`): resolved motion adaptive control (§5.8.4).
+    Hand,
+}
+
 /// Which covariance update (5.8-33) runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum CovarianceUpdate {
@@ -51,6 +62,46 @@ pub enum CovarianceUpdate {
     Exponential,
     /// `P <- P - gamma P z z^T P`, as printed (no forgetting of the covariance).
     Printed,
+}
+
+/// The hand state of (5.8-46) at `(q, q_dot)` into `out` (2 dim): the task coordinates
+/// `p` (and `Phi`, yaw-pitch-roll (5.7-2)), then the hand's linear and angular velocity
+/// `(v, Omega) = J_frame q_dot` (5.7-4), (5.7-9) for `PositionYawPitchRoll`, `J q_dot`
+/// otherwise (for `PlanarXYTheta` its last row is `theta_dot = omega_z`). Not for
+/// `PositionYawPitch` (five task rows, six velocities; the registry refuses it).
+/// `q` is the full coordinate vector of a rigid model.
+pub fn hand_state<T: Real>(model: &Model, data: &mut Data<T>, q: &DVector<T>, qd: &DVector<T>, out: &mut DVector<T>) {
+    let dim = model.task_space().dim();
+    let p = dy::end_point(model, data, q);
+    for i in 0..dim {
+        out[i] = p[i];
+    }
+    let orient = model.task_space() == TaskSpace::PositionYawPitchRoll;
+    let J = if orient { dy::frame_jacobian(model, data, q) } else { dy::jacobian(model, data, q) };
+    for r in 0..dim {
+        let mut s = T::zero();
+        for c in 0..qd.len() {
+            s += J[(r, c)] * qd[c];
+        }
+        out[dim + r] = s;
+    }
+}
+
+/// `H = d h / d (q, q_dot)` of [`hand_state`] at rest (`q_dot = 0`, where `d v / d q = 0`):
+/// `[[J_task, 0], [0, J_vel]]`, with `J_task` the task Jacobian (`S(Phi)` in the orientation
+/// rows, (5.7-8)) and `J_vel` the frame Jacobian (or `J_task` for position tasks).
+pub fn hand_map_at_rest(model: &Model, q: &[f64]) -> DMatrix<f64> {
+    let n = model.n();
+    let dim = model.task_space().dim();
+    let mut d = Data::<f64>::new(model);
+    let x = DVector::from_column_slice(q);
+    let Jt = dy::jacobian(model, &mut d, &x).clone_owned();
+    let orient = model.task_space() == TaskSpace::PositionYawPitchRoll;
+    let Jv = if orient { dy::frame_jacobian(model, &mut d, &x).clone_owned() } else { Jt.clone() };
+    let mut H = DMatrix::zeros(2 * dim, 2 * n);
+    H.view_mut((0, 0), (dim, n)).copy_from(&Jt.view((0, 0), (dim, n)));
+    H.view_mut((dim, n), (dim, n)).copy_from(&Jv.view((0, 0), (dim, n)));
+    H
 }
 
 /// Settings of [`AdaptivePerturbation`].
@@ -75,6 +126,8 @@ pub struct AdaptivePerturbationConfig {
     /// has no term for, is estimated in `b` instead of bending `F` and `G`; (5.8-39) then uses
     /// `F dx + b`. Off: the seed's model.
     pub affine: bool,
+    /// Joint or hand coordinates of the perturbation state.
+    pub space: Space,
 }
 
 /// `A = df/dx` (2n x 2n) and `B = df/du` (2n x n) of `x_dot = [q_dot; q_ddot(q, q_dot, u)]` on a
@@ -165,6 +218,8 @@ pub struct AdaptivePerturbation<T: Real = f64> {
     x: DVector<T>,
     v: DVector<T>,
     tau: DVector<T>,
+    hand: DVector<T>,
+    hand_d: DVector<T>,
     rng: u64,
     report: StepReport,
     diag: alloc::vec::Vec<f64>,
@@ -175,7 +230,7 @@ impl<T: Real> AdaptivePerturbation<T> {
     /// (the registry checks the parameters).
     pub fn new(model: &Model, config: &AdaptivePerturbationConfig, T: f64, ik_seed: &[f64]) -> AdaptivePerturbation<T> {
         let n = model.n();
-        let (F0, G0) = initial_estimates(model, ik_seed, T, config.discretisation);
+        let (F0, G0) = initial_estimates_in(model, ik_seed, T, config.discretisation, config.space);
         // Theta: row i = theta_i^T = [f_i1..f_ip, g_i1..g_in] (5.8-24).
         let extra = usize::from(config.affine);
         let mut theta = DMatrix::<f64>::zeros(2 * n, 3 * n + extra);
@@ -209,6 +264,8 @@ impl<T: Real> AdaptivePerturbation<T> {
             x: DVector::zeros(n),
             v: DVector::zeros(n),
             tau: DVector::zeros(n),
+            hand: DVector::zeros(2 * n),
+            hand_d: DVector::zeros(2 * n),
             rng: 0x2545_F491_4F6C_DD1D,
             report: StepReport::default(),
             diag: alloc::vec![0.0; 2 * n * (3 * n + extra) + 2],
@@ -243,9 +300,35 @@ pub fn initial_estimates(model: &Model, q0: &[f64], T: f64, how: Discretisation)
     discretise(&A, &B, T, how)
 }
 
+/// [`initial_estimates`] in the coordinates of `space`: for the hand state, at rest the hand
+/// map's rate of change vanishes, so `F_h = H F H^-1`, `G_h = H G` with `H` of
+/// [`hand_map_at_rest`] (a singular `H` leaves the joint-space estimates).
+pub fn initial_estimates_in(
+    model: &Model,
+    q0: &[f64],
+    T: f64,
+    how: Discretisation,
+    space: Space,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (F, G) = initial_estimates(model, q0, T, how);
+    match space {
+        Space::Joint => (F, G),
+        Space::Hand => {
+            let H = hand_map_at_rest(model, q0);
+            match H.clone().try_inverse() {
+                Some(Hi) => (&H * F * Hi, &H * G),
+                None => (F, G),
+            }
+        }
+    }
+}
+
 impl<T: Real> Law<T> for AdaptivePerturbation<T> {
     fn name(&self) -> &str {
-        "adaptive_perturbation"
+        match self.config.space {
+            Space::Joint => "adaptive_perturbation",
+            Space::Hand => "resolved_motion_adaptive",
+        }
     }
     fn period(&self) -> f64 {
         self.period
@@ -268,9 +351,50 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
             return &self.tau;
         }
         // dx(k) = x(k) - x_n(k).
-        for i in 0..n {
-            self.dx[i] = y.q[i] - self.target.q_d[i];
-            self.dx[n + i] = self.target.qd[i] - self.target.qd_d[i];
+        match self.config.space {
+            Space::Joint => {
+                for i in 0..n {
+                    self.dx[i] = y.q[i] - self.target.q_d[i];
+                    self.dx[n + i] = self.target.qd[i] - self.target.qd_d[i];
+                }
+            }
+            Space::Hand => {
+                // The hand state from the measured joints, the desired one from the hand set
+                // point p^d and the resolved rates (v^d, Omega^d) = J(q^d) q_dot^d.
+                for i in 0..n {
+                    self.x[i] = y.q[i];
+                    self.v[i] = self.target.qd[i];
+                }
+                hand_state(&self.model, &mut self.data, &self.x, &self.v, &mut self.hand);
+                for i in 0..n {
+                    self.x[i] = self.target.q_d[i];
+                    self.v[i] = self.target.qd_d[i];
+                }
+                hand_state(&self.model, &mut self.data, &self.x, &self.v, &mut self.hand_d);
+                if d.now.len() == n {
+                    for i in 0..n {
+                        self.hand_d[i] = d.now[i];
+                    }
+                }
+                let npos = match self.model.task_space() {
+                    TaskSpace::PlanarXY | TaskSpace::PlanarXYTheta => 2,
+                    _ => 3,
+                };
+                let (pi, two_pi) = (T::pi(), T::two_pi());
+                for i in 0..2 * n {
+                    let mut e = self.hand[i] - self.hand_d[i];
+                    if i >= npos && i < n {
+                        // Angles: the difference on (-pi, pi].
+                        while e > pi {
+                            e -= two_pi;
+                        }
+                        while e <= -pi {
+                            e += two_pi;
+                        }
+                    }
+                    self.dx[i] = e;
+                }
+            }
         }
         // Identify with z(k-1) and dx(k) (5.8-32)-(5.8-34); the residual (5.8-29) is the one-step
         // prediction error of the estimates held before this update.

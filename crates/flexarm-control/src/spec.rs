@@ -15,7 +15,7 @@ use crate::joint_target::Rates;
 use crate::near_min_time::{NearMinTime, NearMinTimeConfig};
 use crate::nonlinear_decoupled::{DecoupledInput, NonlinearDecoupled, NonlinearDecoupledConfig};
 use crate::pd_servo::{Derivative, MotorConstants, PdServo, PdServoConfig, PdServoDesign, Resonance};
-use crate::perturbation::{AdaptivePerturbation, AdaptivePerturbationConfig, CovarianceUpdate, Discretisation};
+use crate::perturbation::{AdaptivePerturbation, AdaptivePerturbationConfig, CovarianceUpdate, Discretisation, Space};
 use crate::poles::Pole;
 use crate::resolved_motion::{
     ContactCommand, ForceConvergence, HandFeedback, NullSpace, Rmac, RmacConfig, Rmfc, RmfcConfig, Rmrc, RmrcConfig,
@@ -298,6 +298,34 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "is_default")]
         precision: Precision,
     },
+    /// Lee & Chung's resolved motion adaptive control (§5.8.4): the same identification and
+    /// one-step law on the hand state (p, Phi, v, Omega) (5.8-46) of a square task, the N-E
+    /// feedforward on the joint reference resolved from the hand set points (5.7-11), (5.7-14).
+    ResolvedMotionAdaptive {
+        /// Weighting factor `rho` in (0, 1) (5.8-34).
+        forgetting: f64,
+        /// `P(0) = alpha I`, `alpha > 0` (5.8-35).
+        alpha: f64,
+        /// Diagonal of `Q >= 0` (2n), not all zero (5.8-38).
+        q: Vec<f64>,
+        /// Diagonal of `R > 0` (n) (5.8-38).
+        r: Vec<f64>,
+        /// How `F(0)`, `G(0)` are discretised ((5.8-36)/(5.8-37) printed, series, exact).
+        #[serde(default)]
+        discretisation: Discretisation,
+        /// Which covariance update (5.8-33): with the `1/rho` of forgetting, or as printed.
+        #[serde(default)]
+        covariance: CovarianceUpdate,
+        /// Declared dither amplitude added to the feedback torque (N m), or none.
+        #[serde(default)]
+        dither: Option<f64>,
+        /// An extension: identify `dx(k+1) = F dx + G du + b` (see `AdaptivePerturbationConfig::affine`).
+        #[serde(default, skip_serializing_if = "is_default")]
+        affine: bool,
+        /// Scalar of the controller's arithmetic.
+        #[serde(default, skip_serializing_if = "is_default")]
+        precision: Precision,
+    },
     /// Non-collocated composite control (3.10) + (3.15) with calculated parameters.
     Composite {
         /// Slow double pole of (3.13).
@@ -432,7 +460,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmfc { .. }
             | ControllerSpec::Mrac { .. }
             | ControllerSpec::ArSelfTuning { .. }
-            | ControllerSpec::AdaptivePerturbation { .. } => &[],
+            | ControllerSpec::AdaptivePerturbation { .. }
+            | ControllerSpec::ResolvedMotionAdaptive { .. } => &[],
         }
     }
 
@@ -453,7 +482,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmfc { precision, .. }
             | ControllerSpec::Mrac { precision, .. }
             | ControllerSpec::ArSelfTuning { precision, .. }
-            | ControllerSpec::AdaptivePerturbation { precision, .. } => *precision,
+            | ControllerSpec::AdaptivePerturbation { precision, .. }
+            | ControllerSpec::ResolvedMotionAdaptive { precision, .. } => *precision,
         }
     }
 
@@ -475,7 +505,8 @@ impl ControllerSpec {
             | ControllerSpec::Rmfc { precision, .. }
             | ControllerSpec::Mrac { precision, .. }
             | ControllerSpec::ArSelfTuning { precision, .. }
-            | ControllerSpec::AdaptivePerturbation { precision, .. } => *precision = p,
+            | ControllerSpec::AdaptivePerturbation { precision, .. }
+            | ControllerSpec::ResolvedMotionAdaptive { precision, .. } => *precision = p,
         }
         s
     }
@@ -812,8 +843,37 @@ impl ControllerSpec {
                 dither,
                 affine,
                 precision,
+            }
+            | ControllerSpec::ResolvedMotionAdaptive {
+                forgetting,
+                alpha,
+                q,
+                r,
+                discretisation,
+                covariance,
+                dither,
+                affine,
+                precision,
             } => {
                 let n = model.n();
+                let space = if matches!(self, ControllerSpec::ResolvedMotionAdaptive { .. }) {
+                    Space::Hand
+                } else {
+                    Space::Joint
+                };
+                if space == Space::Hand {
+                    let ts = model.task_space();
+                    if ts.dim() != n || ts == flexarm_model::TaskSpace::PositionYawPitch {
+                        return Err(bad(
+                            "controller",
+                            format!(
+                                "resolved motion adaptive control needs a square task (dim = n = {n}) with the hand state (5.8-46); the task {ts:?} has dim {}",
+                                ts.dim()
+                            ),
+                        ));
+                    }
+                    check_start_rank(model, ik_seed, 1e8)?;
+                }
                 if model.m() != 0 {
                     return Err(bad(
                         "controller_model",
@@ -859,6 +919,7 @@ impl ControllerSpec {
                     covariance: *covariance,
                     dither: *dither,
                     affine: *affine,
+                    space,
                 };
                 in_precision!(precision, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, ik_seed))
             }
