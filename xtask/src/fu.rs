@@ -26,7 +26,7 @@ const COLORS: [&str; 6] = ["#1f4e9c", "#b22222", "#2e8b57", "#8b5a00", "#6a3d9a"
 
 /// Fu's resolved motion scenarios (§5.7): rate control on square, redundant and flexible plants
 /// (collocated and, on the flexible PUMA, with the measured end point), acceleration control.
-pub const RESOLVED: [&str; 18] = [
+pub const RESOLVED: [&str; 19] = [
     "puma560_rmrc",
     "puma560_position_rmrc_redundant",
     "planar_3r_xy_rmrc_redundant",
@@ -45,6 +45,7 @@ pub const RESOLVED: [&str; 18] = [
     "puma560_3j_ar_self_tuning",
     "puma560_3j_ar_self_tuning_effort",
     "puma560_3j_adaptive_perturbation",
+    "puma560_resolved_motion_adaptive",
 ];
 
 /// The scenario names of the Fu comparison rows: the joint-space laws on their plants, then §5.7.

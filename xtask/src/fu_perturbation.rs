@@ -387,7 +387,311 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
             "misprint_variants_max_load": variants, "sweep_max_load_max_err_deg": sweep}),
     );
     figures(out, &model, &ap_sc, &traces)?;
+    s.push_str(&resolved_motion_adaptive(root, out, json_out)?);
     Ok(s)
+}
+
+/// The declared inertia error of the six-joint PUMA's model: bodies 1-6 scaled by these.
+pub const INERTIA_SCALES_6: [f64; 6] = [1.1, 0.9, 1.1, 0.9, 1.1, 0.9];
+
+/// Per run: (max position error mm, max orientation error deg, position error at the end of the move mm).
+fn hand_errors(tr: &Trace) -> [f64; 3] {
+    let dur = tr.trajectory_duration;
+    let path: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] <= dur + 1e-9).collect();
+    let pos = |k: usize| (0..3).map(|i| tr.error(k, i).powi(2)).sum::<f64>().sqrt();
+    let ori = |k: usize| (3..tr.dim).map(|i| tr.error(k, i).powi(2)).sum::<f64>().sqrt();
+    let last = *path.last().unwrap_or(&0);
+    [
+        path.iter().map(|&k| pos(k)).fold(0.0, f64::max) * 1e3,
+        path.iter().map(|&k| ori(k)).fold(0.0, f64::max).to_degrees(),
+        pos(last) * 1e3,
+    ]
+}
+
+/// §5.8.4: resolved motion adaptive control against RMAC under loads and a declared inertia
+/// error, and Table 5.3 (its stages counted at n = 6, with the time estimates).
+fn resolved_motion_adaptive(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    let mut s = String::from(
+        "\n## Fu's resolved motion adaptive control: readings (§5.8.4)\n\nScenario `puma560_resolved_motion_adaptive`: the adaptive perturbation machinery on the hand state (p, Phi, v, Omega) (5.8-46), Phi the yaw-pitch-roll angles (5.7-2), (v, Omega) the hand's linear and angular velocity; the orientation rows of the hand state equation are `Phi_dot = S(Phi) Omega` (5.7-7) (the printed rows 4-6 of (5.8-49) have the opposite sign; the top-right block of (5.8-45) lost a `+ N_dot_12`: neither is used, the law identifies F and G and its F(0), G(0) come from the dual-number linearisation of the joint dynamics mapped by the hand map at rest, `F_h = H F H^-1`, `G_h = H G`). Feedforward: the hand set points resolved to q^d, q_dot^d, q_ddot^d by (5.7-11), (5.7-14), then N-E. Same rho, P(0), Q = diag(1e6 I, I), R = 1e-4 I as the joint-space scenario.\n",
+    );
+    let (rma_sc, model) = load(root, "puma560_resolved_motion_adaptive")?;
+    let (rmac_sc, _) = load(root, "puma560_rmac")?;
+    let variant = |base: &Scenario, mass: f64| {
+        let mut sc = base.clone();
+        sc.plant = ModelVariation {
+            payload: (mass > 0.0).then_some(Payload { mass, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) }),
+            ..ModelVariation::default()
+        };
+        sc.controller_model =
+            ModelVariation { inertia_scales: Some(INERTIA_SCALES_6.to_vec()), ..ModelVariation::default() };
+        sc
+    };
+    let mut affine_sc = rma_sc.clone();
+    if let ControllerSpec::ResolvedMotionAdaptive { affine, .. } = &mut affine_sc.controller {
+        *affine = true;
+    }
+    let _ = writeln!(
+        s,
+        "\n### Hand error against RMAC with the same errors (`puma560`)\n\nThe 2-s quintic move's cartesian image (the `puma560_rmac` path); loads at the end point 0, 1.135, 2.27 kg; every controller's model with bodies 1-6 scaled by 1.1, 0.9, 1.1, 0.9, 1.1, 0.9. RMAC is (5.7-36) with k_1 = 40/s, k_2 = 400/s^2. Columns: max position error (mm) / max orientation error (deg) over the move / position error at its end (mm).\n\n| load | RMAC (5.7-36) | resolved motion adaptive, the seed's model | resolved motion adaptive, affine extension |\n|---|---|---|---|"
+    );
+    let f3 = |e: &[f64; 3]| format!("{:.3} / {:.4} / {:.3}", e[0], e[1], e[2]);
+    let mut rows = Vec::new();
+    let mut max_load = None;
+    for (label, mass) in LOADS {
+        let tc = sim::run_scenario(&model, &variant(&rmac_sc, mass))?;
+        let ta = sim::run_scenario(&model, &variant(&rma_sc, mass))?;
+        let tb = sim::run_scenario(&model, &variant(&affine_sc, mass))?;
+        let (c, a, b) = (hand_errors(&tc), hand_errors(&ta), hand_errors(&tb));
+        let _ = writeln!(s, "| {label} | {} | {} | {} |", f3(&c), f3(&a), f3(&b));
+        rows.push(json!({"load": label, "mass_kg": mass, "rmac": c, "rma": a, "rma_affine": b,
+            "diverged": [tc.divergence.is_some(), ta.divergence.is_some(), tb.divergence.is_some()]}));
+        max_load = Some((tc, ta, tb));
+    }
+    if let Some((tc, ta, tb)) = &max_load {
+        let e = |tr: &Trace| -> Vec<f64> {
+            (0..tr.len()).map(|k| (0..3).map(|i| tr.error(k, i).powi(2)).sum::<f64>().sqrt() * 1e3).collect()
+        };
+        let o = |tr: &Trace| -> Vec<f64> {
+            (0..tr.len())
+                .map(|k| (3..tr.dim).map(|i| tr.error(k, i).powi(2)).sum::<f64>().sqrt().to_degrees())
+                .collect()
+        };
+        let mut a = Panel::new("(a) hand position error, 2.27 kg, +-10 % inertia error", "t (s)", "|p^d - p| (mm)")
+            .line("RMAC (5.7-36)", &tc.t, &e(tc), Style::Dashed, COLORS[0])
+            .line("resolved motion adaptive", &ta.t, &e(ta), Style::Solid, COLORS[1])
+            .line("resolved motion adaptive, affine", &tb.t, &e(tb), Style::Solid, COLORS[2]);
+        a.vlines.push(tc.trajectory_duration);
+        let mut b = Panel::new("(b) hand orientation error", "t (s)", "|Phi^d - Phi| (deg)")
+            .line("RMAC (5.7-36)", &tc.t, &o(tc), Style::Dashed, COLORS[0])
+            .line("resolved motion adaptive", &ta.t, &o(ta), Style::Solid, COLORS[1])
+            .line("resolved motion adaptive, affine", &tb.t, &o(tb), Style::Solid, COLORS[2]);
+        b.vlines.push(tc.trajectory_duration);
+        write_figure(
+            out,
+            "fu_resolved_motion_adaptive",
+            "Fu 5.8.4: resolved motion adaptive control against RMAC, PUMA 560",
+            &[a, b],
+            760.0,
+            240.0,
+        )?;
+    }
+    s.push_str(&table_5_3(&model, &rma_sc, json_out, rows)?);
+    Ok(s)
+}
+
+/// Table 5.3: the stages of resolved motion adaptive control counted at n = 6 on `puma560`.
+fn table_5_3(
+    model: &Model,
+    sc: &Scenario,
+    json_out: &mut serde_json::Map<String, Value>,
+    vs_rmac: Vec<Value>,
+) -> Result<String> {
+    use flexarm_dynamics::{IkOptions, IkWorkspace, inverse_kinematics};
+    let n = model.n();
+    let q0: Vec<f64> = sc.seed(model);
+    let c = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|&x| Counted(x)));
+    let x = c(&q0);
+    let qd = c(&[0.1, -0.2, 0.3, 0.1, 0.2, -0.1]);
+    let mut d = Data::<Counted>::new(model);
+    // Feedforward stage 1: one Newton iteration of the IK (ours is iterative; the seed's 39/32 is
+    // the closed-form PUMA solution): the ops of max_iter = 1 minus those of max_iter = 0.
+    let target = {
+        let mut df = Data::<f64>::new(model);
+        let mut q = DVector::from_column_slice(&q0);
+        q[0] += 0.01;
+        c(dy::end_point(model, &mut df, &q).as_slice())
+    };
+    let ik = |iters: usize, d: &mut Data<Counted>| {
+        let mut ws = IkWorkspace::<Counted>::new(model);
+        let mut xx = x.clone();
+        let opts = IkOptions { max_iter: iters, ..IkOptions::standard() };
+        measure(|| {
+            let _ = inverse_kinematics(model, d, &mut ws, &target, &mut xx, &opts);
+        })
+        .0
+    };
+    let ik_iter = ik(1, &mut d) - ik(0, &mut d);
+    // Iterations per sample along the path, warm-started (as the reference is resolved).
+    let iters_per_sample = {
+        let mut df = Data::<f64>::new(model);
+        let mut ws = IkWorkspace::<f64>::new(model);
+        let samples = 1001;
+        let r = flexarm_sim::reference::Reference::resolve(model, &sc.trajectory, sc.T, samples, &q0)?;
+        let mut q = DVector::from_column_slice(&q0);
+        let (mut total, mut count) = (0usize, 0usize);
+        for k in 0..samples as isize {
+            let target = DVector::from_column_slice(r.pd(k));
+            if let Ok(it) = inverse_kinematics(model, &mut df, &mut ws, &target, &mut q, &IkOptions::standard()) {
+                total += it;
+                count += 1;
+            }
+        }
+        total as f64 / count.max(1) as f64
+    };
+    // Stage 2: q_dot^d = N^-1 (v; Omega) (5.7-11): the frame Jacobian, its LU and one solve.
+    let mut lu = Lu::<Counted>::new(n);
+    let mut rhs = c(&[0.1, 0.0, -0.1, 0.05, 0.0, 0.02]);
+    let (st2, _) = measure(|| {
+        let J = dy::frame_jacobian(model, &mut d, &x);
+        lu.factor(J);
+        lu.solve_in_place(&mut rhs);
+    });
+    // Stage 3: q_ddot^d = N^-1 ((v_dot; Omega_dot) - N_dot q_dot) (5.7-14): J_dot q_dot and one solve.
+    let acc = c(&[0.2, 0.1, 0.0, 0.0, 0.1, 0.0]);
+    let mut rhs3 = DVector::from_element(n, Counted(0.0));
+    let (st3, _) = measure(|| {
+        let jdv = dy::frame_jdot_v(model, &mut d, &x, &qd);
+        for i in 0..n {
+            rhs3[i] = acc[i] - jdv[i];
+        }
+        lu.solve_in_place(&mut rhs3);
+    });
+    // Stage 4: tau by N-E.
+    let damp = DVector::from_element(n, Counted(0.1));
+    let mut tau = DVector::from_element(n, Counted(0.0));
+    let (st4, _) =
+        measure(|| flexarm_control::joint_target::rnea_with_damping(model, &mut d, &x, &qd, &acc, &damp, &mut tau));
+    // Feedback stage 1: the hand state (p, Phi) and (v, Omega), and the hand errors.
+    let mut hand = DVector::from_element(2 * n, Counted(0.0));
+    let (fb_pose, _) = measure(|| {
+        let p = dy::end_point(model, &mut d, &x);
+        for i in 0..n {
+            hand[i] = p[i];
+        }
+    });
+    let (fb_vel, _) = measure(|| {
+        let J = dy::frame_jacobian(model, &mut d, &x);
+        for r in 0..n {
+            let mut s = Counted(0.0);
+            for cc in 0..n {
+                s += J[(r, cc)] * qd[cc];
+            }
+            hand[n + r] = s;
+        }
+    });
+    let hd = DVector::from_element(2 * n, Counted(0.01));
+    let mut dx = DVector::from_element(2 * n, Counted(0.0));
+    let (fb_err, _) = measure(|| {
+        for i in 0..2 * n {
+            dx[i] = hand[i] - hd[i];
+        }
+    });
+    // Feedback stage 2: identification (2n outputs on 3n); stage 3: the one-step law.
+    let cfg = RlsConfig { forgetting: 0.98, p0: 1000.0, reset: ResetRule::Never, form: RlsForm::ExponentiallyWeighted };
+    let mut rls = Rls::<Counted>::new(2 * n, 3 * n, cfg);
+    let z = DVector::from_fn(3 * n, |i, _| Counted(0.01 * (i as f64 + 1.0)));
+    rls.update(&z, &dx);
+    let (fb_id, _) = measure(|| rls.update(&z, &dx));
+    let theta = DMatrix::from_fn(2 * n, 3 * n, |r, cc| Counted(if r == cc { 1.0 } else { 0.01 * (r + 2 * cc) as f64 }));
+    let qw = DVector::from_element(2 * n, Counted(1.0));
+    let rw = DVector::from_element(n, Counted(1e-4));
+    let (mut Fdx, mut QG, mut H, mut lu6, mut du) = (
+        DVector::zeros(2 * n),
+        DMatrix::zeros(2 * n, n),
+        DMatrix::zeros(n, n),
+        Lu::<Counted>::new(n),
+        DVector::zeros(n),
+    );
+    let (fb_ct, ok) =
+        measure(|| ap::one_step_optimal(&theta, &qw, &rw, &dx, &mut Fdx, &mut QG, &mut H, &mut lu6, &mut du));
+    anyhow::ensure!(ok, "the counted control step solved");
+    let ff_total =
+        (ik_iter.mul_div() + st2.mul_div() + st3.mul_div() + st4.mul_div(), ik_iter.add + st2.add + st3.add + st4.add);
+    let fb_total = (
+        fb_pose.mul_div() + fb_vel.mul_div() + fb_err.mul_div() + fb_id.mul_div() + fb_ct.mul_div(),
+        fb_pose.add + fb_vel.add + fb_err.add + fb_id.add + fb_ct.add,
+    );
+    let mut t = String::from(
+        "\n### Table 5.3: operations of resolved motion adaptive control at n = 6 (`puma560`)\n\nCounted by the counting scalar, one call of each stage (additions include subtractions, multiplications include divisions; transcendental calls are counted apart and not in these columns). Stage 1 of the feedforward is the seed's closed-form PUMA IK (39 / 32); ours is Newton, counted per iteration",
+    );
+    let _ = writeln!(
+        t,
+        " (along this scenario's path, warm-started, the IK takes {iters_per_sample:.2} iterations per sample on average). The seed's values are its printed ones (n = 6 in parentheses). The identification and control stages are the pieces of Table 5.1 (the same code), whose fits over n = 1..6 are given there; the kinematic stages are counted on the PUMA only.\n\n| stage | ours: multiplications | ours: additions | ours: transcendental | seed: multiplications | seed: additions |\n|---|---|---|---|---|---|"
+    );
+    let row = |t: &mut String, name: &str, o: &flexarm_opcount::Ops, seed_m: &str, seed_a: &str| {
+        let _ = writeln!(t, "| {name} | {} | {} | {} | {seed_m} | {seed_a} |", o.mul_div(), o.add, o.transcendental);
+    };
+    row(&mut t, "feedforward 1: q^d (one Newton iteration)", &ik_iter, "(39)", "(32)");
+    row(&mut t, "feedforward 2: q_dot^d (5.7-11)", &st2, "n^2 + 27n + 327 (525)", "n^2 + 18n + 89 (233)");
+    row(&mut t, "feedforward 3: q_ddot^d (5.7-14)", &st3, "4n^2 (144)", "4n^2 - 3n (126)");
+    row(&mut t, "feedforward 4: tau by N-E", &st4, "117n - 24 (678)", "103n - 21 (597)");
+    let _ = writeln!(
+        t,
+        "| **feedforward total** (one IK iteration) | {} | {} | | 5n^2 + 144n + 342 (1386) | 5n^2 + 118n + 100 (988) |",
+        ff_total.0, ff_total.1
+    );
+    row(&mut t, "feedback 1: (p, Phi)", &fb_pose, "(48)", "(22)");
+    row(&mut t, "feedback 1: (v, Omega)", &fb_vel, "n^2 + 27n - 21 (177)", "n^2 + 18n - 15 (129)");
+    row(&mut t, "feedback 1: hand errors", &fb_err, "0", "2n (12)");
+    row(&mut t, "feedback 2: identification", &fb_id, "33n^2 + 9n + 2 (1244)", "34.5n^2 - 1.5n (1233)");
+    row(&mut t, "feedback 3: adaptive controller (5.8-39)", &fb_ct, "8n^3 + 4n^2 + n + 1 (1879)", "8n^3 - n (1722)");
+    let _ = writeln!(
+        t,
+        "| **feedback total** | {} | {} | | 8n^3 + 38n^2 + 37n + 30 (3348) | printed 8n^3 + 35.5n^2 + 17.5n + 0.5 (3118) |",
+        fb_total.0, fb_total.1
+    );
+    // The seed's feedback additions, stage by stage, at n = 6.
+    let nn = 6.0f64;
+    let stages = 22.0 + (nn * nn + 18.0 * nn - 15.0) + 2.0 * nn + (34.5 * nn * nn - 1.5 * nn) + (8.0 * nn.powi(3) - nn);
+    let printed = 8.0 * nn.powi(3) + 35.5 * nn * nn + 17.5 * nn + 0.5;
+    let corrected = 8.0 * nn.powi(3) + 35.5 * nn * nn + 17.5 * nn + 7.0;
+    // Time estimates: the seed's rules (two memory fetches per operation).
+    let rules = [
+        ("INTEL 8087 (mul 19 us, add 17 us, fetch 9 us)", 19.0 + 18.0, 17.0 + 18.0, "233 ms"),
+        ("Motorola MC68000 (mul 5.6 us, add 0.96 us, fetch 0.32 us)", 5.6 + 0.64, 0.96 + 0.64, "26.24 ms"),
+        ("PDP 11/45 (mul 3.3 us, add 0.3 us, fetch 0.45 us)", 3.3 + 0.9, 0.3 + 0.9, "18 ms"),
+    ];
+    let _ = writeln!(
+        t,
+        "\nErratum: the seed's feedback additions, stage by stage at n = 6, sum to {stages:.0}; its printed total polynomial (constant 1/2; 3 in the grand total) gives {printed:.1}, with the constant 7 it gives {corrected:.0}: the constants should be 7.\n\nTime per sample by the seed's rules (feedback total; the feedforward runs in parallel):\n\n| processor | ours (ms) | seed's counts by its own rule (ms) | seed printed |\n|---|---|---|---|"
+    );
+    let mut times = Vec::new();
+    for (name, m, a, printed) in rules {
+        let ours = (fb_total.0 as f64 * m + fb_total.1 as f64 * a) / 1000.0;
+        let seeds = (3348.0 * m + 3118.0 * a) / 1000.0;
+        let _ = writeln!(t, "| {name} | {ours:.2} | {seeds:.2} | {printed} |");
+        times.push(json!({"processor": name, "ours_ms": ours, "seed_counts_ms": seeds, "seed_printed": printed}));
+    }
+    let us = step_time_task(sc, model)?;
+    let _ = writeln!(
+        t,
+        "\nOur whole step (feedback and feedforward's N-E; the reference is resolved at load) takes {us:.2} us on this machine (mean over 20 000 steps in xtask, f64; the criterion benchmark is in docs/benchmarks.md).",
+    );
+    let ops = |o: &flexarm_opcount::Ops| json!({"mul": o.mul_div(), "add": o.add, "transcendental": o.transcendental});
+    json_out.insert(
+        "fu_5_3".into(),
+        json!({"n": 6, "feedforward": {"ik_newton_iteration": ops(&ik_iter), "ik_iterations_per_sample": iters_per_sample,
+            "qdot": ops(&st2), "qddot": ops(&st3), "tau_ne": ops(&st4), "total_mul": ff_total.0, "total_add": ff_total.1},
+            "feedback": {"pose": ops(&fb_pose), "velocity": ops(&fb_vel), "hand_errors": ops(&fb_err),
+            "identification": ops(&fb_id), "control": ops(&fb_ct), "total_mul": fb_total.0, "total_add": fb_total.1},
+            "seed_feedback_additions_stage_sum": stages, "seed_printed_total_additions": printed,
+            "time_estimates": times, "step_us_this_machine": us, "hand_error_vs_rmac": vs_rmac}),
+    );
+    Ok(t)
+}
+
+/// The mean step time of a task-space scenario's controller (f64), over 20 000 steps.
+fn step_time_task(sc: &Scenario, model: &Model) -> Result<f64> {
+    let mut c = sc.controller.build(model, sc.T, &sc.seed(model))?;
+    let n = model.n();
+    let dim = model.task_space().dim();
+    let seed = sc.seed(model);
+    let mut y = flexarm_control::Measurement::zeros(n, 0, dim);
+    y.q.copy_from_slice(&seed);
+    let mut j = flexarm_control::JointDesired::zeros(n);
+    for v in [&mut j.now, &mut j.next, &mut j.prev] {
+        v.copy_from_slice(&seed);
+    }
+    let mut df = Data::<f64>::new(model);
+    let pd = dy::end_point(model, &mut df, &DVector::from_column_slice(&seed)).clone_owned();
+    let steps = 20_000;
+    let t0 = std::time::Instant::now();
+    for k in 0..steps {
+        y.q[0] = seed[0] + 1e-4 * ((k % 7) as f64);
+        let d = flexarm_control::Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
+        std::hint::black_box(c.step(k, &y, &d));
+    }
+    Ok(t0.elapsed().as_secs_f64() * 1e6 / steps as f64)
 }
 
 fn figures(out: &Path, model: &Model, ap_sc: &Scenario, traces: &[(Trace, Trace, Trace)]) -> Result<()> {

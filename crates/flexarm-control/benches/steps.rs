@@ -277,7 +277,22 @@ fn fu_adaptive(c: &mut Criterion) {
                 },
             )
         },
-    )) {
+    ))
+    .chain(std::iter::once((
+        "fu_resolved_motion_adaptive_puma560",
+        flexarm_model::sample::puma560(),
+        ControllerSpec::ResolvedMotionAdaptive {
+            forgetting: 0.98,
+            alpha: 1000.0,
+            q: [vec![1e6; 6], vec![1.0; 6]].concat(),
+            r: vec![1e-4; 6],
+            discretisation: Default::default(),
+            covariance: Default::default(),
+            dither: None,
+            affine: false,
+            precision: Precision::F64,
+        },
+    ))) {
         let n = model.n();
         let mut ctl = spec.build(&model, 0.002, &q6[..n]).expect("a valid controller");
         let mut y = Measurement::zeros(n, 0, model.task_space().dim());

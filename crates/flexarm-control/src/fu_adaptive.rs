@@ -155,7 +155,7 @@ impl<T: Real> Mrac<T> {
 }
 
 fn to_f64<T: Real>(v: T) -> f64 {
-    nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN)
+    flexarm_numeric::to_f64(v)
 }
 
 impl<T: Real> Law<T> for Mrac<T> {

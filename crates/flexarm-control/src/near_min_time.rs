@@ -217,7 +217,7 @@ impl<T: Real> Law<T> for NearMinTime<T> {
             } else {
                 bang_bang(z, zd, vp, vm, Tp)
             };
-            self.phase[i] = if self.latched[i] { 0.0 } else { nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN) };
+            self.phase[i] = if self.latched[i] { 0.0 } else { flexarm_numeric::to_f64(v) };
             // u = v - c = v + g(q_f).
             self.tau[i] = v + self.g_f[i];
         }

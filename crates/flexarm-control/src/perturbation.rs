@@ -553,5 +553,5 @@ pub fn one_step_optimal<T: Real>(
 }
 
 fn to_f64<T: Real>(v: T) -> f64 {
-    nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN)
+    flexarm_numeric::to_f64(v)
 }

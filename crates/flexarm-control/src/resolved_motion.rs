@@ -367,7 +367,7 @@ impl<T: Real> Law<T> for Rmrc<T> {
         let J = dy::jacobian(&self.model, &mut self.data, &self.x);
         let Nq = J.view((0, 0), (dim, n));
         let ok = self.resolver.factor(&Nq);
-        self.diag[0] = nalgebra::try_convert::<T, f64>(self.resolver.condition).unwrap_or(f64::NAN);
+        self.diag[0] = flexarm_numeric::to_f64(self.resolver.condition);
         let cond_ok = ok && self.resolver.condition <= lit(self.config.max_condition);
         if ok {
             let z = match &self.config.null_space {
@@ -647,7 +647,7 @@ impl<T: Real> Law<T> for Rmac<T> {
             return &self.tau;
         }
         let cond = norm * self.lu.inverse_one_norm();
-        self.diag[0] = nalgebra::try_convert::<T, f64>(cond).unwrap_or(f64::NAN);
+        self.diag[0] = flexarm_numeric::to_f64(cond);
         if !(cond <= lit(self.config.max_condition)) {
             self.report.degraded = true;
             return &self.tau;
@@ -916,7 +916,7 @@ impl<T: Real> Law<T> for Rmfc<T> {
                         self.F_a += dF * gamma;
                     }
                     for r in 0..6 {
-                        self.diag[r] = nalgebra::try_convert::<T, f64>(dF[r]).unwrap_or(f64::NAN);
+                        self.diag[r] = flexarm_numeric::to_f64(dF[r]);
                     }
                 }
             }

@@ -26,6 +26,12 @@ pub struct Boundary<T: Real> {
 }
 
 fn copy_in<T: Real>(src: &DVector<f64>, dst: &mut DVector<T>) {
+    // In f64 the rounding is a copy: one slice copy instead of a generic conversion per entry.
+    if let Some(d64) = (dst as &mut dyn core::any::Any).downcast_mut::<DVector<f64>>() {
+        let k = d64.len().min(src.len());
+        d64.as_mut_slice()[..k].copy_from_slice(&src.as_slice()[..k]);
+        return;
+    }
     for (d, s) in dst.iter_mut().zip(src.iter()) {
         *d = lit(*s);
     }
@@ -102,8 +108,13 @@ impl<T: Real> Boundary<T> {
     /// Widens a torque in `T` to f64 (a value that does not convert becomes NaN, which the simulator
     /// reports as divergence).
     pub fn store(&mut self, tau: &DVector<T>) -> &DVector<f64> {
+        if let Some(t64) = (tau as &dyn core::any::Any).downcast_ref::<DVector<f64>>() {
+            let k = self.tau.len().min(t64.len());
+            self.tau.as_mut_slice()[..k].copy_from_slice(&t64.as_slice()[..k]);
+            return &self.tau;
+        }
         for (d, s) in self.tau.iter_mut().zip(tau.iter()) {
-            *d = nalgebra::try_convert::<T, f64>(*s).unwrap_or(f64::NAN);
+            *d = flexarm_numeric::to_f64(*s);
         }
         &self.tau
     }

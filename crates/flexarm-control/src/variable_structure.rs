@@ -121,7 +121,7 @@ impl<T: Real> Law<T> for VariableStructure<T> {
             let (ve, acc_d) = if self.tracking { (t.qd[i] - t.qd_d[i], t.qdd_d[i]) } else { (t.qd[i], T::zero()) };
             // (5.5-4)
             let s = self.c[i] * e + ve;
-            self.s[i] = nalgebra::try_convert::<T, f64>(s).unwrap_or(f64::NAN);
+            self.s[i] = flexarm_numeric::to_f64(s);
             let sw = if self.phi > T::zero() {
                 let r = s / self.phi;
                 if r > one {

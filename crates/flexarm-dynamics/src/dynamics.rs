@@ -35,6 +35,34 @@ pub(crate) fn rnea_local<T: Real>(
     with_gravity: bool,
 ) {
     let nb = data.bodies.len();
+    if v.is_none() && a.is_none() {
+        // At rest (the gravity forces): no angular velocity or acceleration anywhere, so the
+        // forward pass carries only the rotated gravity acceleration, `f = m a`, `n = h x a`.
+        let mut a_p = if with_gravity { -data.gravity } else { Vector3::zeros() };
+        for i in 0..nb {
+            let b = &data.bodies[i];
+            let ai = data.R_local[i].tr_mul(&a_p);
+            data.w[i] = Vector3::zeros();
+            data.wd[i] = Vector3::zeros();
+            data.a[i] = ai;
+            data.f[i] = ai * b.mass;
+            data.n[i] = b.h.cross(&ai);
+            a_p = ai;
+        }
+        for i in (0..nb).rev() {
+            let b = &data.bodies[i];
+            let z = b.axis;
+            data.tau[b.coord] = if b.revolute { z.dot(&data.n[i]) } else { z.dot(&data.f[i]) };
+            if i > 0 {
+                let R = data.R_local[i];
+                let fp = R * data.f[i];
+                let np = R * data.n[i] + data.p_local[i].cross(&fp);
+                data.f[i - 1] += fp;
+                data.n[i - 1] += np;
+            }
+        }
+        return;
+    }
     let two = T::one() + T::one();
     let mut w_p = Vector3::zeros();
     let mut wd_p = Vector3::zeros();

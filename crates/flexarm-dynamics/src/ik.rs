@@ -109,7 +109,7 @@ pub fn inverse_kinematics<T: Real>(
     if dim != n {
         return Err(IkError::TaskDimension { dim, n });
     }
-    let to_f64 = |v: T| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN);
+    let to_f64 = |v: T| flexarm_numeric::to_f64(v);
     let target_vec = || {
         let mut values = [0.0; 6];
         for (o, &v) in values.iter_mut().zip(target.iter()) {

@@ -20,6 +20,16 @@ use nalgebra::RealField;
 pub trait Real: RealField + Copy {}
 impl<T: RealField + Copy> Real for T {}
 
+/// Widens a value of the scalar `T` to f64 (NaN when it does not convert). In f64 it is the
+/// value itself, without nalgebra's generic `try_convert` (which costs a few ns per call there).
+#[inline(always)]
+pub fn to_f64<T: Real>(v: T) -> f64 {
+    if let Some(x) = (&v as &dyn core::any::Any).downcast_ref::<f64>() {
+        return *x;
+    }
+    nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN)
+}
+
 /// A literal: converts the `f64` constant `x` to the scalar `T` (named so that it cannot be
 /// mistaken for the paper's `c`, the bias vector).
 #[inline(always)]

@@ -137,18 +137,17 @@ impl<T: Real> Controller for Adaptive<T> {
         }
         let tau = self.core.step(k, &self.p, &self.eps, &self.pd[0], &self.pd[1], &self.pd[2]);
         for i in 0..n {
-            self.tau[i] = nalgebra::try_convert::<T, f64>(tau[i]).unwrap_or(f64::NAN);
+            self.tau[i] = flexarm_numeric::to_f64(tau[i]);
         }
         self.report = self.core.report;
         let theta = self.core.rls.theta();
         let (rows, cols) = theta.shape();
         for r in 0..rows {
             for c_ in 0..cols {
-                self.diag[r * cols + c_] = nalgebra::try_convert::<T, f64>(theta[(r, c_)]).unwrap_or(f64::NAN);
+                self.diag[r * cols + c_] = flexarm_numeric::to_f64(theta[(r, c_)]);
             }
         }
-        self.diag[rows * cols] =
-            nalgebra::try_convert::<T, f64>(self.core.last_rls.prediction_error).unwrap_or(f64::NAN);
+        self.diag[rows * cols] = flexarm_numeric::to_f64(self.core.last_rls.prediction_error);
         self.diag[rows * cols + 1] = self.core.rls.resets() as f64;
         &self.tau
     }
