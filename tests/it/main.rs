@@ -2,6 +2,7 @@
 #![allow(non_snake_case, missing_docs, clippy::print_stdout)]
 
 mod alloc;
+mod beam;
 mod common;
 mod control;
 mod dynamics;

@@ -594,6 +594,7 @@ pub(crate) fn build(
         stiffness,
         spring_damping,
         folded,
+        beams: Vec::new(),
         locked: desc
             .locked
             .iter()

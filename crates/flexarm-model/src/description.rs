@@ -103,6 +103,10 @@ pub struct ModelDescription {
     /// joint on the chain): treated as fixed joints there, their subtrees folded.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub locked: Vec<LockedJoint>,
+    /// Links declared as beams: each is replaced by rigid segments and spring fictitious joints
+    /// generated from its beam properties (`crate::beam`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub beams: Vec<crate::beam::BeamSpec>,
 }
 
 /// A joint held fixed at a position (rad or m).

@@ -72,6 +72,18 @@ pub enum ModelError {
         /// The first of them (for the example).
         first: String,
     },
+    /// A beam declaration does not fit its link, or a beam property is out of range.
+    #[error("{file}: beam `{link}`, field `{field}`: {reason}")]
+    BadBeam {
+        /// The RON file.
+        file: String,
+        /// The beam link.
+        link: String,
+        /// The field.
+        field: String,
+        /// Why.
+        reason: String,
+    },
     /// A `locked` entry does not fit its joint.
     #[error("{file}: locked joint `{joint}`: {reason}")]
     BadLock {

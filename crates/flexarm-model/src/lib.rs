@@ -21,6 +21,7 @@
 
 #![allow(non_snake_case)]
 
+pub mod beam;
 mod build;
 mod description;
 mod error;
@@ -158,6 +159,7 @@ pub struct Model {
     spring_damping: Vec<f64>,
     folded: Vec<FoldedLink>,
     locked: Vec<Locked>,
+    beams: Vec<beam::BeamInfo>,
 }
 
 /// A joint the description locked: treated as fixed at `position`.
@@ -265,6 +267,10 @@ impl Model {
     pub fn locked(&self) -> &[Locked] {
         &self.locked
     }
+    /// The links generated from beam properties, with their rule and springs.
+    pub fn beams(&self) -> &[beam::BeamInfo] {
+        &self.beams
+    }
 
     /// A plain-text summary: the bodies in chain order with their joint, coordinate, kind,
     /// `K_s`/`K_d`, armature, damping and mass; then what was folded into each body (and the
@@ -351,6 +357,22 @@ impl Model {
             self.gravity.y,
             self.gravity.z
         );
+        for b in &self.beams {
+            let _ = writeln!(
+                s,
+                "beam `{}`: {} segments of {:.4} m, rho_A {:.4} kg/m, EI {:.4e} N m^2, rule {:?} (root {:.4e}, inner {:.4e} N m/rad), joints {}..{}",
+                b.link,
+                b.segments,
+                b.length / b.segments as f64,
+                b.rho_A,
+                b.EI,
+                b.rule,
+                b.k_root,
+                b.k_inner,
+                b.joints.first().map_or("", |s| s.as_str()),
+                b.joints.last().map_or("", |s| s.as_str())
+            );
+        }
         let _ = writeln!(s, "total moving mass {:.4} kg", self.total_mass());
         s
     }
@@ -473,9 +495,15 @@ impl Model {
         sources: Sources<'_>,
     ) -> Result<Model, ModelError> {
         check_joint_types(urdf_text)?;
-        let robot = urdf_rs::read_from_string(urdf_text)
+        let mut robot = urdf_rs::read_from_string(urdf_text)
             .map_err(|e| ModelError::Urdf { file: sources.urdf.to_string(), msg: e.to_string() })?;
-        build(desc, &robot, sources)
+        if desc.beams.is_empty() {
+            return build(desc, &robot, sources);
+        }
+        let (expanded, beams) = beam::expand(desc, &mut robot, sources.ron)?;
+        let mut model = build(&expanded, &robot, sources)?;
+        model.beams = beams;
+        Ok(model)
     }
 }
 

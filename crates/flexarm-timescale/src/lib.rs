@@ -27,6 +27,8 @@ pub mod analysis;
 mod gains;
 #[cfg(feature = "std")]
 mod model;
+#[cfg(feature = "std")]
+pub mod modes;
 
 pub use gains::{FastWorkspace, TimescaleError, check_pole, fast_gains_from, slow_gains};
 #[cfg(feature = "std")]

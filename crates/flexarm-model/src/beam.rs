@@ -1,0 +1,382 @@
+//! Flexible links from beam properties: a URDF link declared as an Euler-Bernoulli beam in the
+//! RON is replaced, before the model is built, by `N` rigid segments joined by spring
+//! fictitious joints (the paper's bulk model of §2, made from the beam).
+//!
+//! **Geometry.** The beam runs from the link's frame origin to the origin of its child joint
+//! on the chain (or `length` along `axis`). Segment `s` (length `l = L/N`) has mass `rho_A l`,
+//! its centre at the segment's middle and the rotational inertia of a thin rod,
+//! `rho_A l^3 / 12` about the two axes across it (none about its own axis). A fictitious joint
+//! sits at the root and at every segment boundary, about the bending axis (and, with `EI_2`,
+//! about the second bending axis `axis x bending_axis` through a massless gimbal link; with
+//! `GJ`, about the beam axis). The link's own URDF `<inertial>` is replaced by the beam's
+//! (`mass` or `rho_A L`); its other children (frames, sensors) are moved to the segment where
+//! they sit.
+//!
+//! **Stiffness rule** ([`BeamRule`]). A joint stands for the beam's compliance over the length
+//! it represents: an inner node for a whole segment, `k = EI/l`; the clamped root only for the
+//! half segment beyond it, `k = EI/(l/2) = 2EI/l` (Hencky's bar chain with the root's half
+//! segment; default, error of the modes `O(1/N^2)`). The naive rule `k = EI/l` everywhere
+//! ([`BeamRule::Uniform`]) makes the root twice too soft and converges only like `1/N`.
+//!
+//! **Damping** ([`BeamDamping`]): none, stiffness-proportional `K_d = beta K_s`, or `beta` chosen
+//! so that the first clamped-free mode of the uniform beam, `omega_1 = 1.8751^2 sqrt(EI/(rho_A
+//! L^4))`, has damping ratio `zeta` (`beta = 2 zeta / omega_1`).
+
+#![allow(non_snake_case)]
+
+use crate::{FictitiousJoint, ModelDescription, ModelError};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// How the spring constants are chosen from `EI` (see the module documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BeamRule {
+    /// Root `2EI/l`, inner `EI/l`: Hencky's bar chain with the root's half segment (default).
+    #[default]
+    Hencky,
+    /// `EI/l` at every joint (the naive rule, for comparison).
+    Uniform,
+}
+
+/// Structural damping of the generated springs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum BeamDamping {
+    /// No damping.
+    #[default]
+    None,
+    /// `K_d = beta K_s` (s).
+    StiffnessProportional(f64),
+    /// `K_d = beta K_s` with `beta = 2 zeta / omega_1` of the uniform clamped-free beam.
+    FirstModeRatio(f64),
+}
+
+/// A URDF link declared as a beam.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamSpec {
+    /// The URDF link.
+    pub link: String,
+    /// Number of rigid segments `N >= 1`.
+    pub segments: usize,
+    /// Bending stiffness `E I` about `bending_axis` (N m^2).
+    pub EI: f64,
+    /// Bending stiffness about the second axis `axis x bending_axis` (N m^2): two bending planes.
+    #[serde(default)]
+    pub EI_2: Option<f64>,
+    /// Torsional stiffness `G J` (N m^2): a third spring about the beam axis.
+    #[serde(default)]
+    pub GJ: Option<f64>,
+    /// Mass per length (kg/m); or give `mass`; neither: the URDF link's mass spread uniformly.
+    #[serde(default)]
+    pub rho_A: Option<f64>,
+    /// Total mass (kg).
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Length (m); `None`: the distance from the link's origin to its child joint.
+    #[serde(default)]
+    pub length: Option<f64>,
+    /// Beam axis in the link frame; `None`: towards the child joint.
+    #[serde(default)]
+    pub axis: Option<(f64, f64, f64)>,
+    /// Bending axis (the axis of the first springs) in the link frame, orthogonal to the beam.
+    #[serde(default = "z_axis")]
+    pub bending_axis: (f64, f64, f64),
+    /// Structural damping.
+    #[serde(default)]
+    pub damping: BeamDamping,
+    /// Stiffness rule.
+    #[serde(default)]
+    pub rule: BeamRule,
+}
+
+fn z_axis() -> (f64, f64, f64) {
+    (0.0, 0.0, 1.0)
+}
+
+/// What the loader made of a beam (for the model summary and studies).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BeamInfo {
+    /// The URDF link.
+    pub link: String,
+    /// Segments.
+    pub segments: usize,
+    /// Length (m).
+    pub length: f64,
+    /// Mass per length (kg/m).
+    pub rho_A: f64,
+    /// `EI` of the first bending plane.
+    pub EI: f64,
+    /// The rule.
+    pub rule: BeamRule,
+    /// Root and inner spring constants of the first plane (N m/rad).
+    pub k_root: f64,
+    /// Inner spring constant of the first plane (N m/rad).
+    pub k_inner: f64,
+    /// The generated fictitious joints, root first (per node: plane 1, plane 2, torsion).
+    pub joints: Vec<String>,
+}
+
+/// The first three clamped-free roots `beta_n L` of `1 + cos x cosh x = 0`.
+pub const CLAMPED_FREE_BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
+
+fn v3(t: (f64, f64, f64)) -> Vector3<f64> {
+    Vector3::new(t.0, t.1, t.2)
+}
+
+fn pose(p: Vector3<f64>) -> urdf_rs::Pose {
+    urdf_rs::Pose { xyz: urdf_rs::Vec3([p.x, p.y, p.z]), rpy: urdf_rs::Vec3([0.0; 3]) }
+}
+
+fn spring(name: String, parent: &str, child: &str, origin: Vector3<f64>, axis: Vector3<f64>) -> urdf_rs::Joint {
+    urdf_rs::Joint {
+        name,
+        joint_type: urdf_rs::JointType::Continuous,
+        origin: pose(origin),
+        parent: urdf_rs::LinkName { link: parent.to_string() },
+        child: urdf_rs::LinkName { link: child.to_string() },
+        axis: urdf_rs::Axis { xyz: urdf_rs::Vec3([axis.x, axis.y, axis.z]) },
+        limit: urdf_rs::JointLimit::default(),
+        calibration: None,
+        dynamics: None,
+        mimic: None,
+        safety_controller: None,
+    }
+}
+
+fn link(name: String, mass: f64, com: Vector3<f64>, I: nalgebra::Matrix3<f64>) -> urdf_rs::Link {
+    urdf_rs::Link {
+        name,
+        inertial: urdf_rs::Inertial {
+            origin: pose(com),
+            mass: urdf_rs::Mass { value: mass },
+            inertia: urdf_rs::Inertia {
+                ixx: I[(0, 0)],
+                ixy: I[(0, 1)],
+                ixz: I[(0, 2)],
+                iyy: I[(1, 1)],
+                iyz: I[(1, 2)],
+                izz: I[(2, 2)],
+            },
+        },
+        visual: Vec::new(),
+        collision: Vec::new(),
+    }
+}
+
+/// Replaces every beam link of `desc` in `robot` by its segments and springs; returns the
+/// description with the generated fictitious joints (and massless links) added, and the records.
+pub(crate) fn expand(
+    desc: &ModelDescription,
+    robot: &mut urdf_rs::Robot,
+    ron: &str,
+) -> Result<(ModelDescription, Vec<BeamInfo>), ModelError> {
+    let mut desc = desc.clone();
+    let mut infos = Vec::new();
+    let beams = std::mem::take(&mut desc.beams);
+    for b in &beams {
+        let bad = |field: &str, reason: String| ModelError::BadBeam {
+            file: ron.to_string(),
+            link: b.link.clone(),
+            field: field.to_string(),
+            reason,
+        };
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(field, format!("{v} must be finite and > 0"))) }
+        };
+        if b.segments == 0 {
+            return Err(bad("segments", "N must be at least 1".into()));
+        }
+        positive("EI", b.EI)?;
+        for (f, v) in [("EI_2", b.EI_2), ("GJ", b.GJ), ("rho_A", b.rho_A), ("mass", b.mass), ("length", b.length)] {
+            if let Some(v) = v {
+                positive(f, v)?;
+            }
+        }
+        if b.rho_A.is_some() && b.mass.is_some() {
+            return Err(bad("mass", "give rho_A or mass, not both".into()));
+        }
+        let Some(li) = robot.links.iter().position(|l| l.name == b.link) else {
+            return Err(ModelError::UnknownLink { file: ron.to_string(), link: b.link.clone() });
+        };
+        if desc.end_point.link == b.link {
+            return Err(bad(
+                "link",
+                "the end point is on the beam link itself; put it on the link beyond the beam (a `tip` link on a fixed joint)".into(),
+            ));
+        }
+        let Some(parent) = robot.joints.iter().find(|j| j.child.link == b.link) else {
+            return Err(bad("link", "the link has no parent joint: a beam hangs on a joint".into()));
+        };
+        if parent.joint_type == urdf_rs::JointType::Fixed {
+            return Err(bad(
+                "link",
+                format!(
+                    "its parent joint `{}` is fixed: declare the beam on the link of the moving joint it hangs on, or make the fixed joint part of that link",
+                    parent.name
+                ),
+            ));
+        }
+        let children: Vec<usize> =
+            robot.joints.iter().enumerate().filter(|(_, j)| j.parent.link == b.link).map(|(i, _)| i).collect();
+        // The beam's end: the child joint on the way to the end point (or the only child).
+        let on_path = |j: &urdf_rs::Joint| {
+            let mut cur = desc.end_point.link.as_str();
+            loop {
+                if cur == j.child.link {
+                    return true;
+                }
+                match robot.joints.iter().find(|k| k.child.link == cur) {
+                    Some(k) => cur = k.parent.link.as_str(),
+                    None => return false,
+                }
+            }
+        };
+        let end_child = children.iter().copied().find(|&i| on_path(&robot.joints[i]));
+        let end_child = end_child.or(if children.len() == 1 { Some(children[0]) } else { None });
+        let (axis, length) = match (b.axis, b.length, end_child) {
+            (Some(a), Some(l), _) => (v3(a), l),
+            (_, _, Some(c)) => {
+                let o = Vector3::from(robot.joints[c].origin.xyz.0);
+                let a = b.axis.map_or(o, v3);
+                (a, b.length.unwrap_or(o.norm()))
+            }
+            _ => {
+                return Err(bad(
+                    "length",
+                    "the link has no child joint on the chain: give `length` and `axis` (a beam needs an end)".into(),
+                ));
+            }
+        };
+        if !(axis.norm() > 1e-12 && length.is_finite() && length > 0.0) {
+            return Err(bad("axis", "the beam has zero length (its child joint sits at the link origin)".into()));
+        }
+        let u = axis.normalize();
+        if let Some(c) = end_child {
+            let o = Vector3::from(robot.joints[c].origin.xyz.0);
+            if (o - u * o.dot(&u)).norm() > 1e-9 * (1.0 + o.norm()) {
+                return Err(bad(
+                    "axis",
+                    format!("the child joint's origin {:?} is not on the beam axis {:?}", o.as_slice(), u.as_slice()),
+                ));
+            }
+        }
+        let a1 = v3(b.bending_axis);
+        if !(a1.norm() > 1e-12) || (a1.normalize().dot(&u)).abs() > 1e-9 {
+            return Err(bad(
+                "bending_axis",
+                format!("{:?} must be non-zero and orthogonal to the beam axis {:?}", b.bending_axis, u.as_slice()),
+            ));
+        }
+        let a1 = a1.normalize();
+        let a2 = u.cross(&a1);
+        let N = b.segments;
+        let l = length / N as f64;
+        let rho_A = match (b.rho_A, b.mass) {
+            (Some(r), _) => r,
+            (None, Some(m)) => m / length,
+            (None, None) => {
+                let m = robot.links[li].inertial.mass.value;
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(bad("rho_A", format!("give rho_A or mass: the URDF link has mass {m}")));
+                }
+                m / length
+            }
+        };
+        let ms = rho_A * l;
+        // Thin rod about its centre: rho_A l^3 / 12 about the axes across it, none about its own.
+        let I_across = ms * l * l / 12.0;
+        let I = (nalgebra::Matrix3::identity() - u * u.transpose()) * I_across;
+        let (k_root_f, k_inner_f) = match b.rule {
+            BeamRule::Hencky => (2.0, 1.0),
+            BeamRule::Uniform => (1.0, 1.0),
+        };
+        let beta = match b.damping {
+            BeamDamping::None => 0.0,
+            BeamDamping::StiffnessProportional(beta) => {
+                if !(beta.is_finite() && beta >= 0.0) {
+                    return Err(bad("damping", format!("beta = {beta} must be finite and >= 0")));
+                }
+                beta
+            }
+            BeamDamping::FirstModeRatio(zeta) => {
+                if !(zeta.is_finite() && zeta >= 0.0) {
+                    return Err(bad("damping", format!("zeta = {zeta} must be finite and >= 0")));
+                }
+                let w1 = CLAMPED_FREE_BETA_L[0].powi(2) * (b.EI / (rho_A * length.powi(4))).sqrt();
+                2.0 * zeta / w1
+            }
+        };
+        // The hub: the beam link keeps its parent joint, loses its mass.
+        robot.links[li].inertial = urdf_rs::Inertial::default();
+        desc.massless_links.push(b.link.clone());
+        let mut joints = Vec::new();
+        let mut new_links = Vec::new();
+        let mut new_joints = Vec::new();
+        let mut prev = b.link.clone();
+        for s in 0..N {
+            let kf = if s == 0 { k_root_f } else { k_inner_f };
+            let origin = if s == 0 { Vector3::zeros() } else { u * l };
+            let seg = format!("{}_seg{s}", b.link);
+            // Per node: plane 1, then plane 2 and torsion through massless gimbal links.
+            let mut planes: Vec<(&str, Vector3<f64>, f64)> = vec![("bend1", a1, b.EI)];
+            if let Some(EI2) = b.EI_2 {
+                planes.push(("bend2", a2, EI2));
+            }
+            if let Some(GJ) = b.GJ {
+                planes.push(("twist", u, GJ));
+            }
+            for (pi, (tag, ax, stiff)) in planes.iter().enumerate() {
+                let last = pi + 1 == planes.len();
+                let child = if last { seg.clone() } else { format!("{}_node{s}_{tag}", b.link) };
+                let name = format!("{}_{tag}_{s}", b.link);
+                new_joints.push(spring(
+                    name.clone(),
+                    &prev,
+                    &child,
+                    if pi == 0 { origin } else { Vector3::zeros() },
+                    *ax,
+                ));
+                let k = kf * stiff / l;
+                desc.fictitious.push(FictitiousJoint { joint: name.clone(), stiffness: k, damping: beta * k });
+                joints.push(name);
+                if !last {
+                    new_links.push(link(child.clone(), 0.0, Vector3::zeros(), nalgebra::Matrix3::zeros()));
+                    desc.massless_links.push(child.clone());
+                }
+                prev = child;
+            }
+            new_links.push(link(seg, ms, u * (l / 2.0), I));
+        }
+        // Re-parent the link's children to the segment where they sit.
+        for &c in &children {
+            let j = &mut robot.joints[c];
+            let o = Vector3::from(j.origin.xyz.0);
+            let along = o.dot(&u);
+            let s = ((along / l).floor().max(0.0) as usize).min(N - 1);
+            let local = o - u * (s as f64 * l);
+            j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
+            j.parent.link = format!("{}_seg{s}", b.link);
+        }
+        if let (Some(c), Some(len)) = (end_child, b.length) {
+            // A declared length moves the end joint to the beam's tip.
+            let j = &mut robot.joints[c];
+            let local = u * (len - (N - 1) as f64 * l);
+            j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
+            j.parent.link = format!("{}_seg{}", b.link, N - 1);
+        }
+        robot.links.extend(new_links);
+        robot.joints.extend(new_joints);
+        infos.push(BeamInfo {
+            link: b.link.clone(),
+            segments: N,
+            length,
+            rho_A,
+            EI: b.EI,
+            rule: b.rule,
+            k_root: k_root_f * b.EI / l,
+            k_inner: k_inner_f * b.EI / l,
+            joints,
+        });
+    }
+    Ok((desc, infos))
+}

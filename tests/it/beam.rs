@@ -1,0 +1,270 @@
+//! Flexible links from beam properties: the generated bulk model against the Euler-Bernoulli
+//! continuum (clamped-free modes and their convergence, static deflections, the pinned hub with
+//! hub inertia), and the refusals.
+
+use flexarm_model::beam::{BeamRule, CLAMPED_FREE_BETA_L};
+use flexarm_model::{Model, Sources};
+use flexarm_timescale::modes::{Joints, modes};
+use nalgebra::DVector;
+
+/// A hub joint `q1` about z carrying a beam link of length `L` along x, a `tip` frame at its end.
+pub(crate) fn cantilever(N: usize, rule: BeamRule, EI: f64, rho_A: f64, L: f64, extra: &str) -> Model {
+    hub_beam(N, rule, EI, rho_A, L, extra, "", (0.0, 0.0, 0.0))
+}
+
+/// [`cantilever`] with more RON (`ron_extra`, e.g. the hub's actuator) and gravity.
+pub(crate) fn hub_beam(
+    N: usize,
+    rule: BeamRule,
+    EI: f64,
+    rho_A: f64,
+    L: f64,
+    extra: &str,
+    ron_extra: &str,
+    g: (f64, f64, f64),
+) -> Model {
+    let urdf = format!(
+        r#"<robot name="cantilever">
+  <link name="base"/>
+  <joint name="q1" type="continuous"><parent link="base"/><child link="beam"/><axis xyz="0 0 1"/></joint>
+  <link name="beam"><inertial><origin xyz="{h} 0 0"/><mass value="1.0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="{L} 0 0"/></joint>
+  <link name="tip"/>
+</robot>"#,
+        h = L / 2.0
+    );
+    let ron = format!(
+        r#"ModelDescription(name: "cantilever", urdf: "c.urdf", end_point: (link: "tip"), task_space: PlanarXY,
+            gravity: ({}, {}, {}), {ron_extra}
+            beams: [(link: "beam", segments: {N}, EI: {EI}, rho_A: Some({rho_A}), rule: {rule:?}{extra})])"#,
+        g.0, g.1, g.2
+    );
+    Model::from_strs(&ron, &urdf, Sources { ron: "c.ron", urdf: "c.urdf" }).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn clamped_free_errors(N: usize, rule: BeamRule) -> [f64; 3] {
+    let (EI, rho_A, L) = (2.0, 3.0, 1.5);
+    let m = cantilever(N, rule, EI, rho_A, L, "");
+    let md = modes(&m, &DVector::zeros(m.nv()), Joints::Locked).unwrap();
+    let mut e = [f64::NAN; 3];
+    for (k, bl) in CLAMPED_FREE_BETA_L.iter().enumerate() {
+        if k < md.omega.len() {
+            let exact = bl * bl * (EI / (rho_A * L.powi(4))).sqrt();
+            e[k] = (md.omega[k] - exact) / exact;
+        }
+    }
+    e
+}
+
+/// Clamped-free modes (hub locked) against Euler-Bernoulli, beta_n L = 1.8751, 4.6941, 7.8548:
+/// with Hencky's rule mode 1 within 1 % and mode 2 within 3 % at N = 8, fitted order >= 1.8 over
+/// N = 2..32 for modes 1-2 and 4..32 for mode 3; the naive rule is about 11 % low on mode 1 at N = 8 and converges
+/// like 1/N.
+#[test]
+fn clamped_free_modes_converge_to_euler_bernoulli() {
+    let e8 = clamped_free_errors(8, BeamRule::Hencky);
+    println!("Hencky N = 8: relative errors {e8:.4?}");
+    assert!(e8[0].abs() < 0.01 && e8[1].abs() < 0.03, "{e8:?}");
+    let naive = clamped_free_errors(8, BeamRule::Uniform);
+    println!("uniform EI/l, N = 8: {naive:.4?}");
+    assert!(naive[0] < -0.08 && naive[0] > -0.14, "the naive rule is about 11 % low: {naive:?}");
+    let all = [2usize, 4, 8, 16, 32];
+    for (rule, min_order, max_order) in [(BeamRule::Hencky, 1.8, 2.5), (BeamRule::Uniform, 0.8, 1.2)] {
+        for mode in 0..3 {
+            // N = 2..32 (mode 3 needs N >= 3: from 4); least-squares slope of log|e| against log N.
+            let ns: Vec<usize> = all.iter().copied().filter(|&n| n > mode).collect();
+            let errs: Vec<[f64; 3]> = ns.iter().map(|&n| clamped_free_errors(n, rule)).collect();
+            let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
+            let ys: Vec<f64> = errs.iter().map(|e| e[mode].abs().ln()).collect();
+            let k = xs.len() as f64;
+            let (mx, my) = (xs.iter().sum::<f64>() / k, ys.iter().sum::<f64>() / k);
+            let slope = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+                / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+            println!(
+                "{rule:?} mode {}: errors {:.3?}, order {:.2}",
+                mode + 1,
+                errs.iter().map(|e| e[mode]).collect::<Vec<_>>(),
+                -slope
+            );
+            assert!(-slope >= min_order && -slope <= max_order, "{rule:?} mode {}: order {}", mode + 1, -slope);
+        }
+    }
+}
+
+/// Static tip deflection with the hub locked: under a tip load P within 1 % of `P L^3 / 3EI` at
+/// N = 8 (the chain's own closed form, `P l^3/EI (N^2/2 + sum (N-i)^2)`, to 1e-12), and under the
+/// beam's own weight (the distributed load `w = rho_A g`) against `w L^4 / 8EI`.
+#[test]
+fn static_tip_deflections_match_the_continuum() {
+    use flexarm_dynamics::{self as dy, Data};
+    let (EI, rho_A, L, g) = (5.0, 2.0, 1.2, 9.81);
+    for N in [8usize, 32] {
+        let m = hub_beam(N, BeamRule::Hencky, EI, rho_A, L, "", "", (0.0, -g, 0.0));
+        let (n, mm) = (m.n(), m.m());
+        let x = DVector::zeros(m.nv());
+        let mut d = Data::<f64>::new(&m);
+        let J = dy::jacobian(&m, &mut d, &x).clone();
+        let Jd = J.view((1, n), (1, mm)).transpose().into_owned(); // y row, fictitious columns
+        let Kinv = DVector::from_iterator(mm, m.stiffness().iter().map(|k| 1.0 / k));
+        // Tip load P in +y: delta = K^-1 J_d^T P, tip deflection J_d delta.
+        let P = 1.0;
+        let y_tip: f64 = (0..mm).map(|i| Jd[i] * Kinv[i] * Jd[i] * P).sum();
+        let exact = P * L.powi(3) / (3.0 * EI);
+        let l = L / N as f64;
+        let chain = P * l.powi(3) / EI * ((N * N) as f64 / 2.0 + (1..N).map(|i| ((N - i) as f64).powi(2)).sum::<f64>());
+        println!(
+            "N = {N}: tip load {y_tip:.6e} (chain closed form {chain:.6e}, continuum {exact:.6e}, {:+.3} %)",
+            (y_tip / exact - 1.0) * 100.0
+        );
+        assert!((y_tip - chain).abs() < 1e-12 * chain);
+        if N == 8 {
+            assert!((y_tip / exact - 1.0).abs() < 0.01);
+        }
+        // Own weight: K delta = -g_delta at delta = 0 (small deflection).
+        let gv = dy::gravity(&m, &mut d, &x).clone();
+        let y_w: f64 = -(0..mm).map(|i| Jd[i] * Kinv[i] * gv[n + i]).sum::<f64>();
+        let exact_w = -rho_A * g * L.powi(4) / (8.0 * EI);
+        println!("N = {N}: own weight {y_w:.6e} (continuum {exact_w:.6e}, {:+.3} %)", (y_w / exact_w - 1.0) * 100.0);
+        assert!((y_w / exact_w - 1.0).abs() < if N == 8 { 0.02 } else { 0.002 });
+    }
+}
+
+/// The roots `x = beta L` of the hub-beam frequency equation: a beam clamped to a hub of inertia
+/// `J_h` that turns freely (no torque), `J_h theta_ddot = EI y''(0)`, free at the tip; with
+/// `y = A cos + B sin + C cosh + D sinh` and `A = -C` the determinant of the remaining three
+/// conditions in `(B, C, D)` (derived in docs/models.md).
+fn hub_beam_roots(jh_ratio: f64, count: usize) -> Vec<f64> {
+    let det = |x: f64| {
+        let (s, c, sh, ch) = (x.sin(), x.cos(), x.sinh(), x.cosh());
+        let r = jh_ratio * x.powi(3);
+        let M = nalgebra::Matrix3::new(-s, c + ch, sh, -c, sh - s, ch, r, 2.0, r);
+        M.determinant() / ch.powi(2)
+    };
+    let mut roots = Vec::new();
+    let mut x = 0.05;
+    let h = 1e-3;
+    while roots.len() < count && x < 40.0 {
+        let (a, b) = (det(x), det(x + h));
+        if a.signum() != b.signum() {
+            let (mut lo, mut hi) = (x, x + h);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if det(lo).signum() == det(mid).signum() { lo = mid } else { hi = mid }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        x += h;
+    }
+    roots
+}
+
+/// The rotating-arm case: the hub free (no torque) with hub inertia J_h (as the hub joint's
+/// reflected inertia); the model's flexible modes against the roots of the frequency equation,
+/// for a light, a comparable and a heavy hub; the limits are the pinned-free (tan x = tanh x)
+/// and clamped-free roots.
+#[test]
+fn a_free_hub_with_inertia_matches_its_frequency_equation() {
+    let (EI, rho_A, L): (f64, f64, f64) = (2.0, 1.0, 1.0);
+    let light = hub_beam_roots(1e-9, 2);
+    assert!((light[0] - 3.926_602).abs() < 1e-4 && (light[1] - 7.068_583).abs() < 1e-4, "pinned-free: {light:?}");
+    let heavy = hub_beam_roots(1e9, 2);
+    assert!((heavy[0] - CLAMPED_FREE_BETA_L[0]).abs() < 1e-4, "clamped-free: {heavy:?}");
+    for ratio in [0.05, 0.3, 2.0] {
+        let jh = ratio * rho_A * L.powi(3);
+        let m = hub_beam(
+            32,
+            BeamRule::Hencky,
+            EI,
+            rho_A,
+            L,
+            "",
+            &format!("actuators: [(joint: \"q1\", reflected_inertia: {jh})],"),
+            (0.0, 0.0, 0.0),
+        );
+        let md = modes(&m, &DVector::zeros(m.nv()), Joints::Free).unwrap();
+        let roots = hub_beam_roots(ratio, 2);
+        for k in 0..2 {
+            let exact = roots[k].powi(2) * (EI / (rho_A * L.powi(4))).sqrt();
+            let e = md.omega[k] / exact - 1.0;
+            println!(
+                "J_h / (rho_A L^3) = {ratio}: mode {}: model {:.5} rad/s, frequency equation {exact:.5} ({:+.3} %)",
+                k + 1,
+                md.omega[k],
+                e * 100.0
+            );
+            assert!(e.abs() < 0.01, "mode {}: {e}", k + 1);
+        }
+    }
+}
+
+/// Each bad beam is refused naming the link and the field; the model summary states the rule.
+#[test]
+fn bad_beams_are_refused_naming_the_link_and_field() {
+    use flexarm_model::ModelError;
+    let urdf = |tip_joint: &str| {
+        format!(
+            r#"<robot name="c">
+  <link name="base"/>
+  <joint name="q1" type="continuous"><parent link="base"/><child link="beam"/><axis xyz="0 0 1"/></joint>
+  <link name="beam"><inertial><mass value="1.0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  {tip_joint}
+  <link name="tip"/>
+</robot>"#
+        )
+    };
+    let tip =
+        r#"<joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="1 0 0"/></joint>"#;
+    let load = |beam: &str, end: &str, urdf_text: &str| {
+        let ron = format!(
+            r#"ModelDescription(name: "c", urdf: "c.urdf", end_point: (link: "{end}"), task_space: PlanarXY,
+                gravity: (0.0, 0.0, 0.0), beams: [{beam}])"#
+        );
+        Model::from_strs(&ron, urdf_text, Sources { ron: "c.ron", urdf: "c.urdf" })
+    };
+    let ok = load(r#"(link: "beam", segments: 4, EI: 1.0, rho_A: Some(1.0))"#, "tip", &urdf(tip)).unwrap();
+    assert_eq!((ok.n(), ok.m()), (1, 4));
+    let names: Vec<&str> = ok.bodies().iter().map(|b| b.joint.as_str()).collect();
+    assert_eq!(names, ["q1", "beam_bend1_0", "beam_bend1_1", "beam_bend1_2", "beam_bend1_3"]);
+    assert!(ok.summary().contains("rule Hencky"), "{}", ok.summary());
+    assert!((ok.total_mass() - 1.0).abs() < 1e-12, "rho_A L");
+    let cases = [
+        (r#"(link: "beam", segments: 0, EI: 1.0)"#, "segments"),
+        (r#"(link: "beam", segments: 4, EI: 0.0)"#, "EI"),
+        (r#"(link: "beam", segments: 4, EI: -1.0)"#, "EI"),
+        (r#"(link: "beam", segments: 4, EI: 1.0, rho_A: Some(-2.0))"#, "rho_A"),
+        (r#"(link: "beam", segments: 4, EI: 1.0, length: Some(0.0))"#, "length"),
+        (r#"(link: "beam", segments: 4, EI: 1.0, EI_2: Some(inf))"#, "EI_2"),
+        (r#"(link: "beam", segments: 4, EI: 1.0, bending_axis: (1.0, 0.0, 0.0))"#, "bending_axis"),
+        (r#"(link: "beam", segments: 4, EI: 1.0, rho_A: Some(1.0), mass: Some(1.0))"#, "mass"),
+    ];
+    for (beam, field) in cases {
+        match load(beam, "tip", &urdf(tip)) {
+            Err(ModelError::BadBeam { link, field: f, .. }) => assert_eq!((link.as_str(), f.as_str()), ("beam", field)),
+            other => panic!("{beam}: {other:?}"),
+        }
+    }
+    // A beam with no child joint (and no length).
+    match load(r#"(link: "tip", segments: 4, EI: 1.0)"#, "beam", &urdf(tip)) {
+        Err(ModelError::BadBeam { link, .. }) => assert_eq!(link, "tip"),
+        other => panic!("{other:?}"),
+    }
+    // A beam hanging on a fixed joint.
+    let fixed_parent = urdf(tip).replace(r#"<joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="1 0 0"/></joint>"#, r#"<joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="1 0 0"/></joint><joint name="ext" type="fixed"><parent link="tip"/><child link="ext_link"/><origin xyz="0.5 0 0"/></joint><link name="ext_link"/>"#);
+    match load(r#"(link: "tip", segments: 2, EI: 1.0, rho_A: Some(1.0))"#, "ext_link", &fixed_parent) {
+        Err(ModelError::BadBeam { link, field, reason, .. }) => {
+            assert_eq!((link.as_str(), field.as_str()), ("tip", "link"));
+            assert!(reason.contains("fixed"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The end point on the beam link itself.
+    assert!(matches!(
+        load(r#"(link: "beam", segments: 2, EI: 1.0)"#, "beam", &urdf(tip)),
+        Err(ModelError::BadBeam { .. })
+    ));
+    // An unknown link.
+    assert!(matches!(
+        load(r#"(link: "nope", segments: 2, EI: 1.0)"#, "tip", &urdf(tip)),
+        Err(ModelError::UnknownLink { .. })
+    ));
+}
