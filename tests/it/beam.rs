@@ -2,7 +2,7 @@
 //! continuum (clamped-free modes and their convergence, static deflections, the pinned hub with
 //! hub inertia), and the refusals.
 
-use flexarm_model::beam::{BeamRule, CLAMPED_FREE_BETA_L};
+use flexarm_model::beam::{BeamRule, CLAMPED_FREE_BETA_L, hub_beam_roots};
 use flexarm_model::{Model, Sources};
 use flexarm_timescale::modes::{Joints, modes};
 use nalgebra::DVector;
@@ -129,39 +129,10 @@ fn static_tip_deflections_match_the_continuum() {
     }
 }
 
-/// The roots `x = beta L` of the hub-beam frequency equation: a beam clamped to a hub of inertia
-/// `J_h` that turns freely (no torque), `J_h theta_ddot = EI y''(0)`, free at the tip; with
-/// `y = A cos + B sin + C cosh + D sinh` and `A = -C` the determinant of the remaining three
-/// conditions in `(B, C, D)` (derived in docs/models.md).
-fn hub_beam_roots(jh_ratio: f64, count: usize) -> Vec<f64> {
-    let det = |x: f64| {
-        let (s, c, sh, ch) = (x.sin(), x.cos(), x.sinh(), x.cosh());
-        let r = jh_ratio * x.powi(3);
-        let M = nalgebra::Matrix3::new(-s, c + ch, sh, -c, sh - s, ch, r, 2.0, r);
-        M.determinant() / ch.powi(2)
-    };
-    let mut roots = Vec::new();
-    let mut x = 0.05;
-    let h = 1e-3;
-    while roots.len() < count && x < 40.0 {
-        let (a, b) = (det(x), det(x + h));
-        if a.signum() != b.signum() {
-            let (mut lo, mut hi) = (x, x + h);
-            for _ in 0..80 {
-                let mid = 0.5 * (lo + hi);
-                if det(lo).signum() == det(mid).signum() { lo = mid } else { hi = mid }
-            }
-            roots.push(0.5 * (lo + hi));
-        }
-        x += h;
-    }
-    roots
-}
-
 /// The rotating-arm case: the hub free (no torque) with hub inertia J_h (as the hub joint's
 /// reflected inertia); the model's flexible modes against the roots of the frequency equation,
-/// for a light, a comparable and a heavy hub; the limits are the pinned-free (tan x = tanh x)
-/// and clamped-free roots.
+/// for a light, a comparable and a heavy hub (`hub_beam_roots`, derived in its documentation);
+/// the equation's limits are the pinned-free (tan x = tanh x) and clamped-free roots.
 #[test]
 fn a_free_hub_with_inertia_matches_its_frequency_equation() {
     let (EI, rho_A, L): (f64, f64, f64) = (2.0, 1.0, 1.0);

@@ -10,6 +10,7 @@
 
 #![allow(clippy::print_stdout, clippy::print_stderr, missing_docs, unreachable_pub, non_snake_case)]
 
+mod beam;
 mod bench_compare;
 mod bench_report;
 mod figures;

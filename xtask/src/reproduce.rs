@@ -365,6 +365,9 @@ pub fn run(out: &Path) -> Result<()> {
     eprintln!("[fu] adaptive perturbation: Tables 5.1 and 5.2");
     let mut ap_json = serde_json::Map::new();
     let ap_section = crate::fu_perturbation::readings(&root, out, &mut ap_json)?;
+    eprintln!("[beam] flexible links from beam properties");
+    let mut beam_json = serde_json::Map::new();
+    let beam_section = crate::beam::readings(&root, out, &mut beam_json)?;
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;
@@ -375,6 +378,7 @@ pub fn run(out: &Path) -> Result<()> {
     }
     report.push_str(&fu_section);
     report.push_str(&ap_section);
+    report.push_str(&beam_section);
     let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut eigen)?);
@@ -395,6 +399,7 @@ pub fn run(out: &Path) -> Result<()> {
         "eigen_analysis": eigen.remove("eigen_analysis").unwrap_or(Value::Null),
         "tables": tables_json,
         "fu_joint_space": Value::Object(fu_json),
+        "beam": beam_json.remove("beam").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     fs::write(out.join("report.md"), &report)?;

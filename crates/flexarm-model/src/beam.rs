@@ -380,3 +380,36 @@ pub(crate) fn expand(
     }
     Ok((desc, infos))
 }
+
+/// The first `count` roots `x = beta L` of the frequency equation of a uniform beam clamped to a
+/// hub that turns freely (no torque) with inertia `J_h = jh_ratio rho_A L^3`, free at the tip:
+/// `J_h theta_ddot = EI y''(0)` (the hub's angular momentum balance), `y(0) = 0`,
+/// `y'(0) = theta`, `y''(L) = y'''(L) = 0`. With `y = A cos bx + B sin bx + C cosh bx + D sinh bx`
+/// and `A = -C`, the determinant of the remaining conditions in `(B, C, D)`,
+/// `[[-s, c + ch, sh], [-c, sh - s, ch], [r, 2, r]]`, `r = jh_ratio x^3`, vanishes. Its limits are
+/// the pinned-free (`jh_ratio -> 0`: tan x = tanh x) and the clamped-free roots (`-> inf`).
+/// The frequencies are `omega = x^2 sqrt(EI / (rho_A L^4))`. A closed-form reference, found by a
+/// sign scan and bisection on `x` in (0.05, 40).
+pub fn hub_beam_roots(jh_ratio: f64, count: usize) -> Vec<f64> {
+    let det = |x: f64| {
+        let (s, c, sh, ch) = (x.sin(), x.cos(), x.sinh(), x.cosh());
+        let r = jh_ratio * x.powi(3);
+        let M = nalgebra::Matrix3::new(-s, c + ch, sh, -c, sh - s, ch, r, 2.0, r);
+        M.determinant() / ch.powi(2)
+    };
+    let mut roots = Vec::new();
+    let mut x = 0.05;
+    let h = 1e-3;
+    while roots.len() < count && x < 40.0 {
+        if det(x).signum() != det(x + h).signum() {
+            let (mut lo, mut hi) = (x, x + h);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if det(lo).signum() == det(mid).signum() { lo = mid } else { hi = mid }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        x += h;
+    }
+    roots
+}

@@ -113,3 +113,34 @@ pub fn chain(n: usize, m: usize) -> Result<Model, ModelError> {
     let (urdf, ron) = chain_text(n, m)?;
     Model::from_strs(&ron, &urdf, Sources { ron: "<generated chain>.ron", urdf: "<generated chain>.urdf" })
 }
+
+/// A uniform beam on a hub: joint `q1` about z (its reflected inertia `hub_inertia`, kg m^2)
+/// carrying the link `beam` of length `L` along x, declared as a beam of `N` segments with
+/// bending stiffness `EI` (about z) and mass per length `rho_A` by `rule`, and a `tip` frame at
+/// its end (the end point, task `PlanarXY`), no gravity: the test article of the beam checks and
+/// of `cargo xtask reproduce`'s convergence study.
+#[allow(non_snake_case)]
+pub fn beam_on_hub(
+    N: usize,
+    rule: crate::beam::BeamRule,
+    EI: f64,
+    rho_A: f64,
+    L: f64,
+    hub_inertia: f64,
+) -> Result<Model, ModelError> {
+    let urdf = format!(
+        r#"<robot name="beam_on_hub">
+  <link name="base"/>
+  <joint name="q1" type="continuous"><parent link="base"/><child link="beam"/><axis xyz="0 0 1"/></joint>
+  <link name="beam"/>
+  <joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="{L} 0 0"/></joint>
+  <link name="tip"/>
+</robot>"#
+    );
+    let ron = format!(
+        r#"ModelDescription(name: "beam_on_hub", urdf: "beam_on_hub.urdf", end_point: (link: "tip"), task_space: PlanarXY,
+            gravity: (0.0, 0.0, 0.0), actuators: [(joint: "q1", reflected_inertia: {hub_inertia})],
+            beams: [(link: "beam", segments: {N}, EI: {EI}, rho_A: Some({rho_A}), rule: {rule:?})])"#
+    );
+    Model::from_strs(&ron, &urdf, Sources { ron: "<beam on hub>.ron", urdf: "<beam on hub>.urdf" })
+}
