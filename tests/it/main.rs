@@ -1,6 +1,7 @@
 //! flexarm's integration tests: one binary, a module per layer and per paper figure/table.
 #![allow(non_snake_case, missing_docs, clippy::print_stdout)]
 
+mod aba;
 mod alloc;
 mod beam;
 mod common;

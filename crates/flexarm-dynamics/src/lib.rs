@@ -32,6 +32,7 @@
 
 #![allow(non_snake_case)]
 
+mod aba;
 mod cartesian;
 mod dynamics;
 mod ik;
@@ -41,6 +42,7 @@ pub mod reference;
 #[cfg(test)]
 mod tests;
 
+pub use aba::{ForwardAlgorithm, aba, forward_dynamics_with};
 pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
     bias, coriolis_matrix, forward_dynamics, forward_dynamics_ext, gravity, inertia, inverse_dynamics, kinetic_energy,
@@ -132,6 +134,9 @@ pub struct Data<T: Real = f64> {
     pub(crate) sw: Vec<[Vector3<T>; 2]>,
     pub(crate) swd: Vec<[Vector3<T>; 2]>,
     pub(crate) vw: Vec<[Vector3<T>; 2]>,
+    /// Articulated-body workspace (`aba`): articulated inertias, bias forces, velocities,
+    /// velocity-product accelerations, `U = I^A S`, `D`, `u`, accelerations.
+    pub(crate) ab: aba::AbaWork<T>,
 }
 
 impl<T: Real> Data<T> {
@@ -203,6 +208,7 @@ impl<T: Real> Data<T> {
             sw: vec![[z3; 2]; nb],
             swd: vec![[z3; 2]; nb],
             vw: vec![[z3; 2]; nb],
+            ab: aba::AbaWork::new(nb),
         }
     }
 
