@@ -193,9 +193,10 @@ pub enum ForwardAlgorithm {
 }
 
 impl ForwardAlgorithm {
-    /// The coordinate count from which [`ForwardAlgorithm::Auto`] takes ABA (measured on this
-    /// project's benchmark machine, docs/benchmarks.md).
-    pub const CROSSOVER: usize = 12;
+    /// The coordinate count from which [`ForwardAlgorithm::Auto`] takes ABA: on generated
+    /// chains ABA took 1.12x the time of CRBA + Cholesky at n = 12 and 0.77x at n = 24
+    /// (`benches/scaling.rs`, docs/benchmarks.md).
+    pub const CROSSOVER: usize = 16;
 }
 
 /// Forward dynamics by the chosen algorithm (the same equations as [`crate::forward_dynamics`]).

@@ -144,3 +144,29 @@ pub fn beam_on_hub(
     );
     Model::from_strs(&ron, &urdf, Sources { ron: "<beam on hub>.ron", urdf: "<beam on hub>.urdf" })
 }
+
+/// URDF and RON text of a long rigid chain of `n` revolute joints for scaling studies: joint
+/// axes cycling z, y, x, links uniform rods of length `1/n` m and mass `1/n` kg along x (radius
+/// 1 cm), joint origins at the previous link's end, task `Position` at the last link's end, no
+/// fictitious joints (the same chain loads in other libraries).
+pub fn long_chain_text(n: usize) -> (String, String) {
+    let mut urdf = String::from("<robot name=\"long_chain\">\n  <link name=\"l0\"/>\n");
+    let (len, mass, r) = (1.0 / n as f64, 1.0 / n as f64, 0.01);
+    let (ix, it) = (mass * r * r / 2.0, mass * (3.0 * r * r + len * len) / 12.0);
+    for i in 1..=n {
+        let axis = ["0 0 1", "0 1 0", "1 0 0"][(i - 1) % 3];
+        let x0 = if i == 1 { 0.0 } else { len };
+        let _ = write!(
+            urdf,
+            "  <joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"{x0} 0 0\"/><axis xyz=\"{axis}\"/><limit lower=\"-3\" upper=\"3\" effort=\"100\" velocity=\"10\"/></joint>\n  <link name=\"l{i}\"><inertial><origin xyz=\"{} 0 0\"/><mass value=\"{mass}\"/><inertia ixx=\"{ix}\" ixy=\"0\" ixz=\"0\" iyy=\"{it}\" iyz=\"0\" izz=\"{it}\"/></inertial></link>\n",
+            i - 1,
+            len / 2.0
+        );
+    }
+    let _ = write!(
+        urdf,
+        "  <joint name=\"tip_joint\" type=\"fixed\"><parent link=\"l{n}\"/><child link=\"tip\"/><origin xyz=\"{len} 0 0\"/></joint>\n  <link name=\"tip\"/>\n</robot>\n"
+    );
+    let ron = "ModelDescription(name: \"long_chain\", urdf: \"long_chain.urdf\", end_point: (link: \"tip\"), task_space: Position, gravity: (0.0, 0.0, -9.81))".to_string();
+    (urdf, ron)
+}

@@ -95,7 +95,7 @@ impl Plant {
         out: &mut DVector<f64>,
     ) {
         match env {
-            None => out.copy_from(dy::forward_dynamics(model, data, x, v, tau)),
+            None => out.copy_from(dy::forward_dynamics_with(model, data, x, v, tau, dy::ForwardAlgorithm::Auto)),
             Some(e) => {
                 Self::contact_torque(model, data, e, x, v, tau_env);
                 out.copy_from(dy::forward_dynamics_ext(model, data, x, v, tau, tau_env));
