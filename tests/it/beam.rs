@@ -239,3 +239,32 @@ fn bad_beams_are_refused_naming_the_link_and_field() {
         Err(ModelError::UnknownLink { .. })
     ));
 }
+
+/// A controller on the one-segment model run through `run_reduced` on the same one-segment
+/// plant is the ordinary run, bit for bit; on a finer plant it measures each link's total
+/// bending; a controller model with two springs in one link is refused.
+#[test]
+fn run_reduced_is_the_ordinary_run_on_the_same_model_and_maps_link_bending() {
+    use flexarm_model::generate::two_link_beam_arm;
+    use flexarm_sim::reduced::DeltaMap;
+    let (mut sc, _) = crate::sim::load("collocated");
+    sc.hold_after = 0.0;
+    sc.trajectory.duration = 0.5;
+    let c1 = two_link_beam_arm(1, 100.0, None, 0.0).unwrap();
+    assert_eq!((c1.n(), c1.m(), c1.stiffness()[0]), (2, 1, 400.0));
+    let a = flexarm_sim::run_scenario(&c1, &sc).unwrap();
+    let b = flexarm_sim::run_reduced(&c1, &c1, &sc).unwrap();
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.tau, b.tau);
+    let p4 = two_link_beam_arm(4, 100.0, None, 0.0).unwrap();
+    let map = DeltaMap::link_sums(&c1, &p4).unwrap();
+    assert_eq!(map.groups, vec![vec![0, 1, 2, 3]]);
+    let mut out = [0.0];
+    map.reduce(&[0.1, 0.2, 0.3, 0.4], &mut out);
+    assert!((out[0] - 1.0).abs() < 1e-15);
+    let two = two_link_beam_arm(2, 100.0, Some(2), 100.0).unwrap();
+    let e = DeltaMap::link_sums(&p4, &two).unwrap_err().to_string();
+    assert!(e.contains("at most one per link"), "{e}");
+    let tr = flexarm_sim::run_reduced(&c1, &p4, &sc).unwrap();
+    assert!(tr.divergence.is_none() && tr.m == 4);
+}

@@ -367,7 +367,13 @@ pub fn run(out: &Path) -> Result<()> {
     let ap_section = crate::fu_perturbation::readings(&root, out, &mut ap_json)?;
     eprintln!("[beam] flexible links from beam properties");
     let mut beam_json = serde_json::Map::new();
-    let beam_section = crate::beam::readings(&root, out, &mut beam_json)?;
+    let mut beam_section = crate::beam::readings(&root, out, &mut beam_json)?;
+    eprintln!("[beam] controllers on reduced models, fine plants");
+    let mut reduced_json = serde_json::Map::new();
+    beam_section.push_str(&crate::beam::reduced_study(&root, out, &mut reduced_json)?);
+    if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
+        b.extend(reduced_json);
+    }
     if let Some((model, sc, tr)) = &drawing {
         fig2(out, model, sc, tr)?;
         fig3(out, sc, sc.T)?;

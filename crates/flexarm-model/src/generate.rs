@@ -170,3 +170,40 @@ pub fn long_chain_text(n: usize) -> (String, String) {
     let ron = "ModelDescription(name: \"long_chain\", urdf: \"long_chain.urdf\", end_point: (link: \"tip\"), task_space: Position, gravity: (0.0, 0.0, -9.81))".to_string();
     (urdf, ron)
 }
+
+/// The paper's two-link arm (§5.1: links of 0.5 m and 10 kg, reflected inertias 6.35 and
+/// 1.30 kg m^2, gravity in the plane) with link 1 a uniform beam of `n1` segments and bending
+/// stiffness `EI1` (Hencky's rule), and link 2 rigid or (`n2 = Some(N)`) a beam of stiffness
+/// `EI2`: the plants of the reduced-model study. With `EI1 = 100 N m^2` the one-segment link has
+/// the paper's `K_s = 400 N m/rad`, at the root (the rule's `2EI/L`) instead of mid-link.
+#[allow(non_snake_case)]
+pub fn two_link_beam_arm(n1: usize, EI1: f64, n2: Option<usize>, EI2: f64) -> Result<Model, ModelError> {
+    let link = |name: &str| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="0.25 0 0"/><mass value="10.0"/><inertia ixx="0.005" ixy="0" ixz="0" iyy="0.2083333333333333" iyz="0" izz="0.2083333333333333"/></inertial></link>"#
+        )
+    };
+    let urdf = format!(
+        r#"<robot name="two_link_beam_arm">
+  <link name="base_link"/>
+  <joint name="q1" type="continuous"><parent link="base_link"/><child link="link1"/><axis xyz="0 0 1"/></joint>
+  {}
+  <joint name="q2" type="continuous"><parent link="link1"/><child link="link2"/><origin xyz="0.5 0 0"/><axis xyz="0 0 1"/></joint>
+  {}
+  <joint name="tip_joint" type="fixed"><parent link="link2"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
+  <link name="tip"/>
+</robot>"#,
+        link("link1"),
+        link("link2")
+    );
+    let mut beams = format!(r#"(link: "link1", segments: {n1}, EI: {EI1}, rho_A: Some(20.0))"#);
+    if let Some(n2) = n2 {
+        let _ = write!(beams, r#", (link: "link2", segments: {n2}, EI: {EI2}, rho_A: Some(20.0))"#);
+    }
+    let ron = format!(
+        r#"ModelDescription(name: "two_link_beam_arm", urdf: "two_link_beam_arm.urdf", end_point: (link: "tip"), task_space: PlanarXY,
+            gravity: (0.0, -9.81, 0.0), actuators: [(joint: "q1", reflected_inertia: 6.35), (joint: "q2", reflected_inertia: 1.30)],
+            beams: [{beams}])"#
+    );
+    Model::from_strs(&ron, &urdf, Sources { ron: "<two-link beam arm>.ron", urdf: "<two-link beam arm>.urdf" })
+}

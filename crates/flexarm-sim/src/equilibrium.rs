@@ -6,12 +6,14 @@
 
 use crate::actuator::DcMotor;
 use crate::error::SimError;
+use crate::reduced::DeltaMap;
 use crate::scenario::Scenario;
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
 
+#[allow(clippy::too_many_arguments)]
 fn residual(
     model: &Model,
     data: &mut Data<f64>,
@@ -19,13 +21,14 @@ fn residual(
     d: &Desired<'_, f64>,
     x: &DVector<f64>,
     voltage_motors: Option<&[DcMotor]>,
+    map: &DeltaMap,
     out: &mut DVector<f64>,
 ) {
     let (n, m) = (model.n(), model.m());
     let p = dy::end_point(model, data, x).clone_owned();
-    let mut y = Measurement::zeros(n, m, p.len());
+    let mut y = Measurement::zeros(n, map.groups.len(), p.len());
     y.q.copy_from(&x.rows(0, n));
-    y.delta.copy_from(&x.rows(n, m));
+    map.reduce(&x.as_slice()[n..n + m], y.delta.as_mut_slice());
     y.p.copy_from(&p);
     controller.reset();
     let mut tau = controller.step(0, &y, d).clone_owned();
@@ -50,6 +53,18 @@ pub fn static_equilibrium(
     scenario: &Scenario,
     controller: &mut dyn Controller,
     d: &Desired<'_, f64>,
+) -> Result<DVector<f64>, SimError> {
+    static_equilibrium_mapped(model, scenario, controller, d, &DeltaMap::identity(model.m()))
+}
+
+/// [`static_equilibrium`] of a plant whose deflections reach the controller through `map`
+/// (a controller on a reduced model, [`crate::run_reduced`]).
+pub(crate) fn static_equilibrium_mapped(
+    model: &Model,
+    scenario: &Scenario,
+    controller: &mut dyn Controller,
+    d: &Desired<'_, f64>,
+    map: &DeltaMap,
 ) -> Result<DVector<f64>, SimError> {
     let pd_now = d.now;
     let voltage_motors = match (&scenario.actuator, controller.command()) {
@@ -77,7 +92,7 @@ pub fn static_equilibrium(
     let mut rm = DVector::zeros(nv);
     let mut Jm = DMatrix::zeros(nv, nv);
     let mut lu = dy::Lu::new(nv);
-    residual(model, &mut data, controller, d, &x, voltage_motors, &mut r);
+    residual(model, &mut data, controller, d, &x, voltage_motors, map, &mut r);
     let scale = 1.0 + r.abs().max();
     for _ in 0..50 {
         let rn = r.norm();
@@ -89,9 +104,9 @@ pub fn static_equilibrium(
         for j in 0..nv {
             let mut xp = x.clone();
             xp[j] += hstep;
-            residual(model, &mut data, controller, d, &xp, voltage_motors, &mut rp);
+            residual(model, &mut data, controller, d, &xp, voltage_motors, map, &mut rp);
             xp[j] -= 2.0 * hstep;
-            residual(model, &mut data, controller, d, &xp, voltage_motors, &mut rm);
+            residual(model, &mut data, controller, d, &xp, voltage_motors, map, &mut rm);
             Jm.set_column(j, &((&rp - &rm) / (2.0 * hstep)));
         }
         if !lu.factor(&Jm) {
@@ -103,7 +118,7 @@ pub fn static_equilibrium(
         let mut alpha = 1.0;
         loop {
             let xt = &x + &dx * alpha;
-            residual(model, &mut data, controller, d, &xt, voltage_motors, &mut rp);
+            residual(model, &mut data, controller, d, &xt, voltage_motors, map, &mut rp);
             if rp.norm() < rn || alpha < 1e-4 {
                 x = xt;
                 r.copy_from(&rp);

@@ -15,6 +15,7 @@ mod equilibrium;
 pub mod error;
 pub mod metrics;
 pub mod plant;
+pub mod reduced;
 pub mod reference;
 pub mod scenario;
 pub mod sensors;
@@ -165,6 +166,25 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
 }
 
 fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
+    run_on(model, None, scenario, controller)
+}
+
+/// Runs the scenario's controller, built on `model`, on the finer `plant` (the same actuated
+/// joints and end point, more fictitious joints): controllers on reduced models against plants
+/// discretised finely. The controller measures each link's total bending ([`reduced::DeltaMap`]);
+/// the reference is resolved on `model`; the scenario's `plant` variation applies to `plant`.
+pub fn run_reduced(model: &Model, plant: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
+    scenario.validate(model)?;
+    let mut controller = scenario::build_validated(model, scenario)?;
+    run_on(model, Some(plant), scenario, controller.as_mut())
+}
+
+fn run_on(
+    model: &Model,
+    plant_base: Option<&Model>,
+    scenario: &Scenario,
+    controller: &mut dyn Controller,
+) -> Result<Trace, SimError> {
     let subs = substeps(scenario.T, scenario.h)?;
     let T = scenario.T;
     if (controller.period() - T).abs() > 1e-12 * T {
@@ -174,7 +194,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
             scenario_T: T,
         });
     }
-    let (n, m, nv, dim) = (model.n(), model.m(), model.nv(), model.task_space().dim());
+    let (n, m_c, dim) = (model.n(), model.m(), model.task_space().dim());
+    let delta_map = match plant_base {
+        Some(p) => reduced::DeltaMap::link_sums(model, p)?,
+        None => reduced::DeltaMap::identity(m_c),
+    };
     let total = scenario.trajectory.duration + scenario.hold_after;
     let n_samples = (total / T).round() as usize + 1;
     let reference = if controller.wants_joint_reference() || scenario.trajectory.is_joint_space() {
@@ -183,8 +207,12 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         Reference::task_only(model, &scenario.trajectory, T, n_samples)
     };
     // The plant may differ from the nominal model (payload, inertia error); the reference is the nominal one's.
-    let plant_model = scenario.plant.apply(model, "plant")?;
+    let plant_model = scenario.plant.apply(plant_base.unwrap_or(model), "plant")?;
     let model = &plant_model;
+    let (m, nv) = (model.m(), model.nv());
+    // What the controller measures: the plant's q and each link's total bending.
+    let mut x_meas = DVector::zeros(n + m_c);
+    let mut v_meas = DVector::zeros(n + m_c);
     let mut plant = Plant::new(model);
     plant.environment = scenario.environment.clone();
     // The load beyond the wrist sensor: the plant's payload.
@@ -237,7 +265,7 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
     }
     let mut volts = DVector::zeros(n);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
-    let mut y = Measurement::zeros(n, m, dim);
+    let mut y = Measurement::zeros(n, m_c, dim);
     if scenario.force_sensor.is_some() {
         y.wrench = DVector::zeros(6);
     }
@@ -260,7 +288,7 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
         Initial::StaticEquilibrium => {
             load(0, &mut pd_prev, &mut pd_now, &mut pd_next, &mut joint);
             let d = Desired { next: &pd_next, now: &pd_now, prev: &pd_prev, joint: has_joint.then_some(&joint) };
-            let x0 = static_equilibrium(model, scenario, controller, &d)?;
+            let x0 = equilibrium::static_equilibrium_mapped(model, scenario, controller, &d, &delta_map)?;
             plant.x.copy_from(&x0);
             plant.v.fill(0.0);
         }
@@ -322,7 +350,11 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
             trace.divergence = Some(Divergence { t, k, what });
             break;
         }
-        sensors::measure(&scenario.sensors, &mut rng, n, &plant.x, &plant.v, &p_true, &mut y);
+        x_meas.rows_mut(0, n).copy_from(&plant.x.rows(0, n));
+        v_meas.rows_mut(0, n).copy_from(&plant.v.rows(0, n));
+        delta_map.reduce(&plant.x.as_slice()[n..], &mut x_meas.as_mut_slice()[n..]);
+        delta_map.reduce(&plant.v.as_slice()[n..], &mut v_meas.as_mut_slice()[n..]);
+        sensors::measure(&scenario.sensors, &mut rng, n, &x_meas, &v_meas, &p_true, &mut y);
         if let Some(fs) = &scenario.force_sensor {
             // Under the torque still applied (the last period's).
             plant.wrench(&tau_buf, &sensor_load, &mut w6);
