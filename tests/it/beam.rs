@@ -268,3 +268,13 @@ fn run_reduced_is_the_ordinary_run_on_the_same_model_and_maps_link_bending() {
     let tr = flexarm_sim::run_reduced(&c1, &p4, &sc).unwrap();
     assert!(tr.divergence.is_none() && tr.m == 4);
 }
+
+/// A controller that needs m <= n, built on a beam model with more segments than actuators, is
+/// refused with a message that points to the reduced model.
+#[test]
+fn a_fine_beam_model_for_a_controller_that_needs_m_le_n_points_to_a_reduced_model() {
+    let (sc, _) = crate::sim::load("noncollocated");
+    let fine = flexarm_model::generate::two_link_beam_arm(4, 100.0, None, 0.0).unwrap();
+    let e = sc.controller.build(&fine, sc.T, &sc.seed(&fine)).err().expect("refused").to_string();
+    assert!(e.contains("reduced model") && e.contains("run_reduced"), "{e}");
+}
