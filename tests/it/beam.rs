@@ -278,3 +278,36 @@ fn a_fine_beam_model_for_a_controller_that_needs_m_le_n_points_to_a_reduced_mode
     let e = sc.controller.build(&fine, sc.T, &sc.seed(&fine)).err().expect("refused").to_string();
     assert!(e.contains("reduced model") && e.contains("run_reduced"), "{e}");
 }
+
+/// Fu's servo with the structural resonance from the modal analysis: every joint's omega_r is
+/// the arm's lowest flexible mode with the joints free; a rigid model is refused.
+#[test]
+fn the_servo_resonance_from_the_lowest_mode() {
+    use flexarm_control::pd_servo::{MotorConstants, PdServoConfig, PdServoDesign, Resonance};
+    let model = flexarm_model::sample::puma560_flex();
+    let q = [0.0, 0.7853981633974483, 3.141592653589793, 0.3, 0.5, 0.2];
+    let motor = MotorConstants { K_a: 0.26, K_b: 0.26, R_a: 1.6, n: 0.015 };
+    let c = PdServoConfig {
+        omega_n: vec![],
+        zeta: 1.0,
+        motors: vec![motor; 6],
+        resonance: Resonance::LowestMode,
+        allow_resonance: false,
+        gravity_feedforward: false,
+        derivative: Default::default(),
+        setpoint_period: None,
+        sampling_rule: false,
+        rates: Default::default(),
+    };
+    let d = PdServoDesign::new(&model, &c, 0.002, &q).unwrap();
+    let mut x = DVector::zeros(model.nv());
+    x.rows_mut(0, 6).copy_from_slice(&q);
+    let w1 = modes(&model, &x, Joints::Free).unwrap().omega[0];
+    for (i, w) in d.omega_r.iter().enumerate() {
+        assert!((w - w1).abs() < 1e-9 * w1, "joint {i}: {w} vs {w1}");
+        assert!((d.omega_n[i] - w1 / 2.0).abs() < 1e-9 * w1);
+    }
+    let rigid = flexarm_model::sample::puma560();
+    let (field, _) = PdServoDesign::new(&rigid, &c, 0.002, &q).unwrap_err();
+    assert_eq!(field, "resonance");
+}

@@ -64,6 +64,10 @@ pub enum Resonance {
     /// The model's own springs: joint `i`'s `k_stiff` is the `K_s` of the first fictitious joint
     /// outboard of it (before the next actual joint).
     FictitiousJoints,
+    /// The arm's lowest flexible mode at the design pose, the joints free (no torque), from the
+    /// modal analysis (`flexarm_timescale::modes`), for every joint: `omega_r = omega_1`
+    /// (conservative: the seed's per-joint rule (5.3-42) sees one spring at a time).
+    LowestMode,
 }
 
 /// Where the derivative acts.
@@ -169,6 +173,18 @@ impl PdServoDesign {
                 }
                 // (5.3-43): omega_r^2 J_eff = omega_0^2 J_0 = k_stiff.
                 Some((0..n).map(|i| omega_0[i] * omega_0[i] * J_0[i]).collect())
+            }
+            Resonance::LowestMode => {
+                let Some(md) = flexarm_timescale::modes::modes(model, &x, flexarm_timescale::modes::Joints::Free)
+                else {
+                    return bad(
+                        "resonance",
+                        "LowestMode needs a model with fictitious joints (no flexible mode)".into(),
+                    );
+                };
+                let w = md.omega[0];
+                // k_stiff such that sqrt(k / D_ii) = omega_1 at every joint.
+                Some(D_ii.iter().map(|d| w * w * d).collect())
             }
             Resonance::FictitiousJoints => {
                 let mut k = alloc::vec![f64::NAN; n];

@@ -9,7 +9,9 @@ use nalgebra::{DMatrix, DVector};
 #[non_exhaustive]
 pub enum TimescaleError {
     /// More fictitious than actual joints: (3.8) has no solution for arbitrary fast poles.
-    #[error("m = {m} fictitious joints > n = {n} actuators: the fast gains (3.8) cannot place arbitrary poles; design the controller on a reduced model with at most one spring per link and run it on this plant with `flexarm_sim::run_reduced`")]
+    #[error(
+        "m = {m} fictitious joints > n = {n} actuators: the fast gains (3.8) cannot place arbitrary poles; design the controller on a reduced model with at most one spring per link and run it on this plant with `flexarm_sim::run_reduced`"
+    )]
     Underactuated {
         /// Actual joints.
         n: usize,
