@@ -285,7 +285,7 @@ fn a_fine_beam_model_for_a_controller_that_needs_m_le_n_points_to_a_reduced_mode
 fn the_servo_resonance_from_the_lowest_mode() {
     use flexarm_control::pd_servo::{MotorConstants, PdServoConfig, PdServoDesign, Resonance};
     let model = flexarm_model::sample::puma560_flex();
-    let q = [0.0, 0.7853981633974483, 3.141592653589793, 0.3, 0.5, 0.2];
+    let q = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
     let motor = MotorConstants { K_a: 0.26, K_b: 0.26, R_a: 1.6, n: 0.015 };
     let c = PdServoConfig {
         omega_n: vec![],
@@ -310,4 +310,26 @@ fn the_servo_resonance_from_the_lowest_mode() {
     let rigid = flexarm_model::sample::puma560();
     let (field, _) = PdServoDesign::new(&rigid, &c, 0.002, &q).unwrap_err();
     assert_eq!(field, "resonance");
+}
+
+/// The shipped scenario with a `plant_model`: loaded with its plant, run on it, the same as
+/// `run_reduced` on the same models; `run_scenario` refuses it (naming `plant_model`) instead
+/// of silently running on the design model.
+#[test]
+fn a_scenario_names_its_finer_plant() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/scenarios/two_link_beam_arm_collocated_fine.ron");
+    let (mut sc, model, plant) = flexarm_sim::Scenario::load_with_plant(path).unwrap();
+    let plant = plant.expect("the scenario names a plant");
+    assert_eq!((model.m(), plant.m()), (1, 8));
+    sc.trajectory.duration = 0.5;
+    sc.hold_after = 0.0;
+    let a = flexarm_sim::run_scenario_with(&model, Some(&plant), &sc).unwrap();
+    let b = flexarm_sim::run_reduced(&model, &plant, &sc).unwrap();
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.m, 8);
+    let e = flexarm_sim::run_scenario(&model, &sc).unwrap_err().to_string();
+    assert!(e.contains("plant_model"), "{e}");
+    let mut bad = sc.clone();
+    bad.plant_model = None;
+    assert!(flexarm_sim::run_scenario_with(&model, None, &bad).is_ok());
 }

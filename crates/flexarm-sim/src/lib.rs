@@ -436,8 +436,29 @@ fn run_on(
     Ok(trace)
 }
 
+/// [`run_scenario`] on `plant` when given ([`run_reduced`]), else on `model`: what
+/// [`Scenario::load_with_plant`] returns.
+pub fn run_scenario_with(model: &Model, plant: Option<&Model>, scenario: &Scenario) -> Result<Trace, SimError> {
+    match plant {
+        Some(p) => run_reduced(model, p, scenario),
+        None => {
+            let mut sc = scenario.clone();
+            sc.plant_model = None;
+            run_scenario(model, &sc)
+        }
+    }
+}
+
 /// Builds the scenario's controller and runs it on `model` (the scenario is validated once).
 pub fn run_scenario(model: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
+    if let Some(file) = &scenario.plant_model {
+        return Err(SimError::BadField {
+            field: "plant_model".into(),
+            reason: format!(
+                "the scenario runs on the plant `{file}`: load it with Scenario::load_with_plant and run with run_reduced (or run_scenario_with)"
+            ),
+        });
+    }
     scenario.validate(model)?;
     let mut controller = scenario::build_validated(model, scenario)?;
     run_validated(model, scenario, controller.as_mut())

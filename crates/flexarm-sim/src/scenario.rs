@@ -87,6 +87,12 @@ pub struct Scenario {
     /// A wrist force/torque sensor between the last link and the load (the plant's payload).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force_sensor: Option<crate::contact::ForceSensor>,
+    /// A finer model description (RON, relative to the scenario file) for the plant: the
+    /// controller is designed on `model` and runs on this one ([`crate::run_reduced`]; the same
+    /// actuated joints and end point, each link's total bending measured). None: the plant is
+    /// `model`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant_model: Option<String>,
 }
 
 /// A rigid payload fixed to the end frame.
@@ -183,6 +189,22 @@ impl Scenario {
         let model = Model::from_file(&model_path)?;
         sc.validate(&model)?;
         Ok((sc, model))
+    }
+
+    /// [`Scenario::load`], and the plant model its `plant_model` names (checked against the
+    /// controller's model: the same actuated joints, deflections that map link by link).
+    pub fn load_with_plant(path: impl AsRef<Path>) -> Result<(Scenario, Model, Option<Model>), SimError> {
+        let path = path.as_ref();
+        let (sc, model) = Scenario::load(path)?;
+        let plant = match &sc.plant_model {
+            None => None,
+            Some(file) => {
+                let p = Model::from_file(path.parent().unwrap_or(Path::new(".")).join(file))?;
+                crate::reduced::DeltaMap::link_sums(&model, &p)?;
+                Some(p)
+            }
+        };
+        Ok((sc, model, plant))
     }
 
     /// Checks the scenario against itself and the model.
