@@ -458,13 +458,13 @@ fn resolved_motion_adaptive(root: &Path, out: &Path, json_out: &mut serde_json::
         };
         let mut a = Panel::new("(a) hand position error, 2.27 kg, +-10 % inertia error", "t (s)", "|p^d - p| (mm)")
             .line("RMAC (5.7-36)", &tc.t, &e(tc), Style::Dashed, COLORS[0])
-            .line("resolved motion adaptive", &ta.t, &e(ta), Style::Solid, COLORS[1])
-            .line("resolved motion adaptive, affine", &tb.t, &e(tb), Style::Solid, COLORS[2]);
+            .line("RMA, seed's model", &ta.t, &e(ta), Style::Solid, COLORS[1])
+            .line("RMA, affine", &tb.t, &e(tb), Style::Solid, COLORS[2]);
         a.vlines.push(tc.trajectory_duration);
         let mut b = Panel::new("(b) hand orientation error", "t (s)", "|Phi^d - Phi| (deg)")
             .line("RMAC (5.7-36)", &tc.t, &o(tc), Style::Dashed, COLORS[0])
-            .line("resolved motion adaptive", &ta.t, &o(ta), Style::Solid, COLORS[1])
-            .line("resolved motion adaptive, affine", &tb.t, &o(tb), Style::Solid, COLORS[2]);
+            .line("RMA, seed's model", &ta.t, &o(ta), Style::Solid, COLORS[1])
+            .line("RMA, affine", &tb.t, &o(tb), Style::Solid, COLORS[2]);
         b.vlines.push(tc.trajectory_duration);
         write_figure(
             out,
