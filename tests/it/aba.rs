@@ -48,7 +48,7 @@ fn aba_equals_crba_and_cholesky_everywhere() {
     for N in [4usize, 16, 64] {
         models.push((
             format!("beam_on_hub({N})"),
-            generate::beam_on_hub(N, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1).unwrap(),
+            generate::beam_on_hub(N, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1, 0.0).unwrap(),
         ));
     }
     for (name, m) in &models {
@@ -61,7 +61,7 @@ fn aba_equals_crba_and_cholesky_everywhere() {
 #[test]
 fn forward_dynamics_with_picks_by_size_and_allocates_nothing() {
     let small = sample::bodur_sezer_2link();
-    let big = generate::beam_on_hub(32, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1).unwrap();
+    let big = generate::beam_on_hub(32, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1, 0.0).unwrap();
     assert!(small.nv() < ForwardAlgorithm::CROSSOVER && big.nv() >= ForwardAlgorithm::CROSSOVER);
     for m in [&small, &big] {
         let mut d = Data::<f64>::new(m);

@@ -3,48 +3,14 @@
 //! hub inertia), and the refusals.
 
 use flexarm_model::beam::{BeamRule, CLAMPED_FREE_BETA_L, hub_beam_roots};
+use flexarm_model::generate::beam_on_hub;
 use flexarm_model::{Model, Sources};
 use flexarm_timescale::modes::{Joints, modes};
 use nalgebra::DVector;
 
-/// A hub joint `q1` about z carrying a beam link of length `L` along x, a `tip` frame at its end.
-pub(crate) fn cantilever(N: usize, rule: BeamRule, EI: f64, rho_A: f64, L: f64, extra: &str) -> Model {
-    hub_beam(N, rule, EI, rho_A, L, extra, "", (0.0, 0.0, 0.0))
-}
-
-/// [`cantilever`] with more RON (`ron_extra`, e.g. the hub's actuator) and gravity.
-pub(crate) fn hub_beam(
-    N: usize,
-    rule: BeamRule,
-    EI: f64,
-    rho_A: f64,
-    L: f64,
-    extra: &str,
-    ron_extra: &str,
-    g: (f64, f64, f64),
-) -> Model {
-    let urdf = format!(
-        r#"<robot name="cantilever">
-  <link name="base"/>
-  <joint name="q1" type="continuous"><parent link="base"/><child link="beam"/><axis xyz="0 0 1"/></joint>
-  <link name="beam"><inertial><origin xyz="{h} 0 0"/><mass value="1.0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
-  <joint name="tip_joint" type="fixed"><parent link="beam"/><child link="tip"/><origin xyz="{L} 0 0"/></joint>
-  <link name="tip"/>
-</robot>"#,
-        h = L / 2.0
-    );
-    let ron = format!(
-        r#"ModelDescription(name: "cantilever", urdf: "c.urdf", end_point: (link: "tip"), task_space: PlanarXY,
-            gravity: ({}, {}, {}), {ron_extra}
-            beams: [(link: "beam", segments: {N}, EI: {EI}, rho_A: Some({rho_A}), rule: {rule:?}{extra})])"#,
-        g.0, g.1, g.2
-    );
-    Model::from_strs(&ron, &urdf, Sources { ron: "c.ron", urdf: "c.urdf" }).unwrap_or_else(|e| panic!("{e}"))
-}
-
 fn clamped_free_errors(N: usize, rule: BeamRule) -> [f64; 3] {
     let (EI, rho_A, L) = (2.0, 3.0, 1.5);
-    let m = cantilever(N, rule, EI, rho_A, L, "");
+    let m = beam_on_hub(N, rule, EI, rho_A, L, 0.0, 0.0).unwrap();
     let md = modes(&m, &DVector::zeros(m.nv()), Joints::Locked).unwrap();
     let mut e = [f64::NAN; 3];
     for (k, bl) in CLAMPED_FREE_BETA_L.iter().enumerate() {
@@ -99,7 +65,7 @@ fn static_tip_deflections_match_the_continuum() {
     use flexarm_dynamics::{self as dy, Data};
     let (EI, rho_A, L, g) = (5.0, 2.0, 1.2, 9.81);
     for N in [8usize, 32] {
-        let m = hub_beam(N, BeamRule::Hencky, EI, rho_A, L, "", "", (0.0, -g, 0.0));
+        let m = beam_on_hub(N, BeamRule::Hencky, EI, rho_A, L, 0.0, -g).unwrap();
         let (n, mm) = (m.n(), m.m());
         let x = DVector::zeros(m.nv());
         let mut d = Data::<f64>::new(&m);
@@ -142,16 +108,7 @@ fn a_free_hub_with_inertia_matches_its_frequency_equation() {
     assert!((heavy[0] - CLAMPED_FREE_BETA_L[0]).abs() < 1e-4, "clamped-free: {heavy:?}");
     for ratio in [0.05, 0.3, 2.0] {
         let jh = ratio * rho_A * L.powi(3);
-        let m = hub_beam(
-            32,
-            BeamRule::Hencky,
-            EI,
-            rho_A,
-            L,
-            "",
-            &format!("actuators: [(joint: \"q1\", reflected_inertia: {jh})],"),
-            (0.0, 0.0, 0.0),
-        );
+        let m = beam_on_hub(32, BeamRule::Hencky, EI, rho_A, L, jh, 0.0).unwrap();
         let md = modes(&m, &DVector::zeros(m.nv()), Joints::Free).unwrap();
         let roots = hub_beam_roots(ratio, 2);
         for k in 0..2 {

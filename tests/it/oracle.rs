@@ -260,76 +260,21 @@ fn the_oracle_sees_an_ignored_inertial_rotation() {
 /// cannot load a `<mimic>`, so it reads the file without that element.
 #[test]
 fn a_ros_style_tree_agrees_with_dynibo_loading_the_whole_tree() {
-    let (p1, p2) = (0.01, 0.03);
     let ron = format!(
         r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "ee_link"), task_space: Position,
-            {G}, locked: [(joint: "finger_joint1", position: {p1}), (joint: "finger_joint2", position: {p2})])"#
+            {G}, locked: [(joint: "finger_joint1", position: 0.01), (joint: "finger_joint2", position: 0.03)])"#
     );
     let urdf = crate::model::ros_style_urdf();
+    assert!(urdf.contains("<mimic"), "the tree has a mimic joint for dynibo to be spared");
     let model = Model::from_strs(&ron, &urdf, Sources { ron: "rosarm.ron", urdf: "rosarm.urdf" }).unwrap();
-    // dynibo refuses `<mimic>`; with both fingers held the constraint does no work, so dynibo
-    // loads the same file without that one element.
-    let mimic = r#"<mimic joint="finger_joint1"/>"#;
-    assert!(urdf.contains(mimic));
-    let mut rb = dynibo::Robot::from_urdf(temp_urdf("rosarm_tree", &urdf.replace(mimic, ""))).unwrap();
-    let nd = rb.generalized_count();
-    assert_eq!(nd, 5, "dynibo moves the three arm joints and both fingers");
-    // dynibo DOF -> Some(flexarm coordinate) or None for a finger (with its locked position).
-    let map: Vec<(Option<usize>, f64)> = (0..nd)
-        .map(|d| match rb.joint_name(d).unwrap() {
-            "finger_joint1" => (None, p1),
-            "finger_joint2" => (None, p2),
-            j => (Some(model.coords().coord_of(model.body_by_joint(j).unwrap()).0), 0.0),
-        })
-        .collect();
-    let spread = |v: &DVector<f64>, locked: bool| -> Vec<f64> {
-        map.iter().map(|&(c, p)| c.map_or(if locked { p } else { 0.0 }, |c| v[c])).collect()
-    };
-    let gather = |v: &[f64]| {
-        let mut out = DVector::zeros(3);
-        for (d, &(c, _)) in map.iter().enumerate() {
-            if let Some(c) = c {
-                out[c] = v[d];
-            }
-        }
-        out
-    };
-    let mut data = Data::<f64>::new(&model);
-    let mut worst: f64 = 0.0;
-    for seed in 0..8 {
-        let x = pseudo_random(seed, 3, 2.0);
-        let v = pseudo_random(seed + 10, 3, 1.5);
-        let a = pseudo_random(seed + 20, 3, 2.0);
-        let (q, qd, qdd) = (spread(&x, true), spread(&v, false), spread(&a, false));
-        let mut mm = vec![0.0; nd * nd];
-        rb.mass_matrix(&q, &mut mm).unwrap();
-        let A = dy::inertia(&model, &mut data, &x).clone();
-        let mut Mc = DMatrix::zeros(3, 3);
-        for (r, &(cr, _)) in map.iter().enumerate() {
-            for (c, &(cc, _)) in map.iter().enumerate() {
-                if let (Some(i), Some(j)) = (cr, cc) {
-                    Mc[(i, j)] = mm[r + c * nd];
-                }
-            }
-        }
-        worst = worst.max((&A - &Mc).amax());
-        let mut g = vec![0.0; nd];
-        rb.gravity(&q, &[], &mut g).unwrap();
-        worst = worst.max((dy::gravity(&model, &mut data, &x) - gather(&g)).amax());
-        let mut c = vec![0.0; nd];
-        rb.velocity_product_forces(&q, &qd, &mut c).unwrap();
-        let bias = gather(&c) + gather(&g);
-        worst = worst.max((dy::bias(&model, &mut data, &x, &v) - &bias).amax());
-        let mut tau = vec![0.0; nd];
-        rb.inverse_dynamics(&q, &qd, &qdd, &[], &mut tau).unwrap();
-        worst = worst.max((dy::rnea(&model, &mut data, &x, &v, &a) - gather(&tau)).amax());
-        let u = pseudo_random(seed + 30, 3, 10.0);
-        let xdd = dy::forward_dynamics(&model, &mut data, &x, &v, &u).clone();
-        let expect = Mc.clone().lu().solve(&(&u - &bias)).unwrap();
-        worst = worst.max((xdd - expect).amax());
+    let w = held_tree_agreement(&model, &urdf, "rosarm_tree", 8);
+    println!(
+        "rosarm tree vs dynibo: max rel. diff M {:.1e}, g {:.1e}, bias {:.1e}, RNEA {:.1e}, FD {:.1e}",
+        w[0], w[1], w[2], w[3], w[4]
+    );
+    for (what, d) in ["M", "gravity", "bias", "RNEA", "forward dynamics"].iter().zip(w) {
+        assert!(d < 1e-10, "the tree's {what} differs from dynibo by {d:e}");
     }
-    println!("rosarm tree vs dynibo: max abs diff {worst:.1e}");
-    assert!(worst < 1e-10, "the tree differs from dynibo by {worst:e}");
 }
 
 /// The public descriptions of common arms, as their ROS packages publish them (the copies in

@@ -46,7 +46,7 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
         let mut cells = Vec::new();
         let mut row = json!({"N": N});
         for (ri, rule) in [BeamRule::Hencky, BeamRule::Uniform].into_iter().enumerate() {
-            let m = beam_on_hub(N, rule, EI, RHO_A, L, 0.0)?;
+            let m = beam_on_hub(N, rule, EI, RHO_A, L, 0.0, 0.0)?;
             let md = modes(&m, &DVector::zeros(m.nv()), Joints::Locked).context("modes")?;
             let mut e = Vec::new();
             for k in 0..3 {
@@ -59,7 +59,7 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
                 json!({"mode_errors": e, "omega": md.omega.iter().take(3).collect::<Vec<_>>()});
         }
         // The tip compliance of the Hencky chain with the hub locked: J_d K^-1 J_d^T (y row).
-        let m = beam_on_hub(N, BeamRule::Hencky, EI, RHO_A, L, 0.0)?;
+        let m = beam_on_hub(N, BeamRule::Hencky, EI, RHO_A, L, 0.0, 0.0)?;
         let mut d = Data::<f64>::new(&m);
         let J = dy::jacobian(&m, &mut d, &DVector::zeros(m.nv())).clone();
         let y_tip: f64 = (0..m.m()).map(|i| J[(1, m.n() + i)].powi(2) / m.stiffness()[i]).sum();
@@ -119,7 +119,7 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
     );
     let mut hub = Vec::new();
     for ratio in [0.05, 0.3, 2.0] {
-        let m = beam_on_hub(32, BeamRule::Hencky, EI, RHO_A, L, ratio * RHO_A * L.powi(3))?;
+        let m = beam_on_hub(32, BeamRule::Hencky, EI, RHO_A, L, ratio * RHO_A * L.powi(3), 0.0)?;
         let md = modes(&m, &DVector::zeros(m.nv()), Joints::Free).context("modes")?;
         let roots = hub_beam_roots(ratio, 2);
         let w: Vec<f64> = roots.iter().map(|x| x * x * (EI / (RHO_A * L.powi(4))).sqrt()).collect();
@@ -166,7 +166,7 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
 }
 
 /// Controllers designed on the one-segment arm, run on plants of N segments per link.
-pub fn reduced_study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
     use flexarm_model::generate::two_link_beam_arm;
     let mut s = String::from(
         "\n## Controllers on reduced models, plants discretised finely\n\nThe paper's arm as beams (`generate::two_link_beam_arm`: links of 0.5 m and 10 kg, uniform, EI = 100 N m^2 so that the one-segment link has K_s = 400 N m/rad, at the root by the Hencky rule; the paper's own model has it mid-link with 2 + 8 kg, so these are not Figs. 4-7's numbers). Each controller of the paper's scenarios (`collocated`, `noncollocated`, `adaptive`: same path, poles, T) is designed on the one-segment model and runs on plants with N segments in link 1 (`sim::run_reduced`: it measures the link's total bending, the sum of the plant's segment angles). The RK4 step is cut so that h omega_max <= 2 for the plant's highest locked mode. Columns: max end-point error over the path (% of the radius) / residual vibration after it (largest std of a segment angle, mrad) / wall time of the run (s).\n\n| plant | highest mode (Hz) | h (ms) |",
@@ -197,48 +197,39 @@ pub fn reduced_study(root: &Path, out: &Path, json_out: &mut serde_json::Map<Str
         let subs = base.max((sc.T * wmax / 2.0).ceil());
         Ok((wmax / std::f64::consts::TAU, sc.T / subs))
     };
-    for N in [1usize, 2, 4, 8, 16] {
-        let plant = two_link_beam_arm(N, 100.0, None, 0.0)?;
-        let mut cells = Vec::new();
-        let mut row = json!({"plant": format!("link 1 in {N} segments"), "N": N});
-        let mut hz_h = (0.0, 0.0);
-        for c in controllers {
-            let (mut sc, _) = flexarm_sim::Scenario::load(root.join(format!("models/scenarios/{c}.ron")))?;
-            let (hz, h) = step_for(&sc, &plant)?;
-            hz_h = (hz, h);
-            sc.h = h;
-            let (err, vib, secs, div) = run_case(&sc, &plant, &design)?;
-            cells.push(match div {
-                Some(t) => format!("diverges at t = {t:.2} s"),
-                None => format!("{err:.3} / {vib:.3} / {secs:.2}"),
-            });
-            row[c] = json!({"max_err_pct": err, "residual_vibration_mrad": vib, "seconds": secs, "diverged_at": div});
-            if c == "collocated" {
-                wall.insert(N, secs);
-            }
-        }
-        let _ = writeln!(s, "| link 1 in {N} segments | {:.1} | {:.3} | {} |", hz_h.0, hz_h.1 * 1e3, cells.join(" | "));
-        rows.push(row);
-    }
-    // Both links flexible: the design model has one segment in each, the plant eight.
+    // Link 1 flexible (the design model with one segment), then both links (one segment each).
     let design2 = two_link_beam_arm(1, 100.0, Some(1), 100.0)?;
+    let mut cases = Vec::new();
+    for N in [1usize, 2, 4, 8, 16] {
+        cases.push((format!("link 1 in {N} segments"), N, false, &design, two_link_beam_arm(N, 100.0, None, 0.0)?));
+    }
     for N in [1usize, 8] {
-        let plant = two_link_beam_arm(N, 100.0, Some(N), 100.0)?;
+        cases.push((
+            format!("both links in {N} segments"),
+            N,
+            true,
+            &design2,
+            two_link_beam_arm(N, 100.0, Some(N), 100.0)?,
+        ));
+    }
+    for (label, N, both, design, plant) in &cases {
         let mut cells = Vec::new();
-        let mut row = json!({"plant": format!("both links in {N} segments"), "N": N, "two_flexible": true});
+        let mut row = json!({"plant": label, "N": N, "two_flexible": both});
         let mut hz_h = (0.0, 0.0);
         for c in controllers {
             let (mut sc, _) = flexarm_sim::Scenario::load(root.join(format!("models/scenarios/{c}.ron")))?;
-            let (hz, h) = step_for(&sc, &plant)?;
-            hz_h = (hz, h);
-            sc.h = h;
-            match run_case(&sc, &plant, &design2) {
+            hz_h = step_for(&sc, plant)?;
+            sc.h = hz_h.1;
+            match run_case(&sc, plant, design) {
                 Ok((err, vib, secs, div)) => {
                     cells.push(match div {
                         Some(t) => format!("diverges at t = {t:.2} s"),
                         None => format!("{err:.3} / {vib:.3} / {secs:.2}"),
                     });
                     row[c] = json!({"max_err_pct": err, "residual_vibration_mrad": vib, "seconds": secs, "diverged_at": div});
+                    if c == "collocated" && !both {
+                        wall.insert(*N, secs);
+                    }
                 }
                 Err(e) => {
                     cells.push(format!("refused: {e}"));
@@ -246,8 +237,7 @@ pub fn reduced_study(root: &Path, out: &Path, json_out: &mut serde_json::Map<Str
                 }
             }
         }
-        let _ =
-            writeln!(s, "| both links in {N} segments | {:.1} | {:.3} | {} |", hz_h.0, hz_h.1 * 1e3, cells.join(" | "));
+        let _ = writeln!(s, "| {label} | {:.1} | {:.3} | {} |", hz_h.0, hz_h.1 * 1e3, cells.join(" | "));
         rows.push(row);
     }
     let ratio = wall.get(&16).copied().unwrap_or(f64::NAN) / wall.get(&1).copied().unwrap_or(f64::NAN);
@@ -258,6 +248,5 @@ pub fn reduced_study(root: &Path, out: &Path, json_out: &mut serde_json::Map<Str
         wall.get(&1).copied().unwrap_or(f64::NAN)
     );
     json_out.insert("reduced_models".into(), json!({"rows": rows, "wall_ratio_16_vs_1": ratio}));
-    let _ = out;
     Ok(s)
 }

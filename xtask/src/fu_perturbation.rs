@@ -100,6 +100,32 @@ fn poly(c: &[f64]) -> String {
     if terms.is_empty() { "0".into() } else { terms.join(" + ").replace("+ -", "- ") }
 }
 
+/// The operations of one identification update (the shared-covariance RLS, 2n outputs on the
+/// 3n-vector z, (5.8-32)-(5.8-34)) and of one one-step law (5.8-39) at `n` joints, counted.
+fn count_identification_and_control(n: usize) -> Result<(flexarm_opcount::Ops, flexarm_opcount::Ops)> {
+    let cfg = RlsConfig { forgetting: 0.98, p0: 1000.0, reset: ResetRule::Never, form: RlsForm::ExponentiallyWeighted };
+    let mut rls = Rls::<Counted>::new(2 * n, 3 * n, cfg);
+    let z = DVector::from_fn(3 * n, |i, _| Counted(0.01 * (i as f64 + 1.0)));
+    let obs = DVector::from_fn(2 * n, |i, _| Counted(0.02 * (i as f64 - 1.0)));
+    rls.update(&z, &obs);
+    let (o_id, _) = measure(|| rls.update(&z, &obs));
+    let theta = DMatrix::from_fn(2 * n, 3 * n, |r, c| Counted(if r == c { 1.0 } else { 0.01 * (r + 2 * c) as f64 }));
+    let qw = DVector::from_element(2 * n, Counted(1.0));
+    let rw = DVector::from_element(n, Counted(1e-4));
+    let dx = DVector::from_fn(2 * n, |i, _| Counted(1e-3 * (i as f64 + 1.0)));
+    let (mut Fdx, mut QG, mut H, mut lu, mut du) = (
+        DVector::zeros(2 * n),
+        DMatrix::zeros(2 * n, n),
+        DMatrix::zeros(n, n),
+        Lu::<Counted>::new(n),
+        DVector::zeros(n),
+    );
+    let (o_ct, ok) =
+        measure(|| ap::one_step_optimal(&theta, &qw, &rw, &dx, &mut Fdx, &mut QG, &mut H, &mut lu, &mut du));
+    anyhow::ensure!(ok, "the counted control step solved");
+    Ok((o_id, o_ct))
+}
+
 /// Table 5.1: the pieces of one adaptive perturbation step counted by the counting scalar on
 /// generated spatial chains n = 1..6.
 fn table_5_1(s: &mut String, json_out: &mut serde_json::Map<String, Value>, step_us: f64) -> Result<()> {
@@ -117,28 +143,7 @@ fn table_5_1(s: &mut String, json_out: &mut serde_json::Map<String, Value>, step
         let mut tau = DVector::from_element(n, Counted(0.0));
         let (o_ne, _) =
             measure(|| flexarm_control::joint_target::rnea_with_damping(&model, &mut d, &x, &x, &x, &damp, &mut tau));
-        let cfg =
-            RlsConfig { forgetting: 0.98, p0: 1000.0, reset: ResetRule::Never, form: RlsForm::ExponentiallyWeighted };
-        let mut rls = Rls::<Counted>::new(2 * n, 3 * n, cfg);
-        let z = DVector::from_fn(3 * n, |i, _| Counted(0.01 * (i as f64 + 1.0)));
-        let obs = DVector::from_fn(2 * n, |i, _| Counted(0.02 * (i as f64 - 1.0)));
-        rls.update(&z, &obs);
-        let (o_id, _) = measure(|| rls.update(&z, &obs));
-        let theta =
-            DMatrix::from_fn(2 * n, 3 * n, |r, c| Counted(if r == c { 1.0 } else { 0.01 * (r + 2 * c) as f64 }));
-        let qw = DVector::from_element(2 * n, Counted(1.0));
-        let rw = DVector::from_element(n, Counted(1e-4));
-        let dx = DVector::from_fn(2 * n, |i, _| Counted(1e-3 * (i as f64 + 1.0)));
-        let (mut Fdx, mut QG, mut H, mut lu, mut du) = (
-            DVector::zeros(2 * n),
-            DMatrix::zeros(2 * n, n),
-            DMatrix::zeros(n, n),
-            Lu::<Counted>::new(n),
-            DVector::zeros(n),
-        );
-        let (o_ct, ok) =
-            measure(|| ap::one_step_optimal(&theta, &qw, &rw, &dx, &mut Fdx, &mut QG, &mut H, &mut lu, &mut du));
-        anyhow::ensure!(ok, "the counted control step solved");
+        let (o_id, o_ct) = count_identification_and_control(n)?;
         let nn = n as i64;
         let _ = writeln!(
             s,
@@ -205,28 +210,6 @@ fn table_5_1(s: &mut String, json_out: &mut serde_json::Map<String, Value>, step
             "n3_pdp_ms_seed_printed": 7.5, "step_us_this_machine": step_us}),
     );
     Ok(())
-}
-
-/// The mean time of one adaptive perturbation step on `puma560_3j` (f64), over 20 000 steps.
-fn step_time(sc: &Scenario, model: &Model) -> Result<f64> {
-    let mut c = sc.controller.build(model, sc.T, &sc.seed(model))?;
-    let n = model.n();
-    let mut y = flexarm_control::Measurement::zeros(n, 0, 3);
-    let mut j = flexarm_control::JointDesired::zeros(n);
-    let seed = sc.seed(model);
-    for v in [&mut j.now, &mut j.next, &mut j.prev] {
-        v.copy_from_slice(&seed);
-    }
-    y.q.copy_from_slice(&seed);
-    let pd = DVector::zeros(3);
-    let steps = 20_000;
-    let t0 = std::time::Instant::now();
-    for k in 0..steps {
-        y.q[0] = seed[0] + 1e-4 * ((k % 7) as f64);
-        let d = flexarm_control::Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
-        std::hint::black_box(c.step(k, &y, &d));
-    }
-    Ok(t0.elapsed().as_secs_f64() * 1e6 / steps as f64)
 }
 
 /// The readings of §5.8.3: Tables 5.1 and 5.2, the misprints run both ways, the figures.
@@ -577,24 +560,7 @@ fn table_5_3(
         }
     });
     // Feedback stage 2: identification (2n outputs on 3n); stage 3: the one-step law.
-    let cfg = RlsConfig { forgetting: 0.98, p0: 1000.0, reset: ResetRule::Never, form: RlsForm::ExponentiallyWeighted };
-    let mut rls = Rls::<Counted>::new(2 * n, 3 * n, cfg);
-    let z = DVector::from_fn(3 * n, |i, _| Counted(0.01 * (i as f64 + 1.0)));
-    rls.update(&z, &dx);
-    let (fb_id, _) = measure(|| rls.update(&z, &dx));
-    let theta = DMatrix::from_fn(2 * n, 3 * n, |r, cc| Counted(if r == cc { 1.0 } else { 0.01 * (r + 2 * cc) as f64 }));
-    let qw = DVector::from_element(2 * n, Counted(1.0));
-    let rw = DVector::from_element(n, Counted(1e-4));
-    let (mut Fdx, mut QG, mut H, mut lu6, mut du) = (
-        DVector::zeros(2 * n),
-        DMatrix::zeros(2 * n, n),
-        DMatrix::zeros(n, n),
-        Lu::<Counted>::new(n),
-        DVector::zeros(n),
-    );
-    let (fb_ct, ok) =
-        measure(|| ap::one_step_optimal(&theta, &qw, &rw, &dx, &mut Fdx, &mut QG, &mut H, &mut lu6, &mut du));
-    anyhow::ensure!(ok, "the counted control step solved");
+    let (fb_id, fb_ct) = count_identification_and_control(n)?;
     let ff_total =
         (ik_iter.mul_div() + st2.mul_div() + st3.mul_div() + st4.mul_div(), ik_iter.add + st2.add + st3.add + st4.add);
     let fb_total = (
@@ -652,7 +618,7 @@ fn table_5_3(
         let _ = writeln!(t, "| {name} | {ours:.2} | {seeds:.2} | {printed} |");
         times.push(json!({"processor": name, "ours_ms": ours, "seed_counts_ms": seeds, "seed_printed": printed}));
     }
-    let us = step_time_task(sc, model)?;
+    let us = step_time(sc, model)?;
     let _ = writeln!(
         t,
         "\nOur whole step (feedback and feedforward's N-E; the reference is resolved at load) takes {us:.2} us on this machine (mean over 20 000 steps in xtask, f64; the criterion benchmark is in docs/benchmarks.md).",
@@ -670,8 +636,8 @@ fn table_5_3(
     Ok(t)
 }
 
-/// The mean step time of a task-space scenario's controller (f64), over 20 000 steps.
-fn step_time_task(sc: &Scenario, model: &Model) -> Result<f64> {
+/// The mean step time of a scenario's controller (f64) at rest at its IK seed, over 20 000 steps.
+fn step_time(sc: &Scenario, model: &Model) -> Result<f64> {
     let mut c = sc.controller.build(model, sc.T, &sc.seed(model))?;
     let n = model.n();
     let dim = model.task_space().dim();

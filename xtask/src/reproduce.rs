@@ -370,7 +370,7 @@ pub fn run(out: &Path) -> Result<()> {
     let mut beam_section = crate::beam::readings(&root, out, &mut beam_json)?;
     eprintln!("[beam] controllers on reduced models, fine plants");
     let mut reduced_json = serde_json::Map::new();
-    beam_section.push_str(&crate::beam::reduced_study(&root, out, &mut reduced_json)?);
+    beam_section.push_str(&crate::beam::reduced_study(&root, &mut reduced_json)?);
     if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
         b.extend(reduced_json);
     }

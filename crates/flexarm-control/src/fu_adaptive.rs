@@ -35,6 +35,7 @@ use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data, Real, lit};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::Model;
+use flexarm_numeric::to_f64;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 /// The exact transition over `T` of `a y_ddot + b y_dot + y = r` with `r` held: `(Phi, Gamma)`.
@@ -152,10 +153,6 @@ impl<T: Real> Mrac<T> {
         let kp = self.J_nom[i] / self.alpha[i];
         (kp, self.beta[i] * kp)
     }
-}
-
-fn to_f64<T: Real>(v: T) -> f64 {
-    flexarm_numeric::to_f64(v)
 }
 
 impl<T: Real> Law<T> for Mrac<T> {

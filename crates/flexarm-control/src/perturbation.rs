@@ -27,7 +27,7 @@ use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, Real, lit};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, TaskSpace};
-use flexarm_numeric::Lu;
+use flexarm_numeric::{Lu, to_f64};
 use flexarm_opcount::Dual;
 use nalgebra::{DMatrix, DVector};
 
@@ -550,8 +550,4 @@ pub fn one_step_optimal<T: Real>(
     }
     du.fill(T::zero());
     false
-}
-
-fn to_f64<T: Real>(v: T) -> f64 {
-    flexarm_numeric::to_f64(v)
 }

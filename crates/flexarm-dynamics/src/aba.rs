@@ -9,6 +9,7 @@
 
 #![allow(non_snake_case)]
 
+use crate::dynamics::add_damping_and_springs;
 use crate::{Data, Real, check_sizes, kinematics::local_placements};
 use flexarm_model::Model;
 use nalgebra::{DVector, Matrix3, Matrix6, Vector3, Vector6};
@@ -42,6 +43,12 @@ impl<T: Real> AbaWork<T> {
 fn skew<T: Real>(v: &Vector3<T>) -> Matrix3<T> {
     let z = T::zero();
     Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
+}
+
+/// The joint's motion subspace `S`: `[axis; 0]` (revolute) or `[0; axis]` (prismatic).
+fn motion_subspace<T: Real>(b: &crate::BodyConst<T>) -> Vector6<T> {
+    let (z, a) = (T::zero(), b.axis);
+    if b.revolute { Vector6::new(a.x, a.y, a.z, z, z, z) } else { Vector6::new(z, z, z, a.x, a.y, a.z) }
 }
 
 /// `X m` for the motion transform from the parent (`E = R^T`, child origin `r` in the parent).
@@ -105,25 +112,18 @@ pub fn aba<'a, T: Real>(
     assert_eq!(tau_q.len(), model.n(), "tau_q must have n = {} entries", model.n());
     local_placements(data, x);
     let nb = data.bodies.len();
-    let n = model.n();
-    // The generalised force on each coordinate.
+    // The generalised force on each coordinate: [tau_q; 0] - (B v + [0; K_s delta + K_d delta_dot]).
+    data.tau.fill(T::zero());
+    add_damping_and_springs(model, data, x, v, T::one());
     for i in 0..model.nv() {
-        data.rhs[i] = if i < n {
-            tau_q[i] - crate::lit::<T>(model.damping()[i]) * v[i]
-        } else {
-            let k = i - n;
-            -(crate::lit::<T>(model.stiffness()[k]) * x[i] + crate::lit::<T>(model.spring_damping()[k]) * v[i])
-        };
+        let t = if i < model.n() { tau_q[i] } else { T::zero() };
+        data.rhs[i] = t - data.tau[i];
     }
     let ab = &mut data.ab;
     // Pass 1 (outward): velocities, velocity-product accelerations, body inertias and bias forces.
     for i in 0..nb {
         let b = &data.bodies[i];
-        let S = if b.revolute {
-            Vector6::new(b.axis.x, b.axis.y, b.axis.z, T::zero(), T::zero(), T::zero())
-        } else {
-            Vector6::new(T::zero(), T::zero(), T::zero(), b.axis.x, b.axis.y, b.axis.z)
-        };
+        let S = motion_subspace(b);
         let vj = S * v[b.coord];
         let vp = if i == 0 { Vector6::zeros() } else { ab.v[i - 1] };
         let vi = x_motion(&data.R_local[i].transpose(), &data.p_local[i], &vp) + vj;
@@ -141,11 +141,7 @@ pub fn aba<'a, T: Real>(
     // Pass 2 (inward): articulated inertias and bias forces.
     for i in (0..nb).rev() {
         let b = &data.bodies[i];
-        let S = if b.revolute {
-            Vector6::new(b.axis.x, b.axis.y, b.axis.z, T::zero(), T::zero(), T::zero())
-        } else {
-            Vector6::new(T::zero(), T::zero(), T::zero(), b.axis.x, b.axis.y, b.axis.z)
-        };
+        let S = motion_subspace(b);
         let U = ab.IA[i] * S;
         let D = S.dot(&U) + data.armature[b.coord];
         let u = data.rhs[b.coord] - S.dot(&ab.pA[i]);
@@ -167,11 +163,7 @@ pub fn aba<'a, T: Real>(
     let mut ap = Vector6::new(T::zero(), T::zero(), T::zero(), -g.x, -g.y, -g.z);
     for i in 0..nb {
         let b = &data.bodies[i];
-        let S = if b.revolute {
-            Vector6::new(b.axis.x, b.axis.y, b.axis.z, T::zero(), T::zero(), T::zero())
-        } else {
-            Vector6::new(T::zero(), T::zero(), T::zero(), b.axis.x, b.axis.y, b.axis.z)
-        };
+        let S = motion_subspace(b);
         let a1 = x_motion(&data.R_local[i].transpose(), &data.p_local[i], &ap) + ab.c[i];
         let qdd = (ab.u[i] - ab.U[i].dot(&a1)) / ab.D[i];
         data.ddq[b.coord] = qdd;

@@ -204,7 +204,13 @@ pub fn inverse_dynamics<'a, T: Real>(
 }
 
 /// `tau += sign * (B v + [0; K_s delta + K_d delta_dot])`.
-fn add_damping_and_springs<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>, v: &DVector<T>, sign: T) {
+pub(crate) fn add_damping_and_springs<T: Real>(
+    model: &Model,
+    data: &mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    sign: T,
+) {
     let n = model.n();
     for i in 0..n {
         data.tau[i] += sign * crate::lit::<T>(model.damping()[i]) * v[i];

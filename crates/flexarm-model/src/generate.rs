@@ -117,8 +117,9 @@ pub fn chain(n: usize, m: usize) -> Result<Model, ModelError> {
 /// A uniform beam on a hub: joint `q1` about z (its reflected inertia `hub_inertia`, kg m^2)
 /// carrying the link `beam` of length `L` along x, declared as a beam of `N` segments with
 /// bending stiffness `EI` (about z) and mass per length `rho_A` by `rule`, and a `tip` frame at
-/// its end (the end point, task `PlanarXY`), no gravity: the test article of the beam checks and
-/// of `cargo xtask reproduce`'s convergence study.
+/// its end (the end point, task `PlanarXY`), gravity `(0, g_y, 0)` (0: none, the modal checks;
+/// negative: the beam's own weight as a distributed load): the test article of the beam checks
+/// and of `cargo xtask reproduce`'s convergence study.
 #[allow(non_snake_case)]
 pub fn beam_on_hub(
     N: usize,
@@ -127,6 +128,7 @@ pub fn beam_on_hub(
     rho_A: f64,
     L: f64,
     hub_inertia: f64,
+    g_y: f64,
 ) -> Result<Model, ModelError> {
     let urdf = format!(
         r#"<robot name="beam_on_hub">
@@ -139,7 +141,7 @@ pub fn beam_on_hub(
     );
     let ron = format!(
         r#"ModelDescription(name: "beam_on_hub", urdf: "beam_on_hub.urdf", end_point: (link: "tip"), task_space: PlanarXY,
-            gravity: (0.0, 0.0, 0.0), actuators: [(joint: "q1", reflected_inertia: {hub_inertia})],
+            gravity: (0.0, {g_y}, 0.0), actuators: [(joint: "q1", reflected_inertia: {hub_inertia})],
             beams: [(link: "beam", segments: {N}, EI: {EI}, rho_A: Some({rho_A}), rule: {rule:?})])"#
     );
     Model::from_strs(&ron, &urdf, Sources { ron: "<beam on hub>.ron", urdf: "<beam on hub>.urdf" })
