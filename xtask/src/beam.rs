@@ -212,6 +212,9 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
             two_link_beam_arm(N, 100.0, Some(N), 100.0)?,
         ));
     }
+    // (N, highest mode Hz, h, nv) of the link-1 cases; divergences (controller, both, N, t).
+    let mut steps: Vec<(usize, f64, f64, usize)> = Vec::new();
+    let mut diverged: Vec<(&str, bool, usize, f64)> = Vec::new();
     for (label, N, both, design, plant) in &cases {
         let mut cells = Vec::new();
         let mut row = json!({"plant": label, "N": N, "two_flexible": both});
@@ -230,6 +233,9 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
                     if c == "collocated" && !both {
                         wall.insert(*N, secs);
                     }
+                    if let Some(t) = div {
+                        diverged.push((c, *both, *N, t));
+                    }
                 }
                 Err(e) => {
                     cells.push(format!("refused: {e}"));
@@ -238,15 +244,38 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
             }
         }
         let _ = writeln!(s, "| {label} | {:.1} | {:.3} | {} |", hz_h.0, hz_h.1 * 1e3, cells.join(" | "));
+        if !both {
+            steps.push((*N, hz_h.0, hz_h.1, plant.nv()));
+        }
         rows.push(row);
     }
     let ratio = wall.get(&16).copied().unwrap_or(f64::NAN) / wall.get(&1).copied().unwrap_or(f64::NAN);
+    let one_link = |c: &str| diverged.iter().filter(|d| d.0 == c && !d.1).map(|d| d.2).min();
+    let latest = diverged.iter().filter(|d| !d.1 && d.0 != "collocated").map(|d| d.3).fold(0.0, f64::max);
+    let fmt_n = |n: Option<usize>| n.map_or("never".to_string(), |n| format!("from N = {n} on"));
+    let both_one: Vec<&str> = diverged.iter().filter(|d| d.1 && d.2 == 1).map(|d| d.0).collect();
     let _ = writeln!(
         s,
-        "\nWhere each controller stops working: the collocated law (5.1)-(5.5) runs on every plant (its error is the static deflection it leaves uncompensated, about the same for every N, and the residual vibration falls as the segments share the bending); the composite (3.10)+(3.15) and adaptive laws, whose fast feedback acts on the measured bending, diverge on every plant from N = 2 on, the deflection leaving +-1 rad within the first 0.7 s; our reading is spillover, the first unmodelled mode driven unstable. With both links flexible the adaptive law already fails on the one-segment plant. These are measured, not tuned: the paper's poles and gains unchanged.\n\nSimulation time of the collocated run (4 s of path + 2 s of hold): {:.2} s with the 16-segment plant against {:.2} s with the one-segment plant, {ratio:.1}x (goal <= 10x: not met; wall times on this 2-core machine vary by up to 2x between runs): the 16-segment plant needs an RK4 step 7.8 times shorter (its highest mode is 2.5 kHz) and has 17 coordinates instead of 3.",
-        wall.get(&16).copied().unwrap_or(f64::NAN),
-        wall.get(&1).copied().unwrap_or(f64::NAN)
+        "\nWhere each controller stops working (link 1 flexible): collocated diverges {}, composite {}, adaptive {}; the latest divergence is at t = {latest:.2} s. Our reading of the divergences is spillover, the first unmodelled mode driven unstable by the fast feedback on the measured bending. The collocated law's error is the static deflection it leaves uncompensated. With both links flexible, the laws that diverge already on the one-segment plant: {}. Measured, not tuned: the paper's poles and gains unchanged.",
+        fmt_n(one_link("collocated")),
+        fmt_n(one_link("noncollocated")),
+        fmt_n(one_link("adaptive")),
+        if both_one.is_empty() { "none".to_string() } else { both_one.join(", ") }
     );
+    let at = |n: usize| steps.iter().find(|s| s.0 == n).copied();
+    if let (Some(s1), Some(s16)) = (at(1), at(16)) {
+        let _ = writeln!(
+            s,
+            "\nSimulation time of the collocated run (4 s of path + 2 s of hold): {:.2} s with the 16-segment plant against {:.2} s with the one-segment plant, {ratio:.1}x (goal <= 10x: {}; wall times on this 2-core machine vary by up to 2x between runs): the 16-segment plant's highest mode ({:.0} Hz) needs an RK4 step {:.1} times shorter, and it has {} coordinates instead of {}.",
+            wall.get(&16).copied().unwrap_or(f64::NAN),
+            wall.get(&1).copied().unwrap_or(f64::NAN),
+            if ratio <= 10.0 { "met" } else { "not met" },
+            s16.1,
+            s1.2 / s16.2,
+            s16.3,
+            s1.3
+        );
+    }
     json_out.insert("reduced_models".into(), json!({"rows": rows, "wall_ratio_16_vs_1": ratio}));
     Ok(s)
 }

@@ -276,15 +276,33 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
         |w: usize| cells.iter().map(|c| (0..3).filter(|&i| c[w][i][0] < c[0][i][0]).count()).sum::<usize>();
     let worsening = (0..3).all(|i| cells[0][0][i][0] < cells[1][0][i][0] && cells[1][0][i][0] < cells[2][0][i][0]);
     let verdict = |b: bool| if b { "holds" } else { "does not hold" };
+    // The readings of the max-load run that the text below states, from the runs.
+    let (ts, seed_g) = g_ratios(&traces[2].1, &model, ap_sc.T)?;
+    let (g2_at, g2_min) = ts
+        .iter()
+        .zip(&seed_g[1])
+        .filter(|(t, _)| **t <= traces[2].1.trajectory_duration)
+        .fold((f64::NAN, f64::INFINITY), |acc, (t, r)| if *r < acc.1 { (*t, *r) } else { acc });
+    let (_, aff_g) = g_ratios(&traces[2].2, &model, ap_sc.T)?;
+    let aff_lo = aff_g.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    let aff_hi = aff_g.iter().flatten().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (dx_seed, dx_aff) = (max_dx_after_move(&traces[2].1), max_dx_after_move(&traces[2].2));
     let _ = writeln!(
         s,
-        "\nThe seed's claims, checked on ours. Adaptive below PD in every cell (max and final error): with the seed's model **{}** (max error below PD in {} of 9 cells), with the affine extension **{}** ({} of 9). PD's max error growing with the load at every joint: **{}**.\n\nOur reading of the failure: the feedforward runs on the controller's wrong model, so the true perturbation dynamics are `dx(k+1) = F dx + G du + G (u_n - u_n,true)`, with a slowly varying offset that (5.8-20) has no term for; the least-squares fit can only absorb it into F and G. In the max-load run (figure `fu_adaptive_perturbation`) the seed's model keeps the one-step prediction error small while its estimate of G's joint-2 entry falls to about 0.2 of the loaded plant's value just before t = 2 s, when the reference stops and |dx| breaks into an oscillation of up to 6 (rad, rad/s) that decays over the hold; with the affine extension (`affine: true`: a constant regressor appended to z, the estimated offset `b` used in (5.8-39)) G stays within 0.7-1.2 of the plant's and there is no oscillation. The affine model is our extension, not the seed's. Neither column is tuned to the seed: the scenario's rho, P(0), Q and R are used unchanged, and the sweep below shows other settings.",
+        "\nThe seed's claims, checked on ours. Adaptive below PD in every cell (max and final error): with the seed's model **{}** (max error below PD in {} of 9 cells), with the affine extension **{}** ({} of 9). PD's max error growing with the load at every joint: **{}**.\n\nOur reading of the failure: the feedforward runs on the controller's wrong model, so the true perturbation dynamics are `dx(k+1) = F dx + G du + G (u_n - u_n,true)`, with a slowly varying offset that (5.8-20) has no term for; the least-squares fit can only absorb it into F and G. In the max-load run (figure `fu_adaptive_perturbation`) the seed's model keeps the one-step prediction error small (table below) while its estimate of G's joint-2 entry falls to {:.2} of the loaded plant's value (at t = {:.2} s), and after the move |dx| reaches {:.2} (rad, rad/s); with the affine extension (`affine: true`: a constant regressor appended to z, the estimated offset `b` used in (5.8-39)) the diagonal of G stays within {:.2}-{:.2} of the plant's and |dx| after the move stays under {:.3}. The affine model is our extension, not the seed's. Neither column is tuned to the seed: the scenario's rho, P(0), Q and R are used unchanged, and the sweep below shows other settings.",
         verdict(below(1)),
         count_below(1),
         verdict(below(2)),
         count_below(2),
-        verdict(worsening)
+        verdict(worsening),
+        g2_min,
+        g2_at,
+        dx_seed,
+        aff_lo,
+        aff_hi,
+        dx_aff,
     );
+
     // A sweep of rho and a declared dither on the max-load case, both models.
     s.push_str("\n#### Sweep on the max. load case: max joint error (deg) over the move\n\n| rho | seed's model, no dither | seed's model, dither +-0.5 N m | affine, no dither | affine, dither +-0.5 N m |\n|---|---|---|---|---|\n");
     let mut sweep = Vec::new();
@@ -660,6 +678,38 @@ fn step_time(sc: &Scenario, model: &Model) -> Result<f64> {
     Ok(t0.elapsed().as_secs_f64() * 1e6 / steps as f64)
 }
 
+/// Along a max-load run, every 25 samples: the estimated diagonal of G's velocity rows over the
+/// exact ZOH of the loaded plant's linearisation at the reference and the applied torque.
+fn g_ratios(tr: &Trace, model: &Model, T: f64) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+    let plant = model.with_payload(2.27, nalgebra::Vector3::zeros(), nalgebra::Matrix3::zeros())?;
+    let n = model.n();
+    let nd = tr.diag_names.len();
+    let nv = tr.n + tr.m;
+    let col = |name: &str| tr.diag_names.iter().position(|d| d == name).context("a diagnostic");
+    let ks: Vec<usize> = (0..tr.len()).step_by(25).collect();
+    let ts: Vec<f64> = ks.iter().map(|&k| tr.t[k]).collect();
+    let mut ratios = vec![Vec::new(); n];
+    for &k in &ks {
+        let q = &tr.qd[k * n..(k + 1) * n];
+        let v = &tr.v[k * nv..k * nv + n];
+        let u = &tr.tau[k * n..(k + 1) * n];
+        let (A, B) = ap::linearise(&plant, q, v, u);
+        let (_, G) = ap::discretise(&A, &B, T, Discretisation::Exact);
+        for (i, r) in ratios.iter_mut().enumerate() {
+            let est = tr.diag[k * nd + col(&format!("G_{}_{}", n + i + 1, i + 1))?];
+            r.push(est / G[(n + i, i)]);
+        }
+    }
+    Ok((ts, ratios))
+}
+
+/// The largest `|dx|` (the diagnostic `dx_norm`) after the move ends.
+fn max_dx_after_move(tr: &Trace) -> f64 {
+    let nd = tr.diag_names.len();
+    let ix = tr.diag_names.iter().position(|d| d == "dx_norm").unwrap_or(nd - 1);
+    (0..tr.len()).filter(|&k| tr.t[k] > tr.trajectory_duration).map(|k| tr.diag[k * nd + ix]).fold(0.0, f64::max)
+}
+
 fn figures(out: &Path, model: &Model, ap_sc: &Scenario, traces: &[(Trace, Trace, Trace)]) -> Result<()> {
     // Figs. 5.16-5.18: joint errors under the three loads, adaptive (solid) and PD (dashed).
     let mut panels = Vec::new();
@@ -705,26 +755,9 @@ fn figures(out: &Path, model: &Model, ap_sc: &Scenario, traces: &[(Trace, Trace,
             Style::Dashed,
             COLORS[1],
         );
-    let plant = model.with_payload(2.27, nalgebra::Vector3::zeros(), nalgebra::Matrix3::zeros())?;
     let ratio_panel = |tr: &Trace, title: &str| -> Result<Panel> {
-        let nd = tr.diag_names.len();
-        let nv = tr.n + tr.m;
-        let col = |name: &str| tr.diag_names.iter().position(|d| d == name).context("a diagnostic");
+        let (ts, ratios) = g_ratios(tr, model, ap_sc.T)?;
         let mut b = Panel::new(title, "t (s)", "estimate / exact");
-        let ks: Vec<usize> = (0..tr.len()).step_by(25).collect();
-        let ts: Vec<f64> = ks.iter().map(|&k| tr.t[k]).collect();
-        let mut ratios = vec![Vec::new(); n];
-        for &k in &ks {
-            let q = &tr.qd[k * n..(k + 1) * n];
-            let v = &tr.v[k * nv..k * nv + n];
-            let u = &tr.tau[k * n..(k + 1) * n];
-            let (A, B) = ap::linearise(&plant, q, v, u);
-            let (_, G) = ap::discretise(&A, &B, ap_sc.T, Discretisation::Exact);
-            for (i, r) in ratios.iter_mut().enumerate() {
-                let est = tr.diag[k * nd + col(&format!("G_{}_{}", n + i + 1, i + 1))?];
-                r.push(est / G[(n + i, i)]);
-            }
-        }
         for (i, r) in ratios.iter().enumerate() {
             b = b.line(&format!("G_{}{} (joint {})", n + i + 1, i + 1, i + 1), &ts, r, Style::Solid, COLORS[i]);
         }
