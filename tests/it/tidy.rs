@@ -28,6 +28,11 @@ const ALLOWED: &[(&str, &[&str])] = &[
         ],
     ),
     ("flexarm-sim", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics", "flexarm-control"]),
+    ("flexarm-report", &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim"]),
+    (
+        "flexarm-cli",
+        &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim", "flexarm-report"],
+    ),
 ];
 
 /// Local dependencies named in the `[dependencies]` table of a manifest (not dev-dependencies).
@@ -96,7 +101,9 @@ fn library_sources_have_module_docs_and_do_not_print() {
     for f in files {
         let text = fs::read_to_string(&f).unwrap();
         assert!(text.starts_with("//!"), "{} must start with a //! module doc", f.display());
-        let is_test = f.file_name().is_some_and(|n| n == "tests.rs");
+        // The command-line tool is an edge (like xtask): it prints.
+        let is_test =
+            f.file_name().is_some_and(|n| n == "tests.rs") || f.starts_with(root().join("crates/flexarm-cli"));
         for (i, line) in text.lines().enumerate() {
             let code = line.split("//").next().unwrap_or("");
             if !is_test && (code.contains("println!") || code.contains("eprintln!") || code.contains("dbg!(")) {

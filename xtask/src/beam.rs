@@ -5,11 +5,11 @@
 //! models (report.md section and `summary.json` key `beam`).
 
 use crate::figures::write_figure;
-use crate::plot::{Panel, Style};
 use anyhow::{Context, Result};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::beam::{BeamRule, CLAMPED_FREE_BETA_L, hub_beam_roots};
 use flexarm_model::generate::beam_on_hub;
+use flexarm_report::plot::{Panel, Style};
 use flexarm_timescale::modes::{Joints, modes};
 use nalgebra::DVector;
 use serde_json::{Value, json};

@@ -1,9 +1,9 @@
 //! The figures of `cargo xtask reproduce`: Figs. 2-7 of the paper and the adaptive run's estimates.
 
-use crate::plot::{self, Panel, Style};
 use anyhow::Result;
 use flexarm_dynamics as dy;
 use flexarm_model::Model;
+use flexarm_report::plot::{self, Panel, Style};
 use flexarm_sim::{Scenario, Trace};
 use std::fs;
 use std::path::Path;

@@ -3,12 +3,12 @@
 //! here from runs of the shipped scenarios (report.md section and `summary.json` key `fu_joint_space`).
 
 use crate::figures::write_figure;
-use crate::plot::{Panel, Style};
 use anyhow::{Context, Result};
 use flexarm_control::ControllerSpec;
 use flexarm_control::pd_servo::{PdServoConfig, PdServoDesign};
 use flexarm_dynamics as dy;
 use flexarm_model::Model;
+use flexarm_report::plot::{Panel, Style};
 use flexarm_sim::{self as sim, Scenario, Trace};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{Value, json};

@@ -4,7 +4,6 @@
 //! inertia error, beside the seed's), the runs of the printed misprints, and the figures.
 
 use crate::figures::write_figure;
-use crate::plot::{Panel, Style};
 use anyhow::{Context, Result};
 use flexarm_control::ControllerSpec;
 use flexarm_control::perturbation::{self as ap, CovarianceUpdate, Discretisation};
@@ -13,6 +12,7 @@ use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::Model;
 use flexarm_numeric::Lu;
 use flexarm_opcount::{Counted, measure};
+use flexarm_report::plot::{Panel, Style};
 use flexarm_sim::scenario::{ModelVariation, Payload};
 use flexarm_sim::{self as sim, Scenario, Trace};
 use nalgebra::{DMatrix, DVector};

@@ -18,7 +18,6 @@ mod fu;
 mod fu_perturbation;
 mod fuzz;
 mod latency;
-mod plot;
 mod reproduce;
 mod tables;
 

@@ -184,7 +184,15 @@ impl Scenario {
     pub fn load(path: impl AsRef<Path>) -> Result<(Scenario, Model), SimError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
-        let sc = Scenario::from_ron(&text, &path.display().to_string())?;
+        Scenario::load_str(&text, path)
+    }
+
+    /// [`Scenario::load`] of the scenario text `text` standing for the file `path` (the model
+    /// path is relative to it; errors name it): for a scenario edited in memory, e.g. by the
+    /// command line's `--set`.
+    pub fn load_str(text: &str, path: impl AsRef<Path>) -> Result<(Scenario, Model), SimError> {
+        let path = path.as_ref();
+        let sc = Scenario::from_ron(text, &path.display().to_string())?;
         let model_path = path.parent().unwrap_or(Path::new(".")).join(&sc.model);
         let model = Model::from_file(&model_path)?;
         sc.validate(&model)?;
@@ -195,7 +203,17 @@ impl Scenario {
     /// controller's model: the same actuated joints, deflections that map link by link).
     pub fn load_with_plant(path: impl AsRef<Path>) -> Result<(Scenario, Model, Option<Model>), SimError> {
         let path = path.as_ref();
-        let (sc, model) = Scenario::load(path)?;
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+        Scenario::load_with_plant_str(&text, path)
+    }
+
+    /// [`Scenario::load_with_plant`] of the scenario text `text` standing for the file `path`.
+    pub fn load_with_plant_str(
+        text: &str,
+        path: impl AsRef<Path>,
+    ) -> Result<(Scenario, Model, Option<Model>), SimError> {
+        let path = path.as_ref();
+        let (sc, model) = Scenario::load_str(text, path)?;
         let plant = match &sc.plant_model {
             None => None,
             Some(file) => {

@@ -1,29 +1,44 @@
 //! A small SVG line-plot writer for the paper's figure layouts, and PNG rendering via resvg.
+//!
+//! Panels are stacked vertically; each has its own axes, ticks, legend, marker lines, and
+//! (for drawings of the arm) segments and dots in data coordinates.
 
 use std::fmt::Write;
 
 /// Line style of a series.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Style {
+    /// A continuous line.
     Solid,
+    /// Round dots.
     Dotted,
+    /// Dashes.
     Dashed,
 }
 
 /// One plotted series.
 pub struct Series {
+    /// Legend text (empty: no legend entry).
     pub label: String,
+    /// Abscissae.
     pub x: Vec<f64>,
+    /// Ordinates (non-finite values break the line).
     pub y: Vec<f64>,
+    /// Line style.
     pub style: Style,
+    /// SVG colour.
     pub color: &'static str,
 }
 
 /// One panel (axes) of a figure.
 pub struct Panel {
+    /// Panel title.
     pub title: String,
+    /// Label of the x axis.
     pub xlabel: String,
+    /// Label of the y axis.
     pub ylabel: String,
+    /// The lines.
     pub series: Vec<Series>,
     /// Vertical marker lines (e.g. the end of the trajectory).
     pub vlines: Vec<f64>,
@@ -36,6 +51,7 @@ pub struct Panel {
 }
 
 impl Panel {
+    /// An empty panel.
     pub fn new(title: &str, xlabel: &str, ylabel: &str) -> Panel {
         Panel {
             title: title.into(),
@@ -48,6 +64,7 @@ impl Panel {
             dots: Vec::new(),
         }
     }
+    /// Adds a series.
     pub fn line(mut self, label: &str, x: &[f64], y: &[f64], style: Style, color: &'static str) -> Panel {
         self.series.push(Series { label: label.into(), x: x.to_vec(), y: y.to_vec(), style, color });
         self
@@ -251,17 +268,42 @@ fn esc(t: &str) -> String {
     t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Renders an SVG document to PNG bytes (labels use the system's fonts where present).
-pub fn png(svg_text: &str) -> anyhow::Result<Vec<u8>> {
+/// Why an SVG document could not be rendered to PNG.
+#[derive(Debug, thiserror::Error)]
+#[error("rendering a figure to PNG: {0}")]
+pub struct PngError(String);
+
+/// The renderer's options with the system fonts loaded once per process.
+fn options() -> &'static resvg::usvg::Options<'static> {
+    static OPTIONS: std::sync::OnceLock<resvg::usvg::Options<'static>> = std::sync::OnceLock::new();
+    OPTIONS.get_or_init(|| {
+        let mut opt = resvg::usvg::Options::default();
+        opt.fontdb_mut().load_system_fonts();
+        opt
+    })
+}
+
+/// Renders an SVG document at `scale` to a pixmap: `(width, height, RGBA bytes)` (premultiplied
+/// alpha; the figures are drawn on an opaque white background).
+pub fn rgba(svg_text: &str, scale: f32) -> Result<(u32, u32, Vec<u8>), PngError> {
     use resvg::{tiny_skia, usvg};
-    let mut opt = usvg::Options::default();
-    opt.fontdb_mut().load_system_fonts();
-    let tree = usvg::Tree::from_str(svg_text, &opt)?;
+    let tree = usvg::Tree::from_str(svg_text, options()).map_err(|e| PngError(e.to_string()))?;
+    let size = tree.size().to_int_size();
+    let (w, h) = ((size.width() as f32 * scale) as u32, (size.height() as f32 * scale) as u32);
+    let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or_else(|| PngError("empty figure".into()))?;
+    resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
+    Ok((w, h, pixmap.take()))
+}
+
+/// Renders an SVG document to PNG bytes at 1.5x (labels use the system's fonts where present).
+pub fn png(svg_text: &str) -> Result<Vec<u8>, PngError> {
+    use resvg::{tiny_skia, usvg};
+    let tree = usvg::Tree::from_str(svg_text, options()).map_err(|e| PngError(e.to_string()))?;
     let size = tree.size().to_int_size();
     let scale = 1.5;
     let mut pixmap =
         tiny_skia::Pixmap::new((size.width() as f32 * scale) as u32, (size.height() as f32 * scale) as u32)
-            .ok_or_else(|| anyhow::anyhow!("empty figure"))?;
+            .ok_or_else(|| PngError("empty figure".into()))?;
     resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
-    Ok(pixmap.encode_png()?)
+    pixmap.encode_png().map_err(|e| PngError(e.to_string()))
 }
