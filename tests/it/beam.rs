@@ -290,3 +290,58 @@ fn a_scenario_names_its_finer_plant() {
     bad.plant_model = None;
     assert!(flexarm_sim::run_scenario_with(&model, None, &bad).is_ok());
 }
+
+/// The PUMA with aluminium-tube links: the `EI` written in the RON files is `E pi/64 (D^4 - d^4)`
+/// of the stated stock tubes (6061-T6, E = 68.9 GPa; 2.0 in x 0.065 in and 1.5 in x 0.049 in),
+/// the tubes carry the URDF's link masses, the eight-segment model has 16 springs named by tube
+/// and segment, the link-wise map to the one-segment model holds, and a short computed-torque
+/// move designed on one segment tracks on the eight-segment plant as on the one-segment one.
+#[test]
+fn the_puma_with_aluminium_tubes() {
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/");
+    let tube_EI = |od_in: f64, wall_in: f64| {
+        let (D, d) = (od_in * 0.0254, (od_in - 2.0 * wall_in) * 0.0254);
+        68.9e9 * std::f64::consts::PI / 64.0 * (D.powi(4) - d.powi(4))
+    };
+    let coarse = Model::from_file(format!("{models}puma560_tubes.ron")).unwrap();
+    let fine = Model::from_file(format!("{models}puma560_tubes_fine.ron")).unwrap();
+    let rigid = Model::from_file(format!("{models}puma560.ron")).unwrap();
+    for m in [&coarse, &fine] {
+        let b = m.beams();
+        assert_eq!(b.len(), 2);
+        assert_eq!((b[0].link.as_str(), b[1].link.as_str()), ("link2", "link4"));
+        assert!((b[0].EI / tube_EI(2.0, 0.065) - 1.0).abs() < 1e-4, "upper arm EI {}", b[0].EI);
+        assert!((b[1].EI / tube_EI(1.5, 0.049) - 1.0).abs() < 1e-4, "forearm EI {}", b[1].EI);
+        assert!((b[0].length - 0.4318).abs() < 1e-12 && (b[1].length - 0.4318).abs() < 1e-12);
+        assert!((b[0].rho_A * b[0].length - 17.4).abs() < 1e-9 && (b[1].rho_A * b[1].length - 0.82).abs() < 1e-9);
+        assert!((m.total_mass() - rigid.total_mass()).abs() < 1e-9, "the tubes carry the links' masses");
+    }
+    assert_eq!((coarse.n(), coarse.m(), fine.m()), (6, 2, 16));
+    assert_eq!(fine.beams()[0].joints.len(), 8);
+    assert!(fine.beams()[1].joints[7].starts_with("link4_bend1_7"), "{:?}", fine.beams()[1].joints);
+    flexarm_sim::reduced::DeltaMap::link_sums(&coarse, &fine).unwrap();
+    let path = format!("{models}scenarios/puma560_tubes_computed_torque_ne_fine.ron");
+    let (mut sc, model, plant) = flexarm_sim::Scenario::load_with_plant(&path).unwrap();
+    sc.trajectory.duration = 0.3;
+    sc.hold_after = 0.0;
+    let on_fine = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
+    let on_coarse = flexarm_sim::run_scenario_with(&model, None, &sc).unwrap();
+    let task = model.task_space();
+    let (a, b) = (
+        flexarm_sim::RunMetrics::of(&on_fine, &sc.trajectory, task),
+        flexarm_sim::RunMetrics::of(&on_coarse, &sc.trajectory, task),
+    );
+    assert!(!a.diverged && !b.diverged);
+    assert!(
+        a.max_joint_err_rad < 5e-3 && b.max_joint_err_rad < 5e-3,
+        "{} {}",
+        a.max_joint_err_rad,
+        b.max_joint_err_rad
+    );
+    assert!(
+        (a.max_pos_err_m - b.max_pos_err_m).abs() < 0.5 * b.max_pos_err_m,
+        "{} vs {}",
+        a.max_pos_err_m,
+        b.max_pos_err_m
+    );
+}

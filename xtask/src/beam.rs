@@ -279,3 +279,145 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
     json_out.insert("reduced_models".into(), json!({"rows": rows, "wall_ratio_16_vs_1": ratio}));
     Ok(s)
 }
+
+/// Scenarios with beam links that join the comparison table (their rows follow Fu's); the PUMA
+/// pairs are read by [`tube_study`].
+pub const COMPARISON: &[&str] = &[
+    "two_link_beam_arm_collocated_fine",
+    "puma560_tubes_computed_torque_ne",
+    "puma560_tubes_computed_torque_ne_fine",
+    "puma560_tubes_pd_servo",
+    "puma560_tubes_pd_servo_fine",
+];
+
+/// A run of the comparison loop: scenario, controller model, finer plant, trace, wall time (s).
+pub type Run = (flexarm_sim::Scenario, flexarm_model::Model, Option<flexarm_model::Model>, flexarm_sim::Trace, f64);
+
+/// Each beam's total in-plane bending (the sum of its `_bend1_` segment angles) along a run:
+/// `(link, series)`.
+fn tube_bending(plant: &flexarm_model::Model, tr: &flexarm_sim::Trace) -> Vec<(String, Vec<f64>)> {
+    let n = plant.n();
+    plant
+        .beams()
+        .iter()
+        .map(|b| {
+            let cols: Vec<usize> = b
+                .joints
+                .iter()
+                .filter(|j| j.contains("_bend1_"))
+                .filter_map(|j| plant.body_by_joint(j))
+                .map(|body| plant.coords().coord_of(body).0 - n)
+                .collect();
+            (b.link.clone(), (0..tr.len()).map(|k| cols.iter().map(|&j| tr.delta(k, j)).sum()).collect())
+        })
+        .collect()
+}
+
+/// The PUMA 560 with aluminium-tube links: modes of the one- and eight-segment models, and Fu's
+/// controllers designed on the one-segment model run on both plants (from the comparison runs).
+pub fn tube_study(
+    runs: &std::collections::BTreeMap<String, Run>,
+    json_out: &mut serde_json::Map<String, Value>,
+) -> Result<String> {
+    let mut s = String::from(
+        "\n### PUMA 560 with aluminium-tube links\n\n`puma560_tubes.ron` / `puma560_tubes_fine.ron`: Corke's PUMA 560 with the upper arm (link 2, 0.4318 m) and the forearm (link 4, 0.4318 m) as 6061-T6 tubes (E = 68.9 GPa; 2.0 in x 0.065 in wall, EI = 5309.6 N m^2; 1.5 in x 0.049 in wall, EI = 1687.7 N m^2; the links' URDF masses spread along them; in-plane bending only; 1 % damping on each tube's first mode), one segment per tube (m = 2, the controllers' model) and eight (m = 16, the plant). Modes at the start of the move, joints free (Hz):\n\n| model | coordinates | lowest modes | highest |\n|---|---|---|---|\n",
+    );
+    let mut models_json = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for (sc, model, plant, _, _) in runs.values().filter(|r| r.1.name().starts_with("puma560_tubes")) {
+        for m in std::iter::once(model).chain(plant.as_ref()) {
+            if !seen.insert(m.name().to_string()) {
+                continue;
+            }
+            let mut x = DVector::zeros(m.nv());
+            x.rows_mut(0, m.n()).copy_from_slice(&sc.seed(m));
+            let md = modes(m, &x, Joints::Free).context("tube modes")?;
+            let low: Vec<String> = md.hz.iter().take(4).map(|h| format!("{h:.1}")).collect();
+            let _ = writeln!(s, "| {} | {} | {} | {:.0} |", m.name(), m.nv(), low.join(", "), md.hz[md.hz.len() - 1]);
+            models_json.push(json!({"model": m.name(), "nv": m.nv(), "free_hz": md.hz}));
+        }
+    }
+    s.push_str("\nFu's laws designed on the one-segment model, on the one-segment plant and on the eight-segment plant (`plant_model`; the controller reads each tube's total bending where it reads a deflection). Tube bending: the sum of a tube's segment angles; residual: its largest std over the 2 s after the move. Wall time: this run of the comparison loop.\n\n| controller | plant | max joint err (rad) | max pos err (% of path) | peak tube bending (mrad) | residual tube bending (rad) | wall time (s) |\n|---|---|---|---|---|---|---|\n");
+    let mut rows = Vec::new();
+    for base in ["puma560_tubes_computed_torque_ne", "puma560_tubes_pd_servo"] {
+        let mut times = Vec::new();
+        for name in [base.to_string(), format!("{base}_fine")] {
+            let Some((sc, model, plant, tr, secs)) = runs.get(&name) else { continue };
+            let p = plant.as_ref().unwrap_or(model);
+            let mt = flexarm_sim::RunMetrics::of(tr, &sc.trajectory, model.task_space());
+            let bend = tube_bending(p, tr);
+            let dur = tr.trajectory_duration;
+            let after: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] > dur + 1e-9).collect();
+            let peak = bend.iter().flat_map(|(_, v)| v.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
+            let resid = bend
+                .iter()
+                .map(|(_, v)| {
+                    let w: Vec<f64> = after.iter().map(|&k| v[k]).collect();
+                    let mean = w.iter().sum::<f64>() / w.len().max(1) as f64;
+                    (w.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / w.len().max(1) as f64).sqrt()
+                })
+                .fold(0.0, f64::max);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.5} | {:.2} | {:.3} | {:.2e} | {:.2} |",
+                tr.controller,
+                p.name(),
+                mt.max_joint_err_rad,
+                mt.max_pos_err_pct_of_path,
+                peak * 1e3,
+                resid,
+                secs
+            );
+            rows.push(json!({"scenario": name, "controller": tr.controller, "plant": p.name(),
+                "max_joint_err_rad": mt.max_joint_err_rad, "max_pos_err_pct_of_path": mt.max_pos_err_pct_of_path,
+                "peak_tube_bending_rad": peak, "residual_tube_bending_rad": resid, "seconds": secs,
+                "diverged": mt.diverged}));
+            times.push(*secs);
+        }
+        if let [t1, t8] = times[..] {
+            let _ = writeln!(s, "| | eight-segment / one-segment wall time | | | | | {:.1}x |", t8 / t1);
+        }
+    }
+    // The RK4 step of the fine plant: the scenario's h against h/2 and 2h.
+    s.push_str("\nThe RK4 step of the eight-segment plant (max pos err, % of path, and max joint err, rad, at h/2, h and 2h; the one-segment plants run at the h of their scenarios):\n\n| scenario | h (us) | h/2 | h | 2h |\n|---|---|---|---|---|\n");
+    let mut h_rows = Vec::new();
+    let mut verdicts = Vec::new();
+    for name in ["puma560_tubes_computed_torque_ne_fine", "puma560_tubes_pd_servo_fine"] {
+        let Some((sc, model, plant, tr, _)) = runs.get(name) else { continue };
+        let mut cells = Vec::new();
+        let mut errs = Vec::new();
+        for f in [0.5, 1.0, 2.0] {
+            let t = if f == 1.0 {
+                tr.clone()
+            } else {
+                let mut s2 = sc.clone();
+                s2.h = sc.h * f;
+                flexarm_sim::run_scenario_with(model, plant.as_ref(), &s2)?
+            };
+            let mt = flexarm_sim::RunMetrics::of(&t, &sc.trajectory, model.task_space());
+            cells.push(format!("{:.4} % / {:.5}", mt.max_pos_err_pct_of_path, mt.max_joint_err_rad));
+            errs.push(json!({"h": sc.h * f, "max_pos_err_pct_of_path": mt.max_pos_err_pct_of_path,
+                "max_joint_err_rad": mt.max_joint_err_rad, "peak_abs_tau_nm": mt.peak_abs_tau_nm}));
+        }
+        let _ = writeln!(s, "| {name} | {:.2} | {} |", sc.h * 1e6, cells.join(" | "));
+        let e = |i: usize| errs[i]["max_pos_err_pct_of_path"].as_f64().unwrap_or(f64::NAN);
+        let (half, at_h, double) = (e(0), e(1), e(2));
+        verdicts.push(format!(
+            "`{name}`: h/2 changes the error by {:.1e} (relative); 2h {}",
+            ((half - at_h) / at_h).abs(),
+            if double > 10.0 * at_h {
+                format!("multiplies it by {:.0}: numerically unstable, and no divergence bound tripped", double / at_h)
+            } else {
+                format!("changes it by {:.1e}", ((double - at_h) / at_h).abs())
+            }
+        ));
+        h_rows.push(json!({"scenario": name, "runs": errs}));
+    }
+    let _ = writeln!(
+        s,
+        "\n{}. Where 2h is unstable, the stiffness-proportional damping has given the finest segments large real eigenvalues, beyond RK4's stability interval, while |delta| and |p| stay inside the divergence bounds. The simulator does not check h against the plant's spectrum; choosing h is the scenario's job (`flexarm run --set h=...` repeats this check for any scenario).",
+        verdicts.join("; ")
+    );
+    json_out.insert("puma_tubes".into(), json!({"models": models_json, "runs": rows, "step_check": h_rows}));
+    Ok(s)
+}

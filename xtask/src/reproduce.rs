@@ -250,20 +250,31 @@ pub fn run(out: &Path) -> Result<()> {
             composite_run = Some((model, sc, tr));
         }
     }
-    let names: Vec<String> = COMPARISON_ONLY.iter().map(|s| s.to_string()).chain(crate::fu::scenario_names()).collect();
+    let fu_names = crate::fu::scenario_names();
+    let names: Vec<String> = COMPARISON_ONLY
+        .iter()
+        .map(|s| s.to_string())
+        .chain(fu_names.iter().cloned())
+        .chain(crate::beam::COMPARISON.iter().map(|s| s.to_string()))
+        .collect();
     let mut fu_runs = std::collections::BTreeMap::new();
+    let mut beam_runs = std::collections::BTreeMap::new();
     for (i, name) in names.iter().enumerate() {
         let file = root.join("models/scenarios").join(format!("{name}.ron"));
         eprint!("[comparison {}/{}] {:<40}", i + 1, names.len(), name);
         let t0 = Instant::now();
-        let (sc, model) = Scenario::load(&file).with_context(|| format!("loading {}", file.display()))?;
-        let tr = sim::run_scenario(&model, &sc).with_context(|| format!("running {name}"))?;
-        eprintln!(" {} samples in {:.1} ms", tr.len(), t0.elapsed().as_secs_f64() * 1e3);
+        let (sc, model, plant) =
+            Scenario::load_with_plant(&file).with_context(|| format!("loading {}", file.display()))?;
+        let tr = sim::run_scenario_with(&model, plant.as_ref(), &sc).with_context(|| format!("running {name}"))?;
+        let secs = t0.elapsed().as_secs_f64();
+        eprintln!(" {} samples in {:.1} ms", tr.len(), secs * 1e3);
         let size = sim::metrics::path_size(&sc.trajectory, &tr, model.task_space());
         fs::write(out.join(format!("{name}.csv")), csv(&tr, size))?;
         comparison_row(&sc, &model, &tr, &mut comparison, &mut comparison_table);
-        if i >= COMPARISON_ONLY.len() {
+        if fu_names.contains(name) {
             fu_runs.insert(name.clone(), (sc, model, tr));
+        } else if crate::beam::COMPARISON.contains(&name.as_str()) {
+            beam_runs.insert(name.clone(), (sc, model, plant, tr, secs));
         }
     }
     report.push_str(&comparison_table);
@@ -281,6 +292,7 @@ pub fn run(out: &Path) -> Result<()> {
     eprintln!("[beam] controllers on reduced models, fine plants");
     let mut reduced_json = serde_json::Map::new();
     beam_section.push_str(&crate::beam::reduced_study(&root, &mut reduced_json)?);
+    beam_section.push_str(&crate::beam::tube_study(&beam_runs, &mut reduced_json)?);
     if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
         b.extend(reduced_json);
     }
