@@ -17,5 +17,6 @@ mod oracle;
 mod perturbation;
 mod resolved;
 mod sim;
+mod sweep;
 mod tidy;
 mod timescale;

@@ -19,6 +19,7 @@ mod fu_perturbation;
 mod fuzz;
 mod latency;
 mod reproduce;
+mod robustness;
 mod tables;
 
 use anyhow::{Context, Result, bail};

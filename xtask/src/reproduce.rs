@@ -293,6 +293,9 @@ pub fn run(out: &Path) -> Result<()> {
     let mut reduced_json = serde_json::Map::new();
     beam_section.push_str(&crate::beam::reduced_study(&root, &mut reduced_json)?);
     beam_section.push_str(&crate::beam::tube_study(&beam_runs, &mut reduced_json)?);
+    eprintln!("[robustness] the paper's laws over {} plants with errors each", crate::robustness::SAMPLES);
+    let mut robustness_json = serde_json::Map::new();
+    let robustness_section = crate::robustness::study(&root, out, &mut robustness_json)?;
     if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
         b.extend(reduced_json);
     }
@@ -307,6 +310,7 @@ pub fn run(out: &Path) -> Result<()> {
     report.push_str(&fu_section);
     report.push_str(&ap_section);
     report.push_str(&beam_section);
+    report.push_str(&robustness_section);
     let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut eigen)?);
@@ -328,6 +332,7 @@ pub fn run(out: &Path) -> Result<()> {
         "tables": tables_json,
         "fu_joint_space": Value::Object(fu_json),
         "beam": beam_json.remove("beam").unwrap_or(Value::Null),
+        "robustness": robustness_json.remove("robustness").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     fs::write(out.join("report.md"), &report)?;

@@ -1,9 +1,10 @@
 //! `flexarm run`, `analyze`, `compare` and `animate`.
 
-use crate::{Failure, set};
+use crate::Failure;
 use flexarm_control::ControllerSpec;
 use flexarm_model::Model;
 use flexarm_report::{self as report, animation::Animation, plot};
+use flexarm_sim::edit as set;
 use flexarm_sim::{Scenario, Trace};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Value, json};

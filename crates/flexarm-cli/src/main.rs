@@ -12,7 +12,6 @@
 
 mod commands;
 mod inspect;
-mod set;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

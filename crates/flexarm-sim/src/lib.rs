@@ -11,6 +11,7 @@
 
 pub mod actuator;
 pub mod contact;
+pub mod edit;
 mod equilibrium;
 pub mod error;
 pub mod metrics;
@@ -19,6 +20,7 @@ pub mod reduced;
 pub mod reference;
 pub mod scenario;
 pub mod sensors;
+pub mod sweep;
 pub mod trajectory;
 
 pub use actuator::{Actuator, DcMotor, VoltageCurve};
@@ -28,7 +30,7 @@ pub use flexarm_control::{ControllerSpec, Precision};
 pub use metrics::RunMetrics;
 pub use plant::Plant;
 pub use reference::Reference;
-pub use scenario::{InertiaError, Initial, ModelVariation, Payload, Scenario, build_controller};
+pub use scenario::{InertiaError, Initial, ModelVariation, Payload, PlantChange, Scenario, build_controller};
 pub use sensors::{Channel, SensorConfig};
 pub use trajectory::{Path, Profile, Trajectory};
 
@@ -208,6 +210,14 @@ fn run_on(
     };
     // The plant may differ from the nominal model (payload, inertia error); the reference is the nominal one's.
     let plant_model = scenario.plant.apply(plant_base.unwrap_or(model), "plant")?;
+    // A plant change mid-run: the second plant is built here, and takes over the state at its sample.
+    let (changed_model, change_k) = match &scenario.plant_change {
+        Some(c) => (
+            Some(c.plant.apply(plant_base.unwrap_or(model), "plant_change.plant")?),
+            ((c.at / T).round().max(0.0) as usize).min(usize::MAX / 2),
+        ),
+        None => (None, usize::MAX),
+    };
     let model = &plant_model;
     let (m, nv) = (model.m(), model.nv());
     // What the controller measures: the plant's q and each link's total bending.
@@ -215,6 +225,11 @@ fn run_on(
     let mut v_meas = DVector::zeros(n + m_c);
     let mut plant = Plant::new(model);
     plant.environment = scenario.environment.clone();
+    let mut after = changed_model.as_ref().map(|cm| {
+        let mut p = Plant::new(cm);
+        p.environment = scenario.environment.clone();
+        p
+    });
     // The load beyond the wrist sensor: the plant's payload.
     let sensor_load = scenario.plant.payload.as_ref().map_or_else(contact::Load::default, |p| contact::Load {
         mass: p.mass,
@@ -334,6 +349,15 @@ fn run_on(
     }
     for k in 0..n_samples {
         let t = k as f64 * T;
+        if k == change_k
+            && let Some(p) = after.as_mut()
+        {
+            // The state carries over; from now on the changed plant integrates.
+            p.x.copy_from(&plant.x);
+            p.v.copy_from(&plant.v);
+            p.current.copy_from(&plant.current);
+            std::mem::swap(&mut plant, p);
+        }
         load(k, &mut pd_prev, &mut pd_now, &mut pd_next, &mut joint);
         p_true.copy_from(plant.end_point());
         // Divergence check on the state the controller is about to see.

@@ -93,6 +93,9 @@ pub struct Scenario {
     /// `model`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant_model: Option<String>,
+    /// A change of the plant during the run (a payload picked up mid-path); None: no change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant_change: Option<PlantChange>,
 }
 
 /// A rigid payload fixed to the end frame.
@@ -133,12 +136,31 @@ pub struct ModelVariation {
     /// per body in chain order, > 0), e.g. `[1.1, 0.9, 1.1]` for Fu's "+-10 %". Applied last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia_scales: Option<Vec<f64>>,
+    /// Every fictitious joint's `K_s` multiplied by this factor (> 0; `K_d` unchanged): a stiffness
+    /// error. Applied after the payload and inertia errors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_scale: Option<f64>,
+}
+
+/// A change of the plant during the run: from `at` (s) on, the plant is the scenario's plant
+/// model varied by `plant` (instead of the scenario's `plant` field), e.g. a payload picked up
+/// mid-path. The state carries over; the controller is not told.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantChange {
+    /// Time of the change (s), rounded to the sample.
+    pub at: f64,
+    /// The plant's variation from then on.
+    pub plant: ModelVariation,
 }
 
 impl ModelVariation {
     /// No variation.
     pub fn is_none(&self) -> bool {
-        self.payload.is_none() && self.inertia_error.is_none() && self.inertia_scales.is_none()
+        self.payload.is_none()
+            && self.inertia_error.is_none()
+            && self.inertia_scales.is_none()
+            && self.stiffness_scale.is_none()
     }
 
     /// The varied copy of `model`; `field` names the scenario field in errors.
@@ -158,6 +180,18 @@ impl ModelVariation {
             out = out
                 .with_inertia_scales(k)
                 .map_err(|e| SimError::BadField { field: format!("{field}.inertia_scales"), reason: e.to_string() })?;
+        }
+        if let Some(f) = self.stiffness_scale {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(SimError::BadField {
+                    field: format!("{field}.stiffness_scale"),
+                    reason: format!("{f} must be finite and > 0"),
+                });
+            }
+            let k: Vec<f64> = out.stiffness().iter().map(|k| k * f).collect();
+            out = out
+                .with_stiffness(&k)
+                .map_err(|e| SimError::BadField { field: format!("{field}.stiffness_scale"), reason: e.to_string() })?;
         }
         Ok(out)
     }
@@ -329,6 +363,12 @@ impl Scenario {
         self.actuator.validate(model.n()).or_else(|reason| bad("actuator", reason))?;
         self.plant.apply(model, "plant")?;
         self.controller_model.apply(model, "controller_model")?;
+        if let Some(c) = &self.plant_change {
+            if !(c.at.is_finite() && c.at >= 0.0) {
+                return bad("plant_change.at", format!("{} must be finite and >= 0 (s)", c.at));
+            }
+            c.plant.apply(model, "plant_change.plant")?;
+        }
         if let Some(e) = &self.environment {
             e.validate().or_else(|reason| bad("environment", reason))?;
         }

@@ -1,5 +1,6 @@
-//! `--set field.path=VALUE`: an edit of the scenario's RON text before it is parsed, so that the
-//! edited scenario is validated exactly like a file (unknown fields, types, ranges).
+//! Edits of a scenario's RON text before it is parsed (the command line's `--set field.path=VALUE`,
+//! a sweep's `Factor::Field`), so that the edited scenario is validated exactly like a file
+//! (unknown fields, types, ranges).
 //!
 //! The path names fields through nested structs and enum variants: `T`,
 //! `controller.forgetting`, `trajectory.path.radius`, `sensors.q.noise_std`. A field that the

@@ -1,0 +1,372 @@
+//! The robustness study the paper does not have: the paper's three laws over seeded samples of
+//! plant errors (spring stiffness, a tip payload, sensor noise), and a payload picked up mid-path.
+
+use crate::figures::write_figure;
+use anyhow::{Context, Result};
+use flexarm_model::Model;
+use flexarm_report::plot::{Panel, Style};
+use flexarm_sim::sweep::{Factor, Row, Samples, quantile, sweep};
+use flexarm_sim::{ModelVariation, Payload, PlantChange, Scenario, Trace};
+use nalgebra::DVector;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The laws compared: collocated with static compensation, composite on calculated parameters, adaptive.
+const CASES: [(&str, &str); 3] =
+    [("collocated_static", "#2e8b57"), ("noncollocated", "#b22222"), ("adaptive", "#1f4e9c")];
+/// Samples per law.
+pub const SAMPLES: usize = 1000;
+const SEED: u64 = 1993;
+/// Our choice of ranges: K_s within +-30 %, a tip payload up to 0.5 kg, sensor noise (q, delta, p)
+/// up to 2e-4 (about two counts of a 16-bit encoder), or none.
+fn samples(noise_max: f64) -> Samples {
+    Samples::Random {
+        factors: vec![
+            (Factor::StiffnessScale, 0.7, 1.3),
+            (Factor::TipPayload, 0.0, 0.5),
+            (Factor::SensorNoise, 0.0, noise_max),
+        ],
+        count: SAMPLES,
+        seed: SEED,
+    }
+}
+
+/// The noise levels of the noise-only study, and the seeds per level.
+const NOISE_LEVELS: [f64; 8] = [0.0, 1e-6, 3e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4];
+const NOISE_SEEDS: usize = 20;
+
+fn err_of(r: &Row) -> Option<f64> {
+    r.metrics.as_ref().filter(|m| !m.diverged).map(|m| m.max_pos_err_pct_of_path)
+}
+
+fn vib_of(r: &Row) -> Option<f64> {
+    r.metrics.as_ref().filter(|m| !m.diverged).map(|m| m.residual_vibration_rad)
+}
+
+fn q4(v: &[f64]) -> Value {
+    json!({"median": quantile(v, 0.5), "p90": quantile(v, 0.9), "p99": quantile(v, 0.99), "max": quantile(v, 1.0)})
+}
+
+/// One set of samples for the three laws: the table, the verdict, the bands, the figure.
+fn sample_set(
+    root: &Path,
+    out: &Path,
+    title: &str,
+    stem: &str,
+    noise_max: f64,
+    csv: &mut String,
+) -> Result<(String, Value)> {
+    let mut s = format!(
+        "\n### {title}\n\n| law | diverged | max error median (%) | p90 | p99 | max | residual vibration median (rad) | p90 | max |\n|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut laws = Vec::new();
+    let mut all_rows = Vec::new();
+    let (mut cdf, mut by_ks, mut by_mass) = (
+        Panel::new("(a) distribution of the max end-point error", "max error (% of radius)", "fraction of the runs"),
+        Panel::new("(b) max error against the K_s scale", "K_s / nominal K_s", "max error (% of radius)"),
+        Panel::new("(c) max error against the tip payload", "payload (kg)", "max error (% of radius)"),
+    );
+    let t0 = std::time::Instant::now();
+    for (name, color) in CASES {
+        let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
+        let rows = sweep(&model, None, &sc, &samples(noise_max));
+        let refused: Vec<&String> = rows.iter().filter_map(|r| r.error.as_ref()).collect();
+        anyhow::ensure!(refused.is_empty(), "{name}: {} samples refused: {:?}", refused.len(), refused.first());
+        let diverged = rows.iter().filter(|r| r.metrics.as_ref().is_some_and(|m| m.diverged)).count();
+        let errs: Vec<f64> = rows.iter().filter_map(err_of).collect();
+        let vibs: Vec<f64> = rows.iter().filter_map(vib_of).collect();
+        let _ = writeln!(
+            s,
+            "| {name} | {diverged} of {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2e} | {:.2e} | {:.2e} |",
+            rows.len(),
+            quantile(&errs, 0.5),
+            quantile(&errs, 0.9),
+            quantile(&errs, 0.99),
+            quantile(&errs, 1.0),
+            quantile(&vibs, 0.5),
+            quantile(&vibs, 0.9),
+            quantile(&vibs, 1.0)
+        );
+        for r in &rows {
+            let m = r.metrics.as_ref().expect("no refused samples");
+            let _ = writeln!(
+                csv,
+                "{stem},{name},{},{:.6},{:.6},{:.6e},{},{:.6e},{:.6e}",
+                r.index,
+                r.values[0],
+                r.values[1],
+                r.values[2],
+                m.diverged,
+                m.max_pos_err_pct_of_path,
+                m.residual_vibration_rad
+            );
+        }
+        let mut sorted = errs.clone();
+        sorted.sort_by(f64::total_cmp);
+        let frac: Vec<f64> = (0..sorted.len()).map(|i| (i + 1) as f64 / rows.len() as f64).collect();
+        cdf = cdf.line(name, &sorted, &frac, Style::Solid, color);
+        for r in &rows {
+            if let Some(e) = err_of(r) {
+                by_ks.dots.push((r.values[0], e, 1.2, color));
+                by_mass.dots.push((r.values[1], e, 1.2, color));
+            }
+        }
+        laws.push(json!({"scenario": name, "samples": rows.len(), "diverged": diverged,
+            "divergence_rate": diverged as f64 / rows.len() as f64, "max_pos_err_pct": q4(&errs), "residual_vibration_rad": q4(&vibs)}));
+        all_rows.push((name, rows));
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    // The scatter panels need a series for their axes' ranges: an invisible one over the dots.
+    for p in [&mut by_ks, &mut by_mass] {
+        let xs: Vec<f64> = p.dots.iter().map(|d| d.0).collect();
+        let ys: Vec<f64> = p.dots.iter().map(|d| d.1).collect();
+        *p = std::mem::replace(p, Panel::new("", "", "")).line("", &xs, &ys, Style::Dotted, "none");
+    }
+    write_figure(out, stem, title, &[cdf, by_ks, by_mass], 760.0, 300.0)?;
+    // Paired: adaptive against the calculated-parameter law on the same plants.
+    let get = |n: &str| &all_rows.iter().find(|(m, _)| *m == n).expect("run above").1;
+    let (comp, adap) = (get("noncollocated"), get("adaptive"));
+    let pairs: Vec<(f64, f64)> = comp.iter().zip(adap).filter_map(|(c, a)| Some((err_of(c)?, err_of(a)?))).collect();
+    let better = pairs.iter().filter(|(c, a)| a < c).count();
+    let ratios: Vec<f64> = pairs.iter().map(|(c, a)| a / c).collect();
+    let (c_div, a_div) =
+        (comp.iter().filter(|r| err_of(r).is_none()).count(), adap.iter().filter(|r| err_of(r).is_none()).count());
+    let verdict = if a_div <= c_div && better * 2 > pairs.len() {
+        "yes"
+    } else if a_div > c_div && better * 2 <= pairs.len() {
+        "no"
+    } else if a_div > c_div {
+        "no: it diverges more often, though it is more accurate where it runs"
+    } else {
+        "no: it diverges as rarely but is less accurate"
+    };
+    let _ = writeln!(
+        s,
+        "\nDoes adaptive control beat the calculated-parameter law here? **{verdict}**. On the {} plants where neither diverged, the adaptive law's max error is lower on {better} ({:.1} %); the median ratio adaptive / composite is {:.3} (p10 {:.3}, p90 {:.3}); divergences: composite {c_div}, adaptive {a_div} of {SAMPLES}. Wall time of the {} runs: {secs:.1} s on this machine (rayon, all cores). Figure {stem}.",
+        pairs.len(),
+        100.0 * better as f64 / pairs.len().max(1) as f64,
+        quantile(&ratios, 0.5),
+        quantile(&ratios, 0.1),
+        quantile(&ratios, 0.9),
+        3 * SAMPLES
+    );
+    // Where the errors come from: the median error of each law by K_s-scale band.
+    s.push_str("\nMedian max error (% of radius) by K_s band:\n\n| law | K_s scale < 0.85 | 0.85-1.15 | > 1.15 |\n|---|---|---|---|\n");
+    let mut bands = Vec::new();
+    for (name, rows) in &all_rows {
+        let band = |lo: f64, hi: f64| {
+            let v: Vec<f64> =
+                rows.iter().filter(|r| r.values[0] >= lo && r.values[0] < hi).filter_map(err_of).collect();
+            quantile(&v, 0.5)
+        };
+        let b = [band(0.0, 0.85), band(0.85, 1.15), band(1.15, 10.0)];
+        let _ = writeln!(s, "| {name} | {:.2} | {:.2} | {:.2} |", b[0], b[1], b[2]);
+        bands.push(json!({"scenario": name, "median_err_pct_by_ks_band": b}));
+    }
+    Ok((
+        s,
+        json!({"noise_max": noise_max, "laws": laws, "bands": bands,
+            "adaptive_vs_composite": {"pairs": pairs.len(), "adaptive_lower": better, "median_ratio": quantile(&ratios, 0.5),
+                "p10_ratio": quantile(&ratios, 0.1), "p90_ratio": quantile(&ratios, 0.9), "composite_diverged": c_div,
+                "adaptive_diverged": a_div, "verdict": verdict},
+            "wall_seconds": secs}),
+    ))
+}
+
+/// The divergence rate of each law against the sensor-noise level (nominal plant).
+fn noise_only(root: &Path, out: &Path) -> Result<(String, Value)> {
+    let mut s = format!(
+        "\n### Sensor noise alone\n\nThe nominal plant, noise of std sigma on the joint, deflection and end-point sensors, {NOISE_SEEDS} seeds per level: runs that diverged, and the median max error of the others (% of radius).\n\n| law |"
+    );
+    for sg in NOISE_LEVELS {
+        if sg == 0.0 {
+            s.push_str(" sigma = 0 |");
+        } else {
+            let _ = write!(s, " sigma = {sg:.0e} |");
+        }
+    }
+    s.push_str("\n|---|");
+    for _ in NOISE_LEVELS {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    let mut panel = Panel::new(
+        "fraction of diverged runs against the sensor noise",
+        "log10 sigma (sigma = 0 drawn at -6.5)",
+        "diverged fraction",
+    );
+    let mut laws = Vec::new();
+    for (name, color) in CASES {
+        let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
+        let grid = Samples::Grid(vec![
+            (Factor::SensorNoise, NOISE_LEVELS.to_vec()),
+            (Factor::Replicate, vec![0.0; NOISE_SEEDS]),
+        ]);
+        let rows = sweep(&model, None, &sc, &grid);
+        let mut cells = Vec::new();
+        let mut fr = Vec::new();
+        let mut per = Vec::new();
+        for (li, sg) in NOISE_LEVELS.iter().enumerate() {
+            let at: Vec<&Row> = rows[li * NOISE_SEEDS..(li + 1) * NOISE_SEEDS].iter().collect();
+            let div = at.iter().filter(|r| err_of(r).is_none()).count();
+            let errs: Vec<f64> = at.iter().filter_map(|r| err_of(r)).collect();
+            cells.push(format!("{div}/{NOISE_SEEDS}, {}", flexarm_report::num(quantile(&errs, 0.5), 2)));
+            fr.push(div as f64 / NOISE_SEEDS as f64);
+            per.push(json!({"sigma": sg, "diverged": div, "median_err_pct": quantile(&errs, 0.5)}));
+        }
+        let _ = writeln!(s, "| {name} | {} |", cells.join(" | "));
+        let xs: Vec<f64> = NOISE_LEVELS.iter().map(|&v| if v > 0.0 { v.log10() } else { -6.5 }).collect();
+        panel = panel.line(name, &xs, &fr, Style::Solid, color);
+        laws.push(json!({"scenario": name, "levels": per}));
+    }
+    write_figure(out, "robustness_noise", "Divergence against sensor noise, nominal plant", &[panel], 760.0, 320.0)?;
+    Ok((s, json!({"seeds_per_level": NOISE_SEEDS, "laws": laws})))
+}
+
+pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    let mut s = format!(
+        "\n## Robustness: the paper's laws under plant errors (not in the paper)\n\nEach law of §5 (`collocated_static`, `noncollocated`: composite on calculated parameters, `adaptive`), its controller on the nominal model, runs on {SAMPLES} plants drawn with seed {SEED} (`flexarm_sim::sweep`, the same draws for every law): K_s scaled uniformly in [0.7, 1.3] and a point payload uniform in [0, 0.5] kg at the end point; in the first set also noise of std uniform in [0, 2e-4] (rad, rad, m; about two counts of a 16-bit encoder) on the joint, deflection and end-point sensors, in the second no noise. Max error: the largest end-point error over the path in % of the radius; residual vibration: the largest std of delta over the 2 s after it; both over the runs that did not diverge. All runs in robustness.csv.\n"
+    );
+    let mut csv = String::from(
+        "set,scenario,index,stiffness_scale,tip_payload_kg,sensor_noise_std,diverged,max_pos_err_pct_of_path,residual_vibration_rad\n",
+    );
+    let (a, ja) = sample_set(root, out, "Plant errors and sensor noise", "robustness", 2e-4, &mut csv)?;
+    let (b, jb) = sample_set(root, out, "Plant errors alone (no sensor noise)", "robustness_model", 0.0, &mut csv)?;
+    let (c, jc) = noise_only(root, out)?;
+    s.push_str(&a);
+    s.push_str(&b);
+    s.push_str(&c);
+    std::fs::write(out.join("robustness.csv"), &csv)?;
+    let (mismatch_text, mismatch_json) = mismatch(root, out)?;
+    s.push_str(&mismatch_text);
+    json_out.insert(
+        "robustness".into(),
+        json!({"samples": SAMPLES, "seed": SEED,
+            "factors": [{"name": "stiffness_scale", "lo": 0.7, "hi": 1.3}, {"name": "tip_payload_kg", "lo": 0.0, "hi": 0.5}, {"name": "sensor_noise_std", "lo": 0.0, "hi": "noise_max"}],
+            "with_noise": ja, "without_noise": jb, "noise_only": jc, "mismatch": mismatch_json}),
+    );
+    Ok(s)
+}
+
+fn err_norm_pct(tr: &Trace, radius: f64) -> Vec<f64> {
+    (0..tr.len()).map(|k| (tr.error(k, 0).powi(2) + tr.error(k, 1).powi(2)).sqrt() / radius * 100.0).collect()
+}
+
+/// A 0.5-kg payload picked up at the end point at t = 2 s (mid-path), the controllers not told.
+fn mismatch(root: &Path, out: &Path) -> Result<(String, Value)> {
+    let (at, mass, radius) = (2.0, 0.5, 0.2);
+    let change = PlantChange {
+        at,
+        plant: ModelVariation {
+            payload: Some(Payload { mass, com: (0.0, 0.0, 0.0), inertia: (0.0, 0.0, 0.0) }),
+            ..Default::default()
+        },
+    };
+    let mut s = format!(
+        "\n### A payload picked up mid-path\n\nThe plant gains a {mass} kg point mass at the end point at t = {at} s (`plant_change`); the controllers keep the nominal model. Max end-point error after the change, in % of the radius, and (adaptive) the estimates of E against the plant's E (figure robustness_mismatch):\n\n| law | without the payload | with it from t = {at} s |\n|---|---|---|\n"
+    );
+    let mut pa = Panel::new(
+        "(a) end-point error, without (dotted) and with (solid) the payload from t = 2 s",
+        "t (s)",
+        "|e| (% of radius)",
+    );
+    let mut rows = Vec::new();
+    let mut adaptive_runs = None;
+    for (name, color) in [("noncollocated", "#b22222"), ("adaptive", "#1f4e9c")] {
+        let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
+        let base = flexarm_sim::run_scenario(&model, &sc)?;
+        let mut sc2 = sc.clone();
+        sc2.plant_change = Some(change.clone());
+        let changed = flexarm_sim::run_scenario(&model, &sc2)?;
+        let after = |tr: &Trace| {
+            let e = err_norm_pct(tr, radius);
+            (0..tr.len())
+                .filter(|&k| tr.t[k] >= at && tr.t[k] <= tr.trajectory_duration)
+                .map(|k| e[k])
+                .fold(0.0, f64::max)
+        };
+        let (e0, e1) = (after(&base), after(&changed));
+        let _ = writeln!(
+            s,
+            "| {name} | {e0:.3} | {e1:.3}{} |",
+            changed.divergence.as_ref().map_or(String::new(), |d| format!(" (diverged at t = {:.2} s)", d.t))
+        );
+        pa = pa
+            .line(
+                &format!("{name}, payload from 2 s"),
+                &changed.t,
+                &err_norm_pct(&changed, radius),
+                Style::Solid,
+                color,
+            )
+            .line("", &base.t, &err_norm_pct(&base, radius), Style::Dotted, color);
+        rows.push(
+            json!({"scenario": name, "max_err_pct_after_change_without": e0, "max_err_pct_after_change_with": e1,
+            "diverged": changed.divergence.is_some()}),
+        );
+        if name == "adaptive" {
+            adaptive_runs = Some((model, changed));
+        }
+    }
+    pa.vlines.push(at);
+    let (model, tr) = adaptive_runs.context("the adaptive run")?;
+    let loaded = model.with_payload(mass, nalgebra::Vector3::zeros(), nalgebra::Matrix3::zeros())?;
+    let (pb, worst) = estimates_panel(&model, &loaded, &tr, at);
+    write_figure(out, "robustness_mismatch", "A 0.5-kg payload picked up at t = 2 s", &[pa, pb], 760.0, 320.0)?;
+    let _ = writeln!(
+        s,
+        "\nThe adaptive law's estimates of E follow the plant: over the last second of the path their largest distance from the loaded plant's E is {:.1} % of each entry's range, against {:.1} % from the nominal model's E (the entries E_11, E_22, E_33, E_31, E_32).",
+        worst.0 * 100.0,
+        worst.1 * 100.0
+    );
+    Ok((
+        s,
+        json!({"at_s": at, "payload_kg": mass, "laws": rows,
+        "adaptive_estimates_last_second": {"max_rel_dist_loaded": worst.0, "max_rel_dist_nominal": worst.1}}),
+    ))
+}
+
+/// The adaptive run's estimates of E (solid) against the plant's E along the motion (dotted: the
+/// nominal model's before `at`, the loaded model's after), and the last second's largest relative
+/// distance from the loaded and from the nominal E.
+fn estimates_panel(nominal: &Model, loaded: &Model, tr: &Trace, at: f64) -> (Panel, (f64, f64)) {
+    let N = tr.n + tr.m;
+    let cols = N + 1;
+    let ndiag = tr.diag_names.len();
+    let entries =
+        [(0usize, 0usize, "#1f4e9c"), (1, 1, "#b22222"), (2, 2, "#2e8b57"), (2, 0, "#8a2be2"), (2, 1, "#e07b00")];
+    let mut p = Panel::new("(b) adaptive: estimated E (solid) and the plant's E (dotted)", "t (s)", "entry of E");
+    let theta = |m: &Model, k: usize| {
+        let x = DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
+        let v = DVector::from_column_slice(&tr.v[k * N..(k + 1) * N]);
+        flexarm_control::adaptive::model_theta(m, &x, &v, tr.T)
+    };
+    let (mut worst_loaded, mut worst_nominal) = (0.0f64, 0.0f64);
+    let truth_l: Vec<Option<nalgebra::DMatrix<f64>>> = (0..tr.len()).map(|k| theta(loaded, k)).collect();
+    let truth_n: Vec<Option<nalgebra::DMatrix<f64>>> = (0..tr.len()).map(|k| theta(nominal, k)).collect();
+    let end = tr.trajectory_duration;
+    for &(r, c, col) in &entries {
+        let est: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + r * cols + c]).collect();
+        let plant: Vec<f64> = (0..tr.len())
+            .map(|k| if tr.t[k] < at { &truth_n[k] } else { &truth_l[k] }.as_ref().map_or(f64::NAN, |t| t[(r, c)]))
+            .collect();
+        let scale = plant.iter().map(|v| v.abs()).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-9);
+        for k in (0..tr.len()).filter(|&k| tr.t[k] > end - 1.0 && tr.t[k] <= end) {
+            let d = |t: &Option<nalgebra::DMatrix<f64>>| {
+                t.as_ref().map_or(f64::NAN, |t| (est[k] - t[(r, c)]).abs() / scale)
+            };
+            worst_loaded = worst_loaded.max(d(&truth_l[k]));
+            worst_nominal = worst_nominal.max(d(&truth_n[k]));
+        }
+        p = p.line(&format!("E_{}{}", r + 1, c + 1), &tr.t, &est, Style::Solid, col).line(
+            "",
+            &tr.t,
+            &plant,
+            Style::Dotted,
+            col,
+        );
+    }
+    p.vlines.push(at);
+    (p, (worst_loaded, worst_nominal))
+}
