@@ -15,6 +15,7 @@ mod model;
 mod opcount;
 mod oracle;
 mod perturbation;
+mod python;
 mod resolved;
 mod sim;
 mod sweep;

@@ -30,6 +30,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("flexarm-sim", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics", "flexarm-control"]),
     ("flexarm-report", &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim"]),
     (
+        "flexarm-py",
+        &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim", "flexarm-report"],
+    ),
+    (
         "flexarm-cli",
         &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim", "flexarm-report"],
     ),

@@ -1,0 +1,217 @@
+"""flexarm: modelling, simulation and control of flexible-link manipulators.
+
+The Rust core (Bodur & Sezer 1993, "Adaptive control of flexible multilink manipulators";
+Fu, Gonzalez & Lee, "Robotics", ch. 5) seen from Python: models from URDF + RON, the dynamics
+of eq. (2.1)+(2.2) on numpy arrays, scenarios, runs (`Trace`) and seeded parameter sweeps.
+
+Arrays: float64, any memory order, shape checked (a wrong shape raises ValueError naming the
+argument). Coordinates are ordered as in eq. (2.1): x = [q; delta].
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _native
+from ._native import FlexarmError, ModelError, ScenarioError
+
+__all__ = [
+    "Model",
+    "Dynamics",
+    "Scenario",
+    "Trace",
+    "sweep",
+    "FlexarmError",
+    "ModelError",
+    "ScenarioError",
+]
+
+
+def _vec(name: str, a, n: int) -> List[float]:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    return arr.tolist()
+
+
+class Model:
+    """An immutable model: bodies, `n` actual and `m` fictitious joints, end point, task space."""
+
+    def __init__(self, native: _native.Model):
+        self._m = native
+
+    @staticmethod
+    def from_file(path: str) -> "Model":
+        """Loads a RON model description and the URDF it names (docs/models.md)."""
+        return Model(_native.Model.from_file(str(path)))
+
+    @staticmethod
+    def from_strings(urdf: str, ron: str) -> "Model":
+        """Builds a model from URDF and RON texts (the RON's `urdf` field is not read)."""
+        return Model(_native.Model.from_strings(urdf, ron))
+
+    name = property(lambda self: self._m.name)
+    n = property(lambda self: self._m.n, doc="Number of actual joints q.")
+    m = property(lambda self: self._m.m, doc="Number of fictitious joints delta.")
+    nv = property(lambda self: self._m.nv, doc="n + m.")
+    dim = property(lambda self: self._m.dim, doc="Dimension of the task coordinates p.")
+    task_space = property(lambda self: self._m.task_space)
+    coordinate_names = property(lambda self: list(self._m.coordinate_names))
+    stiffness = property(lambda self: np.array(self._m.stiffness), doc="K_s of each fictitious joint.")
+    total_mass = property(lambda self: self._m.total_mass)
+
+    def summary(self) -> str:
+        return self._m.summary()
+
+    def __repr__(self) -> str:
+        return f"flexarm.Model({self.name!r}, n={self.n}, m={self.m})"
+
+
+class Dynamics:
+    """A workspace sized once for a model: the dynamics of eq. (2.1)+(2.2) at (x, v)."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        self._w = _native.Workspace(model._m)
+
+    def _x(self, x):
+        return _vec("x", x, self.model.nv)
+
+    def _v(self, v):
+        return _vec("v", v, self.model.nv)
+
+    def mass_matrix(self, x) -> np.ndarray:
+        """A(x) of eq. (2.1), with the reflected actuator inertias (CRBA)."""
+        nv = self.model.nv
+        return np.array(self._w.mass_matrix(self._x(x))).reshape(nv, nv)
+
+    def bias(self, x, v) -> np.ndarray:
+        """C(x, v): Coriolis, centrifugal and gravity forces."""
+        return np.array(self._w.bias(self._x(x), self._v(v)))
+
+    def gravity(self, x) -> np.ndarray:
+        """g(x)."""
+        return np.array(self._w.gravity(self._x(x)))
+
+    def coriolis_matrix(self, x, v) -> np.ndarray:
+        """The Coriolis matrix: coriolis_matrix(x, v) @ v is the velocity part of the bias."""
+        nv = self.model.nv
+        return np.array(self._w.coriolis_matrix(self._x(x), self._v(v))).reshape(nv, nv)
+
+    def rnea(self, x, v, a) -> np.ndarray:
+        """Recursive Newton-Euler A(x) a + C(x, v) (no armature, springs or damping)."""
+        return np.array(self._w.rnea(self._x(x), self._v(v), _vec("a", a, self.model.nv)))
+
+    def inverse_dynamics(self, x, v, a) -> np.ndarray:
+        """Left side of (2.1)+(2.2): A a + B v + C + [0; K_s delta + K_d delta_dot]."""
+        return np.array(self._w.inverse_dynamics(self._x(x), self._v(v), _vec("a", a, self.model.nv)))
+
+    def forward_dynamics(self, x, v, tau) -> np.ndarray:
+        """x_ddot of (2.1)+(2.2) under actuator torques tau (n values)."""
+        return np.array(self._w.forward_dynamics(self._x(x), self._v(v), _vec("tau", tau, self.model.n)))
+
+    def end_point(self, x) -> np.ndarray:
+        """The task coordinates p(x) of the end point."""
+        return np.array(self._w.end_point(self._x(x)))
+
+    def jacobian(self, x) -> np.ndarray:
+        """dp/dx, (dim, nv)."""
+        return np.array(self._w.jacobian(self._x(x))).reshape(self.model.dim, self.model.nv)
+
+    def jdot_v(self, x, v) -> np.ndarray:
+        """J_dot(x, v) v."""
+        return np.array(self._w.jdot_v(self._x(x), self._v(v)))
+
+    def modes(self, x, free: bool = False) -> Tuple[np.ndarray, np.ndarray]:
+        """The flexible modes at x: frequencies (Hz) and mass-normalised shapes (m x m, columns),
+        with the actual joints locked (free=False) or free."""
+        hz, shapes = self._w.modes(self._x(x), free)
+        m = self.model.m
+        return np.array(hz), np.array(shapes).reshape(m, m)
+
+
+class Trace:
+    """A recorded run, one row per sample t_k = k T (numpy arrays)."""
+
+    def __init__(self, native: _native.Trace):
+        self._t = native
+        k = len(native.t)
+        n, m, dim = native.n, native.m, native.dim
+        self.n, self.m, self.dim, self.T = n, m, dim, native.T
+        self.controller, self.plant = native.controller, native.plant
+        self.trajectory_duration = native.trajectory_duration
+        self.t = np.array(native.t)
+        self.x = np.array(native.x).reshape(k, n + m)
+        self.v = np.array(native.v).reshape(k, n + m)
+        self.q, self.delta = self.x[:, :n], self.x[:, n:]
+        self.p = np.array(native.p).reshape(k, dim)
+        self.p_meas = np.array(native.p_meas).reshape(k, dim)
+        self.pd = np.array(native.pd).reshape(k, dim)
+        self.tau = np.array(native.tau).reshape(k, n)
+        qd = np.array(native.qd)
+        self.qd = qd.reshape(k, n) if qd.size else None
+        self.degraded = np.array(native.degraded, dtype=bool)
+        self.estimator_reset = np.array(native.estimator_reset, dtype=bool)
+        self.diag_names = list(native.diag_names)
+        d = np.array(native.diag)
+        self.diag = d.reshape(k, len(self.diag_names)) if self.diag_names else d
+        self.divergence = native.divergence
+        self.metrics: Dict[str, object] = json.loads(native.metrics_json())
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        return f"flexarm.Trace({self.controller} on {self.plant}, {len(self)} samples)"
+
+
+class Scenario:
+    """A scenario (RON, models/scenarios/): model, trajectory, controller and simulation settings."""
+
+    def __init__(self, native: _native.Scenario):
+        self._s = native
+
+    @staticmethod
+    def load(path: str) -> "Scenario":
+        """Reads and validates a scenario file and the model(s) it names."""
+        return Scenario(_native.Scenario.load(str(path)))
+
+    def set(self, field: str, value) -> "Scenario":
+        """Sets a field by its RON path, e.g. set("T", 0.004), set("controller.forgetting", 0.95),
+        set("controller.slow", "Continuous(-30.0)"): numbers are written as RON floats, strings as
+        RON text. Validated like a file; on refusal (ScenarioError) the scenario is unchanged."""
+        text = repr(float(value)) if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+        self._s.set(field, text)
+        return self
+
+    name = property(lambda self: self._s.name)
+    T = property(lambda self: self._s.T, doc="Sampling period (s).")
+    h = property(lambda self: self._s.h, doc="RK4 step (s).")
+    duration = property(lambda self: self._s.duration, doc="Duration of the path (s).")
+    model = property(lambda self: Model(self._s.model))
+
+    def to_ron(self) -> str:
+        return self._s.to_ron()
+
+    def run(self) -> Trace:
+        """Runs the scenario (the GIL released while it runs)."""
+        return Trace(self._s.run())
+
+
+def sweep(
+    scenario: Scenario,
+    factors: Dict[str, Tuple[float, float]],
+    samples: int,
+    seed: int = 1,
+    workers: Optional[int] = None,
+) -> List[Dict[str, object]]:
+    """Runs `scenario` at `samples` seeded random draws of `factors` (name -> (lo, hi), uniform):
+    stiffness_scale, tip_payload_kg, inertia_error, sensor_noise_std, or any numeric scenario field
+    by its RON path (e.g. "controller.forgetting"). In parallel on `workers` Rust threads (None:
+    all cores), the GIL released; one dict of metrics per sample, in sample order, the same at any
+    number of workers."""
+    rows = scenario._s.sweep([(k, float(lo), float(hi)) for k, (lo, hi) in factors.items()], int(samples), int(seed), workers)
+    return [json.loads(r) for r in rows]

@@ -1,0 +1,464 @@
+//! The native part of the `flexarm` Python package (`flexarm._native`): models, dynamics on
+//! flat float lists, scenarios, runs and sweeps. The Python layer (`python/flexarm/__init__.py`)
+//! checks shapes, converts to and from numpy arrays and documents the API; errors carry the
+//! Rust messages (`ModelError`, `ScenarioError`, subclasses of `FlexarmError`).
+
+#![allow(non_snake_case, unreachable_pub)]
+
+use flexarm_dynamics::{self as dy, Data};
+use flexarm_model::{Model, Sources};
+use flexarm_sim::sweep::{Factor, Samples};
+use flexarm_sim::{Scenario, Trace, edit};
+use nalgebra::DVector;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+create_exception!(flexarm, FlexarmError, PyException, "Base class of flexarm's errors.");
+create_exception!(flexarm, ModelError, FlexarmError, "A model description (URDF + RON) was refused.");
+create_exception!(flexarm, ScenarioError, FlexarmError, "A scenario was refused, or could not run.");
+
+fn model_err(e: impl std::fmt::Display) -> PyErr {
+    ModelError::new_err(e.to_string())
+}
+
+fn scenario_err(e: impl std::fmt::Display) -> PyErr {
+    ScenarioError::new_err(e.to_string())
+}
+
+/// An immutable model (Model of eq. (2.1): `n` actual joints, `m` fictitious joints).
+#[pyclass(name = "Model", module = "flexarm._native", frozen)]
+pub struct PyModel {
+    inner: Arc<Model>,
+}
+
+#[pymethods]
+impl PyModel {
+    /// Loads a RON model description and the URDF it names.
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<PyModel> {
+        Ok(PyModel { inner: Arc::new(Model::from_file(&path).map_err(model_err)?) })
+    }
+
+    /// Builds a model from the URDF and RON texts.
+    #[staticmethod]
+    fn from_strings(urdf: &str, ron: &str) -> PyResult<PyModel> {
+        let m =
+            Model::from_strs(ron, urdf, Sources { ron: "<ron string>", urdf: "<urdf string>" }).map_err(model_err)?;
+        Ok(PyModel { inner: Arc::new(m) })
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_string()
+    }
+    #[getter]
+    fn n(&self) -> usize {
+        self.inner.n()
+    }
+    #[getter]
+    fn m(&self) -> usize {
+        self.inner.m()
+    }
+    #[getter]
+    fn nv(&self) -> usize {
+        self.inner.nv()
+    }
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.task_space().dim()
+    }
+    #[getter]
+    fn task_space(&self) -> String {
+        format!("{:?}", self.inner.task_space())
+    }
+    #[getter]
+    fn coordinate_names(&self) -> Vec<String> {
+        flexarm_report::coordinate_names(&self.inner)
+    }
+    #[getter]
+    fn stiffness(&self) -> Vec<f64> {
+        self.inner.stiffness().to_vec()
+    }
+    #[getter]
+    fn total_mass(&self) -> f64 {
+        self.inner.total_mass()
+    }
+    fn summary(&self) -> String {
+        self.inner.summary()
+    }
+}
+
+/// A dynamics workspace (`Data`) sized once for a model; inputs are flat lists of the right length.
+#[pyclass(name = "Workspace", module = "flexarm._native")]
+pub struct PyWorkspace {
+    model: Arc<Model>,
+    data: Data<f64>,
+}
+
+fn vec_of(name: &str, v: Vec<f64>, len: usize) -> PyResult<DVector<f64>> {
+    if v.len() != len {
+        return Err(PyValueError::new_err(format!("{name}: expected {len} values, got {}", v.len())));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{name}[{i}] = {} is not finite", v[i])));
+    }
+    Ok(DVector::from_vec(v))
+}
+
+/// Row-major flattening of a matrix.
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(m.len());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            out.push(m[(i, j)]);
+        }
+    }
+    out
+}
+
+#[pymethods]
+impl PyWorkspace {
+    #[new]
+    fn new(model: &PyModel) -> PyWorkspace {
+        PyWorkspace { model: model.inner.clone(), data: Data::new(&model.inner) }
+    }
+    /// Inertia matrix `A(x)` of eq. (2.1) with armature (CRBA), row-major.
+    fn mass_matrix(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
+        let x = vec_of("x", x, self.model.nv())?;
+        Ok(rows(dy::inertia(&self.model, &mut self.data, &x)))
+    }
+    /// Bias `C(x, v)` of eq. (2.1) (Coriolis, centrifugal and gravity forces).
+    fn bias(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
+        let nv = self.model.nv();
+        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
+        Ok(dy::bias(&self.model, &mut self.data, &x, &v).as_slice().to_vec())
+    }
+    /// Gravity forces `g(x)`.
+    fn gravity(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
+        let x = vec_of("x", x, self.model.nv())?;
+        Ok(dy::gravity(&self.model, &mut self.data, &x).as_slice().to_vec())
+    }
+    /// Coriolis matrix with `C(x, v) v` the velocity part of the bias, row-major.
+    fn coriolis_matrix(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
+        let nv = self.model.nv();
+        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
+        Ok(rows(dy::coriolis_matrix(&self.model, &mut self.data, &x, &v)))
+    }
+    /// Recursive Newton-Euler `A(x) a + C(x, v)` (no armature, springs or damping).
+    fn rnea(&mut self, x: Vec<f64>, v: Vec<f64>, a: Vec<f64>) -> PyResult<Vec<f64>> {
+        let nv = self.model.nv();
+        let (x, v, a) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("a", a, nv)?);
+        Ok(dy::rnea(&self.model, &mut self.data, &x, &v, &a).as_slice().to_vec())
+    }
+    /// Left side of (2.1)+(2.2): `A a + B v + C + [0; K_s delta + K_d delta_dot]`.
+    fn inverse_dynamics(&mut self, x: Vec<f64>, v: Vec<f64>, a: Vec<f64>) -> PyResult<Vec<f64>> {
+        let nv = self.model.nv();
+        let (x, v, a) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("a", a, nv)?);
+        Ok(dy::inverse_dynamics(&self.model, &mut self.data, &x, &v, &a).as_slice().to_vec())
+    }
+    /// Forward dynamics of (2.1)+(2.2) under the actuator torques `tau` (n values).
+    fn forward_dynamics(&mut self, x: Vec<f64>, v: Vec<f64>, tau: Vec<f64>) -> PyResult<Vec<f64>> {
+        let (n, nv) = (self.model.n(), self.model.nv());
+        let (x, v, tau) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("tau", tau, n)?);
+        Ok(dy::forward_dynamics(&self.model, &mut self.data, &x, &v, &tau).as_slice().to_vec())
+    }
+    /// The end point's task coordinates `p(x)`.
+    fn end_point(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
+        let x = vec_of("x", x, self.model.nv())?;
+        Ok(dy::end_point(&self.model, &mut self.data, &x).as_slice().to_vec())
+    }
+    /// The task Jacobian `dp/dx` (dim x nv), row-major.
+    fn jacobian(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
+        let x = vec_of("x", x, self.model.nv())?;
+        Ok(rows(dy::jacobian(&self.model, &mut self.data, &x)))
+    }
+    /// `J_dot(x, v) v`.
+    fn jdot_v(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
+        let nv = self.model.nv();
+        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
+        Ok(dy::jdot_v(&self.model, &mut self.data, &x, &v).as_slice().to_vec())
+    }
+    /// The flexible modes at `x`: (frequencies in Hz, mode shapes m x m row-major); joints locked or free.
+    fn modes(&self, x: Vec<f64>, free: bool) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let x = vec_of("x", x, self.model.nv())?;
+        let j = if free { flexarm_timescale::modes::Joints::Free } else { flexarm_timescale::modes::Joints::Locked };
+        let md = flexarm_timescale::modes::modes(&self.model, &x, j).ok_or_else(|| {
+            PyValueError::new_err(
+                "no flexible modes: no fictitious joints, or the mass matrix is not positive definite",
+            )
+        })?;
+        Ok((md.hz, rows(&md.shapes)))
+    }
+}
+
+/// A scenario: its RON text (edited in place by `set`) and the file it stands for.
+#[pyclass(name = "Scenario", module = "flexarm._native")]
+pub struct PyScenario {
+    path: PathBuf,
+    text: String,
+    sc: Scenario,
+    model: Arc<Model>,
+    plant: Option<Arc<Model>>,
+}
+
+impl PyScenario {
+    fn from_text(path: PathBuf, text: String) -> PyResult<PyScenario> {
+        let (sc, model, plant) = Scenario::load_with_plant_str(&text, &path).map_err(scenario_err)?;
+        Ok(PyScenario { path, text, sc, model: Arc::new(model), plant: plant.map(Arc::new) })
+    }
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads a scenario file and its model(s), validated.
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<PyScenario> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ScenarioError::new_err(format!("cannot read {}: {e}", path.display())))?;
+        PyScenario::from_text(path, text)
+    }
+    /// Sets a field by its RON path to the RON text `value` (`set("T", "0.004")`,
+    /// `set("controller.forgetting", "0.95")`); validated like a file; on refusal nothing changes.
+    fn set(&mut self, field: &str, value: &str) -> PyResult<()> {
+        let text =
+            edit::apply(&self.text, field, value).map_err(|e| ScenarioError::new_err(format!("{field}: {e}")))?;
+        *self = PyScenario::from_text(self.path.clone(), text)?;
+        Ok(())
+    }
+    /// The scenario's RON text (with the edits).
+    fn to_ron(&self) -> String {
+        self.text.clone()
+    }
+    #[getter]
+    fn name(&self) -> String {
+        self.sc.name.clone()
+    }
+    #[getter]
+    fn T(&self) -> f64 {
+        self.sc.T
+    }
+    #[getter]
+    fn h(&self) -> f64 {
+        self.sc.h
+    }
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.sc.trajectory.duration
+    }
+    #[getter]
+    fn model(&self) -> PyModel {
+        PyModel { inner: self.model.clone() }
+    }
+    /// Runs the scenario (the GIL released): the recorded trace.
+    fn run(&self, py: Python<'_>) -> PyResult<PyTrace> {
+        let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
+        let tr =
+            py.detach(move || flexarm_sim::run_scenario_with(&model, plant.as_deref(), &sc)).map_err(scenario_err)?;
+        let (row, _) = flexarm_report::comparison_row(&self.sc, &self.model, &tr);
+        Ok(PyTrace { tr, metrics_json: row.to_string() })
+    }
+    /// A seeded random sweep: `factors` as (name, lo, hi) with name one of stiffness_scale,
+    /// tip_payload_kg, inertia_error, sensor_noise_std or a scenario field path; `workers`
+    /// threads (None: all cores). One JSON row per sample, in index order.
+    #[pyo3(signature = (factors, count, seed, workers = None))]
+    fn sweep(
+        &self,
+        py: Python<'_>,
+        factors: Vec<(String, f64, f64)>,
+        count: usize,
+        seed: u64,
+        workers: Option<usize>,
+    ) -> PyResult<Vec<String>> {
+        let fs = factors
+            .into_iter()
+            .map(|(name, lo, hi)| {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(PyValueError::new_err(format!(
+                        "factor {name}: range [{lo}, {hi}] must be finite, lo <= hi"
+                    )));
+                }
+                let f = match name.as_str() {
+                    "stiffness_scale" => Factor::StiffnessScale,
+                    "tip_payload_kg" => Factor::TipPayload,
+                    "inertia_error" => Factor::InertiaError,
+                    "sensor_noise_std" => Factor::SensorNoise,
+                    path => Factor::Field { path: path.to_string(), template: "{}".into() },
+                };
+                Ok((f, lo, hi))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let names: Vec<String> = fs.iter().map(|(f, _, _)| f.name()).collect();
+        let samples = Samples::Random { factors: fs, count, seed };
+        let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
+        let pool = rayon_pool(workers)?;
+        let rows =
+            py.detach(move || pool.install(|| flexarm_sim::sweep::sweep(&model, plant.as_deref(), &sc, &samples)));
+        Ok(rows
+            .iter()
+            .map(|r| {
+                let mut o = serde_json::Map::new();
+                o.insert("index".into(), r.index.into());
+                o.insert("seed".into(), r.seed.into());
+                for (n, v) in names.iter().zip(&r.values) {
+                    o.insert(n.clone(), (*v).into());
+                }
+                if let Some(m) = &r.metrics {
+                    o.insert("diverged".into(), m.diverged.into());
+                    o.insert("max_pos_err_m".into(), m.max_pos_err_m.into());
+                    o.insert("max_pos_err_pct_of_path".into(), m.max_pos_err_pct_of_path.into());
+                    o.insert("max_joint_err_rad".into(), m.max_joint_err_rad.into());
+                    o.insert("residual_vibration_rad".into(), m.residual_vibration_rad.into());
+                    o.insert("peak_abs_tau_nm".into(), m.peak_abs_tau_nm.into());
+                    o.insert("rms_tau_nm".into(), m.rms_tau_nm.into());
+                }
+                if let Some(d) = &r.divergence {
+                    o.insert("divergence".into(), format!("t = {:.4} s: {}", d.t, d.what).into());
+                }
+                if let Some(e) = &r.error {
+                    o.insert("error".into(), e.clone().into());
+                }
+                serde_json::Value::Object(o).to_string()
+            })
+            .collect())
+    }
+}
+
+fn rayon_pool(workers: Option<usize>) -> PyResult<rayon_pool::Pool> {
+    rayon_pool::Pool::new(workers).map_err(PyValueError::new_err)
+}
+
+mod rayon_pool {
+    /// A rayon pool of the asked size (or the global one).
+    pub struct Pool(Option<rayon::ThreadPool>);
+    impl Pool {
+        pub fn new(workers: Option<usize>) -> Result<Pool, String> {
+            match workers {
+                None => Ok(Pool(None)),
+                Some(0) => Err("workers must be >= 1".into()),
+                Some(w) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(w)
+                    .build()
+                    .map(|p| Pool(Some(p)))
+                    .map_err(|e| e.to_string()),
+            }
+        }
+        pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+            match &self.0 {
+                Some(p) => p.install(f),
+                None => f(),
+            }
+        }
+    }
+}
+
+/// A recorded run: flat buffers (the Python layer reshapes them) and the comparison metrics.
+#[pyclass(name = "Trace", module = "flexarm._native", frozen)]
+pub struct PyTrace {
+    tr: Trace,
+    metrics_json: String,
+}
+
+#[pymethods]
+impl PyTrace {
+    #[getter]
+    fn n(&self) -> usize {
+        self.tr.n
+    }
+    #[getter]
+    fn m(&self) -> usize {
+        self.tr.m
+    }
+    #[getter]
+    fn dim(&self) -> usize {
+        self.tr.dim
+    }
+    #[getter]
+    fn T(&self) -> f64 {
+        self.tr.T
+    }
+    #[getter]
+    fn controller(&self) -> String {
+        self.tr.controller.clone()
+    }
+    #[getter]
+    fn plant(&self) -> String {
+        self.tr.plant.clone()
+    }
+    #[getter]
+    fn trajectory_duration(&self) -> f64 {
+        self.tr.trajectory_duration
+    }
+    #[getter]
+    fn t(&self) -> Vec<f64> {
+        self.tr.t.clone()
+    }
+    #[getter]
+    fn x(&self) -> Vec<f64> {
+        self.tr.x.clone()
+    }
+    #[getter]
+    fn v(&self) -> Vec<f64> {
+        self.tr.v.clone()
+    }
+    #[getter]
+    fn p(&self) -> Vec<f64> {
+        self.tr.p.clone()
+    }
+    #[getter]
+    fn p_meas(&self) -> Vec<f64> {
+        self.tr.p_meas.clone()
+    }
+    #[getter]
+    fn pd(&self) -> Vec<f64> {
+        self.tr.pd.clone()
+    }
+    #[getter]
+    fn tau(&self) -> Vec<f64> {
+        self.tr.tau.clone()
+    }
+    #[getter]
+    fn qd(&self) -> Vec<f64> {
+        self.tr.qd.clone()
+    }
+    #[getter]
+    fn degraded(&self) -> Vec<bool> {
+        self.tr.degraded.clone()
+    }
+    #[getter]
+    fn estimator_reset(&self) -> Vec<bool> {
+        self.tr.estimator_reset.clone()
+    }
+    #[getter]
+    fn diag_names(&self) -> Vec<String> {
+        self.tr.diag_names.clone()
+    }
+    #[getter]
+    fn diag(&self) -> Vec<f64> {
+        self.tr.diag.clone()
+    }
+    /// (t, sample, what) where the run stopped, or None.
+    #[getter]
+    fn divergence(&self) -> Option<(f64, usize, String)> {
+        self.tr.divergence.as_ref().map(|d| (d.t, d.k, d.what.clone()))
+    }
+    /// The comparison-table metrics of report.md / summary.json `comparison`, as JSON.
+    fn metrics_json(&self) -> String {
+        self.metrics_json.clone()
+    }
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_class::<PyWorkspace>()?;
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyTrace>()?;
+    m.add("FlexarmError", m.py().get_type::<FlexarmError>())?;
+    m.add("ModelError", m.py().get_type::<ModelError>())?;
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    Ok(())
+}

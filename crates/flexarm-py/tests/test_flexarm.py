@@ -1,0 +1,159 @@
+"""The Python face of flexarm: each result against an independent computation in numpy
+(RNEA columns against CRBA, inverse after forward dynamics, finite differences of the end
+point, the trace's own arrays for its metrics), errors as typed exceptions, sweeps
+deterministic at any number of workers."""
+
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+import flexarm
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+MODELS = ROOT / "models"
+SCENARIOS = MODELS / "scenarios"
+SHIPPED = sorted(p for p in MODELS.glob("*.ron"))
+RNG = np.random.default_rng(5)
+
+
+def test_every_shipped_model_loads_with_its_sizes():
+    assert len(SHIPPED) >= 9
+    for p in SHIPPED:
+        m = flexarm.Model.from_file(p)
+        assert m.nv == m.n + m.m
+        assert len(m.coordinate_names) == m.nv
+        assert m.stiffness.shape == (m.m,)
+        assert m.total_mass > 0
+        assert m.name in m.summary()
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_crba_equals_rnea_columns_and_forward_inverts_inverse(path):
+    m = flexarm.Model.from_file(path)
+    d = flexarm.Dynamics(m)
+    x = RNG.uniform(-1, 1, m.nv) * np.r_[np.ones(m.n), 0.05 * np.ones(m.m)]
+    v = RNG.uniform(-1, 1, m.nv)
+    M = d.mass_matrix(x)
+    assert np.allclose(M, M.T, atol=1e-12)
+    assert np.linalg.eigvalsh(M).min() > 0
+    # RNEA (no armature) column by column: A e_i = rnea(x, 0, e_i) - rnea(x, 0, 0); armature on the q diagonal.
+    zero = np.zeros(m.nv)
+    g = d.rnea(x, zero, zero)
+    cols = np.column_stack([d.rnea(x, zero, np.eye(m.nv)[i]) - g for i in range(m.nv)])
+    diff = M - cols
+    assert np.allclose(diff - np.diag(np.diag(diff)), 0, atol=1e-9 * np.abs(M).max())
+    assert np.allclose(g, d.gravity(x), atol=1e-12)
+    tau = RNG.uniform(-5, 5, m.n)
+    a = d.forward_dynamics(x, v, tau)
+    back = d.inverse_dynamics(x, v, a)
+    scale = 1 + np.abs(back).max()
+    assert np.allclose(back[: m.n], tau, atol=1e-9 * scale)
+    assert np.allclose(back[m.n :], 0, atol=1e-9 * scale)
+    # The Coriolis matrix: C(x, v) v is the velocity part of the bias.
+    assert np.allclose(d.coriolis_matrix(x, v) @ v, d.bias(x, v) - d.gravity(x), atol=1e-9 * (1 + np.abs(d.bias(x, v)).max()))
+
+
+def test_jacobian_and_jdot_v_against_finite_differences():
+    m = flexarm.Model.from_file(MODELS / "puma560_flex.ron")
+    d = flexarm.Dynamics(m)
+    x = RNG.uniform(-1, 1, m.nv) * 0.5
+    v = RNG.uniform(-1, 1, m.nv)
+    h = 1e-6
+    J = d.jacobian(x)
+    fd = np.column_stack([(d.end_point(x + h * e) - d.end_point(x - h * e)) / (2 * h) for e in np.eye(m.nv)])
+    assert np.allclose(J, fd, atol=1e-6)
+    Jdv = (d.jacobian(x + h * v) - d.jacobian(x - h * v)) / (2 * h) @ v
+    assert np.allclose(d.jdot_v(x, v), Jdv, atol=1e-5)
+
+
+def test_arrays_in_any_order_and_bad_shapes_are_refused():
+    m = flexarm.Model.from_file(MODELS / "bodur_sezer_2link.ron")
+    d = flexarm.Dynamics(m)
+    x = np.asfortranarray(np.array([[0.1, 0.2, 0.0]]))[0]
+    assert np.allclose(d.mass_matrix(x), d.mass_matrix([0.1, 0.2, 0.0]))
+    with pytest.raises(ValueError, match=r"x: expected shape \(3,\)"):
+        d.mass_matrix([0.1, 0.2])
+    with pytest.raises(ValueError, match="tau"):
+        d.forward_dynamics(x, x, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="not finite"):
+        d.gravity([np.nan, 0.0, 0.0])
+
+
+def test_modes_of_the_papers_arm():
+    m = flexarm.Model.from_file(MODELS / "bodur_sezer_2link.ron")
+    d = flexarm.Dynamics(m)
+    hz, shapes = d.modes([0.0, 0.0, 0.0])
+    # One spring, hub locked: omega^2 = K_s / A_dd.
+    A = d.mass_matrix([0.0, 0.0, 0.0])
+    assert np.isclose(hz[0], np.sqrt(m.stiffness[0] / A[2, 2]) / (2 * np.pi), rtol=1e-12)
+    assert shapes.shape == (1, 1)
+
+
+def test_errors_are_typed_and_name_the_file_or_field():
+    with pytest.raises(flexarm.ModelError, match="nowhere.ron"):
+        flexarm.Model.from_file("/nowhere.ron")
+    with pytest.raises(flexarm.ModelError):
+        flexarm.Model.from_strings("<robot name='x'/>", "not ron")
+    with pytest.raises(flexarm.ScenarioError, match="nowhere"):
+        flexarm.Scenario.load("/nowhere/scenario.ron")
+    s = flexarm.Scenario.load(SCENARIOS / "adaptive.ron")
+    before = s.to_ron()
+    with pytest.raises(flexarm.ScenarioError, match="forgeting"):
+        s.set("controller.forgeting", 0.9)
+    with pytest.raises(flexarm.ScenarioError, match="T"):
+        s.set("T", -1.0)
+    assert s.to_ron() == before, "a refused edit changes nothing"
+    assert issubclass(flexarm.ModelError, flexarm.FlexarmError)
+
+
+def test_a_run_returns_arrays_whose_metrics_it_recomputes():
+    s = flexarm.Scenario.load(SCENARIOS / "adaptive.ron")
+    tr = s.run()
+    k = len(tr)
+    assert tr.x.shape == (k, 3) and tr.p.shape == (k, 2) and tr.tau.shape == (k, 2)
+    assert np.allclose(tr.t, np.arange(k) * s.T)
+    on_path = tr.t <= tr.trajectory_duration + 1e-9
+    err = np.linalg.norm(tr.pd - tr.p, axis=1)[on_path].max()
+    assert err == pytest.approx(tr.metrics["max_pos_err_m"], rel=1e-12)
+    assert tr.metrics["scenario"] == "adaptive" and tr.metrics["diverged"] is False
+    assert tr.divergence is None
+    assert tr.diag.shape[0] == k
+    # An edit changes the run as the same edit of the file does.
+    s.set("T", 0.004).set("controller.forgetting", 0.95)
+    assert s.T == 0.004
+    tr2 = s.run()
+    assert len(tr2) != k
+    assert tr2.metrics["max_pos_err_m"] != tr.metrics["max_pos_err_m"]
+
+
+def test_a_sweep_is_the_same_at_any_number_of_workers():
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron")
+    s.set("trajectory.duration", 1.0).set("hold_after", 0.5)
+    f = {"stiffness_scale": (0.7, 1.3), "tip_payload_kg": (0.0, 0.5), "sensor_noise_std": (0.0, 1e-4)}
+    one = flexarm.sweep(s, f, samples=6, seed=3, workers=1)
+    two = flexarm.sweep(s, f, samples=6, seed=3, workers=2)
+    assert one == two
+    assert [r["index"] for r in one] == list(range(6))
+    assert all(0.7 <= r["stiffness_scale"] <= 1.3 for r in one)
+    assert len({r["stiffness_scale"] for r in one}) == 6
+    other = flexarm.sweep(s, f, samples=6, seed=4, workers=2)
+    assert other != one
+    bad = flexarm.sweep(s, {"stiffness_scale": (-2.0, -1.0)}, samples=1, seed=1)
+    assert "stiffness_scale" in bad[0]["error"]
+
+
+def test_the_examples_run():
+    ex = ROOT / "examples" / "python"
+    scripts = sorted(ex.glob("*.py"))
+    assert scripts, "examples/python has scripts"
+    for p in scripts:
+        code = compile(p.read_text(), str(p), "exec")
+        env = {"__name__": "__main__", "__file__": str(p)}
+        cwd = os.getcwd()
+        try:
+            os.chdir(ROOT)
+            exec(code, env)
+        finally:
+            os.chdir(cwd)
