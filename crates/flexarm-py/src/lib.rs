@@ -260,6 +260,42 @@ impl PyScenario {
         let (row, _) = flexarm_report::comparison_row(&self.sc, &self.model, &tr);
         Ok(PyTrace { tr, metrics_json: row.to_string() })
     }
+    /// The scenario's controller, built on its (controller) model at its `T`, with the scenario's
+    /// reference, for a user's own loop.
+    fn controller(&self) -> PyResult<PyController> {
+        let ctl = flexarm_sim::build_controller(&self.model, &self.sc).map_err(scenario_err)?;
+        let (n, m, dim) = (self.model.n(), self.model.m(), self.model.task_space().dim());
+        let samples = ((self.sc.trajectory.duration + self.sc.hold_after) / self.sc.T).round() as usize + 1;
+        let reference = if ctl.wants_joint_reference() || self.sc.trajectory.is_joint_space() {
+            flexarm_sim::Reference::resolve(
+                &self.model,
+                &self.sc.trajectory,
+                self.sc.T,
+                samples,
+                &self.sc.seed(&self.model),
+            )
+            .map_err(scenario_err)?
+        } else {
+            flexarm_sim::Reference::task_only(&self.model, &self.sc.trajectory, self.sc.T, samples)
+        };
+        let mut y = flexarm_control::Measurement::zeros(n, m, dim);
+        if self.sc.force_sensor.is_some() {
+            y.wrench = DVector::zeros(6);
+        }
+        let mut ctl = ctl;
+        ctl.reset();
+        Ok(PyController {
+            ctl,
+            reference,
+            samples,
+            y,
+            pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
+            joint: flexarm_control::JointDesired::zeros(n),
+            n,
+            m,
+            dim,
+        })
+    }
     /// A seeded random sweep: `factors` as (name, lo, hi) with name one of stiffness_scale,
     /// tip_payload_kg, inertia_error, sensor_noise_std or a scenario field path; `workers`
     /// threads (None: all cores). One JSON row per sample, in index order.
@@ -351,6 +387,125 @@ mod rayon_pool {
                 None => f(),
             }
         }
+    }
+}
+
+/// A controller driven from a user's loop: `step(k, q, delta, p, qdot, wrench, desired)`.
+#[pyclass(name = "Controller", module = "flexarm._native", unsendable)]
+pub struct PyController {
+    ctl: Box<dyn flexarm_control::Controller>,
+    reference: flexarm_sim::Reference,
+    samples: usize,
+    y: flexarm_control::Measurement<f64>,
+    pd: [DVector<f64>; 3],
+    joint: flexarm_control::JointDesired<f64>,
+    n: usize,
+    m: usize,
+    dim: usize,
+}
+
+fn copy_into(name: &str, dst: &mut DVector<f64>, src: &[f64]) -> PyResult<()> {
+    if src.len() != dst.len() {
+        return Err(PyValueError::new_err(format!("{name}: expected {} values, got {}", dst.len(), src.len())));
+    }
+    dst.copy_from_slice(src);
+    Ok(())
+}
+
+#[pymethods]
+impl PyController {
+    #[getter]
+    fn name(&self) -> String {
+        self.ctl.name().to_string()
+    }
+    /// The sampling period T (s).
+    #[getter]
+    fn period(&self) -> f64 {
+        self.ctl.period()
+    }
+    /// "torque" or "voltage": what `step` returns.
+    #[getter]
+    fn command(&self) -> String {
+        match self.ctl.command() {
+            flexarm_control::Command::Voltage => "voltage".into(),
+            _ => "torque".into(),
+        }
+    }
+    /// Number of samples of the scenario's reference.
+    #[getter]
+    fn samples(&self) -> usize {
+        self.samples
+    }
+    /// The scenario's reference at sample k: (p^d_(k-1), p^d_k, p^d_(k+1)).
+    fn reference(&self, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let ki = k as isize;
+        (self.reference.pd(ki - 1).to_vec(), self.reference.pd(ki).to_vec(), self.reference.pd(ki + 1).to_vec())
+    }
+    /// Back to the state after construction (estimates, covariance, integrators).
+    fn reset(&mut self) {
+        self.ctl.reset();
+    }
+    /// One control step at sample k from the measurement; `desired` = (prev, now, next) task
+    /// points, or None for the scenario's reference. Returns the torque (or voltage) command.
+    #[pyo3(signature = (k, q, delta, p, qdot = None, wrench = None, desired = None))]
+    fn step(
+        &mut self,
+        k: usize,
+        q: Vec<f64>,
+        delta: Vec<f64>,
+        p: Vec<f64>,
+        qdot: Option<Vec<f64>>,
+        wrench: Option<Vec<f64>>,
+        desired: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    ) -> PyResult<Vec<f64>> {
+        copy_into("q", &mut self.y.q, &q)?;
+        copy_into("delta", &mut self.y.delta, &delta)?;
+        copy_into("p", &mut self.y.p, &p)?;
+        match qdot {
+            Some(v) => copy_into("qdot", &mut self.y.qdot, &v)?,
+            None => self.y.qdot.fill(0.0),
+        }
+        if let Some(w) = wrench {
+            if self.y.wrench.is_empty() {
+                return Err(PyValueError::new_err("wrench: the scenario has no force_sensor"));
+            }
+            copy_into("wrench", &mut self.y.wrench, &w)?;
+        }
+        let has_joint = match desired {
+            Some((prev, now, next)) => {
+                copy_into("desired prev", &mut self.pd[0], &prev)?;
+                copy_into("desired now", &mut self.pd[1], &now)?;
+                copy_into("desired next", &mut self.pd[2], &next)?;
+                false
+            }
+            None => {
+                let ki = k as isize;
+                self.pd[0].copy_from_slice(self.reference.pd(ki - 1));
+                self.pd[1].copy_from_slice(self.reference.pd(ki));
+                self.pd[2].copy_from_slice(self.reference.pd(ki + 1));
+                self.reference.has_joint() && self.reference.joint_at(k, &mut self.joint)
+            }
+        };
+        let d = flexarm_control::Desired {
+            next: &self.pd[2],
+            now: &self.pd[1],
+            prev: &self.pd[0],
+            joint: has_joint.then_some(&self.joint),
+        };
+        Ok(self.ctl.step(k, &self.y, &d).as_slice().to_vec())
+    }
+    /// The last step's report: (degraded, estimator_reset, estimator_rejected).
+    fn report(&self) -> (bool, bool, bool) {
+        let r = self.ctl.report();
+        (r.degraded, r.estimator_reset, r.estimator_rejected)
+    }
+    /// The controller's diagnostics after the last step, and their names.
+    fn diagnostics(&self) -> (Vec<String>, Vec<f64>) {
+        (self.ctl.diagnostic_names(), self.ctl.diagnostics().to_vec())
+    }
+    #[getter]
+    fn sizes(&self) -> (usize, usize, usize) {
+        (self.n, self.m, self.dim)
     }
 }
 
@@ -457,6 +612,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWorkspace>()?;
     m.add_class::<PyScenario>()?;
     m.add_class::<PyTrace>()?;
+    m.add_class::<PyController>()?;
     m.add("FlexarmError", m.py().get_type::<FlexarmError>())?;
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

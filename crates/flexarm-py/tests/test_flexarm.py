@@ -157,3 +157,25 @@ def test_the_examples_run():
             exec(code, env)
         finally:
             os.chdir(cwd)
+
+
+@pytest.mark.parametrize("name", ["adaptive", "noncollocated", "collocated_static", "puma560_3j_computed_torque"])
+def test_a_controller_in_a_users_loop_gives_the_simulators_torques(name):
+    """Fed the states the simulator recorded, the controller stepped from Python returns the
+    torques the simulator applied, bitwise (noise-free sensors, ideal tachometers)."""
+    s = flexarm.Scenario.load(SCENARIOS / f"{name}.ron")
+    tr = s.run()
+    ctl = s.controller()
+    assert ctl.period == s.T and ctl.command == "torque"
+    n = tr.n
+    for k in range(len(tr)):
+        tau = ctl.step(k, tr.q[k], tr.delta[k], tr.p_meas[k], qdot=tr.v[k, :n])
+        assert np.array_equal(tau, tr.tau[k]), f"{name}: sample {k}: {tau} vs {tr.tau[k]}"
+    assert ctl.report()["degraded"] is False
+    with pytest.raises(ValueError, match="q: expected shape"):
+        ctl.step(0, np.zeros(n + 1), tr.delta[0], tr.p_meas[0])
+    # reset: the first step again gives the first torque.
+    ctl.reset()
+    assert np.array_equal(ctl.step(0, tr.q[0], tr.delta[0], tr.p_meas[0], qdot=tr.v[0, :n]), tr.tau[0])
+    prev, now, nxt = ctl.reference(5)
+    assert np.array_equal(now, tr.pd[5])

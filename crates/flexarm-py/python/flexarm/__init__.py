@@ -23,6 +23,7 @@ __all__ = [
     "Dynamics",
     "Scenario",
     "Trace",
+    "Controller",
     "sweep",
     "FlexarmError",
     "ModelError",
@@ -199,6 +200,58 @@ class Scenario:
     def run(self) -> Trace:
         """Runs the scenario (the GIL released while it runs)."""
         return Trace(self._s.run())
+
+    def controller(self) -> "Controller":
+        """The scenario's controller (its spec on its controller model, at its T), for a user's own
+        loop: hardware or another simulator."""
+        return Controller(self._s.controller())
+
+
+class Controller:
+    """A controller of the registry driven from Python: `step` once per sample k (period T)."""
+
+    def __init__(self, native: _native.Controller):
+        self._c = native
+        self.n, self.m, self.dim = native.sizes
+
+    name = property(lambda self: self._c.name)
+    period = property(lambda self: self._c.period, doc="Sampling period T (s).")
+    command = property(lambda self: self._c.command, doc='"torque" or "voltage".')
+    samples = property(lambda self: self._c.samples, doc="Samples of the scenario's reference.")
+
+    def reference(self, k: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scenario's task reference (p^d_(k-1), p^d_k, p^d_(k+1))."""
+        return tuple(np.array(a) for a in self._c.reference(int(k)))
+
+    def step(self, k: int, q, delta, p, qdot=None, wrench=None, desired=None) -> np.ndarray:
+        """The command for sample k from the measurement q (n), delta (m), p (dim), the tachometers
+        qdot (n, optional) and a wrist wrench (6, where the scenario has a force sensor); `desired`
+        = (prev, now, next) task points, or None for the scenario's reference (and its joint part)."""
+        des = None
+        if desired is not None:
+            des = tuple(_vec(f"desired[{i}]", a, self.dim) for i, a in enumerate(desired))
+        return np.array(
+            self._c.step(
+                int(k),
+                _vec("q", q, self.n),
+                _vec("delta", delta, self.m),
+                _vec("p", p, self.dim),
+                None if qdot is None else _vec("qdot", qdot, self.n),
+                None if wrench is None else _vec("wrench", wrench, 6),
+                des,
+            )
+        )
+
+    def reset(self) -> None:
+        self._c.reset()
+
+    def report(self) -> Dict[str, bool]:
+        d, r, j = self._c.report()
+        return {"degraded": d, "estimator_reset": r, "estimator_rejected": j}
+
+    def diagnostics(self) -> Dict[str, float]:
+        names, values = self._c.diagnostics()
+        return dict(zip(names, values))
 
 
 def sweep(
