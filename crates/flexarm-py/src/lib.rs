@@ -220,6 +220,16 @@ impl PyScenario {
             .map_err(|e| ScenarioError::new_err(format!("cannot read {}: {e}", path.display())))?;
         PyScenario::from_text(path, text)
     }
+    /// A scenario from its RON text standing for the file `path` (model paths relative to it).
+    #[staticmethod]
+    fn from_ron(text: String, path: PathBuf) -> PyResult<PyScenario> {
+        PyScenario::from_text(path, text)
+    }
+    /// The file the scenario stands for.
+    #[getter]
+    fn path(&self) -> String {
+        self.path.display().to_string()
+    }
     /// Sets a field by its RON path to the RON text `value` (`set("T", "0.004")`,
     /// `set("controller.forgetting", "0.95")`); validated like a file; on refusal nothing changes.
     fn set(&mut self, field: &str, value: &str) -> PyResult<()> {
@@ -299,7 +309,8 @@ impl PyScenario {
     /// A seeded random sweep: `factors` as (name, lo, hi) with name one of stiffness_scale,
     /// tip_payload_kg, inertia_error, sensor_noise_std or a scenario field path; `workers`
     /// threads (None: all cores). One JSON row per sample, in index order.
-    #[pyo3(signature = (factors, count, seed, workers = None))]
+    /// `shard = (start, end)`: only the samples with those indices.
+    #[pyo3(signature = (factors, count, seed, workers = None, shard = None))]
     fn sweep(
         &self,
         py: Python<'_>,
@@ -307,6 +318,7 @@ impl PyScenario {
         count: usize,
         seed: u64,
         workers: Option<usize>,
+        shard: Option<(usize, usize)>,
     ) -> PyResult<Vec<String>> {
         let fs = factors
             .into_iter()
@@ -330,8 +342,10 @@ impl PyScenario {
         let samples = Samples::Random { factors: fs, count, seed };
         let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
         let pool = rayon_pool(workers)?;
-        let rows =
-            py.detach(move || pool.install(|| flexarm_sim::sweep::sweep(&model, plant.as_deref(), &sc, &samples)));
+        let range = shard.map_or(0..count, |(a, b)| a..b);
+        let rows = py.detach(move || {
+            pool.install(|| flexarm_sim::sweep::sweep_range(&model, plant.as_deref(), &sc, &samples, range))
+        });
         Ok(rows
             .iter()
             .map(|r| {

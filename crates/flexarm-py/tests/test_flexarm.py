@@ -179,3 +179,32 @@ def test_a_controller_in_a_users_loop_gives_the_simulators_torques(name):
     assert np.array_equal(ctl.step(0, tr.q[0], tr.delta[0], tr.p_meas[0], qdot=tr.v[0, :n]), tr.tau[0])
     prev, now, nxt = ctl.reference(5)
     assert np.array_equal(now, tr.pd[5])
+
+
+def test_a_scenario_pickles_with_its_edits():
+    import pickle
+
+    s = flexarm.Scenario.load(SCENARIOS / "adaptive.ron").set("T", 0.004)
+    t = pickle.loads(pickle.dumps(s))
+    assert t.T == 0.004 and t.to_ron() == s.to_ron() and t.path == s.path
+
+
+def test_a_shard_is_its_rows_of_the_sweep():
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron").set("trajectory.duration", 0.5).set("hold_after", 0.2)
+    f = {"stiffness_scale": (0.7, 1.3), "sensor_noise_std": (0.0, 1e-4)}
+    whole = flexarm.sweep(s, f, samples=7, seed=9)
+    fl = flexarm._factor_list(f)
+    parts = flexarm._shard(s.to_ron(), s.path, fl, 7, 9, 0, 3, 1) + flexarm._shard(s.to_ron(), s.path, fl, 7, 9, 3, 7, 2)
+    assert parts == whole
+
+
+def test_ray_sweep_equals_the_local_sweep():
+    ray = pytest.importorskip("ray", reason="Ray is not installed (.ci/run installs it)")
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron").set("trajectory.duration", 0.5).set("hold_after", 0.2)
+    f = {"stiffness_scale": (0.7, 1.3), "tip_payload_kg": (0.0, 0.5)}
+    local = flexarm.sweep(s, f, samples=10, seed=11)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    try:
+        assert flexarm.ray_sweep(s, f, samples=10, seed=11, shards=3) == local
+    finally:
+        ray.shutdown()

@@ -168,8 +168,21 @@ pub fn sample_scenario(base: &Scenario, factors: &[&Factor], values: &[f64], see
 /// Runs `base` (on `plant` when given, else on `model`) at every sample, in parallel on rayon's
 /// current pool; the rows in index order.
 pub fn sweep(model: &Model, plant: Option<&Model>, base: &Scenario, samples: &Samples) -> Vec<Row> {
+    sweep_range(model, plant, base, samples, 0..samples.len())
+}
+
+/// [`sweep`] of the samples with indices in `range` only (a shard: the rows of the shards of a
+/// sweep, concatenated in order, are the sweep's rows).
+pub fn sweep_range(
+    model: &Model,
+    plant: Option<&Model>,
+    base: &Scenario,
+    samples: &Samples,
+    range: std::ops::Range<usize>,
+) -> Vec<Row> {
     let factors = samples.factors();
-    (0..samples.len())
+    let range = range.start.min(samples.len())..range.end.min(samples.len());
+    range
         .into_par_iter()
         .map(|i| {
             let (values, seed) = samples.sample(i);

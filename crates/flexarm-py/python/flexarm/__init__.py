@@ -25,6 +25,7 @@ __all__ = [
     "Trace",
     "Controller",
     "sweep",
+    "ray_sweep",
     "FlexarmError",
     "ModelError",
     "ScenarioError",
@@ -197,6 +198,20 @@ class Scenario:
     def to_ron(self) -> str:
         return self._s.to_ron()
 
+    @property
+    def path(self) -> str:
+        """The file the scenario stands for (its model paths are relative to it)."""
+        return self._s.path
+
+    @staticmethod
+    def from_ron(text: str, path: str) -> "Scenario":
+        """A scenario from RON text standing for the file `path`."""
+        return Scenario(_native.Scenario.from_ron(text, str(path)))
+
+    def __reduce__(self):
+        # Picklable (for Ray and multiprocessing): its text and the file it stands for.
+        return (Scenario.from_ron, (self.to_ron(), self.path))
+
     def run(self) -> Trace:
         """Runs the scenario (the GIL released while it runs)."""
         return Trace(self._s.run())
@@ -266,5 +281,47 @@ def sweep(
     by its RON path (e.g. "controller.forgetting"). In parallel on `workers` Rust threads (None:
     all cores), the GIL released; one dict of metrics per sample, in sample order, the same at any
     number of workers."""
-    rows = scenario._s.sweep([(k, float(lo), float(hi)) for k, (lo, hi) in factors.items()], int(samples), int(seed), workers)
+    rows = scenario._s.sweep(_factor_list(factors), int(samples), int(seed), workers)
     return [json.loads(r) for r in rows]
+
+
+def _factor_list(factors):
+    return [(k, float(lo), float(hi)) for k, (lo, hi) in factors.items()]
+
+
+def _shard(text: str, path: str, factors, samples: int, seed: int, start: int, end: int, workers):
+    sc = _native.Scenario.from_ron(text, path)
+    return [json.loads(r) for r in sc.sweep(factors, samples, seed, workers, (start, end))]
+
+
+def ray_sweep(
+    scenario: Scenario,
+    factors: Dict[str, Tuple[float, float]],
+    samples: int,
+    seed: int = 1,
+    shards: Optional[int] = None,
+    workers_per_shard: Optional[int] = 1,
+) -> List[Dict[str, object]]:
+    """`sweep` split into `shards` Ray tasks (default: one per CPU Ray reports), gathered in sample
+    order: the rows equal `sweep`'s for the same seed. Needs `ray` (pip install ray); starts a
+    local Ray if none is initialised. Each task rebuilds the scenario from its RON text and file
+    path, so every Ray node must see the model files at that path."""
+    try:
+        import ray
+    except ImportError as e:
+        raise ImportError("flexarm.ray_sweep needs Ray: pip install ray") from e
+    if not ray.is_initialized():
+        ray.init()
+    if shards is None:
+        shards = max(1, int(ray.cluster_resources().get("CPU", 1)))
+    shards = max(1, min(int(shards), int(samples))) if samples > 0 else 1
+    task = ray.remote(_shard)
+    bounds = [(i * samples // shards, (i + 1) * samples // shards) for i in range(shards)]
+    refs = [
+        task.remote(scenario.to_ron(), scenario.path, _factor_list(factors), int(samples), int(seed), a, b, workers_per_shard)
+        for a, b in bounds
+    ]
+    rows: List[Dict[str, object]] = []
+    for part in ray.get(refs):
+        rows.extend(part)
+    return rows
