@@ -5,6 +5,7 @@
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
 //! - `cargo xtask bench-compare`: Pinocchio from PyPI timed on this machine beside flexarm and dynibo.
+//! - `cargo xtask bench-python`: flexarm from Python beside Pinocchio's Python bindings, sweeps, Ray.
 //! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
 //! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
 
@@ -12,6 +13,7 @@
 
 mod beam;
 mod bench_compare;
+mod bench_python;
 mod bench_report;
 mod figures;
 mod fu;
@@ -45,6 +47,7 @@ fn main() -> Result<()> {
         }
         Some("bench-report") => bench_report::bench_report(),
         Some("bench-compare") => bench_compare::bench_compare(),
+        Some("bench-python") => bench_python::bench_python(),
         Some("fuzz") => {
             let (mut cases, mut seed) = (1_000_000usize, 1u64);
             let mut it = args[1..].iter();

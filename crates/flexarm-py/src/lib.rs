@@ -619,6 +619,23 @@ impl PyTrace {
     }
 }
 
+/// Wall time (s) of each of `reps` runs of the scenario file `path`, timed in Rust (load excluded):
+/// the reference for the same run driven from Python.
+#[pyfunction]
+fn time_run_in_rust(py: Python<'_>, path: PathBuf, reps: usize) -> PyResult<Vec<f64>> {
+    let (sc, model, plant) = Scenario::load_with_plant(&path).map_err(scenario_err)?;
+    py.detach(move || {
+        (0..reps)
+            .map(|_| {
+                let t0 = std::time::Instant::now();
+                let tr = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).map_err(scenario_err)?;
+                std::hint::black_box(&tr);
+                Ok(t0.elapsed().as_secs_f64())
+            })
+            .collect()
+    })
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -627,6 +644,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PyTrace>()?;
     m.add_class::<PyController>()?;
+    m.add_function(wrap_pyfunction!(time_run_in_rust, m)?)?;
     m.add("FlexarmError", m.py().get_type::<FlexarmError>())?;
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

@@ -79,6 +79,14 @@ def test_arrays_in_any_order_and_bad_shapes_are_refused():
         d.forward_dynamics(x, x, [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="not finite"):
         d.gravity([np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"x\[2\] = inf"):
+        d.end_point([0.0, 0.0, np.inf])
+    with pytest.raises(TypeError, match="x: expected 3 real numbers"):
+        d.mass_matrix(["a", "b", "c"])
+    with pytest.raises(TypeError, match="v: expected 3 real numbers"):
+        d.bias(x, np.array([1 + 2j, 0, 0]))
+    with pytest.raises(ValueError, match=r"a: expected shape \(3,\)"):
+        d.rnea(x, x, np.zeros((3, 1)))
 
 
 def test_modes_of_the_papers_arm():

@@ -33,7 +33,10 @@ __all__ = [
 
 
 def _vec(name: str, a, n: int) -> List[float]:
-    arr = np.asarray(a, dtype=np.float64)
+    raw = np.asarray(a)
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected {n} real numbers (float64), got an array of dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.shape != (n,):
         raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
     return arr.tolist()

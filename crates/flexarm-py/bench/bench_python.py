@@ -1,0 +1,99 @@
+"""flexarm from Python, measured: per-call times of the mass matrix, RNEA and forward dynamics
+against Pinocchio's Python bindings on the same URDFs, a 6-s adaptive run from Python against the
+same run timed in Rust, and sweep throughput at 1 and 2 threads and through Ray (local).
+
+Run by `cargo xtask bench-python` (an interpreter with both flexarm and Pinocchio: the
+bench-compare venv under target/pinvenv, flexarm's sources on the path); prints one JSON object.
+"""
+
+import json
+import pathlib
+import statistics
+import sys
+import time
+import timeit
+
+import numpy as np
+
+import flexarm
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+REPS = 7
+
+
+def per_call(fn, number):
+    """Median over REPS repeats of the per-call time (s) of `number` calls."""
+    return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=REPS))
+
+
+def kernels():
+    import pinocchio as pin
+
+    out = []
+    for name in ["bodur_sezer_2link", "puma560"]:
+        m = flexarm.Model.from_file(ROOT / "models" / f"{name}.ron")
+        d = flexarm.Dynamics(m)
+        rng = np.random.default_rng(1)
+        x = rng.uniform(-1, 1, m.nv)
+        v = rng.uniform(-1, 1, m.nv)
+        a = rng.uniform(-1, 1, m.nv)
+        tau = rng.uniform(-1, 1, m.n)
+        pm = pin.buildModelFromUrdf(str(ROOT / "target" / "bench_compare" / f"{name}.urdf"))
+        pm.gravity.linear = np.array([0.0, -9.81, 0.0]) if name == "bodur_sezer_2link" else np.array([0.0, 0.0, -9.81])
+        pd = pm.createData()
+        q, qv, qa = x.copy(), v.copy(), a.copy()
+        qt = np.zeros(pm.nv)
+        qt[: m.n] = tau
+        number = 20000
+        rows = {
+            "mass_matrix": (per_call(lambda: d.mass_matrix(x), number), per_call(lambda: pin.crba(pm, pd, q), number)),
+            "rnea": (per_call(lambda: d.rnea(x, v, a), number), per_call(lambda: pin.rnea(pm, pd, q, qv, qa), number)),
+            "forward_dynamics": (
+                per_call(lambda: d.forward_dynamics(x, v, tau), number),
+                per_call(lambda: pin.aba(pm, pd, q, qv, qt), number),
+            ),
+        }
+        for k, (f, p) in rows.items():
+            out.append({"model": name, "kernel": k, "flexarm_us": f * 1e6, "pinocchio_us": p * 1e6, "ratio": f / p})
+    return out
+
+
+def adaptive_run():
+    path = ROOT / "models" / "scenarios" / "adaptive.ron"
+    sc = flexarm.Scenario.load(path)
+    sc.run()  # warm
+    py = []
+    for _ in range(REPS):
+        t0 = time.perf_counter()
+        sc.run()
+        py.append(time.perf_counter() - t0)
+    rust = flexarm._native.time_run_in_rust(str(path), REPS)
+    return {"python_s": statistics.median(py), "rust_s": statistics.median(rust), "ratio": statistics.median(py) / statistics.median(rust)}
+
+
+def sweeps():
+    sc = flexarm.Scenario.load(ROOT / "models" / "scenarios" / "adaptive.ron")
+    f = {"stiffness_scale": (0.7, 1.3), "tip_payload_kg": (0.0, 0.5)}
+    n = 40
+    out = {"samples": n}
+    for w in (1, 2):
+        t0 = time.perf_counter()
+        flexarm.sweep(sc, f, samples=n, seed=1, workers=w)
+        out[f"runs_per_s_{w}_threads"] = n / (time.perf_counter() - t0)
+    out["speedup_2_vs_1"] = out["runs_per_s_2_threads"] / out["runs_per_s_1_threads"]
+    try:
+        import ray
+
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        flexarm.ray_sweep(sc, f, samples=4, seed=2, shards=2)  # warm the workers
+        t0 = time.perf_counter()
+        flexarm.ray_sweep(sc, f, samples=n, seed=1, shards=2)
+        out["runs_per_s_ray_local_2_cpus"] = n / (time.perf_counter() - t0)
+        ray.shutdown()
+    except ImportError:
+        out["runs_per_s_ray_local_2_cpus"] = None
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps({"kernels": kernels(), "adaptive_run": adaptive_run(), "sweep": sweeps(), "python": sys.version.split()[0]}))
