@@ -38,7 +38,7 @@ pub fn bench_python() -> Result<()> {
     let out = run(Command::new(&py).arg(root.join("crates/flexarm-py/bench/bench_python.py")))?;
     let j: Value = serde_json::from_str(out.lines().last().unwrap_or("")).context("the script's JSON")?;
     let mut s = format!(
-        "### flexarm from Python (`cargo xtask bench-python`)\n\nMachine: {}. Python {}, flexarm's package built in release (maturin), Pinocchio {} from PyPI; both called from Python on numpy arrays, per call (median of 7 x 20000 calls). flexarm's calls convert the arrays to lists and back (no zero-copy numpy access yet).\n\n| model | kernel | flexarm (µs) | Pinocchio (µs) | ratio |\n|---|---|---|---|---|\n",
+        "### flexarm from Python (`cargo xtask bench-python`)\n\nMachine: {}. Python {}, flexarm's package built in release (maturin), Pinocchio {} from PyPI; both called from Python on numpy arrays, per call (median of 7 x 20000 calls); flexarm reads float64 arrays in place (rust-numpy) and returns new arrays.\n\n| model | kernel | flexarm (µs) | Pinocchio (µs) | ratio |\n|---|---|---|---|---|\n",
         cpu_model(),
         j["python"].as_str().unwrap_or("?"),
         run(Command::new(&py).args(["-c", "import pinocchio; print(pinocchio.__version__)"]))?.trim()

@@ -91,21 +91,63 @@ impl PyModel {
     }
 }
 
-/// A dynamics workspace (`Data`) sized once for a model; inputs are flat lists of the right length.
-#[pyclass(name = "Workspace", module = "flexarm._native")]
+/// A dynamics workspace (`Data`) sized once for a model. Arguments: float64 numpy arrays (read in
+/// place), or any sequence of real numbers; results: new numpy arrays.
+#[pyclass(name = "Workspace", module = "flexarm._native", subclass)]
 pub struct PyWorkspace {
     model: Arc<Model>,
     data: Data<f64>,
+    x: DVector<f64>,
+    v: DVector<f64>,
+    a: DVector<f64>,
+    tau: DVector<f64>,
 }
 
-fn vec_of(name: &str, v: Vec<f64>, len: usize) -> PyResult<DVector<f64>> {
-    if v.len() != len {
-        return Err(PyValueError::new_err(format!("{name}: expected {len} values, got {}", v.len())));
+/// Reads argument `name` (`len` real numbers) into `dst`: a 1-D float64 array without a copy
+/// through Python, else any sequence of real numbers. Refuses other shapes, dtypes and non-finite
+/// values, naming the argument.
+fn read_into(name: &str, obj: &Bound<'_, PyAny>, dst: &mut DVector<f64>) -> PyResult<()> {
+    use numpy::{PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+    let len = dst.len();
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        let ro = arr.readonly();
+        let view = ro.as_array();
+        if view.len() != len {
+            return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got ({},)", view.len())));
+        }
+        for (d, s) in dst.iter_mut().zip(view.iter()) {
+            *d = *s;
+        }
+    } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        let shape = arr.shape().to_vec();
+        if shape.len() != 1 || shape[0] != len {
+            return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got {shape:?}")));
+        }
+        let kind = arr.dtype().kind();
+        if !matches!(kind, b'i' | b'u' | b'f') {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "{name}: expected {len} real numbers (float64), got an array of dtype kind '{}'",
+                kind as char
+            )));
+        }
+        let v: Vec<f64> = obj.extract().map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("{name}: {e}")))?;
+        dst.copy_from_slice(&v);
+    } else {
+        let v: Vec<f64> = obj.extract().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "{name}: expected {len} real numbers (float64), got {}",
+                obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            ))
+        })?;
+        if v.len() != len {
+            return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got ({},)", v.len())));
+        }
+        dst.copy_from_slice(&v);
     }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!("{name}[{i}] = {} is not finite", v[i])));
+    if let Some(i) = dst.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{name}[{i}] = {} is not finite", dst[i])));
     }
-    Ok(DVector::from_vec(v))
+    Ok(())
 }
 
 /// Row-major flattening of a matrix.
@@ -119,78 +161,125 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
     out
 }
 
+type Arr1<'py> = Bound<'py, numpy::PyArray1<f64>>;
+type Arr2<'py> = Bound<'py, numpy::PyArray2<f64>>;
+
+fn arr1<'py>(py: Python<'py>, v: &DVector<f64>) -> Arr1<'py> {
+    numpy::PyArray1::from_slice(py, v.as_slice())
+}
+
+fn arr2<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Arr2<'py>> {
+    use numpy::PyArrayMethods;
+    numpy::PyArray1::from_vec(py, rows(m)).reshape([m.nrows(), m.ncols()])
+}
+
 #[pymethods]
 impl PyWorkspace {
     #[new]
     fn new(model: &PyModel) -> PyWorkspace {
-        PyWorkspace { model: model.inner.clone(), data: Data::new(&model.inner) }
+        let (n, nv) = (model.inner.n(), model.inner.nv());
+        PyWorkspace {
+            model: model.inner.clone(),
+            data: Data::new(&model.inner),
+            x: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            a: DVector::zeros(nv),
+            tau: DVector::zeros(n),
+        }
     }
-    /// Inertia matrix `A(x)` of eq. (2.1) with armature (CRBA), row-major.
-    fn mass_matrix(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
-        let x = vec_of("x", x, self.model.nv())?;
-        Ok(rows(dy::inertia(&self.model, &mut self.data, &x)))
+    /// Inertia matrix `A(x)` of eq. (2.1) with armature (CRBA), (nv, nv).
+    fn mass_matrix<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
+        read_into("x", x, &mut self.x)?;
+        arr2(py, dy::inertia(&self.model, &mut self.data, &self.x))
     }
     /// Bias `C(x, v)` of eq. (2.1) (Coriolis, centrifugal and gravity forces).
-    fn bias(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
-        let nv = self.model.nv();
-        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
-        Ok(dy::bias(&self.model, &mut self.data, &x, &v).as_slice().to_vec())
+    fn bias<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, v: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        Ok(arr1(py, dy::bias(&self.model, &mut self.data, &self.x, &self.v)))
     }
     /// Gravity forces `g(x)`.
-    fn gravity(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
-        let x = vec_of("x", x, self.model.nv())?;
-        Ok(dy::gravity(&self.model, &mut self.data, &x).as_slice().to_vec())
+    fn gravity<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        Ok(arr1(py, dy::gravity(&self.model, &mut self.data, &self.x)))
     }
-    /// Coriolis matrix with `C(x, v) v` the velocity part of the bias, row-major.
-    fn coriolis_matrix(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
-        let nv = self.model.nv();
-        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
-        Ok(rows(dy::coriolis_matrix(&self.model, &mut self.data, &x, &v)))
+    /// Coriolis matrix with `C(x, v) v` the velocity part of the bias, (nv, nv).
+    fn coriolis_matrix<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Arr2<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        arr2(py, dy::coriolis_matrix(&self.model, &mut self.data, &self.x, &self.v))
     }
     /// Recursive Newton-Euler `A(x) a + C(x, v)` (no armature, springs or damping).
-    fn rnea(&mut self, x: Vec<f64>, v: Vec<f64>, a: Vec<f64>) -> PyResult<Vec<f64>> {
-        let nv = self.model.nv();
-        let (x, v, a) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("a", a, nv)?);
-        Ok(dy::rnea(&self.model, &mut self.data, &x, &v, &a).as_slice().to_vec())
+    fn rnea<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        read_into("a", a, &mut self.a)?;
+        Ok(arr1(py, dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a)))
     }
     /// Left side of (2.1)+(2.2): `A a + B v + C + [0; K_s delta + K_d delta_dot]`.
-    fn inverse_dynamics(&mut self, x: Vec<f64>, v: Vec<f64>, a: Vec<f64>) -> PyResult<Vec<f64>> {
-        let nv = self.model.nv();
-        let (x, v, a) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("a", a, nv)?);
-        Ok(dy::inverse_dynamics(&self.model, &mut self.data, &x, &v, &a).as_slice().to_vec())
+    fn inverse_dynamics<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        read_into("a", a, &mut self.a)?;
+        Ok(arr1(py, dy::inverse_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.a)))
     }
     /// Forward dynamics of (2.1)+(2.2) under the actuator torques `tau` (n values).
-    fn forward_dynamics(&mut self, x: Vec<f64>, v: Vec<f64>, tau: Vec<f64>) -> PyResult<Vec<f64>> {
-        let (n, nv) = (self.model.n(), self.model.nv());
-        let (x, v, tau) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?, vec_of("tau", tau, n)?);
-        Ok(dy::forward_dynamics(&self.model, &mut self.data, &x, &v, &tau).as_slice().to_vec())
+    fn forward_dynamics<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        read_into("tau", tau, &mut self.tau)?;
+        Ok(arr1(py, dy::forward_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.tau)))
     }
     /// The end point's task coordinates `p(x)`.
-    fn end_point(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
-        let x = vec_of("x", x, self.model.nv())?;
-        Ok(dy::end_point(&self.model, &mut self.data, &x).as_slice().to_vec())
+    fn end_point<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        Ok(arr1(py, dy::end_point(&self.model, &mut self.data, &self.x)))
     }
-    /// The task Jacobian `dp/dx` (dim x nv), row-major.
-    fn jacobian(&mut self, x: Vec<f64>) -> PyResult<Vec<f64>> {
-        let x = vec_of("x", x, self.model.nv())?;
-        Ok(rows(dy::jacobian(&self.model, &mut self.data, &x)))
+    /// The task Jacobian `dp/dx`, (dim, nv).
+    fn jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
+        read_into("x", x, &mut self.x)?;
+        arr2(py, dy::jacobian(&self.model, &mut self.data, &self.x))
     }
     /// `J_dot(x, v) v`.
-    fn jdot_v(&mut self, x: Vec<f64>, v: Vec<f64>) -> PyResult<Vec<f64>> {
-        let nv = self.model.nv();
-        let (x, v) = (vec_of("x", x, nv)?, vec_of("v", v, nv)?);
-        Ok(dy::jdot_v(&self.model, &mut self.data, &x, &v).as_slice().to_vec())
+    fn jdot_v<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, v: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        Ok(arr1(py, dy::jdot_v(&self.model, &mut self.data, &self.x, &self.v)))
     }
-    /// The flexible modes at `x`: (frequencies in Hz, mode shapes m x m row-major); joints locked or free.
-    fn modes(&self, x: Vec<f64>, free: bool) -> PyResult<(Vec<f64>, Vec<f64>)> {
-        let x = vec_of("x", x, self.model.nv())?;
+    /// The flexible modes at `x`: (frequencies in Hz, mode shapes m x m as columns); joints locked or free.
+    #[pyo3(signature = (x, free = false))]
+    fn modes<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, free: bool) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
+        read_into("x", x, &mut self.x)?;
         let j = if free { flexarm_timescale::modes::Joints::Free } else { flexarm_timescale::modes::Joints::Locked };
-        let md = flexarm_timescale::modes::modes(&self.model, &x, j).ok_or_else(|| {
+        let md = flexarm_timescale::modes::modes(&self.model, &self.x, j).ok_or_else(|| {
             PyValueError::new_err(
                 "no flexible modes: no fictitious joints, or the mass matrix is not positive definite",
             )
         })?;
-        Ok((md.hz, rows(&md.shapes)))
+        Ok((numpy::PyArray1::from_vec(py, md.hz), arr2(py, &md.shapes)?))
     }
 }
 
@@ -267,8 +356,7 @@ impl PyScenario {
         let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
         let tr =
             py.detach(move || flexarm_sim::run_scenario_with(&model, plant.as_deref(), &sc)).map_err(scenario_err)?;
-        let (row, _) = flexarm_report::comparison_row(&self.sc, &self.model, &tr);
-        Ok(PyTrace { tr, metrics_json: row.to_string() })
+        Ok(PyTrace { tr, sc: self.sc.clone(), model: self.model.clone() })
     }
     /// The scenario's controller, built on its (controller) model at its `T`, with the scenario's
     /// reference, for a user's own loop.
@@ -527,7 +615,8 @@ impl PyController {
 #[pyclass(name = "Trace", module = "flexarm._native", frozen)]
 pub struct PyTrace {
     tr: Trace,
-    metrics_json: String,
+    sc: Scenario,
+    model: Arc<Model>,
 }
 
 #[pymethods]
@@ -561,36 +650,36 @@ impl PyTrace {
         self.tr.trajectory_duration
     }
     #[getter]
-    fn t(&self) -> Vec<f64> {
-        self.tr.t.clone()
+    fn t<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.t)
     }
     #[getter]
-    fn x(&self) -> Vec<f64> {
-        self.tr.x.clone()
+    fn x<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.x)
     }
     #[getter]
-    fn v(&self) -> Vec<f64> {
-        self.tr.v.clone()
+    fn v<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.v)
     }
     #[getter]
-    fn p(&self) -> Vec<f64> {
-        self.tr.p.clone()
+    fn p<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.p)
     }
     #[getter]
-    fn p_meas(&self) -> Vec<f64> {
-        self.tr.p_meas.clone()
+    fn p_meas<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.p_meas)
     }
     #[getter]
-    fn pd(&self) -> Vec<f64> {
-        self.tr.pd.clone()
+    fn pd<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.pd)
     }
     #[getter]
-    fn tau(&self) -> Vec<f64> {
-        self.tr.tau.clone()
+    fn tau<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.tau)
     }
     #[getter]
-    fn qd(&self) -> Vec<f64> {
-        self.tr.qd.clone()
+    fn qd<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.qd)
     }
     #[getter]
     fn degraded(&self) -> Vec<bool> {
@@ -605,17 +694,18 @@ impl PyTrace {
         self.tr.diag_names.clone()
     }
     #[getter]
-    fn diag(&self) -> Vec<f64> {
-        self.tr.diag.clone()
+    fn diag<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+        numpy::PyArray1::from_slice(py, &self.tr.diag)
     }
     /// (t, sample, what) where the run stopped, or None.
     #[getter]
     fn divergence(&self) -> Option<(f64, usize, String)> {
         self.tr.divergence.as_ref().map(|d| (d.t, d.k, d.what.clone()))
     }
-    /// The comparison-table metrics of report.md / summary.json `comparison`, as JSON.
+    /// The comparison-table metrics of report.md / summary.json `comparison`, as JSON (computed
+    /// on the call: the joint error may resolve a joint reference).
     fn metrics_json(&self) -> String {
-        self.metrics_json.clone()
+        flexarm_report::comparison_row(&self.sc, &self.model, &self.tr).0.to_string()
     }
 }
 

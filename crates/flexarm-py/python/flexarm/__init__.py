@@ -75,67 +75,21 @@ class Model:
         return f"flexarm.Model({self.name!r}, n={self.n}, m={self.m})"
 
 
-class Dynamics:
-    """A workspace sized once for a model: the dynamics of eq. (2.1)+(2.2) at (x, v)."""
+class Dynamics(_native.Workspace):
+    """A workspace sized once for a model: the dynamics of eq. (2.1)+(2.2) at (x, v).
+
+    Methods (native, float64 numpy arrays read in place; any sequence of real numbers accepted):
+    mass_matrix(x) (nv, nv), bias(x, v), gravity(x), coriolis_matrix(x, v) (nv, nv) with
+    coriolis_matrix(x, v) @ v the velocity part of the bias, rnea(x, v, a) (no armature, springs
+    or damping), inverse_dynamics(x, v, a) (the left side of (2.1)+(2.2)), forward_dynamics(x, v,
+    tau) (tau: n actuator torques), end_point(x), jacobian(x) (dim, nv), jdot_v(x, v), and
+    modes(x, free=False) -> (Hz, mass-normalised shapes as columns)."""
+
+    def __new__(cls, model: Model):
+        return super().__new__(cls, model._m)
 
     def __init__(self, model: Model):
         self.model = model
-        self._w = _native.Workspace(model._m)
-
-    def _x(self, x):
-        return _vec("x", x, self.model.nv)
-
-    def _v(self, v):
-        return _vec("v", v, self.model.nv)
-
-    def mass_matrix(self, x) -> np.ndarray:
-        """A(x) of eq. (2.1), with the reflected actuator inertias (CRBA)."""
-        nv = self.model.nv
-        return np.array(self._w.mass_matrix(self._x(x))).reshape(nv, nv)
-
-    def bias(self, x, v) -> np.ndarray:
-        """C(x, v): Coriolis, centrifugal and gravity forces."""
-        return np.array(self._w.bias(self._x(x), self._v(v)))
-
-    def gravity(self, x) -> np.ndarray:
-        """g(x)."""
-        return np.array(self._w.gravity(self._x(x)))
-
-    def coriolis_matrix(self, x, v) -> np.ndarray:
-        """The Coriolis matrix: coriolis_matrix(x, v) @ v is the velocity part of the bias."""
-        nv = self.model.nv
-        return np.array(self._w.coriolis_matrix(self._x(x), self._v(v))).reshape(nv, nv)
-
-    def rnea(self, x, v, a) -> np.ndarray:
-        """Recursive Newton-Euler A(x) a + C(x, v) (no armature, springs or damping)."""
-        return np.array(self._w.rnea(self._x(x), self._v(v), _vec("a", a, self.model.nv)))
-
-    def inverse_dynamics(self, x, v, a) -> np.ndarray:
-        """Left side of (2.1)+(2.2): A a + B v + C + [0; K_s delta + K_d delta_dot]."""
-        return np.array(self._w.inverse_dynamics(self._x(x), self._v(v), _vec("a", a, self.model.nv)))
-
-    def forward_dynamics(self, x, v, tau) -> np.ndarray:
-        """x_ddot of (2.1)+(2.2) under actuator torques tau (n values)."""
-        return np.array(self._w.forward_dynamics(self._x(x), self._v(v), _vec("tau", tau, self.model.n)))
-
-    def end_point(self, x) -> np.ndarray:
-        """The task coordinates p(x) of the end point."""
-        return np.array(self._w.end_point(self._x(x)))
-
-    def jacobian(self, x) -> np.ndarray:
-        """dp/dx, (dim, nv)."""
-        return np.array(self._w.jacobian(self._x(x))).reshape(self.model.dim, self.model.nv)
-
-    def jdot_v(self, x, v) -> np.ndarray:
-        """J_dot(x, v) v."""
-        return np.array(self._w.jdot_v(self._x(x), self._v(v)))
-
-    def modes(self, x, free: bool = False) -> Tuple[np.ndarray, np.ndarray]:
-        """The flexible modes at x: frequencies (Hz) and mass-normalised shapes (m x m, columns),
-        with the actual joints locked (free=False) or free."""
-        hz, shapes = self._w.modes(self._x(x), free)
-        m = self.model.m
-        return np.array(hz), np.array(shapes).reshape(m, m)
 
 
 class Trace:
@@ -143,28 +97,35 @@ class Trace:
 
     def __init__(self, native: _native.Trace):
         self._t = native
-        k = len(native.t)
+        self.t = native.t
+        k = len(self.t)
         n, m, dim = native.n, native.m, native.dim
         self.n, self.m, self.dim, self.T = n, m, dim, native.T
         self.controller, self.plant = native.controller, native.plant
         self.trajectory_duration = native.trajectory_duration
-        self.t = np.array(native.t)
-        self.x = np.array(native.x).reshape(k, n + m)
-        self.v = np.array(native.v).reshape(k, n + m)
+        self.x = native.x.reshape(k, n + m)
+        self.v = native.v.reshape(k, n + m)
         self.q, self.delta = self.x[:, :n], self.x[:, n:]
-        self.p = np.array(native.p).reshape(k, dim)
-        self.p_meas = np.array(native.p_meas).reshape(k, dim)
-        self.pd = np.array(native.pd).reshape(k, dim)
-        self.tau = np.array(native.tau).reshape(k, n)
-        qd = np.array(native.qd)
+        self.p = native.p.reshape(k, dim)
+        self.p_meas = native.p_meas.reshape(k, dim)
+        self.pd = native.pd.reshape(k, dim)
+        self.tau = native.tau.reshape(k, n)
+        qd = native.qd
         self.qd = qd.reshape(k, n) if qd.size else None
         self.degraded = np.array(native.degraded, dtype=bool)
         self.estimator_reset = np.array(native.estimator_reset, dtype=bool)
         self.diag_names = list(native.diag_names)
-        d = np.array(native.diag)
+        d = native.diag
         self.diag = d.reshape(k, len(self.diag_names)) if self.diag_names else d
         self.divergence = native.divergence
-        self.metrics: Dict[str, object] = json.loads(native.metrics_json())
+        self._metrics: Optional[Dict[str, object]] = None
+
+    @property
+    def metrics(self) -> Dict[str, object]:
+        """The comparison-table metrics of report.md / summary.json `comparison` (computed once, on first use)."""
+        if self._metrics is None:
+            self._metrics = json.loads(self._t.metrics_json())
+        return self._metrics
 
     def __len__(self) -> int:
         return len(self.t)
