@@ -409,3 +409,112 @@ pub fn animate(
         None => Ok(()),
     }
 }
+
+/// `flexarm sweep`.
+pub fn sweep(
+    path: &Path,
+    factors: &[String],
+    samples: usize,
+    seed: u64,
+    out: Option<PathBuf>,
+    sets: &[String],
+) -> Result<(), Failure> {
+    use flexarm_sim::sweep::{Factor, Samples};
+    if samples == 0 || samples > 1_000_000 {
+        return Err(Failure::Input(format!("--samples {samples}: must be in 1..=1000000")));
+    }
+    let mut fs = Vec::new();
+    for f in factors {
+        let bad = || format!("--factor {f}: expected NAME=LO:HI, e.g. stiffness_scale=0.7:1.3");
+        let (name, range) = f.split_once('=').ok_or_else(bad)?;
+        let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
+        let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(Failure::Input(format!("--factor {f}: LO and HI must be finite with LO <= HI")));
+        }
+        let factor = match name.trim() {
+            "stiffness_scale" => Factor::StiffnessScale,
+            "tip_payload_kg" => Factor::TipPayload,
+            "inertia_error" => Factor::InertiaError,
+            "sensor_noise_std" => Factor::SensorNoise,
+            p => Factor::Field { path: p.to_string(), template: "{}".into() },
+        };
+        fs.push((factor, lo, hi));
+    }
+    let l = load(path, sets)?;
+    let design = Samples::Random { factors: fs, count: samples, seed };
+    // Refuse a factor that no sample can take before running them all.
+    let (v0, s0) = design.sample(0);
+    flexarm_sim::sweep::sample_scenario(&l.sc, &design.factors(), &v0, s0)
+        .and_then(|sc| sc.validate(&l.model).map(|_| sc))
+        .map_err(|e| format!("--factor: the first sample is refused: {e}"))?;
+    let dir = out_dir(out, &format!("{}_sweep", l.sc.name))?;
+    let bar = ProgressBar::new_spinner();
+    bar.set_message(format!("sweeping `{}` over {samples} samples", l.sc.name));
+    bar.enable_steady_tick(Duration::from_millis(120));
+    let rows = flexarm_sim::sweep::sweep(&l.model, l.plant.as_ref(), &l.sc, &design);
+    bar.finish_and_clear();
+    let names: Vec<String> = design.factors().iter().map(|f| f.name()).collect();
+    let mut csv = format!(
+        "index,seed,{},diverged,max_pos_err_m,max_pos_err_pct_of_path,max_joint_err_rad,residual_vibration_rad,peak_abs_tau_nm,rms_tau_nm,error\n",
+        names.join(",")
+    );
+    let mut json_rows = Vec::new();
+    let (mut diverged, mut refused) = (0usize, 0usize);
+    for r in &rows {
+        let vals: Vec<String> = r.values.iter().map(|v| format!("{v:e}")).collect();
+        let m = r.metrics.as_ref();
+        let g = |f: fn(&flexarm_sim::RunMetrics) -> f64| m.map_or(String::new(), |m| format!("{:e}", f(m)));
+        diverged += usize::from(m.is_some_and(|m| m.diverged));
+        refused += usize::from(r.error.is_some());
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
+            r.index,
+            r.seed,
+            vals.join(","),
+            m.map_or(String::new(), |m| m.diverged.to_string()),
+            g(|m| m.max_pos_err_m),
+            g(|m| m.max_pos_err_pct_of_path),
+            g(|m| m.max_joint_err_rad),
+            g(|m| m.residual_vibration_rad),
+            g(|m| m.peak_abs_tau_nm),
+            g(|m| m.rms_tau_nm),
+            r.error.as_deref().unwrap_or("").replace('"', "'")
+        ));
+        let mut o = serde_json::Map::new();
+        o.insert("index".into(), r.index.into());
+        o.insert("seed".into(), r.seed.into());
+        for (n, v) in names.iter().zip(&r.values) {
+            o.insert(n.clone(), (*v).into());
+        }
+        if let Some(m) = m {
+            o.insert("diverged".into(), m.diverged.into());
+            o.insert("max_pos_err_m".into(), m.max_pos_err_m.into());
+            o.insert("max_pos_err_pct_of_path".into(), m.max_pos_err_pct_of_path.into());
+            o.insert("residual_vibration_rad".into(), m.residual_vibration_rad.into());
+        }
+        if let Some(e) = &r.error {
+            o.insert("error".into(), e.clone().into());
+        }
+        json_rows.push(Value::Object(o));
+    }
+    write(&dir.join("sweep.csv"), &csv)?;
+    let errs: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.metrics.as_ref().filter(|m| !m.diverged).map(|m| m.max_pos_err_pct_of_path))
+        .collect();
+    let q = |p: f64| flexarm_sim::sweep::quantile(&errs, p);
+    let summary = json!({"scenario": l.sc.name, "samples": samples, "seed": seed, "factors": names,
+        "diverged": diverged, "refused": refused,
+        "max_pos_err_pct_of_path": {"median": q(0.5), "p90": q(0.9), "max": q(1.0)}, "rows": json_rows});
+    write(&dir.join("sweep.json"), serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n")?;
+    println!(
+        "{}: {samples} samples, {diverged} diverged, {refused} refused; max pos err (% of path) median {}, p90 {}, max {}",
+        l.sc.name,
+        report::num(q(0.5), 3),
+        report::num(q(0.9), 3),
+        report::num(q(1.0), 3)
+    );
+    eprintln!("wrote sweep.csv and sweep.json to {}", dir.display());
+    Ok(())
+}

@@ -4,6 +4,7 @@
 //! - `flexarm run SCENARIO.ron`: any scenario; trace CSV, figures, summary.json.
 //! - `flexarm analyze SCENARIO.ron`: the closed-loop eigen-analysis along the path.
 //! - `flexarm compare A.ron B.ron ...`: one comparison table and overlaid error figures.
+//! - `flexarm sweep SCENARIO.ron --factor NAME=LO:HI ...`: a seeded sweep, one row per run.
 //! - `flexarm animate SCENARIO.ron`: an animated SVG (and GIF) of the arm.
 //!
 //! Exit codes: 0 success, 1 a run diverged (outputs written up to the divergence), 2 bad input.
@@ -109,6 +110,29 @@ enum Command {
         #[arg(long = "set", value_name = "FIELD=VALUE")]
         set: Vec<String>,
     },
+    /// A seeded random sweep of a scenario over plant and scenario fields: one row of metrics per run (CSV, JSON).
+    #[command(
+        after_help = "Example:\n  flexarm sweep models/scenarios/adaptive.ron --factor stiffness_scale=0.7:1.3 --factor tip_payload_kg=0:0.5 --samples 200 --out out/sweep\n\nFactors: stiffness_scale, tip_payload_kg, inertia_error, sensor_noise_std, or any numeric scenario field by its RON path (e.g. controller.forgetting=0.7:0.99)."
+    )]
+    Sweep {
+        /// The scenario.
+        scenario: PathBuf,
+        /// A factor and its range, NAME=LO:HI (uniform); repeatable.
+        #[arg(long = "factor", value_name = "NAME=LO:HI", required = true)]
+        factor: Vec<String>,
+        /// Number of samples.
+        #[arg(long, default_value_t = 100)]
+        samples: usize,
+        /// Seed of the draw.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory (default: flexarm-out/<scenario name>_sweep).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overrides a scenario field first; repeatable.
+        #[arg(long = "set", value_name = "FIELD=VALUE")]
+        set: Vec<String>,
+    },
     /// An animation of the arm following its path, deflections magnified: animated SVG, optionally GIF.
     #[command(
         after_help = "Example:\n  flexarm animate models/scenarios/adaptive.ron --exaggerate 20 --out out/anim\n  flexarm animate models/scenarios/puma560_flex_pd_servo.ron --view xz --gif"
@@ -147,6 +171,9 @@ fn main() -> ExitCode {
         Command::Run { scenario, out, set } => commands::run(&scenario, out, &set),
         Command::Analyze { scenario, at, json, out, set } => commands::analyze(&scenario, at, json, out, &set),
         Command::Compare { scenarios, out, set } => commands::compare(&scenarios, out, &set),
+        Command::Sweep { scenario, factor, samples, seed, out, set } => {
+            commands::sweep(&scenario, &factor, samples, seed, out, &set)
+        }
         Command::Animate { scenario, exaggerate, fps, view, gif, frames, out, set } => {
             commands::animate(&scenario, exaggerate, fps, view.as_deref(), gif, frames, out, &set)
         }

@@ -48,7 +48,7 @@ fn s(p: &Path) -> &str {
 
 #[test]
 fn every_subcommand_has_help_with_an_example() {
-    for sub in ["inspect", "run", "analyze", "compare", "animate"] {
+    for sub in ["inspect", "run", "analyze", "compare", "sweep", "animate"] {
         let o = flexarm(&[sub, "--help"]);
         assert_eq!(code(&o), 0, "{sub} --help");
         let out = String::from_utf8_lossy(&o.stdout);
@@ -449,5 +449,61 @@ fn bad_input_exits_2_with_a_message_naming_the_field() {
         let err = stderr(&o);
         assert_eq!(code(&o), 2, "{argv:?}: exit {} ({err})", code(&o));
         assert!(err.contains(needle), "{argv:?}: the message names `{needle}`: {err}");
+    }
+}
+
+/// `flexarm sweep` writes the library's sweep rows (same seed, same samples), and refuses a bad
+/// factor with exit code 2 before running anything.
+#[test]
+fn sweep_writes_the_librarys_rows() {
+    use flexarm_sim::sweep::{Factor, Samples};
+    let dir = tmp("sweep");
+    let sc = scenario("collocated");
+    let o = flexarm(&[
+        "sweep",
+        s(&sc),
+        "--factor",
+        "stiffness_scale=0.7:1.3",
+        "--factor",
+        "tip_payload_kg=0:0.5",
+        "--samples",
+        "6",
+        "--seed",
+        "4",
+        "--set",
+        "trajectory.duration=1.0",
+        "--out",
+        s(&dir),
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let j = json(&dir.join("sweep.json"));
+    let (mut scn, model) = Scenario::load(&sc).unwrap();
+    scn.trajectory.duration = 1.0;
+    let rows = flexarm_sim::sweep::sweep(
+        &model,
+        None,
+        &scn,
+        &Samples::Random {
+            factors: vec![(Factor::StiffnessScale, 0.7, 1.3), (Factor::TipPayload, 0.0, 0.5)],
+            count: 6,
+            seed: 4,
+        },
+    );
+    let got = j["rows"].as_array().unwrap();
+    assert_eq!(got.len(), 6);
+    for (g, r) in got.iter().zip(&rows) {
+        assert_eq!(g["stiffness_scale"].as_f64().unwrap(), r.values[0]);
+        assert_eq!(g["tip_payload_kg"].as_f64().unwrap(), r.values[1]);
+        assert_eq!(g["max_pos_err_m"].as_f64().unwrap(), r.metrics.as_ref().unwrap().max_pos_err_m);
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("sweep.csv")).unwrap().lines().count(), 7);
+    for (factor, needle) in [
+        ("bogus", "--factor bogus"),
+        ("stiffness_scale=-1:-0.5", "stiffness_scale"),
+        ("controller.forgeting=0.7:0.9", "forgeting"),
+    ] {
+        let o = flexarm(&["sweep", s(&sc), "--factor", factor, "--samples", "3"]);
+        assert_eq!(code(&o), 2, "{factor}");
+        assert!(stderr(&o).contains(needle), "{factor}: {}", stderr(&o));
     }
 }
