@@ -153,11 +153,20 @@ def test_a_sweep_is_the_same_at_any_number_of_workers():
 
 
 def test_the_examples_run():
+    """Every script in examples/python, and every code cell of its notebooks in order, runs."""
+    import json
+
     ex = ROOT / "examples" / "python"
     scripts = sorted(ex.glob("*.py"))
-    assert scripts, "examples/python has scripts"
-    for p in scripts:
-        code = compile(p.read_text(), str(p), "exec")
+    notebooks = sorted(ex.glob("*.ipynb"))
+    assert scripts and notebooks, "examples/python has scripts and notebooks"
+    sources = [(p, p.read_text()) for p in scripts]
+    for nb in notebooks:
+        cells = [c for c in json.loads(nb.read_text())["cells"] if c["cell_type"] == "code"]
+        assert cells, nb
+        sources.append((nb, "\n\n".join("".join(c["source"]) for c in cells)))
+    for p, text in sources:
+        code = compile(text, str(p), "exec")
         env = {"__name__": "__main__", "__file__": str(p)}
         cwd = os.getcwd()
         try:
