@@ -357,16 +357,7 @@ fn eigen_table(model: &Model, tr: &Trace, cases: &mut serde_json::Map<String, Va
             let t = point.t;
             match point.analysis {
                 Ok(a) => {
-                    let _ = writeln!(
-                        s,
-                        "| {label} | {t:.1} | {:.4} | {:.4} | {:.2} | {:.3} / {:.3} | {} |",
-                        a.spectral_radius,
-                        a.sampled_spectral_radius,
-                        a.separation_ratio,
-                        a.slow_deviation,
-                        a.fast_deviation,
-                        a.verdict
-                    );
+                    let _ = writeln!(s, "| {label} | {t:.1} | {} |", flexarm_report::eigen_cells(&a));
                     rows.push(json!({"poles": label, "t": t, "spectral_radius_discrete": a.spectral_radius,
                         "spectral_radius_sampled": a.sampled_spectral_radius, "separation_ratio": a.separation_ratio,
                         "eigenvalues_discrete": a.eigenvalues, "eigenvalues_sampled": a.sampled_eigenvalues, "verdict": a.verdict}));

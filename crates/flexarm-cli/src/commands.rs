@@ -177,16 +177,7 @@ pub fn analyze(
     );
     for p in &points {
         match &p.analysis {
-            Ok(a) => table.push_str(&format!(
-                "| {:.3} | {:.4} | {:.4} | {:.2} | {:.3} / {:.3} | {} |\n",
-                p.t,
-                a.spectral_radius,
-                a.sampled_spectral_radius,
-                a.separation_ratio,
-                a.slow_deviation,
-                a.fast_deviation,
-                a.verdict
-            )),
+            Ok(a) => table.push_str(&format!("| {:.3} | {} |\n", p.t, report::eigen_cells(a))),
             Err(e) => table.push_str(&format!("| {:.3} | - | - | - | - | analysis failed: {e} |\n", p.t)),
         }
     }
@@ -481,22 +472,7 @@ pub fn sweep(
             g(|m| m.rms_tau_nm),
             r.error.as_deref().unwrap_or("").replace('"', "'")
         ));
-        let mut o = serde_json::Map::new();
-        o.insert("index".into(), r.index.into());
-        o.insert("seed".into(), r.seed.into());
-        for (n, v) in names.iter().zip(&r.values) {
-            o.insert(n.clone(), (*v).into());
-        }
-        if let Some(m) = m {
-            o.insert("diverged".into(), m.diverged.into());
-            o.insert("max_pos_err_m".into(), m.max_pos_err_m.into());
-            o.insert("max_pos_err_pct_of_path".into(), m.max_pos_err_pct_of_path.into());
-            o.insert("residual_vibration_rad".into(), m.residual_vibration_rad.into());
-        }
-        if let Some(e) = &r.error {
-            o.insert("error".into(), e.clone().into());
-        }
-        json_rows.push(Value::Object(o));
+        json_rows.push(report::sweep_row(&names, r));
     }
     write(&dir.join("sweep.csv"), &csv)?;
     let errs: Vec<f64> = rows

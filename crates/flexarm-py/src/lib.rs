@@ -434,33 +434,7 @@ impl PyScenario {
         let rows = py.detach(move || {
             pool.install(|| flexarm_sim::sweep::sweep_range(&model, plant.as_deref(), &sc, &samples, range))
         });
-        Ok(rows
-            .iter()
-            .map(|r| {
-                let mut o = serde_json::Map::new();
-                o.insert("index".into(), r.index.into());
-                o.insert("seed".into(), r.seed.into());
-                for (n, v) in names.iter().zip(&r.values) {
-                    o.insert(n.clone(), (*v).into());
-                }
-                if let Some(m) = &r.metrics {
-                    o.insert("diverged".into(), m.diverged.into());
-                    o.insert("max_pos_err_m".into(), m.max_pos_err_m.into());
-                    o.insert("max_pos_err_pct_of_path".into(), m.max_pos_err_pct_of_path.into());
-                    o.insert("max_joint_err_rad".into(), m.max_joint_err_rad.into());
-                    o.insert("residual_vibration_rad".into(), m.residual_vibration_rad.into());
-                    o.insert("peak_abs_tau_nm".into(), m.peak_abs_tau_nm.into());
-                    o.insert("rms_tau_nm".into(), m.rms_tau_nm.into());
-                }
-                if let Some(d) = &r.divergence {
-                    o.insert("divergence".into(), format!("t = {:.4} s: {}", d.t, d.what).into());
-                }
-                if let Some(e) = &r.error {
-                    o.insert("error".into(), e.clone().into());
-                }
-                serde_json::Value::Object(o).to_string()
-            })
-            .collect())
+        Ok(rows.iter().map(|r| flexarm_report::sweep_row(&names, r).to_string()).collect())
     }
 }
 

@@ -216,6 +216,15 @@ pub struct EigenPoint {
     pub analysis: Result<flexarm_timescale::analysis::Analysis, String>,
 }
 
+/// The cells of one eigen-analysis row (report.md and `flexarm analyze`): spectral radius on (2.7)
+/// and sampled-data, decay-rate ratio, largest distances slow / fast from the placed poles, verdict.
+pub fn eigen_cells(a: &flexarm_timescale::analysis::Analysis) -> String {
+    format!(
+        "{:.4} | {:.4} | {:.2} | {:.3} / {:.3} | {}",
+        a.spectral_radius, a.sampled_spectral_radius, a.separation_ratio, a.slow_deviation, a.fast_deviation, a.verdict
+    )
+}
+
 /// The closed-loop eigen-analysis of the composite law (3.10) + (3.15) at the states of a run
 /// at the times `at` (§3, Appendix; [`flexarm_timescale::analysis::analyse_state`]): the gains
 /// designed for the placed poles `z_slow`, `z_fast` with the coefficients frozen at each state.
@@ -234,4 +243,32 @@ pub fn eigen_along(model: &Model, tr: &Trace, at: &[f64], z_slow: f64, z_fast: f
             }
         })
         .collect()
+}
+
+/// One row of a sweep as JSON: its index, seed, the factors' values under `names`, its metrics
+/// (without timing), where it diverged, or why it was refused. The row of `flexarm sweep`'s
+/// `sweep.json` and of the Python package's `flexarm.sweep`.
+pub fn sweep_row(names: &[String], r: &flexarm_sim::sweep::Row) -> Value {
+    let mut o = serde_json::Map::new();
+    o.insert("index".into(), r.index.into());
+    o.insert("seed".into(), r.seed.into());
+    for (n, v) in names.iter().zip(&r.values) {
+        o.insert(n.clone(), (*v).into());
+    }
+    if let Some(m) = &r.metrics {
+        o.insert("diverged".into(), m.diverged.into());
+        o.insert("max_pos_err_m".into(), m.max_pos_err_m.into());
+        o.insert("max_pos_err_pct_of_path".into(), m.max_pos_err_pct_of_path.into());
+        o.insert("max_joint_err_rad".into(), m.max_joint_err_rad.into());
+        o.insert("residual_vibration_rad".into(), m.residual_vibration_rad.into());
+        o.insert("peak_abs_tau_nm".into(), m.peak_abs_tau_nm.into());
+        o.insert("rms_tau_nm".into(), m.rms_tau_nm.into());
+    }
+    if let Some(d) = &r.divergence {
+        o.insert("divergence".into(), format!("t = {:.4} s: {}", d.t, d.what).into());
+    }
+    if let Some(e) = &r.error {
+        o.insert("error".into(), e.clone().into());
+    }
+    Value::Object(o)
 }
