@@ -301,7 +301,9 @@ const PUBLIC_ARMS: &[(&str, &str, &str, &str)] = &[
 #[test]
 fn public_arm_descriptions_load_and_agree_with_dynibo() {
     let Some(dir) = std::env::var_os("FLEXARM_PUBLIC_URDFS") else {
-        println!("FLEXARM_PUBLIC_URDFS is not set: the public descriptions are not checked here (.ci/run sets it)");
+        println!(
+            "FLEXARM_PUBLIC_URDFS is not set: the public descriptions are not checked here (cargo xtask test sets it)"
+        );
         return;
     };
     let dir = PathBuf::from(dir);

@@ -1,5 +1,5 @@
 //! The Python package's tests (`crates/flexarm-py/tests`, pytest), run here when
-//! `FLEXARM_PYTHON` names an interpreter with `flexarm` installed (`.ci/run` builds it into a
+//! `FLEXARM_PYTHON` names an interpreter with `flexarm` installed (`cargo xtask test` builds it into a
 //! virtual environment under `target/` with maturin and sets the variable); skipped otherwise.
 
 use std::path::Path;
@@ -8,7 +8,7 @@ use std::process::Command;
 #[test]
 fn the_python_package_passes_its_tests() {
     let Ok(python) = std::env::var("FLEXARM_PYTHON") else {
-        println!("FLEXARM_PYTHON is not set: the Python package's tests were skipped (see .ci/run)");
+        println!("FLEXARM_PYTHON is not set: the Python package's tests were skipped (cargo xtask test sets it)");
         return;
     };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();

@@ -1,5 +1,6 @@
 //! flexarm's task runner.
 //!
+//! - `cargo xtask test [--no-python] [-- ARGS]`: the whole suite, Rust and Python (what CI runs).
 //! - `cargo xtask reproduce [--out DIR]`: runs the paper's scenarios and writes figures (SVG, PNG),
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
@@ -23,6 +24,7 @@ mod latency;
 mod reproduce;
 mod robustness;
 mod tables;
+mod test;
 
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
@@ -44,6 +46,20 @@ fn main() -> Result<()> {
                 }
             }
             reproduce::run(&out)
+        }
+        Some("test") => {
+            let (mut python, mut rest) = (true, Vec::new());
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--no-python" => python = false,
+                    "--" => rest.extend(it.by_ref().cloned()),
+                    other => {
+                        bail!("unknown option {other}; usage: cargo xtask test [--no-python] [-- CARGO-TEST-ARGS]")
+                    }
+                }
+            }
+            test::run(python, &rest)
         }
         Some("bench-report") => bench_report::bench_report(),
         Some("bench-compare") => bench_compare::bench_compare(),
@@ -73,6 +89,9 @@ fn main() -> Result<()> {
         }
         _ => {
             println!("usage: cargo xtask reproduce [--out DIR]   regenerate the paper's figures and tables");
+            println!(
+                "       cargo xtask test [--no-python]      the whole test suite, Rust and Python (builds the package into target/pyvenv)"
+            );
             println!(
                 "       cargo xtask bench-report            write docs/benchmarks.md from target/criterion (run cargo bench first)"
             );

@@ -86,8 +86,32 @@ impl PyModel {
     fn total_mass(&self) -> f64 {
         self.inner.total_mass()
     }
-    fn summary(&self) -> String {
-        self.inner.summary()
+    /// The model summary (`Model::summary`), and the lowest flexible modes at `x` (default: all
+    /// coordinates zero) with the joints locked and free (`flexarm_timescale::modes`).
+    #[pyo3(signature = (x = None))]
+    fn summary(&self, x: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+        use flexarm_timescale::modes::{Joints, modes};
+        let mut s = self.inner.summary();
+        if self.inner.m() == 0 {
+            return Ok(s);
+        }
+        let mut at = DVector::zeros(self.inner.nv());
+        if let Some(x) = x {
+            read_into("x", x, &mut at)?;
+        }
+        let lowest = |j| modes(&self.inner, &at, j).and_then(|md| md.hz.first().copied());
+        let f =
+            |v: Option<f64>| v.map_or("none (mass matrix not positive definite)".to_string(), |h| format!("{h:.3} Hz"));
+        if !s.ends_with('\n') {
+            s.push('\n');
+        }
+        s.push_str(&format!(
+            "lowest flexible mode at x = {:?}: {} with the joints locked, {} free\n",
+            at.as_slice(),
+            f(lowest(Joints::Locked)),
+            f(lowest(Joints::Free))
+        ));
+        Ok(s)
     }
 }
 
@@ -106,17 +130,27 @@ pub struct PyWorkspace {
 /// Reads argument `name` (`len` real numbers) into `dst`: a 1-D float64 array without a copy
 /// through Python, else any sequence of real numbers. Refuses other shapes, dtypes and non-finite
 /// values, naming the argument.
+#[allow(unsafe_code)] // the numpy view below: see its SAFETY note
 fn read_into(name: &str, obj: &Bound<'_, PyAny>, dst: &mut DVector<f64>) -> PyResult<()> {
     use numpy::{PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
     let len = dst.len();
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
-        let ro = arr.readonly();
-        let view = ro.as_array();
+        // SAFETY: the values are copied at once, with the GIL held and no Python code running in
+        // between, and no Rust code of this module keeps a mutable view of a numpy array. The
+        // borrow tracking of `readonly()` (a shared borrow-flag table, looked up per call) is
+        // skipped: it cost a third of a small kernel's call time. As with any C extension,
+        // a thread that writes the same array with the GIL released races with this copy.
+        let view = unsafe { arr.as_array() };
         if view.len() != len {
             return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got ({},)", view.len())));
         }
-        for (d, s) in dst.iter_mut().zip(view.iter()) {
-            *d = *s;
+        match view.as_slice() {
+            Some(s) => dst.copy_from_slice(s),
+            None => {
+                for (d, s) in dst.iter_mut().zip(view.iter()) {
+                    *d = *s;
+                }
+            }
         }
     } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
         let shape = arr.shape().to_vec();
@@ -150,17 +184,6 @@ fn read_into(name: &str, obj: &Bound<'_, PyAny>, dst: &mut DVector<f64>) -> PyRe
     Ok(())
 }
 
-/// Row-major flattening of a matrix.
-fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
-    let mut out = Vec::with_capacity(m.len());
-    for i in 0..m.nrows() {
-        for j in 0..m.ncols() {
-            out.push(m[(i, j)]);
-        }
-    }
-    out
-}
-
 type Arr1<'py> = Bound<'py, numpy::PyArray1<f64>>;
 type Arr2<'py> = Bound<'py, numpy::PyArray2<f64>>;
 
@@ -168,9 +191,21 @@ fn arr1<'py>(py: Python<'py>, v: &DVector<f64>) -> Arr1<'py> {
     numpy::PyArray1::from_slice(py, v.as_slice())
 }
 
+/// A new C-order numpy array with the matrix's entries (one allocation, no intermediate buffer).
+#[allow(unsafe_code)] // an uninitialised array filled before anyone sees it
 fn arr2<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Arr2<'py>> {
     use numpy::PyArrayMethods;
-    numpy::PyArray1::from_vec(py, rows(m)).reshape([m.nrows(), m.ncols()])
+    let (r, c) = (m.nrows(), m.ncols());
+    // SAFETY: a fresh, C-contiguous, uninitialised array that nothing else sees yet; every entry
+    // is written below before it is returned.
+    let out = unsafe { numpy::PyArray2::<f64>::new(py, [r, c], false) };
+    let dst = unsafe { out.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    for (i, row) in dst.chunks_exact_mut(c.max(1)).enumerate().take(r) {
+        for (j, d) in row.iter_mut().enumerate() {
+            *d = m[(i, j)];
+        }
+    }
+    Ok(out)
 }
 
 #[pymethods]
@@ -384,7 +419,7 @@ impl PyScenario {
         ctl.reset();
         Ok(PyController {
             ctl,
-            reference,
+            reference: Some(reference),
             samples,
             y,
             pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
@@ -470,7 +505,8 @@ mod rayon_pool {
 #[pyclass(name = "Controller", module = "flexarm._native", unsendable)]
 pub struct PyController {
     ctl: Box<dyn flexarm_control::Controller>,
-    reference: flexarm_sim::Reference,
+    /// The scenario's reference; None for a controller built from a spec on a model alone.
+    reference: Option<flexarm_sim::Reference>,
     samples: usize,
     y: flexarm_control::Measurement<f64>,
     pd: [DVector<f64>; 3],
@@ -480,12 +516,80 @@ pub struct PyController {
     dim: usize,
 }
 
-fn copy_into(name: &str, dst: &mut DVector<f64>, src: &[f64]) -> PyResult<()> {
-    if src.len() != dst.len() {
-        return Err(PyValueError::new_err(format!("{name}: expected {} values, got {}", dst.len(), src.len())));
+/// The scenario's reference, with `k` in its range (`samples` samples).
+fn reference_at(
+    reference: &Option<flexarm_sim::Reference>,
+    samples: usize,
+    k: usize,
+) -> PyResult<&flexarm_sim::Reference> {
+    let r = reference.as_ref().ok_or_else(no_reference)?;
+    if k >= samples {
+        return Err(PyValueError::new_err(format!("k = {k}: the scenario's reference has samples 0..{samples}")));
     }
-    dst.copy_from_slice(src);
-    Ok(())
+    Ok(r)
+}
+
+type JointArgs<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>);
+
+fn no_reference() -> PyErr {
+    PyValueError::new_err(
+        "desired: this controller was built from a spec on a model, without a scenario's reference: pass desired = (prev, now, next)",
+    )
+}
+
+/// A controller spec from its text: JSON (`is_json`, what the Python layer makes of a dict) or
+/// RON (as written in a scenario's `controller:` field).
+fn parse_spec(text: &str, is_json: bool) -> PyResult<flexarm_control::ControllerSpec> {
+    if is_json {
+        serde_json::from_str(text).map_err(|e| ScenarioError::new_err(format!("controller spec: {e}")))
+    } else {
+        ron::from_str(text).map_err(|e| ScenarioError::new_err(format!("controller spec: {e}")))
+    }
+}
+
+/// Builds `spec` on `model` at period `T` (s), with the IK seed `ik_seed` (n entries; default
+/// zeros) for the laws that solve inverse kinematics: a controller with no reference of its own.
+#[pyfunction]
+#[pyo3(signature = (spec, is_json, model, T, ik_seed = None))]
+fn build_controller(
+    spec: &str,
+    is_json: bool,
+    model: &PyModel,
+    T: f64,
+    ik_seed: Option<Vec<f64>>,
+) -> PyResult<PyController> {
+    let spec = parse_spec(spec, is_json)?;
+    let model = &model.inner;
+    let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+    let seed =
+        ik_seed.unwrap_or_else(|| if spec.ik_seed().is_empty() { vec![0.0; n] } else { spec.ik_seed().to_vec() });
+    if let Some(i) = seed.iter().position(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!("ik_seed[{i}] = {} is not finite", seed[i])));
+    }
+    let mut ctl = spec.build(model, T, &seed).map_err(scenario_err)?;
+    ctl.reset();
+    let mut y = flexarm_control::Measurement::zeros(n, m, dim);
+    if matches!(spec, flexarm_control::ControllerSpec::Rmfc { .. }) {
+        y.wrench = DVector::zeros(6); // resolved motion force control reads a wrist wrench
+    }
+    Ok(PyController {
+        ctl,
+        reference: None,
+        samples: 0,
+        y,
+        pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
+        joint: flexarm_control::JointDesired::zeros(n),
+        n,
+        m,
+        dim,
+    })
+}
+
+/// The RON text of a controller spec given as JSON (for `Scenario.set("controller", ...)`).
+#[pyfunction]
+fn spec_to_ron(spec_json: &str) -> PyResult<String> {
+    let spec = parse_spec(spec_json, true)?;
+    ron::to_string(&spec).map_err(|e| ScenarioError::new_err(format!("controller spec: {e}")))
 }
 
 #[pymethods]
@@ -513,62 +617,107 @@ impl PyController {
         self.samples
     }
     /// The scenario's reference at sample k: (p^d_(k-1), p^d_k, p^d_(k+1)).
-    fn reference(&self, k: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn reference(&self, k: usize) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let r = reference_at(&self.reference, self.samples, k)?;
         let ki = k as isize;
-        (self.reference.pd(ki - 1).to_vec(), self.reference.pd(ki).to_vec(), self.reference.pd(ki + 1).to_vec())
+        Ok((r.pd(ki - 1).to_vec(), r.pd(ki).to_vec(), r.pd(ki + 1).to_vec()))
+    }
+    /// The scenario's joint-space reference at sample k, (prev, now, next, qd, qdd), where it has
+    /// one (joint moves, and task paths for the joint-space laws); else None.
+    #[allow(clippy::type_complexity)]
+    fn joint_reference(&self, k: usize) -> PyResult<Option<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)>> {
+        let r = reference_at(&self.reference, self.samples, k)?;
+        let mut j = flexarm_control::JointDesired::zeros(self.n);
+        if !(r.has_joint() && r.joint_at(k, &mut j)) {
+            return Ok(None);
+        }
+        Ok(Some((
+            j.prev.as_slice().to_vec(),
+            j.now.as_slice().to_vec(),
+            j.next.as_slice().to_vec(),
+            j.qd.as_slice().to_vec(),
+            j.qdd.as_slice().to_vec(),
+        )))
+    }
+    /// Whether the law needs a joint-space reference (`joint_desired` in `step`).
+    #[getter]
+    fn wants_joint_reference(&self) -> bool {
+        self.ctl.wants_joint_reference()
     }
     /// Back to the state after construction (estimates, covariance, integrators).
     fn reset(&mut self) {
         self.ctl.reset();
     }
     /// One control step at sample k from the measurement; `desired` = (prev, now, next) task
-    /// points, or None for the scenario's reference. Returns the torque (or voltage) command.
-    #[pyo3(signature = (k, q, delta, p, qdot = None, wrench = None, desired = None))]
-    fn step(
+    /// points, or None for the scenario's reference; `joint_desired` = (prev, now, next, qd, qdd)
+    /// joint references for the joint-space laws (None: the scenario's, where it has one).
+    /// Returns the torque (or voltage) command.
+    #[pyo3(signature = (k, q, delta, p, qdot = None, wrench = None, desired = None, joint_desired = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
         &mut self,
+        py: Python<'py>,
         k: usize,
-        q: Vec<f64>,
-        delta: Vec<f64>,
-        p: Vec<f64>,
-        qdot: Option<Vec<f64>>,
-        wrench: Option<Vec<f64>>,
-        desired: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-    ) -> PyResult<Vec<f64>> {
-        copy_into("q", &mut self.y.q, &q)?;
-        copy_into("delta", &mut self.y.delta, &delta)?;
-        copy_into("p", &mut self.y.p, &p)?;
+        q: &Bound<'py, PyAny>,
+        delta: &Bound<'py, PyAny>,
+        p: &Bound<'py, PyAny>,
+        qdot: Option<&Bound<'py, PyAny>>,
+        wrench: Option<&Bound<'py, PyAny>>,
+        desired: Option<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+        joint_desired: Option<JointArgs<'py>>,
+    ) -> PyResult<Arr1<'py>> {
+        read_into("q", q, &mut self.y.q)?;
+        read_into("delta", delta, &mut self.y.delta)?;
+        read_into("p", p, &mut self.y.p)?;
         match qdot {
-            Some(v) => copy_into("qdot", &mut self.y.qdot, &v)?,
+            Some(v) => read_into("qdot", v, &mut self.y.qdot)?,
             None => self.y.qdot.fill(0.0),
         }
         if let Some(w) = wrench {
             if self.y.wrench.is_empty() {
                 return Err(PyValueError::new_err("wrench: the scenario has no force_sensor"));
             }
-            copy_into("wrench", &mut self.y.wrench, &w)?;
+            read_into("wrench", w, &mut self.y.wrench)?;
         }
-        let has_joint = match desired {
+        let mut has_joint = false;
+        match desired {
             Some((prev, now, next)) => {
-                copy_into("desired prev", &mut self.pd[0], &prev)?;
-                copy_into("desired now", &mut self.pd[1], &now)?;
-                copy_into("desired next", &mut self.pd[2], &next)?;
-                false
+                read_into("desired[0] (prev)", &prev, &mut self.pd[0])?;
+                read_into("desired[1] (now)", &now, &mut self.pd[1])?;
+                read_into("desired[2] (next)", &next, &mut self.pd[2])?;
             }
             None => {
+                let r = reference_at(&self.reference, self.samples, k)?;
                 let ki = k as isize;
-                self.pd[0].copy_from_slice(self.reference.pd(ki - 1));
-                self.pd[1].copy_from_slice(self.reference.pd(ki));
-                self.pd[2].copy_from_slice(self.reference.pd(ki + 1));
-                self.reference.has_joint() && self.reference.joint_at(k, &mut self.joint)
+                self.pd[0].copy_from_slice(r.pd(ki - 1));
+                self.pd[1].copy_from_slice(r.pd(ki));
+                self.pd[2].copy_from_slice(r.pd(ki + 1));
+                if joint_desired.is_none() {
+                    has_joint = r.has_joint() && r.joint_at(k, &mut self.joint);
+                }
             }
-        };
+        }
+        if let Some((prev, now, next, qd, qdd)) = joint_desired {
+            read_into("joint_desired[0] (prev)", &prev, &mut self.joint.prev)?;
+            read_into("joint_desired[1] (now)", &now, &mut self.joint.now)?;
+            read_into("joint_desired[2] (next)", &next, &mut self.joint.next)?;
+            read_into("joint_desired[3] (qd)", &qd, &mut self.joint.qd)?;
+            read_into("joint_desired[4] (qdd)", &qdd, &mut self.joint.qdd)?;
+            has_joint = true;
+        } else if self.ctl.wants_joint_reference() && !has_joint && self.reference.is_none() {
+            return Err(PyValueError::new_err(format!(
+                "joint_desired: {} needs a joint-space reference (prev, now, next, qd, qdd), {} values each",
+                self.ctl.name(),
+                self.n
+            )));
+        }
         let d = flexarm_control::Desired {
             next: &self.pd[2],
             now: &self.pd[1],
             prev: &self.pd[0],
             joint: has_joint.then_some(&self.joint),
         };
-        Ok(self.ctl.step(k, &self.y, &d).as_slice().to_vec())
+        Ok(arr1(py, self.ctl.step(k, &self.y, &d)))
     }
     /// The last step's report: (degraded, estimator_reset, estimator_rejected).
     fn report(&self) -> (bool, bool, bool) {
@@ -709,6 +858,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTrace>()?;
     m.add_class::<PyController>()?;
     m.add_function(wrap_pyfunction!(time_run_in_rust, m)?)?;
+    m.add_function(wrap_pyfunction!(build_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(spec_to_ron, m)?)?;
     m.add("FlexarmError", m.py().get_type::<FlexarmError>())?;
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;

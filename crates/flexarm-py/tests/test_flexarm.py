@@ -27,6 +27,10 @@ def test_every_shipped_model_loads_with_its_sizes():
         assert m.stiffness.shape == (m.m,)
         assert m.total_mass > 0
         assert m.name in m.summary()
+        if m.m > 0:  # the lowest mode in the summary is the first of Dynamics.modes at that pose
+            hz, _ = flexarm.Dynamics(m).modes(np.zeros(m.nv))
+            line = [l for l in m.summary().splitlines() if l.startswith("lowest flexible mode")][0]
+            assert f"{hz[0]:.3f} Hz with the joints locked" in line, line
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -196,6 +200,95 @@ def test_a_controller_in_a_users_loop_gives_the_simulators_torques(name):
     assert np.array_equal(ctl.step(0, tr.q[0], tr.delta[0], tr.p_meas[0], qdot=tr.v[0, :n]), tr.tau[0])
     prev, now, nxt = ctl.reference(5)
     assert np.array_equal(now, tr.pd[5])
+
+
+@pytest.mark.parametrize(
+    "name, spec",
+    [
+        (
+            "collocated",
+            {"kind": "Collocated", "pole": {"Continuous": -20.0}, "static_compensation": False, "ik_seed": [0.0, 1.0]},
+        ),
+        ("puma560_3j_computed_torque", {"ComputedTorque": {"s": -20.0, "simplified": False}}),
+        ("adaptive", None),
+    ],
+)
+def test_a_controller_from_a_dict_spec_gives_the_scenarios_torques(name, spec):
+    """A controller built from a spec dict on the model alone (no scenario), fed the recorded
+    states and the scenario's reference, returns the simulator's torques bitwise; the same spec
+    as RON text builds the same controller."""
+    s = flexarm.Scenario.load(SCENARIOS / f"{name}.ron")
+    tr = s.run()
+    own = s.controller()
+    if spec is None:  # the adaptive law: its spec as RON text, cut from the scenario's text
+        spec = _ron_field(s.to_ron(), "controller")
+    ctl = flexarm.controller(spec, s.model, s.T)
+    n = tr.n
+    for k in range(len(tr)):
+        jd = own.joint_reference(k) if ctl.wants_joint_reference else None
+        tau = ctl.step(k, tr.q[k], tr.delta[k], tr.p_meas[k], qdot=tr.v[k, :n], desired=own.reference(k), joint_desired=jd)
+        assert np.array_equal(tau, tr.tau[k]), f"{name}: sample {k}: {tau} vs {tr.tau[k]}"
+    with pytest.raises(ValueError, match="desired: this controller was built from a spec"):
+        ctl.step(0, tr.q[0], tr.delta[0], tr.p_meas[0])
+
+
+def _ron_field(text: str, field: str) -> str:
+    """The RON text of a top-level struct field: from after `field:` to its closing parenthesis."""
+    start = text.index(f"{field}:") + len(field) + 1
+    depth = 0
+    for i in range(start, len(text)):
+        if text[i] in "([":
+            depth += 1
+        elif text[i] in ")]":
+            depth -= 1
+            if depth == 0:
+                return text[start : i + 1].strip()
+    raise ValueError(f"{field}: unbalanced")
+
+
+def test_a_dict_spec_is_checked_like_a_file():
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron")
+    ok = {"kind": "Collocated", "pole": {"Continuous": -20.0}, "static_compensation": False}
+    assert flexarm.controller(ok, s.model, s.T).name
+    with pytest.raises(flexarm.ScenarioError, match="unknown field `pol`"):
+        flexarm.controller({"kind": "Collocated", "pol": {"Continuous": -20.0}, "static_compensation": False}, s.model, s.T)
+    with pytest.raises(flexarm.ScenarioError, match="missing field `static_compensation`"):
+        flexarm.controller({"kind": "Collocated", "pole": {"Continuous": -20.0}}, s.model, s.T)
+    with pytest.raises(flexarm.ScenarioError, match="Colocated"):
+        flexarm.controller(dict(ok, kind="Colocated"), s.model, s.T)
+    with pytest.raises(flexarm.ScenarioError, match="controller.pole"):
+        flexarm.controller(dict(ok, pole={"Discrete": 1.2}), s.model, s.T)
+    with pytest.raises(flexarm.ScenarioError, match="T"):
+        flexarm.controller(ok, s.model, 0.0)
+    with pytest.raises(ValueError, match="ik_seed: expected shape"):
+        flexarm.controller(ok, s.model, s.T, ik_seed=[0.0])
+    with pytest.raises(flexarm.ScenarioError, match="controller spec"):
+        flexarm.controller("Collocated(pole: Continuous(-20.0)", s.model, s.T)  # RON text, unbalanced
+    with pytest.raises(TypeError, match="spec"):
+        flexarm.controller(42, s.model, s.T)
+    ct = flexarm.controller({"kind": "ComputedTorque", "s": -20.0, "simplified": False}, s.model, s.T)
+    n, m, dim = ct.n, ct.m, ct.dim
+    z = np.zeros(dim)
+    with pytest.raises(ValueError, match="joint_desired"):
+        ct.step(0, np.zeros(n), np.zeros(m), z, desired=(z, z, z))
+
+
+def test_a_scenario_takes_its_controller_as_a_dict():
+    """set("controller", dict) writes the spec as RON: the same spec as the file gives the same
+    run bitwise; another pole another run; a refused spec leaves the scenario unchanged."""
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron").set("trajectory.duration", 1.0).set("hold_after", 0.2)
+    base = s.run()
+    spec = {"kind": "Collocated", "pole": {"Continuous": -20.0}, "static_compensation": False, "ik_seed": [0.0, 1.0]}
+    same = s.set("controller", spec).run()
+    assert np.array_equal(same.tau, base.tau)
+    faster = s.set("controller", dict(spec, pole={"Continuous": -40.0})).run()
+    assert not np.array_equal(faster.tau, base.tau)
+    before = s.to_ron()
+    with pytest.raises(flexarm.ScenarioError):
+        s.set("controller", dict(spec, pole={"Discrete": 1.5}))
+    assert s.to_ron() == before
+    with pytest.raises(TypeError, match="only for the field 'controller'"):
+        s.set("T", {"x": 1})
 
 
 def test_a_scenario_pickles_with_its_edits():

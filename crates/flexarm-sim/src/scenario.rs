@@ -230,6 +230,9 @@ impl Scenario {
         let model_path = path.parent().unwrap_or(Path::new(".")).join(&sc.model);
         let model = Model::from_file(&model_path)?;
         sc.validate(&model)?;
+        // The controller is built once here as well, so that its own checks (poles inside the
+        // unit circle, RLS settings, gains, the IK seed) refuse the file at load, not at run.
+        build_validated(&model, &sc)?;
         Ok((sc, model))
     }
 

@@ -24,6 +24,7 @@ __all__ = [
     "Scenario",
     "Trace",
     "Controller",
+    "controller",
     "sweep",
     "ray_sweep",
     "FlexarmError",
@@ -68,8 +69,10 @@ class Model:
     stiffness = property(lambda self: np.array(self._m.stiffness), doc="K_s of each fictitious joint.")
     total_mass = property(lambda self: self._m.total_mass)
 
-    def summary(self) -> str:
-        return self._m.summary()
+    def summary(self, x=None) -> str:
+        """The model summary: bodies, joints, K_s/K_d, masses, folded links, beams, end frame, and
+        the lowest flexible mode at x (default zeros) with the joints locked and free."""
+        return self._m.summary(x)
 
     def __repr__(self) -> str:
         return f"flexarm.Model({self.name!r}, n={self.n}, m={self.m})"
@@ -148,8 +151,17 @@ class Scenario:
     def set(self, field: str, value) -> "Scenario":
         """Sets a field by its RON path, e.g. set("T", 0.004), set("controller.forgetting", 0.95),
         set("controller.slow", "Continuous(-30.0)"): numbers are written as RON floats, strings as
-        RON text. Validated like a file; on refusal (ScenarioError) the scenario is unchanged."""
-        text = repr(float(value)) if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+        RON text; set("controller", {"kind": "Collocated", "pole": {"Continuous": -20.0}}) replaces
+        the controller by a spec given as a dict (see `controller`). Validated like a file; on
+        refusal (ScenarioError) the scenario is unchanged."""
+        if isinstance(value, dict):
+            if field != "controller":
+                raise TypeError(f"{field}: a dict is taken only for the field 'controller' (a controller spec)")
+            text = _native.spec_to_ron(_spec_json(value))
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            text = repr(float(value))
+        else:
+            text = str(value)
         self._s.set(field, text)
         return self
 
@@ -202,25 +214,24 @@ class Controller:
         """The scenario's task reference (p^d_(k-1), p^d_k, p^d_(k+1))."""
         return tuple(np.array(a) for a in self._c.reference(int(k)))
 
-    def step(self, k: int, q, delta, p, qdot=None, wrench=None, desired=None) -> np.ndarray:
-        """The command for sample k from the measurement q (n), delta (m), p (dim), the tachometers
-        qdot (n, optional) and a wrist wrench (6, where the scenario has a force sensor); `desired`
-        = (prev, now, next) task points, or None for the scenario's reference (and its joint part)."""
-        des = None
-        if desired is not None:
-            des = tuple(_vec(f"desired[{i}]", a, self.dim) for i, a in enumerate(desired))
-        return np.array(
-            self._c.step(
-                int(k),
-                _vec("q", q, self.n),
-                _vec("delta", delta, self.m),
-                _vec("p", p, self.dim),
-                None if qdot is None else _vec("qdot", qdot, self.n),
-                None if wrench is None else _vec("wrench", wrench, 6),
-                des,
-            )
-        )
+    def joint_reference(self, k: int) -> Optional[Tuple[np.ndarray, ...]]:
+        """The scenario's joint reference (q^d_(k-1), q^d_k, q^d_(k+1), qdot^d_k, qddot^d_k), where it
+        has one; else None."""
+        r = self._c.joint_reference(int(k))
+        return None if r is None else tuple(np.array(a) for a in r)
 
+    wants_joint_reference = property(
+        lambda self: self._c.wants_joint_reference, doc="Whether `step` needs `joint_desired` (joint-space laws)."
+    )
+
+    def step(self, k: int, q, delta, p, qdot=None, wrench=None, desired=None, joint_desired=None) -> np.ndarray:
+        """The command for sample k from the measurement q (n), delta (m), p (dim), the tachometers
+        qdot (n, optional) and a wrist wrench (6, where the law reads a force sensor); `desired`
+        = (prev, now, next) task points, or None for the scenario's reference (and its joint part);
+        `joint_desired` = (prev, now, next, qd, qdd) joint references (n each) for the joint-space
+        laws. Arrays: float64 read in place, or any sequence of real numbers; a wrong shape, dtype
+        or a non-finite value raises ValueError/TypeError naming the argument."""
+        return self._c.step(int(k), q, delta, p, qdot, wrench, desired, joint_desired)
     def reset(self) -> None:
         self._c.reset()
 
@@ -231,6 +242,33 @@ class Controller:
     def diagnostics(self) -> Dict[str, float]:
         names, values = self._c.diagnostics()
         return dict(zip(names, values))
+
+
+def _spec_json(spec: Dict[str, object]) -> str:
+    # {"kind": "Adaptive", ...fields} or the serde form {"Adaptive": {...fields}}.
+    if "kind" in spec:
+        rest = {k: v for k, v in spec.items() if k != "kind"}
+        spec = {str(spec["kind"]): rest}
+    return json.dumps(spec, allow_nan=True)
+
+
+def controller(spec, model: Model, T: float, ik_seed=None) -> Controller:
+    """A controller of the registry built from a spec on `model` at sampling period `T` (s), for a
+    user's own loop (hardware, another simulator). `spec` is a dict, either
+    {"kind": "Collocated", "pole": {"Continuous": -20.0}} or {"Collocated": {...}}, with the fields
+    of the scenario format's `controller:` (docs/models.md; enums as {"Variant": value}, options
+    as value or None), or the RON text of that field ("Collocated(pole: Continuous(-20.0))").
+    `ik_seed` (n joint angles) picks the inverse-kinematics branch. Unknown fields, bad values and
+    unstable poles raise ScenarioError with the field's name. The controller has no reference of
+    its own: pass `desired` (and `joint_desired` for the joint-space laws) to `step`."""
+    if isinstance(spec, dict):
+        text, is_json = _spec_json(spec), True
+    elif isinstance(spec, str):
+        text, is_json = spec, False
+    else:
+        raise TypeError(f"spec: expected a dict or RON text, got {type(spec).__name__}")
+    seed = None if ik_seed is None else _vec("ik_seed", ik_seed, model.n)
+    return Controller(_native.build_controller(text, is_json, model._m, float(T), seed))
 
 
 def sweep(

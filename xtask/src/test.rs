@@ -1,0 +1,112 @@
+//! `cargo xtask test [--no-python] [-- ARGS]`: the whole test suite, Rust and Python, on a fresh
+//! machine (what CI runs).
+//!
+//! 1. The public descriptions of common arms (UR, Panda, Jaco, Z1, xArm7, SO-101; the
+//!    example-robot-data wheel from PyPI, its URDFs unpacked into `target/public-urdfs`; nothing of
+//!    it is committed) for the loader's oracle test (`FLEXARM_PUBLIC_URDFS`).
+//! 2. A virtual environment `target/pyvenv` with maturin, numpy, pytest, matplotlib and ray from
+//!    PyPI, and the Python package (`crates/flexarm-py`) built into it by `maturin develop`
+//!    (`FLEXARM_PYTHON`, for `tests/it/python.rs`, which runs its pytest suite and notebooks).
+//! 3. `cargo test --workspace ARGS` with both variables set.
+//!
+//! Steps 1 and 2 are skipped when already done. `--no-python` skips them: the tests that need them
+//! then say that they skipped.
+
+use anyhow::{Context, Result, bail};
+use std::path::Path;
+use std::process::Command;
+
+/// The Python packages the suite needs in the venv (the tests and the tour's figures).
+const PY_PACKAGES: [&str; 5] = ["maturin", "numpy", "pytest", "matplotlib", "ray"];
+
+fn status(cmd: &mut Command) -> Result<()> {
+    let s = cmd.status().with_context(|| format!("cannot run {cmd:?}"))?;
+    if !s.success() {
+        bail!("{cmd:?} failed ({s})");
+    }
+    Ok(())
+}
+
+fn python3() -> Result<&'static str> {
+    match Command::new("python3").arg("--version").output() {
+        Ok(o) if o.status.success() => Ok("python3"),
+        _ => bail!(
+            "python3 not found: the Python package's tests and the public-URDF oracle need it \
+             (install python3 with venv and pip, or run `cargo xtask test --no-python`)"
+        ),
+    }
+}
+
+const UNPACK: &str = r#"
+import sys, zipfile, glob, os
+out = sys.argv[1]
+whl = glob.glob(os.path.join(out, "example_robot_data-*.whl"))[0]
+pre = "cmeel.prefix/share/example-robot-data/robots/"
+with zipfile.ZipFile(whl) as z:
+    for n in z.namelist():
+        if n.startswith(pre) and n.endswith(".urdf"):
+            dst = os.path.join(out, "robots", n[len(pre):])
+            os.makedirs(os.path.dirname(dst), exist_ok=True)
+            with open(dst, "wb") as f:
+                f.write(z.read(n))
+os.remove(whl)
+"#;
+
+fn public_urdfs(root: &Path, py: &str) -> Result<std::path::PathBuf> {
+    let dir = root.join("target/public-urdfs");
+    if !dir.join("robots").is_dir() {
+        eprintln!("[xtask test] example-robot-data 6.0.0 (PyPI) into {}", dir.display());
+        std::fs::create_dir_all(&dir)?;
+        status(
+            Command::new(py)
+                .args(["-m", "pip", "download", "--quiet", "--no-deps", "--dest"])
+                .arg(&dir)
+                .arg("example-robot-data==6.0.0"),
+        )?;
+        status(Command::new(py).args(["-c", UNPACK]).arg(&dir))?;
+    }
+    Ok(dir.join("robots"))
+}
+
+fn python_package(root: &Path, py: &str) -> Result<std::path::PathBuf> {
+    let venv = root.join("target/pyvenv");
+    let vpy = venv.join("bin/python");
+    if !vpy.exists() {
+        eprintln!("[xtask test] virtual environment {}", venv.display());
+        status(Command::new(py).args(["-m", "venv"]).arg(&venv))?;
+    }
+    let have = venv.join("bin/maturin").exists()
+        && Command::new(&vpy)
+            .args(["-c", "import numpy, pytest, matplotlib, ray"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+    if !have {
+        eprintln!("[xtask test] {} from PyPI", PY_PACKAGES.join(", "));
+        status(Command::new(&vpy).args(["-m", "pip", "install", "--quiet"]).args(PY_PACKAGES))?;
+    }
+    eprintln!("[xtask test] maturin develop (crates/flexarm-py)");
+    let path = format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default());
+    status(
+        Command::new(venv.join("bin/maturin"))
+            .args(["develop", "--quiet"])
+            .current_dir(root.join("crates/flexarm-py"))
+            .env("VIRTUAL_ENV", &venv)
+            .env("PATH", path),
+    )?;
+    Ok(vpy)
+}
+
+pub fn run(python: bool, cargo_args: &[String]) -> Result<()> {
+    let root = crate::project_root();
+    let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    cmd.current_dir(&root).args(["test", "--workspace"]).args(cargo_args);
+    if python {
+        let py = python3()?;
+        cmd.env("FLEXARM_PUBLIC_URDFS", public_urdfs(&root, py)?);
+        cmd.env("FLEXARM_PYTHON", python_package(&root, py)?);
+    } else {
+        cmd.env_remove("FLEXARM_PUBLIC_URDFS").env_remove("FLEXARM_PYTHON");
+    }
+    eprintln!("[xtask test] cargo test --workspace {}", cargo_args.join(" "));
+    status(&mut cmd)
+}
