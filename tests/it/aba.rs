@@ -1,5 +1,5 @@
 //! The articulated-body algorithm against CRBA + Cholesky on every shipped model, generated
-//! spatial chains with fictitious joints, beams of up to 64 segments and the ROS-style tree,
+//! spatial chains with fictitious joints, a chain with a prismatic joint, beams of up to 64 segments and the ROS-style tree,
 //! and its allocation-freedom.
 
 use crate::common::*;
@@ -45,6 +45,8 @@ fn aba_equals_crba_and_cholesky_everywhere() {
     for (n, m) in [(2, 1), (3, 3), (6, 6), (6, 0)] {
         models.push((format!("spatial_chain({n}, {m})"), generate::spatial_chain(n, m).unwrap()));
     }
+    // Revolute, prismatic and fictitious joints with tilted axes and rotated inertial frames.
+    models.push(("spatial_rpr".into(), spatial_rpr()));
     for N in [4usize, 16, 64] {
         models.push((
             format!("beam_on_hub({N})"),

@@ -264,6 +264,25 @@ fn bad_scenarios_give_their_errors() {
     assert!(e.to_string().contains("nope.ron"), "{e}");
 }
 
+/// The controller's own checks refuse a scenario at load (`Scenario::load`, `load_str`), naming
+/// the field: an unstable pole, a NaN forgetting factor, an RLS reset bound that is not positive.
+#[test]
+fn a_controller_the_spec_cannot_build_is_refused_at_load() {
+    let path = scenario_path("adaptive");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(Scenario::load_str(&text, &path).is_ok());
+    for (from, to, field) in [
+        ("fast: Continuous(-60.0)", "fast: Discrete(1.02)", "controller.fast"),
+        ("forgetting: 0.8", "forgetting: NaN", "forgetting"),
+        ("reset_above: 50.0", "reset_above: -1.0", "reset_above"),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let bad = text.replace(from, to);
+        let e = Scenario::load_str(&bad, &path).unwrap_err();
+        assert!(e.to_string().contains(field), "{to}: {e}");
+    }
+}
+
 /// IK reports an unreachable target and a singular one, without panicking.
 #[test]
 fn inverse_kinematics_errors() {

@@ -5,6 +5,7 @@
 //!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
+//! - `cargo xtask bench-scaling`: the scaling table of docs/benchmarks.md from `--bench scaling`.
 //! - `cargo xtask bench-compare`: Pinocchio from PyPI timed on this machine beside flexarm and dynibo.
 //! - `cargo xtask bench-python`: flexarm from Python beside Pinocchio's Python bindings, sweeps, Ray.
 //! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
@@ -16,6 +17,7 @@ mod beam;
 mod bench_compare;
 mod bench_python;
 mod bench_report;
+mod bench_scaling;
 mod figures;
 mod fu;
 mod fu_perturbation;
@@ -62,6 +64,7 @@ fn main() -> Result<()> {
             test::run(python, &rest)
         }
         Some("bench-report") => bench_report::bench_report(),
+        Some("bench-scaling") => bench_scaling::bench_scaling(),
         Some("bench-compare") => bench_compare::bench_compare(),
         Some("bench-python") => bench_python::bench_python(),
         Some("fuzz") => {

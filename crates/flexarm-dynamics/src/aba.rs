@@ -12,12 +12,53 @@
 use crate::dynamics::add_damping_and_springs;
 use crate::{Data, Real, check_sizes, kinematics::local_placements};
 use flexarm_model::Model;
-use nalgebra::{DVector, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DVector, Matrix3, Vector3, Vector6};
+
+/// A symmetric spatial inertia `[[A, B], [B^T, C]]` (`A`, `C` symmetric) in the `[angular;
+/// linear]` convention, held as its 3x3 blocks: the transforms below work block by block
+/// (about a quarter of the multiplications of the 6x6 products `X^T I X`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Inertia6<T: Real> {
+    A: Matrix3<T>,
+    B: Matrix3<T>,
+    C: Matrix3<T>,
+}
+
+impl<T: Real> Inertia6<T> {
+    fn zeros() -> Inertia6<T> {
+        Inertia6 { A: Matrix3::zeros(), B: Matrix3::zeros(), C: Matrix3::zeros() }
+    }
+    /// The rigid body's: `A = I_o`, `B = [h]x`, `C = m 1` (`h = m c`, all about the body origin).
+    fn rigid(b: &crate::BodyConst<T>) -> Inertia6<T> {
+        Inertia6 { A: b.I_o, B: skew(&b.h), C: Matrix3::from_diagonal_element(b.mass) }
+    }
+    /// `I m` for a motion vector `m = [w; v]`: `[A w + B v; B^T w + C v]`.
+    fn mul(&self, w: &Vector3<T>, v: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+        (mv(&self.A, w) + mv(&self.B, v), mtv(&self.B, w) + mv(&self.C, v))
+    }
+    /// `X^T I X`: this inertia, in child axes, expressed in the parent (`R` the child's axes in
+    /// the parent, `r` its origin). With `A' = R A R^T` (likewise `B'`, `C'`) and `B'' = B' + [r]x C'`:
+    /// `[[A' - B'' [r]x - (B' [r]x)^T, B''], [B''^T, C']]`.
+    fn in_parent(&self, R: &Matrix3<T>, r: &Vector3<T>) -> Inertia6<T> {
+        let A1 = rotate(R, &self.A);
+        let B1 = rotate(R, &self.B);
+        let C1 = rotate(R, &self.C);
+        let B2 = B1 + skew_mul(r, &C1);
+        let t1 = mul_skew(&B2, r);
+        let t2 = mul_skew(&B1, r);
+        Inertia6 { A: A1 - t1 - t2.transpose(), B: B2, C: C1 }
+    }
+    fn add_assign(&mut self, o: &Inertia6<T>) {
+        self.A += o.A;
+        self.B += o.B;
+        self.C += o.C;
+    }
+}
 
 /// The articulated-body workspace, sized once.
 #[derive(Clone, Debug)]
 pub(crate) struct AbaWork<T: Real> {
-    IA: Vec<Matrix6<T>>,
+    IA: Vec<Inertia6<T>>,
     pA: Vec<Vector6<T>>,
     v: Vec<Vector6<T>>,
     c: Vec<Vector6<T>>,
@@ -29,7 +70,7 @@ pub(crate) struct AbaWork<T: Real> {
 impl<T: Real> AbaWork<T> {
     pub(crate) fn new(nb: usize) -> AbaWork<T> {
         AbaWork {
-            IA: vec![Matrix6::zeros(); nb],
+            IA: vec![Inertia6::zeros(); nb],
             pA: vec![Vector6::zeros(); nb],
             v: vec![Vector6::zeros(); nb],
             c: vec![Vector6::zeros(); nb],
@@ -45,61 +86,127 @@ fn skew<T: Real>(v: &Vector3<T>) -> Matrix3<T> {
     Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
 }
 
-/// The joint's motion subspace `S`: `[axis; 0]` (revolute) or `[0; axis]` (prismatic).
-fn motion_subspace<T: Real>(b: &crate::BodyConst<T>) -> Vector6<T> {
-    let (z, a) = (T::zero(), b.axis);
-    if b.revolute { Vector6::new(a.x, a.y, a.z, z, z, z) } else { Vector6::new(z, z, z, a.x, a.y, a.z) }
+/// `M v`, written out (nalgebra's generic product scales by alpha and beta).
+#[inline(always)]
+fn mv<T: Real>(M: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        M[(0, 0)] * v.x + M[(0, 1)] * v.y + M[(0, 2)] * v.z,
+        M[(1, 0)] * v.x + M[(1, 1)] * v.y + M[(1, 2)] * v.z,
+        M[(2, 0)] * v.x + M[(2, 1)] * v.y + M[(2, 2)] * v.z,
+    )
+}
+
+/// `M^T v`, written out.
+#[inline(always)]
+fn mtv<T: Real>(M: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        M[(0, 0)] * v.x + M[(1, 0)] * v.y + M[(2, 0)] * v.z,
+        M[(0, 1)] * v.x + M[(1, 1)] * v.y + M[(2, 1)] * v.z,
+        M[(0, 2)] * v.x + M[(1, 2)] * v.y + M[(2, 2)] * v.z,
+    )
+}
+
+/// `a x b`, written out.
+#[inline(always)]
+fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+}
+
+/// `R M R^T`, written out.
+#[inline(always)]
+fn rotate<T: Real>(R: &Matrix3<T>, M: &Matrix3<T>) -> Matrix3<T> {
+    // RM = R M; out = RM R^T: out_ij = sum_k RM_ik R_jk.
+    let mut RM = Matrix3::zeros();
+    for j in 0..3 {
+        let c = mv(R, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
+        RM[(0, j)] = c.x;
+        RM[(1, j)] = c.y;
+        RM[(2, j)] = c.z;
+    }
+    let mut out = Matrix3::zeros();
+    for j in 0..3 {
+        let c = mv(&RM, &Vector3::new(R[(j, 0)], R[(j, 1)], R[(j, 2)]));
+        out[(0, j)] = c.x;
+        out[(1, j)] = c.y;
+        out[(2, j)] = c.z;
+    }
+    out
+}
+
+/// `[r]x M`: each column `r x m_j`.
+#[inline(always)]
+fn skew_mul<T: Real>(r: &Vector3<T>, M: &Matrix3<T>) -> Matrix3<T> {
+    let mut out = Matrix3::zeros();
+    for j in 0..3 {
+        let c = cross(r, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
+        out[(0, j)] = c.x;
+        out[(1, j)] = c.y;
+        out[(2, j)] = c.z;
+    }
+    out
+}
+
+/// `M [r]x = -([r]x M^T)^T`: row i is `m_i x r` for the rows `m_i` of `M`.
+#[inline(always)]
+fn mul_skew<T: Real>(M: &Matrix3<T>, r: &Vector3<T>) -> Matrix3<T> {
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        let c = cross(&Vector3::new(M[(i, 0)], M[(i, 1)], M[(i, 2)]), r);
+        out[(i, 0)] = c.x;
+        out[(i, 1)] = c.y;
+        out[(i, 2)] = c.z;
+    }
+    out
+}
+
+/// `a b^T`, written out.
+#[inline(always)]
+fn outer<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Matrix3<T> {
+    Matrix3::new(a.x * b.x, a.x * b.y, a.x * b.z, a.y * b.x, a.y * b.y, a.y * b.z, a.z * b.x, a.z * b.y, a.z * b.z)
+}
+
+#[inline(always)]
+fn split<T: Real>(m: &Vector6<T>) -> (Vector3<T>, Vector3<T>) {
+    (Vector3::new(m[0], m[1], m[2]), Vector3::new(m[3], m[4], m[5]))
+}
+
+#[inline(always)]
+fn join<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector6<T> {
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
 }
 
 /// `X m` for the motion transform from the parent (`E = R^T`, child origin `r` in the parent).
-fn x_motion<T: Real>(E: &Matrix3<T>, r: &Vector3<T>, m: &Vector6<T>) -> Vector6<T> {
-    let w = Vector3::new(m[0], m[1], m[2]);
-    let v = Vector3::new(m[3], m[4], m[5]);
-    let w2 = E * w;
-    let v2 = E * (v - r.cross(&w));
-    Vector6::new(w2.x, w2.y, w2.z, v2.x, v2.y, v2.z)
+#[inline(always)]
+fn x_motion<T: Real>(R: &Matrix3<T>, r: &Vector3<T>, m: &Vector6<T>) -> Vector6<T> {
+    let (w, v) = split(m);
+    join(&mtv(R, &w), &mtv(R, &(v - cross(r, &w))))
 }
 
 /// `X^T f`: a force in the child frame expressed in the parent.
+#[inline(always)]
 fn x_force_t<T: Real>(R: &Matrix3<T>, r: &Vector3<T>, f: &Vector6<T>) -> Vector6<T> {
-    let n = R * Vector3::new(f[0], f[1], f[2]);
-    let ff = R * Vector3::new(f[3], f[4], f[5]);
-    let n2 = n + r.cross(&ff);
-    Vector6::new(n2.x, n2.y, n2.z, ff.x, ff.y, ff.z)
+    let (n, f) = split(f);
+    let n = mv(R, &n);
+    let ff = mv(R, &f);
+    join(&(n + cross(r, &ff)), &ff)
 }
 
 /// `[w; v] x_motion [w2; v2] = [w x w2; w x v2 + v x w2]`.
+#[inline(always)]
 fn cross_m<T: Real>(a: &Vector6<T>, b: &Vector6<T>) -> Vector6<T> {
-    let (w, v) = (Vector3::new(a[0], a[1], a[2]), Vector3::new(a[3], a[4], a[5]));
-    let (w2, v2) = (Vector3::new(b[0], b[1], b[2]), Vector3::new(b[3], b[4], b[5]));
-    let x = w.cross(&w2);
-    let y = w.cross(&v2) + v.cross(&w2);
-    Vector6::new(x.x, x.y, x.z, y.x, y.y, y.z)
+    let ((w, v), (w2, v2)) = (split(a), split(b));
+    join(&cross(&w, &w2), &(cross(&w, &v2) + cross(&v, &w2)))
 }
 
 /// `[w; v] x_force [n; f] = [w x n + v x f; w x f]`.
-fn cross_f<T: Real>(a: &Vector6<T>, b: &Vector6<T>) -> Vector6<T> {
-    let (w, v) = (Vector3::new(a[0], a[1], a[2]), Vector3::new(a[3], a[4], a[5]));
-    let (n, f) = (Vector3::new(b[0], b[1], b[2]), Vector3::new(b[3], b[4], b[5]));
-    let x = w.cross(&n) + v.cross(&f);
-    let y = w.cross(&f);
-    Vector6::new(x.x, x.y, x.z, y.x, y.y, y.z)
-}
-
-/// `X^T I X` of a symmetric spatial inertia `I` in the child frame, into parent axes.
-fn x_inertia_t<T: Real>(R: &Matrix3<T>, r: &Vector3<T>, I: &Matrix6<T>) -> Matrix6<T> {
-    // X = [[E, 0], [-E rx, E]], E = R^T; X^T = [[R, rx R], [0, R]] (rx^T = -rx).
-    let E = R.transpose();
-    let rx = skew(r);
-    let mut X = Matrix6::zeros();
-    X.fixed_view_mut::<3, 3>(0, 0).copy_from(&E);
-    X.fixed_view_mut::<3, 3>(3, 3).copy_from(&E);
-    X.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-(E * rx)));
-    X.transpose() * I * X
+#[inline(always)]
+fn cross_f<T: Real>(w: &Vector3<T>, v: &Vector3<T>, n: &Vector3<T>, f: &Vector3<T>) -> Vector6<T> {
+    join(&(cross(w, n) + cross(v, f)), &cross(w, f))
 }
 
 /// `x_ddot` by the articulated-body algorithm, into `data.ddq`: the same dynamics as
-/// [`crate::forward_dynamics`] in `O(n)`. Allocation-free.
+/// [`crate::forward_dynamics`] in `O(n)` (Featherstone 2008, Table 7.1, with the inertias held
+/// as 3x3 blocks). Allocation-free.
 pub fn aba<'a, T: Real>(
     model: &Model,
     data: &'a mut Data<T>,
@@ -123,37 +230,43 @@ pub fn aba<'a, T: Real>(
     // Pass 1 (outward): velocities, velocity-product accelerations, body inertias and bias forces.
     for i in 0..nb {
         let b = &data.bodies[i];
-        let S = motion_subspace(b);
-        let vj = S * v[b.coord];
-        let vp = if i == 0 { Vector6::zeros() } else { ab.v[i - 1] };
-        let vi = x_motion(&data.R_local[i].transpose(), &data.p_local[i], &vp) + vj;
+        let qd = v[b.coord];
+        let vj =
+            if b.revolute { join(&(b.axis * qd), &Vector3::zeros()) } else { join(&Vector3::zeros(), &(b.axis * qd)) };
+        let vi = if i == 0 { vj } else { x_motion(&data.R_local[i], &data.p_local[i], &ab.v[i - 1]) + vj };
         ab.v[i] = vi;
         ab.c[i] = cross_m(&vi, &vj);
-        let hx = skew(&b.h);
-        let mut I6 = Matrix6::zeros();
-        I6.fixed_view_mut::<3, 3>(0, 0).copy_from(&b.I_o);
-        I6.fixed_view_mut::<3, 3>(0, 3).copy_from(&hx);
-        I6.fixed_view_mut::<3, 3>(3, 0).copy_from(&hx.transpose());
-        I6.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * b.mass));
-        ab.pA[i] = cross_f(&vi, &(I6 * vi));
-        ab.IA[i] = I6;
+        let I = Inertia6::rigid(b);
+        let (w, vl) = split(&vi);
+        let (n, f) = I.mul(&w, &vl);
+        ab.pA[i] = cross_f(&w, &vl, &n, &f);
+        ab.IA[i] = I;
     }
     // Pass 2 (inward): articulated inertias and bias forces.
     for i in (0..nb).rev() {
         let b = &data.bodies[i];
-        let S = motion_subspace(b);
-        let U = ab.IA[i] * S;
-        let D = S.dot(&U) + data.armature[b.coord];
-        let u = data.rhs[b.coord] - S.dot(&ab.pA[i]);
-        ab.U[i] = U;
+        let I = ab.IA[i];
+        // U = I S: S = [axis; 0] (revolute) or [0; axis] (prismatic).
+        let (Ut, Ub) =
+            if b.revolute { (mv(&I.A, &b.axis), mtv(&I.B, &b.axis)) } else { (mv(&I.B, &b.axis), mv(&I.C, &b.axis)) };
+        let (pt, pb) = split(&ab.pA[i]);
+        let (Su, Sp) = if b.revolute { (b.axis.dot(&Ut), b.axis.dot(&pt)) } else { (b.axis.dot(&Ub), b.axis.dot(&pb)) };
+        let D = Su + data.armature[b.coord];
+        let u = data.rhs[b.coord] - Sp;
+        ab.U[i] = join(&Ut, &Ub);
         ab.D[i] = D;
         ab.u[i] = u;
         if i > 0 {
-            let Ia = ab.IA[i] - U * U.transpose() / D;
-            let pa = ab.pA[i] + Ia * ab.c[i] + U * (u / D);
+            // Ia = I - U U^T / D; pa = pA + Ia c + U u / D.
+            let inv = T::one() / D;
+            let (Wt, Wb) = (Ut * inv, Ub * inv);
+            let Ia = Inertia6 { A: I.A - outer(&Ut, &Wt), B: I.B - outer(&Ut, &Wb), C: I.C - outer(&Ub, &Wb) };
+            let (ct, cb) = split(&ab.c[i]);
+            let (n, f) = Ia.mul(&ct, &cb);
+            let s = u * inv;
+            let pa = join(&(pt + n + Ut * s), &(pb + f + Ub * s));
             let (R, r) = (data.R_local[i], data.p_local[i]);
-            let add = x_inertia_t(&R, &r, &Ia);
-            ab.IA[i - 1] += add;
+            ab.IA[i - 1].add_assign(&Ia.in_parent(&R, &r));
             let addp = x_force_t(&R, &r, &pa);
             ab.pA[i - 1] += addp;
         }
@@ -163,11 +276,11 @@ pub fn aba<'a, T: Real>(
     let mut ap = Vector6::new(T::zero(), T::zero(), T::zero(), -g.x, -g.y, -g.z);
     for i in 0..nb {
         let b = &data.bodies[i];
-        let S = motion_subspace(b);
-        let a1 = x_motion(&data.R_local[i].transpose(), &data.p_local[i], &ap) + ab.c[i];
+        let a1 = x_motion(&data.R_local[i], &data.p_local[i], &ap) + ab.c[i];
         let qdd = (ab.u[i] - ab.U[i].dot(&a1)) / ab.D[i];
         data.ddq[b.coord] = qdd;
-        ap = a1 + S * qdd;
+        let (at, alin) = split(&a1);
+        ap = if b.revolute { join(&(at + b.axis * qdd), &alin) } else { join(&at, &(alin + b.axis * qdd)) };
     }
     &data.ddq
 }
@@ -186,8 +299,9 @@ pub enum ForwardAlgorithm {
 
 impl ForwardAlgorithm {
     /// The coordinate count from which [`ForwardAlgorithm::Auto`] takes ABA: on generated
-    /// chains ABA took 1.12x the time of CRBA + Cholesky at n = 12 and 0.77x at n = 24
-    /// (`benches/scaling.rs`, docs/benchmarks.md).
+    /// chains ABA took 1.12x the time of CRBA + Cholesky at n = 12 and 0.77x at n = 24 with the
+    /// 6x6 transforms, 0.95x and 0.62x with the 3x3-block ones (`benches/scaling.rs`,
+    /// docs/benchmarks.md); 16 is kept, so that no shipped model changed algorithm.
     pub const CROSSOVER: usize = 16;
 }
 
