@@ -924,6 +924,8 @@ impl ControllerSpec {
                 in_precision!(precision, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, ik_seed))
             }
             ControllerSpec::Composite { slow, fast, parameters, precision, .. } => {
+                check_pole("controller.slow", *slow)?;
+                check_pole("controller.fast", *fast)?;
                 let config =
                     CompositeConfig { slow: *slow, fast: *fast, parameters: *parameters, ik: IkOptions::standard() };
                 in_precision!(precision, model, |S| Composite::<S>::new(model, &config, T, ik_seed)?)
@@ -939,6 +941,8 @@ impl ControllerSpec {
                 precision,
                 ..
             } => {
+                check_pole("controller.slow", *slow)?;
+                check_pole("controller.fast", *fast)?;
                 if !(*forgetting > 0.0 && *forgetting <= 1.0) {
                     return Err(bad("controller.forgetting", format!("{forgetting} must be in (0, 1]")));
                 }
