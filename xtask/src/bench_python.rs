@@ -38,7 +38,7 @@ pub fn bench_python() -> Result<()> {
     let out = run(Command::new(&py).arg(root.join("crates/flexarm-py/bench/bench_python.py")))?;
     let j: Value = serde_json::from_str(out.lines().last().unwrap_or("")).context("the script's JSON")?;
     let mut s = format!(
-        "### flexarm from Python (`cargo xtask bench-python`)\n\nMachine: {}. Python {}, flexarm's package built in release (maturin), Pinocchio {} from PyPI; both called from Python on numpy arrays, per call (median of 7 x 20000 calls); flexarm reads float64 arrays in place (rust-numpy) and returns new arrays.\n\n| model | kernel | flexarm (µs) | Pinocchio (µs) | ratio |\n|---|---|---|---|---|\n",
+        "### flexarm from Python (`cargo xtask bench-python`)\n\nMachine: {}. Python {}, flexarm's package built in release (maturin), Pinocchio {} from PyPI; both called from Python on numpy arrays, per call (median of 7 x 20000 calls); flexarm reads float64 arrays in place (rust-numpy) and returns new arrays, as Pinocchio does; *out=* is flexarm writing into a caller's array instead (`d.mass_matrix(x, out=M)`), which Pinocchio's calls do not offer, so only the first ratio compares like with like.\n\n| model | kernel | flexarm (µs) | Pinocchio (µs) | ratio | flexarm, out= (µs) | ratio, out= |\n|---|---|---|---|---|---|---|\n",
         cpu_model(),
         j["python"].as_str().unwrap_or("?"),
         run(Command::new(&py).args(["-c", "import pinocchio; print(pinocchio.__version__)"]))?.trim()
@@ -46,19 +46,21 @@ pub fn bench_python() -> Result<()> {
     for r in j["kernels"].as_array().context("kernels")? {
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.2} | {:.2} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             r["model"].as_str().unwrap_or(""),
             r["kernel"].as_str().unwrap_or(""),
             r["flexarm_us"].as_f64().unwrap_or(f64::NAN),
             r["pinocchio_us"].as_f64().unwrap_or(f64::NAN),
-            r["ratio"].as_f64().unwrap_or(f64::NAN)
+            r["ratio"].as_f64().unwrap_or(f64::NAN),
+            r["flexarm_out_us"].as_f64().unwrap_or(f64::NAN),
+            r["ratio_out"].as_f64().unwrap_or(f64::NAN)
         );
     }
     let a = &j["adaptive_run"];
     let sw = &j["sweep"];
     let _ = writeln!(
         s,
-        "\nThe paper's 6-s adaptive run (`models/scenarios/adaptive.ron`): {:.1} ms from Python (`Scenario.run()`, with the trace's conversion to numpy) against {:.1} ms timed in Rust, ratio {:.3} (goal <= 1.10).\n\nSweep of the adaptive scenario ({} samples): {:.1} runs/s on 1 thread, {:.1} on 2 ({:.2}x; goal >= 1.8x), {} through Ray on a local 2-CPU cluster (2 shards).\n",
+        "\nThe paper's 6-s adaptive run (`models/scenarios/adaptive.ron`): {:.1} ms from Python (`Scenario.run()`, with the trace's conversion to numpy) against {:.1} ms timed in Rust, ratio {:.3} (goal <= 1.10).\n\nSweep of the adaptive scenario ({} samples, median of 3 sweeps): {:.1} runs/s on 1 thread, {:.1} on 2 ({:.2}x; goal >= 1.8x), {} through Ray on a local 2-CPU cluster (2 shards).\n",
         a["python_s"].as_f64().unwrap_or(f64::NAN) * 1e3,
         a["rust_s"].as_f64().unwrap_or(f64::NAN) * 1e3,
         a["ratio"].as_f64().unwrap_or(f64::NAN),

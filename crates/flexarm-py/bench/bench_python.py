@@ -45,6 +45,12 @@ def kernels():
         qt = np.zeros(pm.nv)
         qt[: m.n] = tau
         number = 20000
+        M_out, r_out, a_out = np.empty((m.nv, m.nv)), np.empty(m.nv), np.empty(m.nv)
+        into = {
+            "mass_matrix": per_call(lambda: d.mass_matrix(x, out=M_out), number),
+            "rnea": per_call(lambda: d.rnea(x, v, a, out=r_out), number),
+            "forward_dynamics": per_call(lambda: d.forward_dynamics(x, v, tau, out=a_out), number),
+        }
         rows = {
             "mass_matrix": (per_call(lambda: d.mass_matrix(x), number), per_call(lambda: pin.crba(pm, pd, q), number)),
             "rnea": (per_call(lambda: d.rnea(x, v, a), number), per_call(lambda: pin.rnea(pm, pd, q, qv, qa), number)),
@@ -54,7 +60,17 @@ def kernels():
             ),
         }
         for k, (f, p) in rows.items():
-            out.append({"model": name, "kernel": k, "flexarm_us": f * 1e6, "pinocchio_us": p * 1e6, "ratio": f / p})
+            out.append(
+                {
+                    "model": name,
+                    "kernel": k,
+                    "flexarm_us": f * 1e6,
+                    "pinocchio_us": p * 1e6,
+                    "ratio": f / p,
+                    "flexarm_out_us": into[k] * 1e6,
+                    "ratio_out": into[k] / p,
+                }
+            )
     return out
 
 
@@ -74,12 +90,15 @@ def adaptive_run():
 def sweeps():
     sc = flexarm.Scenario.load(ROOT / "models" / "scenarios" / "adaptive.ron")
     f = {"stiffness_scale": (0.7, 1.3), "tip_payload_kg": (0.0, 0.5)}
-    n = 40
+    n = 80
     out = {"samples": n}
     for w in (1, 2):
-        t0 = time.perf_counter()
-        flexarm.sweep(sc, f, samples=n, seed=1, workers=w)
-        out[f"runs_per_s_{w}_threads"] = n / (time.perf_counter() - t0)
+        ts = []
+        for _ in range(3):  # median of 3 sweeps
+            t0 = time.perf_counter()
+            flexarm.sweep(sc, f, samples=n, seed=1, workers=w)
+            ts.append(time.perf_counter() - t0)
+        out[f"runs_per_s_{w}_threads"] = n / statistics.median(ts)
     out["speedup_2_vs_1"] = out["runs_per_s_2_threads"] / out["runs_per_s_1_threads"]
     try:
         import ray

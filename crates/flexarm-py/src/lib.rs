@@ -208,6 +208,59 @@ fn arr2<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Arr2<'py>>
     Ok(out)
 }
 
+fn writable_err(name: &str) -> PyErr {
+    PyValueError::new_err(format!("out: {name}"))
+}
+
+/// `v` into `out` (a writeable float64 array of shape (len,)) and `out` returned, or a new array.
+#[allow(unsafe_code)] // the numpy view below: see its SAFETY note
+fn out1<'py>(py: Python<'py>, v: &DVector<f64>, out: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+    use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+    let Some(o) = out else { return Ok(arr1(py, v).into_any()) };
+    let arr = o.cast::<PyArray1<f64>>().map_err(|_| writable_err("expected a 1-D float64 numpy array"))?;
+    if arr.len() != v.len() {
+        return Err(writable_err(&format!("expected shape ({},), got ({},)", v.len(), arr.len())));
+    }
+    // SAFETY: reads the flags of a live array object.
+    if unsafe { (*arr.as_array_ptr()).flags } & numpy::npyffi::NPY_ARRAY_WRITEABLE == 0 {
+        return Err(writable_err("the array is read-only"));
+    }
+    // SAFETY: written at once with the GIL held, no Python code running in between, and no other
+    // view of this module's outlives the call (as in `read_into`).
+    let mut view = unsafe { arr.as_array_mut() };
+    for (d, s) in view.iter_mut().zip(v.iter()) {
+        *d = *s;
+    }
+    Ok(o.clone())
+}
+
+/// `m` into `out` (a writeable float64 array of shape (rows, cols), any memory order) and `out`
+/// returned, or a new C-order array.
+#[allow(unsafe_code)] // the numpy view below: see its SAFETY note
+fn out2<'py>(
+    py: Python<'py>,
+    m: &nalgebra::DMatrix<f64>,
+    out: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use numpy::{PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+    let Some(o) = out else { return Ok(arr2(py, m)?.into_any()) };
+    let arr = o.cast::<PyArray2<f64>>().map_err(|_| writable_err("expected a 2-D float64 numpy array"))?;
+    let shape = arr.shape();
+    if shape != [m.nrows(), m.ncols()] {
+        return Err(writable_err(&format!("expected shape ({}, {}), got {shape:?}", m.nrows(), m.ncols())));
+    }
+    // SAFETY: reads the flags of a live array object.
+    if unsafe { (*arr.as_array_ptr()).flags } & numpy::npyffi::NPY_ARRAY_WRITEABLE == 0 {
+        return Err(writable_err("the array is read-only"));
+    }
+    // SAFETY: as in `out1`.
+    let mut view = unsafe { arr.as_array_mut() };
+    for ((i, j), d) in view.indexed_iter_mut() {
+        *d = m[(i, j)];
+    }
+    Ok(o.clone())
+}
+
 #[pymethods]
 impl PyWorkspace {
     #[new]
@@ -223,86 +276,132 @@ impl PyWorkspace {
         }
     }
     /// Inertia matrix `A(x)` of eq. (2.1) with armature (CRBA), (nv, nv).
-    fn mass_matrix<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
+    #[pyo3(signature = (x, *, out = None))]
+    fn mass_matrix<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
-        arr2(py, dy::inertia(&self.model, &mut self.data, &self.x))
+        out2(py, dy::inertia(&self.model, &mut self.data, &self.x), out)
     }
     /// Bias `C(x, v)` of eq. (2.1) (Coriolis, centrifugal and gravity forces).
-    fn bias<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, v: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+    #[pyo3(signature = (x, v, *, out = None))]
+    fn bias<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
-        Ok(arr1(py, dy::bias(&self.model, &mut self.data, &self.x, &self.v)))
+        out1(py, dy::bias(&self.model, &mut self.data, &self.x, &self.v), out)
     }
     /// Gravity forces `g(x)`.
-    fn gravity<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+    #[pyo3(signature = (x, *, out = None))]
+    fn gravity<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
-        Ok(arr1(py, dy::gravity(&self.model, &mut self.data, &self.x)))
+        out1(py, dy::gravity(&self.model, &mut self.data, &self.x), out)
     }
     /// Coriolis matrix with `C(x, v) v` the velocity part of the bias, (nv, nv).
+    #[pyo3(signature = (x, v, *, out = None))]
     fn coriolis_matrix<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
-    ) -> PyResult<Arr2<'py>> {
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
-        arr2(py, dy::coriolis_matrix(&self.model, &mut self.data, &self.x, &self.v))
+        out2(py, dy::coriolis_matrix(&self.model, &mut self.data, &self.x, &self.v), out)
     }
     /// Recursive Newton-Euler `A(x) a + C(x, v)` (no armature, springs or damping).
+    #[pyo3(signature = (x, v, a, *, out = None))]
     fn rnea<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         a: &Bound<'py, PyAny>,
-    ) -> PyResult<Arr1<'py>> {
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
         read_into("a", a, &mut self.a)?;
-        Ok(arr1(py, dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a)))
+        out1(py, dy::rnea(&self.model, &mut self.data, &self.x, &self.v, &self.a), out)
     }
     /// Left side of (2.1)+(2.2): `A a + B v + C + [0; K_s delta + K_d delta_dot]`.
+    #[pyo3(signature = (x, v, a, *, out = None))]
     fn inverse_dynamics<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         a: &Bound<'py, PyAny>,
-    ) -> PyResult<Arr1<'py>> {
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
         read_into("a", a, &mut self.a)?;
-        Ok(arr1(py, dy::inverse_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.a)))
+        out1(py, dy::inverse_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.a), out)
     }
     /// Forward dynamics of (2.1)+(2.2) under the actuator torques `tau` (n values).
+    #[pyo3(signature = (x, v, tau, *, out = None))]
     fn forward_dynamics<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-    ) -> PyResult<Arr1<'py>> {
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
         read_into("tau", tau, &mut self.tau)?;
-        Ok(arr1(py, dy::forward_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.tau)))
+        out1(py, dy::forward_dynamics(&self.model, &mut self.data, &self.x, &self.v, &self.tau), out)
     }
     /// The end point's task coordinates `p(x)`.
-    fn end_point<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+    #[pyo3(signature = (x, *, out = None))]
+    fn end_point<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
-        Ok(arr1(py, dy::end_point(&self.model, &mut self.data, &self.x)))
+        out1(py, dy::end_point(&self.model, &mut self.data, &self.x), out)
     }
     /// The task Jacobian `dp/dx`, (dim, nv).
-    fn jacobian<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Arr2<'py>> {
+    #[pyo3(signature = (x, *, out = None))]
+    fn jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
-        arr2(py, dy::jacobian(&self.model, &mut self.data, &self.x))
+        out2(py, dy::jacobian(&self.model, &mut self.data, &self.x), out)
     }
     /// `J_dot(x, v) v`.
-    fn jdot_v<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, v: &Bound<'py, PyAny>) -> PyResult<Arr1<'py>> {
+    #[pyo3(signature = (x, v, *, out = None))]
+    fn jdot_v<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         read_into("x", x, &mut self.x)?;
         read_into("v", v, &mut self.v)?;
-        Ok(arr1(py, dy::jdot_v(&self.model, &mut self.data, &self.x, &self.v)))
+        out1(py, dy::jdot_v(&self.model, &mut self.data, &self.x, &self.v), out)
     }
     /// The flexible modes at `x`: (frequencies in Hz, mode shapes m x m as columns); joints locked or free.
     #[pyo3(signature = (x, free = false))]

@@ -72,6 +72,38 @@ def test_jacobian_and_jdot_v_against_finite_differences():
     assert np.allclose(d.jdot_v(x, v), Jdv, atol=1e-5)
 
 
+def test_results_into_out_arrays():
+    """out=: the result written into the caller's array (C or F order), which is returned; equal
+    to the new-array result; a wrong shape, dtype, dimension or a read-only array is refused."""
+    m = flexarm.Model.from_file(MODELS / "puma560_flex.ron")
+    d = flexarm.Dynamics(m)
+    x, v, a = RNG.uniform(-1, 1, m.nv), RNG.uniform(-1, 1, m.nv), RNG.uniform(-1, 1, m.nv)
+    tau = RNG.uniform(-1, 1, m.n)
+    calls = {
+        "mass_matrix": (x,), "bias": (x, v), "gravity": (x,), "coriolis_matrix": (x, v), "rnea": (x, v, a),
+        "inverse_dynamics": (x, v, a), "forward_dynamics": (x, v, tau), "end_point": (x,), "jacobian": (x,),
+        "jdot_v": (x, v),
+    }
+    for name, args in calls.items():
+        f = getattr(d, name)
+        fresh = f(*args)
+        for order in "CF":
+            out = np.full(fresh.shape, np.nan, order=order)
+            got = f(*args, out=out)
+            assert got is out and np.array_equal(out, fresh), name
+        with pytest.raises(ValueError, match="out: expected shape"):
+            f(*args, out=np.zeros(fresh.shape[:-1] + (fresh.shape[-1] + 1,)))
+        with pytest.raises(ValueError, match="out: expected a"):
+            f(*args, out=np.zeros(fresh.shape, dtype=np.float32))
+        with pytest.raises(ValueError, match="out: expected a"):
+            f(*args, out=np.zeros(fresh.shape + (1,)))
+        ro = np.zeros(fresh.shape)
+        ro.flags.writeable = False
+        with pytest.raises(ValueError, match="out: the array is read-only"):
+            f(*args, out=ro)
+        assert np.all(ro == 0)
+
+
 def test_arrays_in_any_order_and_bad_shapes_are_refused():
     m = flexarm.Model.from_file(MODELS / "bodur_sezer_2link.ron")
     d = flexarm.Dynamics(m)
