@@ -32,6 +32,22 @@ fn time(ns: f64) -> String {
     if ns >= 1000.0 { format!("{:.2} us", ns / 1000.0) } else { format!("{ns:.0} ns") }
 }
 
+/// A table's header row and rule: `first`, one column per n, and an optional last column.
+fn header(s: &mut String, first: &str, last: Option<&str>) {
+    let _ = write!(s, "| {first} |");
+    for n in NS {
+        let _ = write!(s, " n = {n} |");
+    }
+    if let Some(l) = last {
+        let _ = write!(s, " {l} |");
+    }
+    s.push_str("\n|---|");
+    for _ in 0..NS.len() + usize::from(last.is_some()) {
+        s.push_str("---|");
+    }
+    s.push('\n');
+}
+
 /// Least-squares slope of log t against log n over the points with n >= 24.
 fn exponent(points: &[(usize, f64)]) -> f64 {
     let p: Vec<(f64, f64)> = points.iter().filter(|(n, _)| *n >= 24).map(|(n, t)| ((*n as f64).ln(), t.ln())).collect();
@@ -64,15 +80,7 @@ pub fn bench_scaling() -> Result<()> {
         "Generated rigid chains of n revolute joints (`generate::long_chain_text`: axes cycling z, y, x, uniform rods), flexarm beside dynibo on the same URDF in the same run (criterion medians, 1 s per point, so noisier than the kernel table; written by `cargo xtask bench-scaling` from the last `cargo bench -p flexarm-dynamics --bench scaling`). ABA is `dy::aba`; CRBA + Cholesky is `dy::forward_dynamics`; dynibo's forward dynamics is its own. Machine: {}.\n",
         cpu_model()
     );
-    s.push_str("| kernel |");
-    for n in NS {
-        let _ = write!(s, " n = {n} |");
-    }
-    s.push_str(" fitted exponent (n = 24..192) |\n|---|");
-    for _ in NS {
-        s.push_str("---|");
-    }
-    s.push_str("---|\n");
+    header(&mut s, "kernel", Some("fitted exponent (n = 24..192)"));
     let mut exps = std::collections::BTreeMap::new();
     for k in KERNELS {
         let _ = write!(s, "| {k} |");
@@ -84,15 +92,8 @@ pub fn bench_scaling() -> Result<()> {
         exps.insert(k, e);
         let _ = writeln!(s, " {e:.2} |");
     }
-    s.push_str("\n| ratio |");
-    for n in NS {
-        let _ = write!(s, " n = {n} |");
-    }
-    s.push_str("\n|---|");
-    for _ in NS {
-        s.push_str("---|");
-    }
     s.push('\n');
+    header(&mut s, "ratio", None);
     for (a, b) in RATIOS {
         let _ = write!(s, "| {a} / {b} |");
         for n in NS {

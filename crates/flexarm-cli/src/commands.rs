@@ -423,14 +423,7 @@ pub fn sweep(
         if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
             return Err(Failure::Input(format!("--factor {f}: LO and HI must be finite with LO <= HI")));
         }
-        let factor = match name.trim() {
-            "stiffness_scale" => Factor::StiffnessScale,
-            "tip_payload_kg" => Factor::TipPayload,
-            "inertia_error" => Factor::InertiaError,
-            "sensor_noise_std" => Factor::SensorNoise,
-            p => Factor::Field { path: p.to_string(), template: "{}".into() },
-        };
-        fs.push((factor, lo, hi));
+        fs.push((Factor::by_name(name.trim()), lo, hi));
     }
     let l = load(path, sets)?;
     let design = Samples::Random { factors: fs, count: samples, seed };

@@ -496,7 +496,6 @@ impl PyScenario {
     /// reference, for a user's own loop.
     fn controller(&self) -> PyResult<PyController> {
         let ctl = flexarm_sim::build_controller(&self.model, &self.sc).map_err(scenario_err)?;
-        let (n, m, dim) = (self.model.n(), self.model.m(), self.model.task_space().dim());
         let samples = ((self.sc.trajectory.duration + self.sc.hold_after) / self.sc.T).round() as usize + 1;
         let reference = if ctl.wants_joint_reference() || self.sc.trajectory.is_joint_space() {
             flexarm_sim::Reference::resolve(
@@ -510,23 +509,7 @@ impl PyScenario {
         } else {
             flexarm_sim::Reference::task_only(&self.model, &self.sc.trajectory, self.sc.T, samples)
         };
-        let mut y = flexarm_control::Measurement::zeros(n, m, dim);
-        if self.sc.force_sensor.is_some() {
-            y.wrench = DVector::zeros(6);
-        }
-        let mut ctl = ctl;
-        ctl.reset();
-        Ok(PyController {
-            ctl,
-            reference: Some(reference),
-            samples,
-            y,
-            pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
-            joint: flexarm_control::JointDesired::zeros(n),
-            n,
-            m,
-            dim,
-        })
+        Ok(PyController::new(ctl, &self.model, Some(reference), samples, self.sc.force_sensor.is_some()))
     }
     /// A seeded random sweep: `factors` as (name, lo, hi) with name one of stiffness_scale,
     /// tip_payload_kg, inertia_error, sensor_noise_std or a scenario field path; `workers`
@@ -550,14 +533,7 @@ impl PyScenario {
                         "factor {name}: range [{lo}, {hi}] must be finite, lo <= hi"
                     )));
                 }
-                let f = match name.as_str() {
-                    "stiffness_scale" => Factor::StiffnessScale,
-                    "tip_payload_kg" => Factor::TipPayload,
-                    "inertia_error" => Factor::InertiaError,
-                    "sensor_noise_std" => Factor::SensorNoise,
-                    path => Factor::Field { path: path.to_string(), template: "{}".into() },
-                };
-                Ok((f, lo, hi))
+                Ok((Factor::by_name(&name), lo, hi))
             })
             .collect::<PyResult<Vec<_>>>()?;
         let names: Vec<String> = fs.iter().map(|(f, _, _)| f.name()).collect();
@@ -615,6 +591,36 @@ pub struct PyController {
     dim: usize,
 }
 
+impl PyController {
+    /// `ctl` (reset) with its measurement and reference buffers sized for `model`; `wrench`: the
+    /// law reads a wrist wrench (6 values).
+    fn new(
+        mut ctl: Box<dyn flexarm_control::Controller>,
+        model: &Model,
+        reference: Option<flexarm_sim::Reference>,
+        samples: usize,
+        wrench: bool,
+    ) -> PyController {
+        let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+        let mut y = flexarm_control::Measurement::zeros(n, m, dim);
+        if wrench {
+            y.wrench = DVector::zeros(6);
+        }
+        ctl.reset();
+        PyController {
+            ctl,
+            reference,
+            samples,
+            y,
+            pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
+            joint: flexarm_control::JointDesired::zeros(n),
+            n,
+            m,
+            dim,
+        }
+    }
+}
+
 /// The scenario's reference, with `k` in its range (`samples` samples).
 fn reference_at(
     reference: &Option<flexarm_sim::Reference>,
@@ -659,29 +665,16 @@ fn build_controller(
 ) -> PyResult<PyController> {
     let spec = parse_spec(spec, is_json)?;
     let model = &model.inner;
-    let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
+    let n = model.n();
     let seed =
         ik_seed.unwrap_or_else(|| if spec.ik_seed().is_empty() { vec![0.0; n] } else { spec.ik_seed().to_vec() });
     if let Some(i) = seed.iter().position(|v| !v.is_finite()) {
         return Err(PyValueError::new_err(format!("ik_seed[{i}] = {} is not finite", seed[i])));
     }
-    let mut ctl = spec.build(model, T, &seed).map_err(scenario_err)?;
-    ctl.reset();
-    let mut y = flexarm_control::Measurement::zeros(n, m, dim);
-    if matches!(spec, flexarm_control::ControllerSpec::Rmfc { .. }) {
-        y.wrench = DVector::zeros(6); // resolved motion force control reads a wrist wrench
-    }
-    Ok(PyController {
-        ctl,
-        reference: None,
-        samples: 0,
-        y,
-        pd: [DVector::zeros(dim), DVector::zeros(dim), DVector::zeros(dim)],
-        joint: flexarm_control::JointDesired::zeros(n),
-        n,
-        m,
-        dim,
-    })
+    let ctl = spec.build(model, T, &seed).map_err(scenario_err)?;
+    // Resolved motion force control reads a wrist wrench.
+    let wrench = matches!(spec, flexarm_control::ControllerSpec::Rmfc { .. });
+    Ok(PyController::new(ctl, model, None, 0, wrench))
 }
 
 /// The RON text of a controller spec given as JSON (for `Scenario.set("controller", ...)`).

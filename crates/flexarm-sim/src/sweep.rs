@@ -34,6 +34,18 @@ pub enum Factor {
 }
 
 impl Factor {
+    /// The factor a user names (command line, Python): `stiffness_scale`, `tip_payload_kg`,
+    /// `inertia_error`, `sensor_noise_std`, else a scenario field by its RON path (`{}` template).
+    pub fn by_name(name: &str) -> Factor {
+        match name {
+            "stiffness_scale" => Factor::StiffnessScale,
+            "tip_payload_kg" => Factor::TipPayload,
+            "inertia_error" => Factor::InertiaError,
+            "sensor_noise_std" => Factor::SensorNoise,
+            path => Factor::Field { path: path.to_string(), template: "{}".into() },
+        }
+    }
+
     /// A short name for tables.
     pub fn name(&self) -> String {
         match self {
