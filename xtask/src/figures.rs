@@ -36,26 +36,42 @@ pub fn response_figure(out: &Path, stem: &str, caption: &str, tr: &Trace, radius
 }
 
 /// The estimates of the adaptive run against the model's true `E` along the actual motion.
+/// The entries of E drawn in the estimate figures, with their colours.
+pub const E_ENTRIES: [(usize, usize, &str); 5] =
+    [(0, 0, "#1f4e9c"), (1, 1, "#b22222"), (2, 2, "#2e8b57"), (2, 0, "#8a2be2"), (2, 1, "#e07b00")];
+
+/// The adaptive law's estimate of entry (r, c) of E at every sample (from its diagnostics).
+pub fn estimated_entry(tr: &Trace, r: usize, c: usize) -> Vec<f64> {
+    let (cols, ndiag) = (tr.n + tr.m + 1, tr.diag_names.len());
+    (0..tr.len()).map(|k| tr.diag[k * ndiag + r * cols + c]).collect()
+}
+
+/// `model`'s E (`model_theta`) at every recorded state of the run.
+pub fn model_theta_along(model: &Model, tr: &Trace) -> Vec<Option<nalgebra::DMatrix<f64>>> {
+    let N = tr.n + tr.m;
+    (0..tr.len())
+        .map(|k| {
+            let x = nalgebra::DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
+            let v = nalgebra::DVector::from_column_slice(&tr.v[k * N..(k + 1) * N]);
+            flexarm_control::adaptive::model_theta(model, &x, &v, tr.T)
+        })
+        .collect()
+}
+
 pub fn estimates_figure(out: &Path, model: &Model, tr: &Trace) -> Result<(usize, f64)> {
     let N = tr.n + tr.m;
     let cols = N + 1;
     let ndiag = tr.diag_names.len();
-    let entries =
-        [(0usize, 0usize, "#1f4e9c"), (1, 1, "#b22222"), (2, 2, "#2e8b57"), (2, 0, "#8a2be2"), (2, 1, "#e07b00")];
     let mut pa =
         Panel::new("(a) estimated E (solid) and the model's E along the motion (dotted)", "t (s)", "entry of E");
     let mut worst_rel: f64 = 0.0;
-    let mut truth: Vec<Vec<f64>> = vec![Vec::new(); entries.len()];
-    for k in 0..tr.len() {
-        let x = nalgebra::DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
-        let v = nalgebra::DVector::from_column_slice(&tr.v[k * N..(k + 1) * N]);
-        let th = flexarm_control::adaptive::model_theta(model, &x, &v, tr.T);
-        for (i, &(r, c, _)) in entries.iter().enumerate() {
-            truth[i].push(th.as_ref().map_or(f64::NAN, |t| t[(r, c)]));
-        }
-    }
-    for (i, &(r, c, col)) in entries.iter().enumerate() {
-        let est: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + r * cols + c]).collect();
+    let thetas = model_theta_along(model, tr);
+    let truth: Vec<Vec<f64>> = E_ENTRIES
+        .iter()
+        .map(|&(r, c, _)| thetas.iter().map(|th| th.as_ref().map_or(f64::NAN, |t| t[(r, c)])).collect())
+        .collect();
+    for (i, &(r, c, col)) in E_ENTRIES.iter().enumerate() {
+        let est = estimated_entry(tr, r, c);
         // Relative error after the first second (transient of the estimator excluded).
         let scale = truth[i].iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-9);
         for k in 0..tr.len() {

@@ -1,13 +1,12 @@
 //! The robustness study the paper does not have: the paper's three laws over seeded samples of
 //! plant errors (spring stiffness, a tip payload, sensor noise), and a payload picked up mid-path.
 
-use crate::figures::write_figure;
+use crate::figures::{E_ENTRIES, estimated_entry, model_theta_along, write_figure};
 use anyhow::{Context, Result};
 use flexarm_model::Model;
 use flexarm_report::plot::{Panel, Style};
 use flexarm_sim::sweep::{Factor, Row, Samples, quantile, sweep};
 use flexarm_sim::{ModelVariation, Payload, PlantChange, Scenario, Trace};
-use nalgebra::DVector;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -331,23 +330,13 @@ fn mismatch(root: &Path, out: &Path) -> Result<(String, Value)> {
 /// nominal model's before `at`, the loaded model's after), and the last second's largest relative
 /// distance from the loaded and from the nominal E.
 fn estimates_panel(nominal: &Model, loaded: &Model, tr: &Trace, at: f64) -> (Panel, (f64, f64)) {
-    let N = tr.n + tr.m;
-    let cols = N + 1;
-    let ndiag = tr.diag_names.len();
-    let entries =
-        [(0usize, 0usize, "#1f4e9c"), (1, 1, "#b22222"), (2, 2, "#2e8b57"), (2, 0, "#8a2be2"), (2, 1, "#e07b00")];
     let mut p = Panel::new("(b) adaptive: estimated E (solid) and the plant's E (dotted)", "t (s)", "entry of E");
-    let theta = |m: &Model, k: usize| {
-        let x = DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
-        let v = DVector::from_column_slice(&tr.v[k * N..(k + 1) * N]);
-        flexarm_control::adaptive::model_theta(m, &x, &v, tr.T)
-    };
     let (mut worst_loaded, mut worst_nominal) = (0.0f64, 0.0f64);
-    let truth_l: Vec<Option<nalgebra::DMatrix<f64>>> = (0..tr.len()).map(|k| theta(loaded, k)).collect();
-    let truth_n: Vec<Option<nalgebra::DMatrix<f64>>> = (0..tr.len()).map(|k| theta(nominal, k)).collect();
+    let truth_l = model_theta_along(loaded, tr);
+    let truth_n = model_theta_along(nominal, tr);
     let end = tr.trajectory_duration;
-    for &(r, c, col) in &entries {
-        let est: Vec<f64> = (0..tr.len()).map(|k| tr.diag[k * ndiag + r * cols + c]).collect();
+    for &(r, c, col) in &E_ENTRIES {
+        let est = estimated_entry(tr, r, c);
         let plant: Vec<f64> = (0..tr.len())
             .map(|k| if tr.t[k] < at { &truth_n[k] } else { &truth_l[k] }.as_ref().map_or(f64::NAN, |t| t[(r, c)]))
             .collect();
