@@ -10,6 +10,7 @@
 #![allow(non_snake_case)]
 
 use crate::dynamics::add_damping_and_springs;
+use crate::small::{cross, mtv, mul_skew, mv, outer, rotate, skew, skew_mul};
 use crate::{Data, Real, check_sizes, kinematics::local_placements};
 use flexarm_model::Model;
 use nalgebra::{DVector, Matrix3, Vector3, Vector6};
@@ -79,90 +80,6 @@ impl<T: Real> AbaWork<T> {
             u: vec![T::zero(); nb],
         }
     }
-}
-
-fn skew<T: Real>(v: &Vector3<T>) -> Matrix3<T> {
-    let z = T::zero();
-    Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
-}
-
-/// `M v`, written out (nalgebra's generic product scales by alpha and beta).
-#[inline(always)]
-fn mv<T: Real>(M: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
-    Vector3::new(
-        M[(0, 0)] * v.x + M[(0, 1)] * v.y + M[(0, 2)] * v.z,
-        M[(1, 0)] * v.x + M[(1, 1)] * v.y + M[(1, 2)] * v.z,
-        M[(2, 0)] * v.x + M[(2, 1)] * v.y + M[(2, 2)] * v.z,
-    )
-}
-
-/// `M^T v`, written out.
-#[inline(always)]
-fn mtv<T: Real>(M: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
-    Vector3::new(
-        M[(0, 0)] * v.x + M[(1, 0)] * v.y + M[(2, 0)] * v.z,
-        M[(0, 1)] * v.x + M[(1, 1)] * v.y + M[(2, 1)] * v.z,
-        M[(0, 2)] * v.x + M[(1, 2)] * v.y + M[(2, 2)] * v.z,
-    )
-}
-
-/// `a x b`, written out.
-#[inline(always)]
-fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
-    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
-}
-
-/// `R M R^T`, written out.
-#[inline(always)]
-fn rotate<T: Real>(R: &Matrix3<T>, M: &Matrix3<T>) -> Matrix3<T> {
-    // RM = R M; out = RM R^T: out_ij = sum_k RM_ik R_jk.
-    let mut RM = Matrix3::zeros();
-    for j in 0..3 {
-        let c = mv(R, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
-        RM[(0, j)] = c.x;
-        RM[(1, j)] = c.y;
-        RM[(2, j)] = c.z;
-    }
-    let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        let c = mv(&RM, &Vector3::new(R[(j, 0)], R[(j, 1)], R[(j, 2)]));
-        out[(0, j)] = c.x;
-        out[(1, j)] = c.y;
-        out[(2, j)] = c.z;
-    }
-    out
-}
-
-/// `[r]x M`: each column `r x m_j`.
-#[inline(always)]
-fn skew_mul<T: Real>(r: &Vector3<T>, M: &Matrix3<T>) -> Matrix3<T> {
-    let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        let c = cross(r, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
-        out[(0, j)] = c.x;
-        out[(1, j)] = c.y;
-        out[(2, j)] = c.z;
-    }
-    out
-}
-
-/// `M [r]x = -([r]x M^T)^T`: row i is `m_i x r` for the rows `m_i` of `M`.
-#[inline(always)]
-fn mul_skew<T: Real>(M: &Matrix3<T>, r: &Vector3<T>) -> Matrix3<T> {
-    let mut out = Matrix3::zeros();
-    for i in 0..3 {
-        let c = cross(&Vector3::new(M[(i, 0)], M[(i, 1)], M[(i, 2)]), r);
-        out[(i, 0)] = c.x;
-        out[(i, 1)] = c.y;
-        out[(i, 2)] = c.z;
-    }
-    out
-}
-
-/// `a b^T`, written out.
-#[inline(always)]
-fn outer<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Matrix3<T> {
-    Matrix3::new(a.x * b.x, a.x * b.y, a.x * b.z, a.y * b.x, a.y * b.y, a.y * b.z, a.z * b.x, a.z * b.y, a.z * b.z)
 }
 
 #[inline(always)]

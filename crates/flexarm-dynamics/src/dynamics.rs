@@ -4,6 +4,7 @@
 //! Gravity enters as a base acceleration `-g`.
 
 use crate::kinematics::local_placements;
+use crate::small::{cross, mv, rotate_sym};
 use crate::{Data, Real, check_sizes};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -142,48 +143,66 @@ pub fn inertia<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>
 
 pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
     let nb = data.bodies.len();
-    let two = T::one() + T::one();
-    for i in 0..nb {
-        data.comp_m[i] = data.bodies[i].mass;
-        data.comp_h[i] = data.bodies[i].h;
-        data.comp_I[i] = data.bodies[i].I_o;
-    }
+    let half = T::one() / (T::one() + T::one());
+    // The composite of the bodies beyond the current one, in the current body's frame, carried
+    // in locals from one step of the backward pass to the next (the chain is serial: the parent
+    // of body `j` is `j - 1`), so nothing is stored and reloaded between steps.
+    let mut beyond: Option<(T, Vector3<T>, Matrix3<T>)> = None;
     for j in (0..nb).rev() {
         let bj = &data.bodies[j];
+        let (m, h, I) = match beyond {
+            None => (bj.mass, bj.h, bj.I_o),
+            Some((mo, ho, Io)) => (bj.mass + mo, bj.h + ho, bj.I_o + Io),
+        };
         let z = bj.axis;
+        // The composite's force per unit rate of joint j, `I^c_j S_j`, in body j's frame:
+        // `[n; f] = [I z; z x h]` (revolute) or `[h x z; m z]` (prismatic).
         let (mut f, mut n) = if bj.revolute {
-            (z.cross(&data.comp_h[j]), data.comp_I[j] * z)
+            if bj.axis_z {
+                (Vector3::new(-h.y, h.x, T::zero()), Vector3::new(I[(0, 2)], I[(1, 2)], I[(2, 2)]))
+            } else {
+                (cross(&z, &h), mv(&I, &z))
+            }
         } else {
-            (z * data.comp_m[j], data.comp_h[j].cross(&z))
+            (z * m, cross(&h, &z))
         };
         let cj = bj.coord;
-        data.A[(cj, cj)] = if bj.revolute { z.dot(&n) } else { z.dot(&f) } + data.armature[cj];
+        data.A[(cj, cj)] = project(bj, &f, &n) + data.armature[cj];
         for i in (0..j).rev() {
-            let R = data.R_local[i + 1];
-            f = R * f;
-            n = R * n + data.p_local[i + 1].cross(&f);
+            // Carried to the parent frame: `f' = R f`, `n' = R n + p x f'`.
+            f = mv(&data.R_local[i + 1], &f);
+            n = mv(&data.R_local[i + 1], &n) + cross(&data.p_local[i + 1], &f);
             let bi = &data.bodies[i];
-            let val = if bi.revolute { bi.axis.dot(&n) } else { bi.axis.dot(&f) };
+            let val = project(bi, &f, &n);
             data.A[(bi.coord, cj)] = val;
             data.A[(cj, bi.coord)] = val;
         }
         if j > 0 {
-            // Add composite j into its parent j-1 (parallel-axis theorem with first moments).
-            let R = data.R_local[j];
+            // The composite in the parent's frame (parallel-axis theorem with first moments):
+            // `I' = R I R^T + 2 (p.u) 1 - u p^T - p u^T` with `u = R h + m p / 2`, which is
+            // `R I R^T + (2 p.Rh + m p.p) 1 - Rh p^T - p (Rh)^T - m p p^T`.
+            let R = &data.R_local[j];
             let p = data.p_local[j];
-            let mc = data.comp_m[j];
-            let hr = R * data.comp_h[j];
-            let Ir = R * data.comp_I[j] * R.transpose();
-            let pp = p.dot(&p);
-            let ph = p.dot(&hr);
-            let shift = Matrix3::identity() * (two * ph + mc * pp)
-                - hr * p.transpose()
-                - p * hr.transpose()
-                - p * p.transpose() * mc;
-            data.comp_m[j - 1] += mc;
-            data.comp_h[j - 1] += hr + p * mc;
-            data.comp_I[j - 1] += Ir + shift;
+            let hr = mv(R, &h);
+            let Ir = rotate_sym(R, &I);
+            let u = hr + p * (m * half);
+            let (a, b, c) = (u.x * p.x, u.y * p.y, u.z * p.z);
+            let (s01, s02, s12) = (u.x * p.y + p.x * u.y, u.x * p.z + p.x * u.z, u.y * p.z + p.y * u.z);
+            let twice = |d: T| d + d;
+            let (d0, d1, d2) = (Ir[(0, 0)] + twice(b + c), Ir[(1, 1)] + twice(a + c), Ir[(2, 2)] + twice(a + b));
+            let (o01, o02, o12) = (Ir[(0, 1)] - s01, Ir[(0, 2)] - s02, Ir[(1, 2)] - s12);
+            beyond = Some((m, hr + p * m, Matrix3::new(d0, o01, o02, o01, d1, o12, o02, o12, d2)));
         }
+    }
+}
+
+/// `S^T [n; f]` for one joint: `z . n` (revolute) or `z . f` (prismatic); `n_z` on a +z axis.
+#[inline(always)]
+fn project<T: Real>(b: &crate::BodyConst<T>, f: &Vector3<T>, n: &Vector3<T>) -> T {
+    match (b.revolute, b.axis_z) {
+        (true, true) => n.z,
+        (true, false) => b.axis.dot(n),
+        (false, _) => b.axis.dot(f),
     }
 }
 

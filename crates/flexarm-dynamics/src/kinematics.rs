@@ -3,6 +3,7 @@
 //! World-frame (base-frame) quantities; the end-point Jacobian is the classical one, the
 //! derivative of the task coordinates `p`, not a spatial or body Jacobian.
 
+use crate::small::{cross, mm, mv};
 use crate::{Data, Real, axis_angle, check_sizes};
 use flexarm_model::{Model, TaskSpace};
 use nalgebra::{DVector, Matrix3, Vector3};
@@ -16,14 +17,20 @@ pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVecto
     let mut R_p = Matrix3::identity();
     let mut p_p = Vector3::zeros();
     for i in 0..data.bodies.len() {
-        p_p += R_p * data.p_local[i];
-        R_p *= data.R_local[i];
+        if i == 0 {
+            // The base frame is the identity: no product needed.
+            R_p = data.R_local[0];
+            p_p = data.p_local[0];
+        } else {
+            p_p += mv(&R_p, &data.p_local[i]);
+            R_p = mm(&R_p, &data.R_local[i]);
+        }
         data.R_world[i] = R_p;
         data.p_world[i] = p_p;
     }
     let b = data.end_body;
-    data.end_pos = data.p_world[b] + data.R_world[b] * data.end_offset;
-    data.end_rot_world = data.R_world[b] * data.end_rot;
+    data.end_pos = data.p_world[b] + mv(&data.R_world[b], &data.end_offset);
+    data.end_rot_world = mm(&data.R_world[b], &data.end_rot);
 }
 
 /// Local placements only (used by the dynamics recursions, which work in body frames).
@@ -41,11 +48,11 @@ pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
             R.set_column(2, &b.origin_rot.column(2));
             data.p_local[i] = b.origin_pos;
         } else if b.revolute {
-            data.R_local[i] = b.origin_rot * axis_angle(&b.axis, qi);
+            data.R_local[i] = mm(&b.origin_rot, &axis_angle(&b.axis, qi));
             data.p_local[i] = b.origin_pos;
         } else {
             data.R_local[i] = b.origin_rot;
-            data.p_local[i] = b.origin_pos + b.origin_rot * (b.axis * qi);
+            data.p_local[i] = b.origin_pos + mv(&b.origin_rot, &(b.axis * qi));
         }
     }
 }
@@ -114,10 +121,11 @@ pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVe
     data.J6.fill(T::zero());
     for i in 0..=data.end_body {
         let b = &data.bodies[i];
-        let z = data.R_world[i] * b.axis;
+        let R = &data.R_world[i];
+        let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
         let col = b.coord;
         if b.revolute {
-            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&z.cross(&(e - data.p_world[i])));
+            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&cross(&z, &(e - data.p_world[i])));
             data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&z);
         } else {
             data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&z);

@@ -38,6 +38,7 @@ mod dynamics;
 mod ik;
 mod kinematics;
 pub mod reference;
+mod small;
 
 #[cfg(test)]
 mod tests;
@@ -126,9 +127,6 @@ pub struct Data<T: Real = f64> {
     pub(crate) a: Vec<Vector3<T>>,
     pub(crate) f: Vec<Vector3<T>>,
     pub(crate) n: Vec<Vector3<T>>,
-    pub(crate) comp_m: Vec<T>,
-    pub(crate) comp_h: Vec<Vector3<T>>,
-    pub(crate) comp_I: Vec<Matrix3<T>>,
     pub(crate) L: DMatrix<T>,
     pub(crate) rhs: DVector<T>,
     pub(crate) sw: Vec<[Vector3<T>; 2]>,
@@ -200,9 +198,6 @@ impl<T: Real> Data<T> {
             a: vec![z3; nb],
             f: vec![z3; nb],
             n: vec![z3; nb],
-            comp_m: vec![T::zero(); nb],
-            comp_h: vec![z3; nb],
-            comp_I: vec![zm; nb],
             L: DMatrix::zeros(nv, nv),
             rhs: DVector::zeros(nv),
             sw: vec![[z3; 2]; nb],

@@ -31,3 +31,47 @@ fn cholesky_solves_spd_and_flags_indefinite_with_nan() {
     let x = solve(bad, DVector::from_vec(vec![1.0, 1.0]));
     assert!(x.iter().any(|v: &f64| v.is_nan()), "an indefinite matrix must not give a finite answer");
 }
+
+/// The `+z` fast paths (chosen at `Data::new` from the model) against the general axis code:
+/// every shipped model, a seeded state, the kernels that branch on `axis_z`.
+#[test]
+fn z_axis_fast_paths_equal_the_general_path() {
+    use flexarm_model::Model;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("ron") {
+            continue;
+        }
+        let model = Model::from_file(&path).unwrap();
+        let mut fast = crate::Data::<f64>::new(&model);
+        let mut slow = fast.clone();
+        let n_z = fast.bodies.iter().filter(|b| b.axis_z).count();
+        for b in &mut slow.bodies {
+            b.axis_z = false;
+        }
+        let nv = model.nv();
+        // A seeded LCG: states in (-1.5, 1.5).
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
+        };
+        let x = DVector::from_fn(nv, |_, _| next());
+        let v = DVector::from_fn(nv, |_, _| next());
+        let a = DVector::from_fn(nv, |_, _| next());
+        let rel = |p: &DMatrix<f64>, q: &DMatrix<f64>| (p - q).norm() / (1.0 + q.norm());
+        let A_fast = crate::inertia(&model, &mut fast, &x).clone();
+        let A_slow = crate::inertia(&model, &mut slow, &x).clone();
+        assert!(rel(&A_fast, &A_slow) < 1e-14, "{}: CRBA {:e}", path.display(), rel(&A_fast, &A_slow));
+        let t_fast = DMatrix::from_column_slice(nv, 1, crate::rnea(&model, &mut fast, &x, &v, &a).as_slice());
+        let t_slow = DMatrix::from_column_slice(nv, 1, crate::rnea(&model, &mut slow, &x, &v, &a).as_slice());
+        assert!(rel(&t_fast, &t_slow) < 1e-14, "{}: RNEA", path.display());
+        let J_fast = crate::jacobian(&model, &mut fast, &x).clone();
+        let J_slow = crate::jacobian(&model, &mut slow, &x).clone();
+        assert!(rel(&J_fast, &J_slow) < 1e-14, "{}: Jacobian", path.display());
+        seen += usize::from(n_z > 0);
+    }
+    assert!(seen >= 3, "only {seen} shipped models have a +z joint: the fast path went untested");
+}

@@ -140,13 +140,13 @@ fn read_into(name: &str, obj: &Bound<'_, PyAny>, dst: &mut DVector<f64>) -> PyRe
         // borrow tracking of `readonly()` (a shared borrow-flag table, looked up per call) is
         // skipped: it cost a third of a small kernel's call time. As with any C extension,
         // a thread that writes the same array with the GIL released races with this copy.
-        let view = unsafe { arr.as_array() };
-        if view.len() != len {
-            return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got ({},)", view.len())));
+        if arr.len() != len {
+            return Err(PyValueError::new_err(format!("{name}: expected shape ({len},), got ({},)", arr.len())));
         }
-        match view.as_slice() {
-            Some(s) => dst.copy_from_slice(s),
-            None => {
+        match unsafe { arr.as_slice() } {
+            Ok(s) => dst.copy_from_slice(s),
+            Err(_) => {
+                let view = unsafe { arr.as_array() };
                 for (d, s) in dst.iter_mut().zip(view.iter()) {
                     *d = *s;
                 }
@@ -200,12 +200,20 @@ fn arr2<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Arr2<'py>>
     // is written below before it is returned.
     let out = unsafe { numpy::PyArray2::<f64>::new(py, [r, c], false) };
     let dst = unsafe { out.as_slice_mut() }.map_err(|e| PyValueError::new_err(e.to_string()))?;
-    for (i, row) in dst.chunks_exact_mut(c.max(1)).enumerate().take(r) {
-        for (j, d) in row.iter_mut().enumerate() {
-            *d = m[(i, j)];
+    write_c_order(m, dst);
+    Ok(out)
+}
+
+/// The column-major `m` into the row-major `dst` (`rows * cols` entries), without index checks
+/// in the loop: each column of `m` is a contiguous slice, spread with a stride of `cols`.
+fn write_c_order(m: &nalgebra::DMatrix<f64>, dst: &mut [f64]) {
+    let c = m.ncols();
+    debug_assert_eq!(dst.len(), m.len());
+    for (j, col) in m.as_slice().chunks_exact(m.nrows().max(1)).enumerate() {
+        for (d, s) in dst[j..].iter_mut().step_by(c).zip(col) {
+            *d = *s;
         }
     }
-    Ok(out)
 }
 
 fn writable_err(name: &str) -> PyErr {
