@@ -37,6 +37,10 @@ fn paper_formulas(n: f64, m: f64) -> [(f64, f64); 4] {
 }
 
 const ROWS: [&str; 4] = ["kinematics", "rlse", "inversion", "control_law"];
+/// Work of our step that Table 1 does not count: `c^e = -T^-1 A^e theta_c` and the fast gains
+/// (3.8) from the estimate (the paper's inversion row is `(n+m)^3 + (n+m)`, the inversion of `E`
+/// alone, and its control-law row has no room for an `m x m` solve).
+const EXTRA_ROWS: [&str; 2] = ["c_e", "fast_gains"];
 
 /// A state with a well-conditioned J_q for every test arm.
 fn state(model: &Model) -> DVector<f64> {
@@ -69,7 +73,8 @@ fn synthetic_theta(n: usize, m: usize) -> DMatrix<f64> {
 }
 
 /// Operation counts of the four parts of one adaptive step (after warm-up).
-fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) -> Result<[Ops; 4]> {
+/// Counts of one step by part: the four rows of Table 1, then [`EXTRA_ROWS`].
+fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) -> Result<[Ops; 6]> {
     let config = AdaptiveConfig::bodur_sezer_1993();
     let ks = vec![400.0; m];
     let kd = vec![1.0; m];
@@ -83,7 +88,7 @@ fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) 
     let mut kin = Ops::default();
     let mut data = model.map(Data::<Counted>::new);
     let x = model.map(|md| state(md).map(Counted));
-    let mut parts = [Ops::default(); 4];
+    let mut parts = [Ops::default(); 6];
     for k in 0..4 {
         let p = DVector::from_fn(n, |i, _| c(0.5 + 0.001 * (k * (i + 1)) as f64));
         let eps = DVector::from_fn(m, |j, _| c(0.01 * ((k + j) as f64).sin()));
@@ -94,9 +99,11 @@ fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) 
             .0;
         }
         let (rl, _) = measure(|| core.update_estimator(&p, &eps, &pd));
-        let (inv, ok) = measure(|| core.parameters());
-        let (cl, _) = measure(|| core.control_law(k, ok, &p, &eps, &pd, &pd, &pd));
-        parts = [kin, rl, inv, cl];
+        let (inv, ok_inv) = measure(|| core.invert_estimate());
+        let (ce, ok_ce) = measure(|| core.offset_estimate());
+        let (fg, _) = measure(|| core.estimate_fast_gains(ok_inv && ok_ce));
+        let (cl, _) = measure(|| core.apply_law(k, &p, &eps, &pd, &pd, &pd));
+        parts = [kin, rl, inv, cl, ce, fg];
     }
     Ok(parts)
 }
@@ -171,10 +178,11 @@ fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<f64> {
     let xt: DVector<T> = x.map(nalgebra::convert);
     let pd = DVector::<T>::from_fn(n, |i, _| nalgebra::convert(0.5 + 0.01 * i as f64));
     let mut eps = DVector::<T>::zeros(m);
+    let mut p = DVector::<T>::zeros(n);
     let mut k = 0usize;
     Ok(time_ns(
         || {
-            let p = dy::end_point(model, &mut data, black_box(&xt)).clone_owned();
+            p.copy_from(dy::end_point(model, &mut data, black_box(&xt)));
             for j in 0..m {
                 eps[j] = xt[n + j];
             }
@@ -218,21 +226,49 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             rows.insert((*row).into(), json!({"add": o.add, "mul": o.mul_div(), "sqrt": o.sqrt, "transcendental": o.transcendental,
                 "paper_formula_add": formulas[i].0, "paper_formula_mul": formulas[i].1, "paper_printed_add": printed[2 * i], "paper_printed_mul": printed[2 * i + 1]}));
         }
-        let _ =
-            writeln!(report, "| ({n}, {m}) | **total** | **{ta}** | **{tm}** | | | {} / {} |", printed[8], printed[9]);
+        let (la, lm) = (ta, tm);
+        let _ = writeln!(
+            report,
+            "| ({n}, {m}) | total of the paper's rows | {la} | {lm} | | | {} / {} |",
+            printed[8], printed[9]
+        );
+        for (j, row) in EXTRA_ROWS.iter().enumerate() {
+            let o = parts[4 + j];
+            ta += o.add;
+            tm += o.mul_div();
+            let _ = writeln!(
+                report,
+                "| ({n}, {m}) | {} (not in the paper's count) | {} | {} | {} / {} | - | - |",
+                if *row == "c_e" { "c^e = -T^-1 A^e theta_c" } else { "fast gains (3.8)" },
+                o.add,
+                o.mul_div(),
+                o.sqrt,
+                o.transcendental
+            );
+            rows.insert(
+                (*row).into(),
+                json!({"add": o.add, "mul": o.mul_div(), "sqrt": o.sqrt, "transcendental": o.transcendental}),
+            );
+        }
+        let _ = writeln!(
+            report,
+            "| ({n}, {m}) | **total** (the whole step) | **{ta}** | **{tm}** | | | {} / {} |",
+            printed[8], printed[9]
+        );
         let t64 = time_adaptive::<f64>(&model)?;
         let t32 = time_adaptive::<f32>(&model)?;
         rows_json.push(json!({"n": n, "m": m, "rows": Value::Object(rows), "total_add": ta, "total_mul": tm,
             "time_ns_f64": t64, "time_ns_f32": t32, "paper_time_ms_80386": t386, "paper_time_ms_80386_87": t387,
-            "paper_total_add": printed[8], "paper_total_mul": printed[9]}));
+            "paper_total_add": printed[8], "paper_total_mul": printed[9],
+            "paper_rows_total_add": la, "paper_rows_total_mul": lm}));
     }
-    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the inversion row inverts the full `(n+m)` estimate `E` by LU (the paper's count suggests separate `n` and `m` blocks plus coupling); the control-law row includes the fast gains (3.8) from the estimate. nalgebra's generic matrix-vector kernels multiply by their `alpha`/`beta` scalars, which a hand-written C loop would not; the counting scalar counts them.\n\n");
+    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the RLSE row also forms the prediction error's norm (a diagnostic of the step's report: `n+m` multiplications and a square root); the inversion row inverts the full `(n+m)` estimate `E` by LU with shortened unit-column solves (`(n+m)^3` multiplications and `O((n+m)^2)` divisions, where Table 1's `(n+m)^3 + (n+m)` is a Gauss-Jordan count); the control-law row is (4.7) + (4.8) with the excitation. Two parts of our step are not in Table 1 at all and are listed apart: `c^e = -T^-1 A^e theta_c` (the paper's inversion row is `E^-1` alone) and the fast gains (3.8) from the estimate's blocks, an `m x m` solve (one LU of `E_ep` when `m = n`). The small products are written out: nalgebra's generic kernels would multiply by their `alpha`/`beta` scalars, which the counting scalar counts.\n\n");
     // Fits.
-    let mut pts: [Vec<(usize, usize, f64)>; 8] = Default::default();
+    let mut pts: [Vec<(usize, usize, f64)>; 12] = Default::default();
     for n in 1..=6 {
         for m in 0..=n {
             let parts = count_parts(None, n, m, synthetic_theta(n, m))?;
-            for r in 1..4 {
+            for r in 1..6 {
                 pts[2 * r].push((n, m, parts[r].add as f64));
                 pts[2 * r + 1].push((n, m, parts[r].mul_div() as f64));
             }
@@ -281,6 +317,11 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         let (fa, fm) = (fit(&pts[2 * r]), fit(&pts[2 * r + 1]));
         let _ = writeln!(report, "| {} | {fa} | {fm} | {} | {} |", ROWS[r], paper_txt[r].0, paper_txt[r].1);
         fits.insert(ROWS[r].into(), json!({"add": fa, "mul": fm}));
+    }
+    for (j, row) in EXTRA_ROWS.iter().enumerate() {
+        let (fa, fm) = (fit(&pts[8 + 2 * j]), fit(&pts[9 + 2 * j]));
+        let _ = writeln!(report, "| {row} (not in Table 1) | {fa} | {fm} | - | - |");
+        fits.insert((*row).into(), json!({"add": fa, "mul": fm}));
     }
     // Table 2 times.
     report.push_str("\nTable 2 layout: time of one adaptive step (kinematics + RLSE + inversion + control law) on this machine (median of 9 batches of 20 000 steps, measured by `cargo xtask reproduce`; the criterion benchmarks in docs/benchmarks.md measure the same step), beside the paper's 80386 times (paper's values).\n\n| (n, m) | ours f64 (ns) | ours f32 (ns) | paper 80386, 32-bit integer (ms) | paper 80386-87, 64-bit float (ms) | speed-up vs 80386-87 (f64) |\n|---|---|---|---|---|---|\n");
@@ -424,7 +465,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         }
         let _ = writeln!(report, "| {t:.0} |");
     }
-    report.push_str("\nFu et al. Table 5.1, Newton-Euler inverse dynamics, against our RNEA on generated spatial chains (rigid, m = 0). Fu's formula counts a Denavit-Hartenberg recursion with precomputed link transforms; ours includes the joint rotations (sin, cos and a 3x3 product per joint) and nalgebra's generic kernels.\n\n| n | ours add | ours mul+div | ours transc. | Fu add (103n - 21) | Fu mul (117n - 24) |\n|---|---|---|---|---|---|\n");
+    report.push_str("\nFu et al. Table 5.1, Newton-Euler inverse dynamics, against our RNEA on generated spatial chains (rigid, m = 0). Fu's formula counts a Denavit-Hartenberg recursion with precomputed link transforms; ours includes the joint rotations (sin, cos and a 3x3 product per joint) and works in 3-D body frames.\n\n| n | ours add | ours mul+div | ours transc. | Fu add (103n - 21) | Fu mul (117n - 24) |\n|---|---|---|---|---|---|\n");
     let mut fu = Vec::new();
     for n in 1..=6 {
         let model = flexarm_model::generate::spatial_chain(n, 0)?;

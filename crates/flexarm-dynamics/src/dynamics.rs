@@ -4,7 +4,7 @@
 //! Gravity enters as a base acceleration `-g`.
 
 use crate::kinematics::local_placements;
-use crate::small::{cross, mv, rotate_sym};
+use crate::small::{cross, mtv, mv, rotate_sym};
 use crate::{Data, Real, check_sizes};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -42,12 +42,12 @@ pub(crate) fn rnea_local<T: Real>(
         let mut a_p = if with_gravity { -data.gravity } else { Vector3::zeros() };
         for i in 0..nb {
             let b = &data.bodies[i];
-            let ai = data.R_local[i].tr_mul(&a_p);
+            let ai = mtv(&data.R_local[i], &a_p);
             data.w[i] = Vector3::zeros();
             data.wd[i] = Vector3::zeros();
             data.a[i] = ai;
             data.f[i] = ai * b.mass;
-            data.n[i] = b.h.cross(&ai);
+            data.n[i] = cross(&b.h, &ai);
             a_p = ai;
         }
         for i in (0..nb).rev() {
@@ -55,9 +55,9 @@ pub(crate) fn rnea_local<T: Real>(
             let z = b.axis;
             data.tau[b.coord] = if b.revolute { z.dot(&data.n[i]) } else { z.dot(&data.f[i]) };
             if i > 0 {
-                let R = data.R_local[i];
-                let fp = R * data.f[i];
-                let np = R * data.n[i] + data.p_local[i].cross(&fp);
+                let R = &data.R_local[i];
+                let fp = mv(R, &data.f[i]);
+                let np = mv(R, &data.n[i]) + cross(&data.p_local[i], &fp);
                 data.f[i - 1] += fp;
                 data.n[i - 1] += np;
             }
@@ -70,24 +70,24 @@ pub(crate) fn rnea_local<T: Real>(
     let mut a_p = if with_gravity { -data.gravity } else { Vector3::zeros() };
     for i in 0..nb {
         let b = &data.bodies[i];
-        let Rt = data.R_local[i].transpose();
+        let R = &data.R_local[i];
         let p = data.p_local[i];
         let qd = v.map_or(T::zero(), |v| v[b.coord]);
         let qdd = a.map_or(T::zero(), |a| a[b.coord]);
-        let mut ai = Rt * (a_p + wd_p.cross(&p) + w_p.cross(&w_p.cross(&p)));
-        let mut wi = Rt * w_p;
-        let mut wdi = Rt * wd_p;
+        let mut ai = mtv(R, &(a_p + cross(&wd_p, &p) + cross(&w_p, &cross(&w_p, &p))));
+        let mut wi = mtv(R, &w_p);
+        let mut wdi = mtv(R, &wd_p);
         let z = b.axis;
         if b.revolute {
-            wdi += wi.cross(&z) * qd + z * qdd;
+            wdi += cross(&wi, &z) * qd + z * qdd;
             wi += z * qd;
         } else {
-            ai += wi.cross(&z) * (two * qd) + z * qdd;
+            ai += cross(&wi, &z) * (two * qd) + z * qdd;
         }
         let h = b.h;
-        let f = ai * b.mass + wdi.cross(&h) + wi.cross(&wi.cross(&h));
-        let Iw = b.I_o * wi;
-        let n = b.I_o * wdi + wi.cross(&Iw) + h.cross(&ai);
+        let f = ai * b.mass + cross(&wdi, &h) + cross(&wi, &cross(&wi, &h));
+        let Iw = mv(&b.I_o, &wi);
+        let n = mv(&b.I_o, &wdi) + cross(&wi, &Iw) + cross(&h, &ai);
         data.w[i] = wi;
         data.wd[i] = wdi;
         data.a[i] = ai;
@@ -104,9 +104,9 @@ pub(crate) fn rnea_local<T: Real>(
         let arm = data.armature[b.coord];
         data.tau[b.coord] = tq + a.map_or(T::zero(), |a| arm * a[b.coord]);
         if i > 0 {
-            let R = data.R_local[i];
-            let fp = R * data.f[i];
-            let np = R * data.n[i] + data.p_local[i].cross(&fp);
+            let R = &data.R_local[i];
+            let fp = mv(R, &data.f[i]);
+            let np = mv(R, &data.n[i]) + cross(&data.p_local[i], &fp);
             data.f[i - 1] += fp;
             data.n[i - 1] += np;
         }

@@ -94,6 +94,7 @@ pub struct Rls<T: RealField + Copy> {
     P: DMatrix<T>,
     config: RlsConfig,
     u: DVector<T>,
+    w: DVector<T>,
     err: DVector<T>,
     resets: usize,
     updates: usize,
@@ -118,6 +119,7 @@ impl<T: RealField + Copy> Rls<T> {
             P: DMatrix::zeros(p, p),
             config,
             u: DVector::zeros(p),
+            w: DVector::zeros(p),
             err: DVector::zeros(q),
             resets: 0,
             updates: 0,
@@ -174,14 +176,38 @@ impl<T: RealField + Copy> Rls<T> {
     pub fn update(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep<T> {
         let (q, p) = self.theta.shape();
         assert!(phi.len() == p && y.len() == q, "phi must have {p} entries and y {q}");
+        self.update_with(phi.as_slice(), false, y)
+    }
+
+    /// [`Rls::update`] with the regressor `[phi; 1]` (`phi` has `p - 1` entries): an affine model
+    /// `y = Theta_1 phi + theta_0`, as the adaptive controller's (4.3). The same numbers as
+    /// `update(&[phi; 1], y)` bit for bit, without the multiplications by the constant one
+    /// (`p + q + 1` fewer).
+    pub fn update_affine(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep<T> {
+        let (q, p) = self.theta.shape();
+        assert!(p >= 1 && phi.len() + 1 == p && y.len() == q, "phi must have {} entries and y {q}", p.max(1) - 1);
+        self.update_with(phi.as_slice(), true, y)
+    }
+
+    /// The update of (4.6) for the regressor `phi`, or `[phi; 1]` when `affine`.
+    fn update_with(&mut self, phi: &[T], affine: bool, y: &DVector<T>) -> RlsStep<T> {
+        let (q, p) = self.theta.shape();
+        let h = phi.len();
         let mut step = RlsStep { prediction_error: T::zero(), reset: false, rejected: false };
         if phi.iter().chain(y.iter()).any(|v| !v.is_finite()) {
             step.rejected = true;
             return step;
         }
-        // u = P phi (P symmetric), s = phi^T P phi.
-        self.u.gemv(T::one(), &self.P, phi, T::zero());
-        let s = phi.dot(&self.u);
+        // Written out (nalgebra's generic gemv/ger scale by alpha and beta: about 2.5x the
+        // multiplications). u = P phi: P is symmetric, so u_i is column i of P dotted with phi;
+        // the constant one of an affine regressor adds P_(p-1, i) (and u_(p-1) to s, Theta_(i, p-1)
+        // to the prediction) without a product, in the order of the full sums.
+        for i in 0..p {
+            let col = self.P.column(i);
+            let c = col.as_slice();
+            self.u[i] = if affine { dot(&c[..h], phi) + c[h] } else { dot(c, phi) };
+        }
+        let s = if affine { dot(phi, &self.u.as_slice()[..h]) + self.u[h] } else { dot(phi, self.u.as_slice()) };
         let gamma: T = nalgebra::convert(self.config.forgetting);
         let denom = match self.config.form {
             RlsForm::BodurSezer => T::one() + s,
@@ -192,20 +218,42 @@ impl<T: RealField + Copy> Rls<T> {
             return step;
         }
         let alpha = T::one() / denom;
-        // e = y - Theta phi.
-        self.err.copy_from(y);
-        self.err.gemv(-T::one(), &self.theta, phi, T::one());
-        step.prediction_error = self.err.norm();
-        // Theta += alpha e u^T  (phi^T P = u^T).
-        self.theta.ger(alpha, &self.err, &self.u, T::one());
-        // P = (P - alpha u u^T) / gamma, upper triangle mirrored: exactly symmetric.
+        // e = y - Theta phi, row by row.
+        for i in 0..q {
+            let mut acc = y[i];
+            for j in 0..h {
+                acc -= self.theta[(i, j)] * phi[j];
+            }
+            if affine {
+                acc -= self.theta[(i, h)];
+            }
+            self.err[i] = acc;
+        }
+        step.prediction_error = dot(self.err.as_slice(), self.err.as_slice()).sqrt();
+        // w = alpha u, shared by both updates: Theta += e w^T (alpha phi^T P = w^T).
+        for j in 0..p {
+            self.w[j] = alpha * self.u[j];
+        }
+        let (u, w) = (&self.u, &self.w);
+        for j in 0..p {
+            for i in 0..q {
+                self.theta[(i, j)] += self.err[i] * w[j];
+            }
+        }
+        // P = (P - w u^T) / gamma, the upper triangle mirrored: exactly symmetric. Without
+        // forgetting (gamma = 1, or the printed form) the multiplication by 1 / gamma is skipped.
         let inv_gamma = match self.config.form {
-            RlsForm::PrintedNoForgetting => T::one(),
-            _ => T::one() / gamma,
+            RlsForm::PrintedNoForgetting => None,
+            _ if self.config.forgetting == 1.0 => None,
+            _ => Some(T::one() / gamma),
         };
         for j in 0..p {
             for i in 0..=j {
-                let v = (self.P[(i, j)] - alpha * self.u[i] * self.u[j]) * inv_gamma;
+                let v = self.P[(i, j)] - w[i] * u[j];
+                let v = match inv_gamma {
+                    Some(g) => v * g,
+                    None => v,
+                };
                 self.P[(i, j)] = v;
                 self.P[(j, i)] = v;
             }
@@ -229,6 +277,15 @@ impl<T: RealField + Copy> Rls<T> {
             step.reset = true;
         }
         step
+    }
+}
+
+/// `a . b` written out (the first product starts the sum: no addition of zero); zero when empty.
+#[inline(always)]
+fn dot<T: RealField + Copy>(a: &[T], b: &[T]) -> T {
+    match (a.split_first(), b.split_first()) {
+        (Some((a0, ar)), Some((b0, br))) => ar.iter().zip(br).fold(*a0 * *b0, |acc, (x, y)| acc + *x * *y),
+        _ => T::zero(),
     }
 }
 
@@ -282,5 +339,51 @@ impl<T: RealField + Copy> ArRegressor<T> {
             out[1 + i] = self.y[i];
             out[1 + self.order + i] = self.u[i];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seeded stream in (-1, 1).
+    fn stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    /// `update_affine(phi)` is `update([phi; 1])` bit for bit: every form, with forgetting, resets
+    /// and a rejected sample along the way.
+    #[test]
+    fn affine_update_equals_the_update_with_a_constant_one() {
+        let forms = [RlsForm::BodurSezer, RlsForm::ExponentiallyWeighted, RlsForm::PrintedNoForgetting];
+        let mut resets = 0;
+        for (f, form) in forms.into_iter().enumerate() {
+            for &(q, p, gamma) in &[(1usize, 2usize, 1.0), (3, 4, 0.8), (4, 7, 0.95)] {
+                let config = RlsConfig { forgetting: gamma, p0: 20.0, reset: ResetRule::DiagonalAbove(50.0), form };
+                let (mut full, mut affine) = (Rls::<f64>::new(q, p, config), Rls::<f64>::new(q, p, config));
+                let mut next = stream(17 + f as u64 * 101 + p as u64);
+                for k in 0..200 {
+                    // Steps 100..160 excite nothing: P grows by 1/gamma a step until it is reset.
+                    let scale = if (100..160).contains(&k) { 1e-6 } else { 1.0 };
+                    let head = DVector::from_fn(p - 1, |_, _| next() * scale);
+                    let mut y = DVector::from_fn(q, |_, _| next());
+                    if k == 77 {
+                        y[0] = f64::NAN;
+                    }
+                    let with_one = DVector::from_fn(p, |i, _| if i + 1 < p { head[i] } else { 1.0 });
+                    let (a, b) = (full.update(&with_one, &y), affine.update_affine(&head, &y));
+                    assert_eq!(a, b, "step {k}");
+                    assert_eq!(full.theta(), affine.theta(), "{form:?} ({q}, {p}) step {k}");
+                    assert_eq!(full.covariance(), affine.covariance(), "{form:?} ({q}, {p}) step {k}");
+                }
+                assert_eq!(full.updates(), 199, "one rejected sample");
+                resets += full.resets();
+            }
+        }
+        assert!(resets > 0, "no covariance reset exercised");
     }
 }

@@ -47,13 +47,38 @@ impl<T: Real> Lu<T> {
         solve(&self.lu, &self.perm, b, &mut self.scratch);
     }
 
-    /// Writes `A^-1` into `out` (`n x n`), column by column.
+    /// Writes `A^-1` into `out` (`n x n`), column by column. The forward substitution of the unit
+    /// column `e_j` starts at the row `i0` that `P` moves its one to (the rows above stay zero)
+    /// and takes that one without a multiplication: about `n^3 / 6` multiplications fewer than
+    /// `n` general solves (`n^3` in all with the factorisation, as the hand count of a direct
+    /// inversion).
     pub fn inverse_to(&mut self, out: &mut DMatrix<T>) {
-        for j in 0..self.lu.nrows() {
-            self.col.fill(T::zero());
-            self.col[j] = T::one();
-            solve(&self.lu, &self.perm, &mut self.col, &mut self.scratch);
-            out.set_column(j, &self.col);
+        let n = self.lu.nrows();
+        let lu = &self.lu;
+        for j in 0..n {
+            let i0 = self.perm.iter().position(|&p| p == j).unwrap_or(0);
+            let y = &mut self.scratch;
+            // L y = P e_j: y_i = 0 for i < i0, y_i0 = 1, then y_i = -L_i,i0 - sum_(i0<k<i) L_ik y_k.
+            for i in 0..i0 {
+                y[i] = T::zero();
+            }
+            y[i0] = T::one();
+            for i in i0 + 1..n {
+                let mut s = -lu[(i, i0)];
+                for k in i0 + 1..i {
+                    s -= lu[(i, k)] * y[k];
+                }
+                y[i] = s;
+            }
+            // U x = y.
+            for i in (0..n).rev() {
+                let mut s = y[i];
+                for k in i + 1..n {
+                    s -= lu[(i, k)] * y[k];
+                }
+                y[i] = s / lu[(i, i)];
+            }
+            out.set_column(j, y);
         }
     }
 
@@ -160,6 +185,33 @@ mod tests {
         lu.inverse_to(&mut inv);
         assert!((&a * &inv - DMatrix::identity(3, 3)).norm() < 1e-14);
         assert!((lu.inverse_one_norm() - one_norm(&inv)).abs() < 1e-14);
+    }
+
+    /// The shortened unit-column solves of `inverse_to` against general solves of the unit
+    /// columns, on seeded matrices of sizes 1..=8 whose pivoting permutes every row.
+    #[test]
+    fn inverse_equals_general_solves_of_unit_columns() {
+        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=8 {
+            // Small diagonal, large anti-diagonal: partial pivoting must reorder the rows.
+            let a = DMatrix::from_fn(n, n, |i, j| if i + j == n - 1 { 3.0 + next() } else { 0.1 * next() });
+            let mut lu = Lu::<f64>::new(n);
+            assert!(lu.factor(&a));
+            let mut inv = DMatrix::zeros(n, n);
+            lu.inverse_to(&mut inv);
+            for j in 0..n {
+                let mut e = DVector::zeros(n);
+                e[j] = 1.0;
+                lu.solve_in_place(&mut e);
+                let d = (inv.column(j) - &e).norm();
+                assert!(d < 1e-14, "n = {n}, column {j}: {d:e}");
+            }
+            assert!((&a * &inv - DMatrix::identity(n, n)).norm() < 1e-13);
+        }
     }
 
     #[test]

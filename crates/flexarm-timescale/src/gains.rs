@@ -101,26 +101,44 @@ pub fn fast_gains_from<T: Real>(
     }
     let T2 = T::one() / (Tp * Tp);
     let two = T::one() + T::one();
-    // R = -T^-2 [(I + E_ee K'_s) Z + c I], K'_s = T^2 K_s.
-    for i in 0..m {
-        for j in 0..m {
-            let mut v = E_ee[(i, j)] * Tp * Tp * K_s[j];
-            if i == j {
-                v += T::one();
-            }
-            let id = if i == j { T::one() } else { T::zero() };
-            ws.R1[(i, j)] = -T2 * (v * Z1 + two * id);
-            ws.R2[(i, j)] = -T2 * (v * Z2 - id);
+    // R = -T^-2 [(I + E_ee K'_s) Z + c I], K'_s = T^2 K_s, entry by entry with the factors of
+    // each column taken once: R1 = (-Z1 K_s,j) E_ee,ij - T^-2 (Z1 + 2) delta_ij and
+    // R2 = (-Z2 K_s,j) E_ee,ij + T^-2 (1 - Z2) delta_ij (T^-2 T^2 = 1).
+    let (d1, d2) = (-T2 * (Z1 + two), T2 * (T::one() - Z2));
+    for j in 0..m {
+        let (f1, f2) = (-Z1 * K_s[j], -Z2 * K_s[j]);
+        for i in 0..m {
+            let e = E_ee[(i, j)];
+            ws.R1[(i, j)] = if i == j { f1 * e + d1 } else { f1 * e };
+            ws.R2[(i, j)] = if i == j { f2 * e + d2 } else { f2 * e };
         }
     }
-    // EEt = E_ep E_ep^T, then K = E_ep^T EEt^-1 R column by column.
-    for i in 0..m {
-        for j in 0..m {
-            let mut acc = T::zero();
-            for r in 0..n {
+    if m == n {
+        // Square E_ep: E_ep^T (E_ep E_ep^T)^-1 = E_ep^-1, so K = E_ep^-1 R by one factorisation
+        // (and the conditioning of E_ep, not of its square).
+        if !ws.lu.factor(E_ep) {
+            return Err(TimescaleError::Singular(
+                "E_ep in (3.8): the fast modes are not controllable from the torques",
+            ));
+        }
+        for (R, K) in [(&ws.R1, &mut *K1), (&ws.R2, &mut *K2)] {
+            for j in 0..m {
+                ws.col.copy_from(&R.column(j));
+                ws.lu.solve_in_place(&mut ws.col);
+                K.set_column(j, &ws.col);
+            }
+        }
+        return Ok(());
+    }
+    // EEt = E_ep E_ep^T (the upper triangle, mirrored), then K = E_ep^T EEt^-1 R column by column.
+    for j in 0..m {
+        for i in 0..=j {
+            let mut acc = E_ep[(i, 0)] * E_ep[(j, 0)];
+            for r in 1..n {
                 acc += E_ep[(i, r)] * E_ep[(j, r)];
             }
             ws.EEt[(i, j)] = acc;
+            ws.EEt[(j, i)] = acc;
         }
     }
     if !ws.lu.factor(&ws.EEt) {
@@ -133,8 +151,8 @@ pub fn fast_gains_from<T: Real>(
             ws.col.copy_from(&R.column(j));
             ws.lu.solve_in_place(&mut ws.col);
             for r in 0..n {
-                let mut s = T::zero();
-                for i in 0..m {
+                let mut s = E_ep[(0, r)] * ws.col[0];
+                for i in 1..m {
                     s += E_ep[(i, r)] * ws.col[i];
                 }
                 K[(r, j)] = s;
@@ -142,4 +160,51 @@ pub fn fast_gains_from<T: Real>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (3.8) as written, by nalgebra's general inverse: `K = E_ep^T (E_ep E_ep^T)^-1 R` with
+    /// `R = -T^-2 [(I + E_ee T^2 K_s) Z + c I]`, against both paths of `fast_gains_from`
+    /// (square `E_ep` for m = n, the minimum-norm solve for m < n), on seeded blocks.
+    #[test]
+    fn fast_gains_equal_the_formula_for_square_and_wide_E_ep() {
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (Tp, Z1, Z2) = (0.005, -1.4, 0.49);
+        for (n, m) in [(1, 1), (2, 1), (2, 2), (3, 2), (3, 3), (6, 3), (6, 6)] {
+            let E_ep = DMatrix::from_fn(m, n, |i, j| if i == j { 2.0 + next() } else { 0.3 * next() });
+            let E_ee = DMatrix::from_fn(m, m, |i, j| if i == j { 1.0 + next() } else { 0.2 * next() });
+            let K_s = DVector::from_fn(m, |_, _| 300.0 + 200.0 * next());
+            let mut ws = FastWorkspace::new(n, m);
+            let (mut K1, mut K2) = (DMatrix::zeros(n, m), DMatrix::zeros(n, m));
+            fast_gains_from(
+                &E_ep.view((0, 0), (m, n)),
+                &E_ee.view((0, 0), (m, m)),
+                &K_s,
+                Tp,
+                Z1,
+                Z2,
+                &mut ws,
+                &mut K1,
+                &mut K2,
+            )
+            .unwrap();
+            let I = DMatrix::<f64>::identity(m, m);
+            let V = &I + &E_ee * DMatrix::from_diagonal(&K_s) * (Tp * Tp);
+            let R1 = -(&V * Z1 + &I * 2.0) / (Tp * Tp);
+            let R2 = -(&V * Z2 - &I) / (Tp * Tp);
+            let G = E_ep.transpose() * (&E_ep * E_ep.transpose()).try_inverse().unwrap();
+            for (K, R) in [(&K1, &R1), (&K2, &R2)] {
+                let want = &G * R;
+                let d = (K - &want).abs().max() / want.abs().max();
+                assert!(d < 1e-12, "(n, m) = ({n}, {m}): relative difference {d:e}");
+            }
+        }
+    }
 }

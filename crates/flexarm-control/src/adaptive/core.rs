@@ -22,6 +22,10 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) excitation: Option<Excitation>,
     pub(super) K_s: DVector<T>,
     pub(super) K_d: DVector<T>,
+    /// `T / 2`, `-T K_s` and `K_d / 2`: the regression's factors (4.3), taken once.
+    pub(super) T_half: T,
+    pub(super) neg_T_K_s: DVector<T>,
+    pub(super) K_d_half: DVector<T>,
     /// The estimator of `Theta = [E, -T E c]`.
     pub rls: Rls<T>,
     pub(super) fast_ws: FastWorkspace<T>,
@@ -30,7 +34,6 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) A_hat: DMatrix<T>,
     pub(super) c_hat: DVector<T>,
     pub(super) lu: Lu<T>,
-    pub(super) col: DVector<T>,
     // History: X = [p; eps] at k-1, k-2; applied torques over the last two periods; errors.
     pub(super) X1: DVector<T>,
     pub(super) X2: DVector<T>,
@@ -83,6 +86,9 @@ impl<T: Real> AdaptiveCore<T> {
             excitation: config.excitation,
             K_s: DVector::from_iterator(m, K_s.iter().map(|&k| lit(k))),
             K_d: DVector::from_iterator(m, K_d.iter().map(|&k| lit(k))),
+            T_half: lit::<T>(T) * lit::<T>(0.5),
+            neg_T_K_s: DVector::from_iterator(m, K_s.iter().map(|&k| -lit::<T>(T) * lit::<T>(k))),
+            K_d_half: DVector::from_iterator(m, K_d.iter().map(|&k| lit::<T>(k) * lit::<T>(0.5))),
             rls: Rls::with_prior(theta0, config.rls),
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
@@ -90,14 +96,13 @@ impl<T: Real> AdaptiveCore<T> {
             A_hat: DMatrix::zeros(N, N),
             c_hat: DVector::zeros(N),
             lu: Lu::new(N),
-            col: DVector::zeros(N),
             X1: DVector::zeros(N),
             X2: DVector::zeros(N),
             tau_app1: DVector::zeros(n),
             tau_app2: DVector::zeros(n),
             e_prev: DVector::zeros(n),
             samples: 0,
-            phi: DVector::zeros(N + 1),
+            phi: DVector::zeros(N),
             y: DVector::zeros(N),
             w: DVector::zeros(n),
             tmp_m: DVector::zeros(m),
@@ -127,14 +132,35 @@ impl<T: Real> AdaptiveCore<T> {
     /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate (held as `A_hat`, `c_hat`,
     /// so that they cannot be read as the eps-blocks `A_ee`, `c_e`); false if `E^e` is singular.
     pub fn parameters(&mut self) -> bool {
+        self.invert_estimate() && self.offset_estimate()
+    }
+
+    /// The inversion `A^e = (E^e)^-1` alone (the paper's "inversion" row of Table 1); false if
+    /// `E^e` is singular.
+    pub fn invert_estimate(&mut self) -> bool {
         let N = self.n + self.m;
-        let theta = self.rls.theta();
-        if !self.lu.factor(&theta.view((0, 0), (N, N))) {
+        if !self.lu.factor(&self.rls.theta().view((0, 0), (N, N))) {
             return false;
         }
         self.lu.inverse_to(&mut self.A_hat);
-        self.col.copy_from(&theta.column(N));
-        self.c_hat.gemv(-T::one() / self.T, &self.A_hat, &self.col, T::zero());
+        true
+    }
+
+    /// `c^e = -T^-1 A^e theta_c` from the last [`AdaptiveCore::invert_estimate`]; false if a
+    /// parameter is not finite.
+    pub fn offset_estimate(&mut self) -> bool {
+        let N = self.n + self.m;
+        let theta = self.rls.theta();
+        // Written out (the generic gemv scales by alpha and beta).
+        let k = -T::one() / self.T;
+        let tc = theta.column(N);
+        for i in 0..N {
+            let mut acc = self.A_hat[(i, 0)] * tc[0];
+            for j in 1..N {
+                acc += self.A_hat[(i, j)] * tc[j];
+            }
+            self.c_hat[i] = k * acc;
+        }
         self.A_hat.iter().all(|v| v.is_finite())
     }
 
@@ -175,6 +201,14 @@ impl<T: Real> AdaptiveCore<T> {
         pd_now: &DVector<T>,
         pd_prev: &DVector<T>,
     ) {
+        self.estimate_fast_gains(parameters_ok);
+        self.apply_law(k, p, eps, pd_next, pd_now, pd_prev);
+    }
+
+    /// The fast gains (3.8) from the estimate's blocks `E_ep`, `E_ee` (work the paper's Table 1
+    /// does not count); on failure, or when `parameters_ok` is false, the last gains are kept and
+    /// the step is flagged degraded.
+    pub fn estimate_fast_gains(&mut self, parameters_ok: bool) {
         let (n, m, Tp) = (self.n, self.m, self.T);
         let ok = parameters_ok && {
             let E = self.rls.theta();
@@ -196,6 +230,20 @@ impl<T: Real> AdaptiveCore<T> {
         if !ok {
             self.report.degraded = true;
         }
+    }
+
+    /// The laws (4.7) + (4.8) with the current parameters and gains, and the excitation; shifts
+    /// the history (the paper's "control law" row of Table 1).
+    pub fn apply_law(
+        &mut self,
+        k: usize,
+        p: &DVector<T>,
+        eps: &DVector<T>,
+        pd_next: &DVector<T>,
+        pd_now: &DVector<T>,
+        pd_prev: &DVector<T>,
+    ) {
+        let (n, m, Tp) = (self.n, self.m, self.T);
         // w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1).
         let two = T::one() + T::one();
         for i in 0..n {
@@ -206,16 +254,24 @@ impl<T: Real> AdaptiveCore<T> {
                 + (self.zs.1 - T::one()) * self.e_prev[i];
             self.e_prev[i] = e;
         }
+        // w <- T^-2 w, then (4.7) tau = c^e_q + A^e_qq w and (4.8) tmp = K_s^-1 (c^e_eps + A^e_ep w),
+        // written out (the generic gemv scales by alpha and beta).
         let T2 = T::one() / (Tp * Tp);
-        // (4.7)
-        self.tau.copy_from(&self.c_hat.rows(0, n));
-        self.tau.gemv(T2, &self.A_hat.view((0, 0), (n, n)), &self.w, T::one());
-        // (4.8): tmp = K_s^-1 (c^e_eps + T^-2 A^e_ep w), then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
-        self.tmp_m.copy_from(&self.c_hat.rows(n, m));
-        self.tmp_m.gemv(T2, &self.A_hat.view((n, 0), (m, n)), &self.w, T::one());
-        for j in 0..m {
-            self.tmp_m[j] /= self.K_s[j];
+        for i in 0..n {
+            self.w[i] *= T2;
         }
+        for i in 0..n + m {
+            let mut acc = self.c_hat[i];
+            for j in 0..n {
+                acc += self.A_hat[(i, j)] * self.w[j];
+            }
+            if i < n {
+                self.tau[i] = acc;
+            } else {
+                self.tmp_m[i - n] = acc / self.K_s[i - n];
+            }
+        }
+        // Then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
         for j in 0..m {
             let (a, b) = (eps[j] + self.tmp_m[j], self.X1[n + j] + self.tmp_m[j]);
             for i in 0..n {

@@ -3,7 +3,7 @@
 
 use super::Pairing;
 use super::core::AdaptiveCore;
-use flexarm_numeric::{Real, lit};
+use flexarm_numeric::Real;
 use nalgebra::DVector;
 
 impl<T: Real> AdaptiveCore<T> {
@@ -19,27 +19,27 @@ impl<T: Real> AdaptiveCore<T> {
             }
         }
         if self.samples >= 2 {
-            let half: T = lit(0.5);
             for i in 0..N {
                 let x0 = if i < n { p[i] } else { eps[i - n] };
                 self.y[i] = (x0 - (self.X1[i] + self.X1[i]) + self.X2[i]) / Tp;
             }
+            // The factors T/2, -T K_s and K_d/2 were taken once at construction (halving is exact,
+            // so these are the same numbers as `T ((a + b) / 2)` and `K_d (e0 - e2) / 2`).
             for i in 0..n {
-                self.phi[i] = Tp
-                    * match self.pairing {
-                        Pairing::Centred => (self.tau_app1[i] + self.tau_app2[i]) * half,
-                        Pairing::Literal => self.tau_app1[i],
-                    };
+                self.phi[i] = match self.pairing {
+                    Pairing::Centred => self.T_half * (self.tau_app1[i] + self.tau_app2[i]),
+                    Pairing::Literal => Tp * self.tau_app1[i],
+                };
             }
             for j in 0..m {
                 let (e0, e1, e2) = (eps[j], self.X1[n + j], self.X2[n + j]);
                 self.phi[n + j] = match self.pairing {
-                    Pairing::Centred => -Tp * self.K_s[j] * e1 - self.K_d[j] * (e0 - e2) * half,
-                    Pairing::Literal => -Tp * self.K_s[j] * e0 - self.K_d[j] * (e0 - e1),
+                    Pairing::Centred => self.neg_T_K_s[j] * e1 - self.K_d_half[j] * (e0 - e2),
+                    Pairing::Literal => self.neg_T_K_s[j] * e0 - self.K_d[j] * (e0 - e1),
                 };
             }
-            self.phi[N] = T::one();
-            self.last_rls = self.rls.update(&self.phi, &self.y);
+            // phi_k = [T tau; -T K_s eps - K_d Delta eps; 1]: the constant one is the estimator's.
+            self.last_rls = self.rls.update_affine(&self.phi, &self.y);
             self.report.estimator_reset = self.last_rls.reset;
             self.report.estimator_rejected = self.last_rls.rejected;
         }
