@@ -14,6 +14,10 @@ use nalgebra::{DVector, Matrix3, Vector3};
 pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>) {
     check_sizes(model, data, x);
     local_placements(data, x);
+    if data.planar {
+        planar_placements(data);
+        return;
+    }
     let mut R_p = Matrix3::identity();
     let mut p_p = Vector3::zeros();
     for i in 0..data.bodies.len() {
@@ -33,12 +37,49 @@ pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVecto
     data.end_rot_world = mm(&data.R_world[b], &data.end_rot);
 }
 
+/// The world placements of a planar chain (every rotation about z): the rotations composed as
+/// `(cos, sin)` pairs (4 multiplications a body instead of 27), the origins moved by their 2-D
+/// rotation (4 instead of 9; z offsets only add). The matrices written are those rotations.
+fn planar_placements<T: Real>(data: &mut Data<T>) {
+    let (zero, one) = (T::zero(), T::one());
+    let rot = |c: T, s: T| Matrix3::new(c, -s, zero, s, c, zero, zero, zero, one);
+    let (mut c, mut s) = (one, zero);
+    let mut p = Vector3::zeros();
+    for i in 0..data.bodies.len() {
+        let (R, o) = (&data.R_local[i], data.p_local[i]);
+        if i == 0 {
+            p = o;
+            (c, s) = (R[(0, 0)], R[(1, 0)]);
+        } else {
+            p = Vector3::new(p.x + (c * o.x - s * o.y), p.y + (s * o.x + c * o.y), p.z + o.z);
+            let (cl, sl) = (R[(0, 0)], R[(1, 0)]);
+            (c, s) = (c * cl - s * sl, s * cl + c * sl);
+        }
+        data.R_world[i] = rot(c, s);
+        data.p_world[i] = p;
+    }
+    let b = data.end_body;
+    let (R, pb, o) = (&data.R_world[b], data.p_world[b], data.end_offset);
+    let (c, s) = (R[(0, 0)], R[(1, 0)]);
+    data.end_pos = Vector3::new(pb.x + (c * o.x - s * o.y), pb.y + (s * o.x + c * o.y), pb.z + o.z);
+    let (ce, se) = (data.end_rot[(0, 0)], data.end_rot[(1, 0)]);
+    data.end_rot_world = rot(c * ce - s * se, s * ce + c * se);
+}
+
 /// Local placements only (used by the dynamics recursions, which work in body frames).
 #[inline]
 pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
     for (i, b) in data.bodies.iter().enumerate() {
         let qi = x[b.coord];
-        if b.revolute && b.axis_z {
+        if b.rot_z {
+            // Rz(yaw_o) Rz(q) = Rz(yaw_o + q), composed as (cos, sin) pairs.
+            let (s, co) = qi.sin_cos();
+            let (c0, s0) = (b.origin_rot[(0, 0)], b.origin_rot[(1, 0)]);
+            let (c, sn) = (c0 * co - s0 * s, s0 * co + c0 * s);
+            let (zero, one) = (T::zero(), T::one());
+            data.R_local[i] = Matrix3::new(c, -sn, zero, sn, c, zero, zero, zero, one);
+            data.p_local[i] = b.origin_pos;
+        } else if b.revolute && b.axis_z {
             // origin_rot * Rz(q): mix the first two columns.
             let (s, co) = qi.sin_cos();
             let (c0, c1) = (b.origin_rot.column(0), b.origin_rot.column(1));
@@ -124,7 +165,13 @@ pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVe
         let R = &data.R_world[i];
         let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
         let col = b.coord;
-        if b.revolute {
+        if data.planar {
+            // z = (0, 0, 1) exactly: z x r = (-r_y, r_x, 0).
+            let r = e - data.p_world[i];
+            let (zero, one) = (T::zero(), T::one());
+            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&Vector3::new(-r.y, r.x, zero));
+            data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&Vector3::new(zero, zero, one));
+        } else if b.revolute {
             data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&cross(&z, &(e - data.p_world[i])));
             data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&z);
         } else {

@@ -65,6 +65,10 @@ pub(crate) struct BodyConst<T: Real> {
     pub(crate) revolute: bool,
     /// The axis is exactly +z: the joint rotation takes the cheap `Rz` path.
     pub(crate) axis_z: bool,
+    /// A revolute +z joint whose origin rotation is itself about z (exact zeros off the xy
+    /// block, a one at (2, 2)): its local rotation is the 2-D rotation by `yaw_o + q`, composed
+    /// as `(cos, sin)` pairs.
+    pub(crate) rot_z: bool,
     pub(crate) coord: usize,
     pub(crate) origin_rot: Matrix3<T>,
     pub(crate) origin_pos: Vector3<T>,
@@ -88,6 +92,9 @@ pub struct Data<T: Real = f64> {
     pub(crate) end_body: usize,
     pub(crate) end_offset: Vector3<T>,
     pub(crate) end_rot: Matrix3<T>,
+    /// Every body is `rot_z` and the end frame's rotation is about z: the kinematics take the
+    /// planar path (2-D rotations, as the paper counts them), chosen here once from the model.
+    pub(crate) planar: bool,
     /// Rotation of each body frame in its parent frame.
     pub R_local: Vec<Matrix3<T>>,
     /// Position of each body origin in its parent frame.
@@ -145,16 +152,18 @@ impl<T: Real> Data<T> {
         let d = model.task_space().dim();
         let m3 = |m: &Matrix3<f64>| m.map(lit::<T>);
         let v3 = |v: &Vector3<f64>| v.map(lit::<T>);
-        let bodies = model
+        let bodies: Vec<BodyConst<T>> = model
             .bodies()
             .iter()
             .map(|b| {
                 let I_c = b.inertia_com;
                 let com = b.com;
                 let I_o = I_c + (Matrix3::identity() * com.dot(&com) - com * com.transpose()) * b.mass;
+                let axis_z = b.axis == Vector3::z();
                 BodyConst {
                     revolute: b.kind == JointKind::Revolute,
-                    axis_z: b.axis == Vector3::z(),
+                    axis_z,
+                    rot_z: b.kind == JointKind::Revolute && axis_z && about_z(&b.origin_rot),
                     coord: b.coord.0,
                     origin_rot: m3(&b.origin_rot),
                     origin_pos: v3(&b.origin_pos),
@@ -168,6 +177,7 @@ impl<T: Real> Data<T> {
             })
             .collect();
         let ep = model.end_point();
+        let planar = bodies.iter().all(|b: &BodyConst<T>| b.rot_z) && about_z(&ep.rot);
         let z3 = Vector3::zeros();
         let zm = Matrix3::zeros();
         Data {
@@ -177,6 +187,7 @@ impl<T: Real> Data<T> {
             end_body: ep.body.0,
             end_offset: v3(&ep.offset),
             end_rot: m3(&ep.rot),
+            planar,
             R_local: vec![zm; nb],
             p_local: vec![z3; nb],
             R_world: vec![zm; nb],
@@ -211,6 +222,11 @@ impl<T: Real> Data<T> {
     pub fn nv(&self) -> usize {
         self.A.nrows()
     }
+}
+
+/// `R` is a rotation about z: exact zeros in the third row and column but a one at (2, 2).
+fn about_z(R: &Matrix3<f64>) -> bool {
+    R[(2, 2)] == 1.0 && R[(0, 2)] == 0.0 && R[(1, 2)] == 0.0 && R[(2, 0)] == 0.0 && R[(2, 1)] == 0.0
 }
 
 /// Asserts that `data` was made for `model` and that a state vector has the model's size.

@@ -32,25 +32,44 @@ fn cholesky_solves_spd_and_flags_indefinite_with_nan() {
     assert!(x.iter().any(|v: &f64| v.is_nan()), "an indefinite matrix must not give a finite answer");
 }
 
-/// The `+z` fast paths (chosen at `Data::new` from the model) against the general axis code:
-/// every shipped model, a seeded state, the kernels that branch on `axis_z`.
+/// The `+z` and planar fast paths (chosen at `Data::new` from the model) against the general
+/// code: every shipped model, a seeded state, the kernels that branch on `axis_z`, `rot_z` and
+/// `planar`.
 #[test]
 fn z_axis_fast_paths_equal_the_general_path() {
     use flexarm_model::Model;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-    let mut seen = 0;
+    let (mut seen, mut planar) = (0, 0);
+    // The shipped models, and planar_3r with its joint origins moved off the x axis (y and z
+    // offsets, a yaw in each origin) and an end offset with y and z parts: every term of the
+    // planar path is exercised.
+    let mut models: Vec<(String, Model)> = Vec::new();
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().and_then(|e| e.to_str()) != Some("ron") {
-            continue;
+        if path.extension().and_then(|e| e.to_str()) == Some("ron") {
+            models.push((path.display().to_string(), Model::from_file(&path).unwrap()));
         }
-        let model = Model::from_file(&path).unwrap();
+    }
+    let urdf = std::fs::read_to_string(dir.join("planar_3r.urdf")).unwrap();
+    let urdf = urdf
+        .replace(r#"<origin xyz="1.0 0 0" rpy="0 0 0"/>"#, r#"<origin xyz="1.0 0.2 0.05" rpy="0 0 0.3"/>"#)
+        .replace(r#"<origin xyz="0.8 0 0" rpy="0 0 0"/>"#, r#"<origin xyz="0.8 -0.1 0.02" rpy="0 0 -0.7"/>"#);
+    let ron = std::fs::read_to_string(dir.join("planar_3r.ron")).unwrap();
+    let ron = ron.replace("offset: (0.0, 0.0, 0.0)", "offset: (0.1, 0.07, 0.02)");
+    assert!(urdf.contains("0.2 0.05") && ron.contains("0.07"), "the variant of planar_3r was not made");
+    let shifted =
+        Model::from_strs(&ron, &urdf, flexarm_model::Sources { ron: "<variant>", urdf: "<variant>" }).unwrap();
+    models.push(("planar_3r, origins shifted".into(), shifted));
+    for (path, model) in models {
         let mut fast = crate::Data::<f64>::new(&model);
         let mut slow = fast.clone();
         let n_z = fast.bodies.iter().filter(|b| b.axis_z).count();
         for b in &mut slow.bodies {
             b.axis_z = false;
+            b.rot_z = false;
         }
+        slow.planar = false;
+        planar += usize::from(fast.planar);
         let nv = model.nv();
         // A seeded LCG: states in (-1.5, 1.5).
         let mut s = 0x2545_f491_4f6c_dd1d_u64;
@@ -64,14 +83,24 @@ fn z_axis_fast_paths_equal_the_general_path() {
         let rel = |p: &DMatrix<f64>, q: &DMatrix<f64>| (p - q).norm() / (1.0 + q.norm());
         let A_fast = crate::inertia(&model, &mut fast, &x).clone();
         let A_slow = crate::inertia(&model, &mut slow, &x).clone();
-        assert!(rel(&A_fast, &A_slow) < 1e-14, "{}: CRBA {:e}", path.display(), rel(&A_fast, &A_slow));
+        assert!(rel(&A_fast, &A_slow) < 1e-14, "{}: CRBA {:e}", path, rel(&A_fast, &A_slow));
         let t_fast = DMatrix::from_column_slice(nv, 1, crate::rnea(&model, &mut fast, &x, &v, &a).as_slice());
         let t_slow = DMatrix::from_column_slice(nv, 1, crate::rnea(&model, &mut slow, &x, &v, &a).as_slice());
-        assert!(rel(&t_fast, &t_slow) < 1e-14, "{}: RNEA", path.display());
+        assert!(rel(&t_fast, &t_slow) < 1e-14, "{}: RNEA", path);
+        crate::forward_kinematics(&model, &mut fast, &x);
+        crate::forward_kinematics(&model, &mut slow, &x);
+        for i in 0..fast.bodies.len() {
+            assert!((fast.R_world[i] - slow.R_world[i]).norm() < 1e-14, "{}: R_world", path);
+            assert!((fast.p_world[i] - slow.p_world[i]).norm() < 1e-14, "{}: p_world", path);
+        }
+        assert!(
+            (fast.end_pos - slow.end_pos).norm() < 1e-14 && (fast.end_rot_world - slow.end_rot_world).norm() < 1e-14
+        );
         let J_fast = crate::jacobian(&model, &mut fast, &x).clone();
         let J_slow = crate::jacobian(&model, &mut slow, &x).clone();
-        assert!(rel(&J_fast, &J_slow) < 1e-14, "{}: Jacobian", path.display());
+        assert!(rel(&J_fast, &J_slow) < 1e-14, "{}: Jacobian", path);
         seen += usize::from(n_z > 0);
     }
     assert!(seen >= 3, "only {seen} shipped models have a +z joint: the fast path went untested");
+    assert!(planar >= 2, "only {planar} shipped models are planar: the planar path went untested");
 }

@@ -11,6 +11,9 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix, RawStorage};
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lu<T: Real> {
     lu: DMatrix<T>,
+    /// `1 / U_ii`, taken once per factorisation: the solves multiply (a division's latency on
+    /// every row of a back substitution is the serial bottleneck of a small solve).
+    rdiag: DVector<T>,
     perm: Vec<usize>,
     col: DVector<T>,
     scratch: DVector<T>,
@@ -20,7 +23,14 @@ pub struct Lu<T: Real> {
 impl<T: Real> Lu<T> {
     /// Buffers for `n x n` matrices (the only allocation).
     pub fn new(n: usize) -> Lu<T> {
-        Lu { lu: DMatrix::zeros(n, n), perm: vec![0; n], col: DVector::zeros(n), scratch: DVector::zeros(n), ok: false }
+        Lu {
+            lu: DMatrix::zeros(n, n),
+            rdiag: DVector::zeros(n),
+            perm: vec![0; n],
+            col: DVector::zeros(n),
+            scratch: DVector::zeros(n),
+            ok: false,
+        }
     }
 
     /// The dimension `n`.
@@ -34,6 +44,11 @@ impl<T: Real> Lu<T> {
         assert_eq!(a.shape(), self.lu.shape(), "Lu::factor: matrix shape");
         self.lu.copy_from(a);
         self.ok = factor_in_place(&mut self.lu, &mut self.perm);
+        if self.ok {
+            for i in 0..self.lu.nrows() {
+                self.rdiag[i] = T::one() / self.lu[(i, i)];
+            }
+        }
         self.ok
     }
 
@@ -44,7 +59,7 @@ impl<T: Real> Lu<T> {
 
     /// Solves `A y = b` in place from the last factorisation.
     pub fn solve_in_place(&mut self, b: &mut DVector<T>) {
-        solve(&self.lu, &self.perm, b, &mut self.scratch);
+        solve(&self.lu, &self.rdiag, &self.perm, b, &mut self.scratch);
     }
 
     /// Writes `A^-1` into `out` (`n x n`), column by column. The forward substitution of the unit
@@ -76,7 +91,7 @@ impl<T: Real> Lu<T> {
                 for k in i + 1..n {
                     s -= lu[(i, k)] * y[k];
                 }
-                y[i] = s / lu[(i, i)];
+                y[i] = s * self.rdiag[i];
             }
             out.set_column(j, y);
         }
@@ -88,7 +103,7 @@ impl<T: Real> Lu<T> {
         for j in 0..self.lu.nrows() {
             self.col.fill(T::zero());
             self.col[j] = T::one();
-            solve(&self.lu, &self.perm, &mut self.col, &mut self.scratch);
+            solve(&self.lu, &self.rdiag, &self.perm, &mut self.col, &mut self.scratch);
             let s = self.col.iter().fold(T::zero(), |a, v| a + v.abs());
             if s > best {
                 best = s;
@@ -130,7 +145,7 @@ fn factor_in_place<T: Real>(lu: &mut DMatrix<T>, perm: &mut [usize]) -> bool {
     true
 }
 
-fn solve<T: Real>(lu: &DMatrix<T>, perm: &[usize], b: &mut DVector<T>, scratch: &mut DVector<T>) {
+fn solve<T: Real>(lu: &DMatrix<T>, rdiag: &DVector<T>, perm: &[usize], b: &mut DVector<T>, scratch: &mut DVector<T>) {
     let n = lu.nrows();
     for i in 0..n {
         let mut s = b[perm[i]];
@@ -144,7 +159,7 @@ fn solve<T: Real>(lu: &DMatrix<T>, perm: &[usize], b: &mut DVector<T>, scratch: 
         for k in i + 1..n {
             s -= lu[(i, k)] * scratch[k];
         }
-        scratch[i] = s / lu[(i, i)];
+        scratch[i] = s * rdiag[i];
     }
     b.copy_from(scratch);
 }

@@ -31,9 +31,12 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) fast_ws: FastWorkspace<T>,
     pub(super) K1_hat: DMatrix<T>,
     pub(super) K2_hat: DMatrix<T>,
-    pub(super) A_hat: DMatrix<T>,
     pub(super) c_hat: DVector<T>,
+    /// The factorisation of the last regular `E^e` (`A^e = (E^e)^-1` is applied by solves), and
+    /// the one being tried this sample: a singular estimate keeps the last good parameters.
     pub(super) lu: Lu<T>,
+    pub(super) lu_try: Lu<T>,
+    pub(super) z: DVector<T>,
     // History: X = [p; eps] at k-1, k-2; applied torques over the last two periods; errors.
     pub(super) X1: DVector<T>,
     pub(super) X2: DVector<T>,
@@ -93,9 +96,10 @@ impl<T: Real> AdaptiveCore<T> {
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
             K2_hat: DMatrix::zeros(n, m),
-            A_hat: DMatrix::zeros(N, N),
             c_hat: DVector::zeros(N),
             lu: Lu::new(N),
+            lu_try: Lu::new(N),
+            z: DVector::zeros(N),
             X1: DVector::zeros(N),
             X2: DVector::zeros(N),
             tau_app1: DVector::zeros(n),
@@ -129,20 +133,23 @@ impl<T: Real> AdaptiveCore<T> {
         self.rls.theta().view((0, 0), (N, N))
     }
 
-    /// Parameters `A^e = (E^e)^-1`, `c^e = -T^-1 A^e theta_c` from the estimate (held as `A_hat`, `c_hat`,
-    /// so that they cannot be read as the eps-blocks `A_ee`, `c_e`); false if `E^e` is singular.
+    /// Parameters `A^e = (E^e)^-1` (held as the factorisation of `E^e`), `c^e = -T^-1 A^e theta_c`
+    /// (held as `c_hat`, so that it cannot be read as the eps-block `c_e`) from the estimate; false
+    /// if `E^e` is singular.
     pub fn parameters(&mut self) -> bool {
         self.invert_estimate() && self.offset_estimate()
     }
 
-    /// The inversion `A^e = (E^e)^-1` alone (the paper's "inversion" row of Table 1); false if
-    /// `E^e` is singular.
+    /// The paper's "inversion" row of Table 1: `E^e` factorised by LU, so that `A^e = (E^e)^-1`
+    /// is applied by two solves (for `c^e` and in the law) instead of being formed
+    /// (`(n+m)^3 / 3` multiplications against `(n+m)^3`). False if `E^e` is singular; the last
+    /// regular factorisation is then kept.
     pub fn invert_estimate(&mut self) -> bool {
         let N = self.n + self.m;
-        if !self.lu.factor(&self.rls.theta().view((0, 0), (N, N))) {
+        if !self.lu_try.factor(&self.rls.theta().view((0, 0), (N, N))) {
             return false;
         }
-        self.lu.inverse_to(&mut self.A_hat);
+        core::mem::swap(&mut self.lu, &mut self.lu_try);
         true
     }
 
@@ -150,18 +157,14 @@ impl<T: Real> AdaptiveCore<T> {
     /// parameter is not finite.
     pub fn offset_estimate(&mut self) -> bool {
         let N = self.n + self.m;
-        let theta = self.rls.theta();
-        // Written out (the generic gemv scales by alpha and beta).
+        // c^e = -T^-1 (E^e)^-1 theta_c by one solve.
+        self.z.copy_from(&self.rls.theta().column(N));
+        self.lu.solve_in_place(&mut self.z);
         let k = -T::one() / self.T;
-        let tc = theta.column(N);
         for i in 0..N {
-            let mut acc = self.A_hat[(i, 0)] * tc[0];
-            for j in 1..N {
-                acc += self.A_hat[(i, j)] * tc[j];
-            }
-            self.c_hat[i] = k * acc;
+            self.c_hat[i] = k * self.z[i];
         }
-        self.A_hat.iter().all(|v| v.is_finite())
+        self.c_hat.iter().all(|v| v.is_finite())
     }
 
     /// One sample: estimator update with the newest data ([`AdaptiveCore::update_estimator`]), the
@@ -254,22 +257,21 @@ impl<T: Real> AdaptiveCore<T> {
                 + (self.zs.1 - T::one()) * self.e_prev[i];
             self.e_prev[i] = e;
         }
-        // w <- T^-2 w, then (4.7) tau = c^e_q + A^e_qq w and (4.8) tmp = K_s^-1 (c^e_eps + A^e_ep w),
-        // written out (the generic gemv scales by alpha and beta).
+        // z = A^e [T^-2 w; 0] by one solve with E^e, then (4.7) tau = c^e_q + z_q and (4.8)
+        // tmp = K_s^-1 (c^e_eps + z_eps).
         let T2 = T::one() / (Tp * Tp);
         for i in 0..n {
-            self.w[i] *= T2;
+            self.z[i] = T2 * self.w[i];
         }
-        for i in 0..n + m {
-            let mut acc = self.c_hat[i];
-            for j in 0..n {
-                acc += self.A_hat[(i, j)] * self.w[j];
-            }
-            if i < n {
-                self.tau[i] = acc;
-            } else {
-                self.tmp_m[i - n] = acc / self.K_s[i - n];
-            }
+        for j in 0..m {
+            self.z[n + j] = T::zero();
+        }
+        self.lu.solve_in_place(&mut self.z);
+        for i in 0..n {
+            self.tau[i] = self.c_hat[i] + self.z[i];
+        }
+        for j in 0..m {
+            self.tmp_m[j] = (self.c_hat[n + j] + self.z[n + j]) / self.K_s[j];
         }
         // Then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
         for j in 0..m {
