@@ -160,7 +160,13 @@ fn time_ns(mut f: impl FnMut(), iters: usize) -> f64 {
 }
 
 /// Time of one adaptive step (kinematics + RLSE + inversion + control law) in scalar `T`.
-fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<f64> {
+/// Samples between restarts of the timed core (its fixed-state loop is open); it is also
+/// restarted after a rejected sample.
+const RESTART: usize = 40;
+
+/// Also returns the fraction of the timed samples whose estimator update ran (a rejected sample
+/// skips the RLS work, so a timing with rejections understates the step).
+fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<(f64, f64)> {
     let (n, m) = (model.n(), model.m());
     let x = state(model);
     let theta0 = model_theta(model, &x, &DVector::zeros(n + m), 0.005)
@@ -176,21 +182,30 @@ fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<f64> {
     )?;
     let mut data = Data::<T>::new(model);
     let xt: DVector<T> = x.map(nalgebra::convert);
-    let pd = DVector::<T>::from_fn(n, |i, _| nalgebra::convert(0.5 + 0.01 * i as f64));
+    // The desired point is the measured one: an open loop far from it explodes within samples.
+    let pd: DVector<T> = dy::end_point(model, &mut data, &xt).clone();
     let mut eps = DVector::<T>::zeros(m);
     let mut p = DVector::<T>::zeros(n);
-    let mut k = 0usize;
-    Ok(time_ns(
+    let theta0_t: DMatrix<T> = theta0.map(nalgebra::convert);
+    let (mut k, mut steps) = (0usize, 0usize);
+    let t = time_ns(
         || {
+            // Restarted every RESTART samples, before the open loop drifts (see the report).
+            if k == RESTART || core.report.estimator_rejected {
+                core.restart(&theta0_t);
+                k = 0;
+            }
             p.copy_from(dy::end_point(model, &mut data, black_box(&xt)));
             for j in 0..m {
                 eps[j] = xt[n + j];
             }
-            k += 1;
             black_box(core.step(k, &p, &eps, &pd, &pd, &pd));
+            k += 1;
+            steps += 1;
         },
         20_000,
-    ))
+    );
+    Ok((t, core.rls.updates() as f64 / steps.max(1) as f64))
 }
 
 pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>) -> Result<()> {
@@ -255,10 +270,10 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             "| ({n}, {m}) | **total** (the whole step) | **{ta}** | **{tm}** | | | {} / {} |",
             printed[8], printed[9]
         );
-        let t64 = time_adaptive::<f64>(&model)?;
-        let t32 = time_adaptive::<f32>(&model)?;
+        let (t64, u64_frac) = time_adaptive::<f64>(&model)?;
+        let (t32, _) = time_adaptive::<f32>(&model)?;
         rows_json.push(json!({"n": n, "m": m, "rows": Value::Object(rows), "total_add": ta, "total_mul": tm,
-            "time_ns_f64": t64, "time_ns_f32": t32, "paper_time_ms_80386": t386, "paper_time_ms_80386_87": t387,
+            "time_ns_f64": t64, "time_ns_f32": t32, "timing_update_fraction_f64": u64_frac, "paper_time_ms_80386": t386, "paper_time_ms_80386_87": t387,
             "paper_total_add": printed[8], "paper_total_mul": printed[9],
             "paper_rows_total_add": la, "paper_rows_total_mul": lm}));
     }
@@ -324,20 +339,21 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         fits.insert((*row).into(), json!({"add": fa, "mul": fm}));
     }
     // Table 2 times.
-    report.push_str("\nTable 2 layout: time of one adaptive step (kinematics + RLSE + inversion + control law) on this machine (median of 9 batches of 20 000 steps, measured by `cargo xtask reproduce`; the criterion benchmarks in docs/benchmarks.md measure the same step), beside the paper's 80386 times (paper's values).\n\n| (n, m) | ours f64 (ns) | ours f32 (ns) | paper 80386, 32-bit integer (ms) | paper 80386-87, 64-bit float (ms) | speed-up vs 80386-87 (f64) |\n|---|---|---|---|---|---|\n");
+    report.push_str("\nTable 2 layout: time of one adaptive step (kinematics + RLSE + inversion + control law) on this machine (median of 9 batches of 20 000 steps, measured by `cargo xtask reproduce` at a fixed state: the deflections constant, the desired point equal to the measured one, the paper's excitation on), beside the paper's 80386 times (paper's values). At a fixed state the loop is open: the estimates drift until the estimator rejects every sample (which skips its work: before this was measured, with a desired point 0.5 m away, the timed loop ran the update on none of its samples), so the timed core is restarted from its prior every 40 samples and after a rejected sample, and the last column says how many of the timed samples ran the update (the first two after a restart have no regression yet). The criterion benchmark `adaptive_step_paper_arm` (docs/benchmarks.md) replays a recorded closed-loop run of the paper's arm instead, every sample's update included.\n\n| (n, m) | ours f64 (ns) | ours f32 (ns) | paper 80386, 32-bit integer (ms) | paper 80386-87, 64-bit float (ms) | speed-up vs 80386-87 (f64) | estimator updates run (f64 timing) |\n|---|---|---|---|---|---|---|\n");
     for r in &rows_json {
         let (t64, t387) =
             (r["time_ns_f64"].as_f64().unwrap_or(f64::NAN), r["paper_time_ms_80386_87"].as_f64().unwrap_or(f64::NAN));
         let _ = writeln!(
             report,
-            "| ({}, {}) | {:.0} | {:.0} | {} | {} | {:.0}x |",
+            "| ({}, {}) | {:.0} | {:.0} | {} | {} | {:.0}x | {:.0} % |",
             r["n"],
             r["m"],
             t64,
             r["time_ns_f32"].as_f64().unwrap_or(f64::NAN),
             r["paper_time_ms_80386"],
             t387,
-            t387 * 1e6 / t64
+            t387 * 1e6 / t64,
+            100.0 * r["timing_update_fraction_f64"].as_f64().unwrap_or(f64::NAN)
         );
     }
     // Other kernels per sample, and Fu's Newton-Euler count.

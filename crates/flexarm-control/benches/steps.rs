@@ -16,31 +16,72 @@ use std::time::Duration;
 fn adaptive<T: Real>(c: &mut Criterion, label: &str) {
     let model = flexarm_model::sample::bodur_sezer_2link();
     let x = DVector::from_column_slice(&[-0.8, 1.6, -0.1]);
-    let theta0 = model_theta(&model, &x, &DVector::zeros(3), 0.005).unwrap();
-    let mut core = AdaptiveCore::<T>::new(
-        2,
-        1,
-        model.stiffness(),
-        model.spring_damping(),
-        &AdaptiveConfig::bodur_sezer_1993(),
-        0.005,
-        theta0.map(nalgebra::convert),
-    )
-    .unwrap();
-    let mut data = Data::<T>::new(&model);
-    let mut xt: DVector<T> = x.map(nalgebra::convert);
-    let pd = DVector::<T>::from_fn(2, |i, _| nalgebra::convert(0.7 - 0.7 * i as f64));
-    let mut eps = DVector::<T>::zeros(1);
-    let mut p = DVector::<T>::zeros(2);
+    adaptive_on::<T>(c, label, &model, x);
+}
+
+/// The adaptive step on `model`, replaying the measurements of a closed-loop run from `x` (rest):
+/// the plant is `forward_dynamics` integrated by semi-implicit Euler (400 substeps a sample), the
+/// reference a 10-cm cosine move in x over 2 s then a hold, the paper's excitation on. The run
+/// (1200 samples) is recorded first; the benchmark then feeds sample after sample to a core in
+/// the same state as in the run (restarted at each wrap), so it does exactly the run's work: the
+/// end point from the recorded state, then the step.
+fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::Model, x: DVector<f64>) {
+    let (n, m) = (model.n(), model.m());
+    let (t_s, samples) = (0.005, 1200usize);
+    let theta0 = model_theta(model, &x, &DVector::zeros(n + m), t_s).unwrap();
+    let config = AdaptiveConfig::bodur_sezer_1993();
+    let new_core = |th: &nalgebra::DMatrix<f64>| {
+        AdaptiveCore::<T>::new(n, m, model.stiffness(), model.spring_damping(), &config, t_s, th.map(nalgebra::convert))
+            .unwrap()
+    };
+    let dim = model.task_space().dim();
+    // The recorded run (f64 plant, the core in T).
+    let mut data = Data::<f64>::new(model);
+    let p0 = dy::end_point(model, &mut data, &x).clone();
+    let pd_at = |k: usize| {
+        let s = (k as f64 * t_s / 2.0).min(1.0);
+        let mut pd = p0.clone();
+        pd[0] += 0.05 * (1.0 - (std::f64::consts::PI * s).cos());
+        pd.map(|v| nalgebra::convert::<f64, T>(v))
+    };
+    let mut core = new_core(&theta0);
+    let (mut xs, mut vs) = (x.clone(), DVector::zeros(n + m));
+    let mut rec: Vec<DVector<T>> = Vec::with_capacity(samples);
+    let h = t_s / 400.0;
+    for k in 0..samples {
+        let p: DVector<T> = dy::end_point(model, &mut data, &xs).map(nalgebra::convert);
+        let eps: DVector<T> = xs.rows(n, m).map(nalgebra::convert);
+        let (prev, now, next) = (pd_at(k.saturating_sub(1)), pd_at(k), pd_at(k + 1));
+        let tau: DVector<f64> =
+            core.step(k, &p, &eps, &next, &now, &prev).map(|v| nalgebra::try_convert(v).unwrap_or(f64::NAN));
+        rec.push(xs.map(nalgebra::convert));
+        for _ in 0..400 {
+            let a = dy::forward_dynamics(model, &mut data, &xs, &vs, &tau).clone();
+            vs += &a * h;
+            xs += &vs * h;
+        }
+        assert!(xs.iter().all(|v| v.is_finite() && v.abs() < 10.0), "{label}: the recorded run diverged at sample {k}");
+    }
+    let mut dt = Data::<T>::new(model);
+    let (mut p, mut eps) = (DVector::<T>::zeros(dim), DVector::<T>::zeros(m));
+    let refs: Vec<_> = (0..=samples).map(pd_at).collect();
+    let mut core = new_core(&theta0);
     let mut k = 0usize;
-    let small: T = nalgebra::convert(1e-6);
     c.bench_function(label, |b| {
         b.iter(|| {
+            if k == samples {
+                core.restart(&theta0.map(nalgebra::convert));
+                k = 0;
+            }
+            let xk = black_box(&rec[k]);
+            p.copy_from(dy::end_point(model, &mut dt, xk));
+            for j in 0..m {
+                eps[j] = xk[n + j];
+            }
+            let (prev, now, next) = (&refs[k.saturating_sub(1)], &refs[k], &refs[k + 1]);
+            let t = black_box(core.step(k, &p, &eps, next, now, prev)[0]);
             k += 1;
-            xt[2] += small;
-            p.copy_from(dy::end_point(&model, &mut data, black_box(&xt)));
-            eps[0] = xt[2];
-            black_box(core.step(k, &p, &eps, &pd, &pd, &pd)[0])
+            t
         })
     });
 }

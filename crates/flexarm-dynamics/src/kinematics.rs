@@ -27,7 +27,16 @@ pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVecto
             p_p = data.p_local[0];
         } else {
             p_p += mv(&R_p, &data.p_local[i]);
-            R_p = mm(&R_p, &data.R_local[i]);
+            let b = &data.bodies[i];
+            R_p = match (b.axis_k, b.origin_identity) {
+                // R_p R_k(q): two columns of R_p mixed (12 multiplications instead of 27).
+                (Some(k), true) => {
+                    let R = &data.R_local[i];
+                    let (a, bb) = ((k + 1) % 3, (k + 2) % 3);
+                    mix_columns(&R_p, k, R[(a, a)], R[(bb, a)], true)
+                }
+                _ => mm(&R_p, &data.R_local[i]),
+            };
         }
         data.R_world[i] = R_p;
         data.p_world[i] = p_p;
@@ -66,6 +75,29 @@ fn planar_placements<T: Real>(data: &mut Data<T>) {
     data.end_rot_world = rot(c * ce - s * se, s * ce + c * se);
 }
 
+/// `M R_k(angle)` for the rotation about `+e_k` with `(cos, sin) = (c, s)`: with `(a, b)` the
+/// axes after `k` (cyclically), column `a` becomes `M_a c + M_b s` and column `b` becomes
+/// `M_b c - M_a s`; column `k` stays. When `mul` is false, `M` is the identity and the rotation
+/// is written without products.
+#[inline(always)]
+pub(crate) fn mix_columns<T: Real>(M: &Matrix3<T>, k: usize, c: T, s: T, mul: bool) -> Matrix3<T> {
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let mut R = *M;
+    if mul {
+        for r in 0..3 {
+            let (ma, mb) = (M[(r, a)], M[(r, b)]);
+            R[(r, a)] = ma * c + mb * s;
+            R[(r, b)] = mb * c - ma * s;
+        }
+    } else {
+        R[(a, a)] = c;
+        R[(b, a)] = s;
+        R[(a, b)] = -s;
+        R[(b, b)] = c;
+    }
+    R
+}
+
 /// Local placements only (used by the dynamics recursions, which work in body frames).
 #[inline]
 pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
@@ -79,14 +111,15 @@ pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
             let (zero, one) = (T::zero(), T::one());
             data.R_local[i] = Matrix3::new(c, -sn, zero, sn, c, zero, zero, zero, one);
             data.p_local[i] = b.origin_pos;
-        } else if b.revolute && b.axis_z {
-            // origin_rot * Rz(q): mix the first two columns.
+        } else if let Some(k) = b.axis_k {
+            // origin_rot * R_k(q): R_k turns column a into b (a, b the axes after k, cyclically),
+            // so the product mixes those two columns of origin_rot (or is R_k itself).
             let (s, co) = qi.sin_cos();
-            let (c0, c1) = (b.origin_rot.column(0), b.origin_rot.column(1));
-            let R = &mut data.R_local[i];
-            R.set_column(0, &(c0 * co + c1 * s));
-            R.set_column(1, &(c1 * co - c0 * s));
-            R.set_column(2, &b.origin_rot.column(2));
+            data.R_local[i] = if b.origin_identity {
+                mix_columns(&Matrix3::identity(), k, co, s, false)
+            } else {
+                mix_columns(&b.origin_rot, k, co, s, true)
+            };
             data.p_local[i] = b.origin_pos;
         } else if b.revolute {
             data.R_local[i] = mm(&b.origin_rot, &axis_angle(&b.axis, qi));

@@ -69,6 +69,12 @@ pub(crate) struct BodyConst<T: Real> {
     /// block, a one at (2, 2)): its local rotation is the 2-D rotation by `yaw_o + q`, composed
     /// as `(cos, sin)` pairs.
     pub(crate) rot_z: bool,
+    /// A revolute joint about exactly `+e_k`: its rotation mixes two columns (12
+    /// multiplications instead of Rodrigues' formula and a 3x3 product).
+    pub(crate) axis_k: Option<usize>,
+    /// The joint's origin rotation is exactly the identity: with `axis_k`, the local rotation is
+    /// `R_k(q)` itself and the world rotation mixes two columns of the parent's.
+    pub(crate) origin_identity: bool,
     pub(crate) coord: usize,
     pub(crate) origin_rot: Matrix3<T>,
     pub(crate) origin_pos: Vector3<T>,
@@ -164,6 +170,12 @@ impl<T: Real> Data<T> {
                     revolute: b.kind == JointKind::Revolute,
                     axis_z,
                     rot_z: b.kind == JointKind::Revolute && axis_z && about_z(&b.origin_rot),
+                    axis_k: if b.kind == JointKind::Revolute {
+                        (0..3).find(|&k| b.axis == Vector3::ith(k, 1.0))
+                    } else {
+                        None
+                    },
+                    origin_identity: b.origin_rot == Matrix3::identity(),
                     coord: b.coord.0,
                     origin_rot: m3(&b.origin_rot),
                     origin_pos: v3(&b.origin_pos),

@@ -60,6 +60,10 @@ fn z_axis_fast_paths_equal_the_general_path() {
     let shifted =
         Model::from_strs(&ron, &urdf, flexarm_model::Sources { ron: "<variant>", urdf: "<variant>" }).unwrap();
     models.push(("planar_3r, origins shifted".into(), shifted));
+    // Spatial chains with joints about x, y and z and identity origins (the coordinate-axis path).
+    for (n, m) in [(5, 3), (6, 6)] {
+        models.push((format!("generate::chain({n}, {m})"), flexarm_model::generate::chain(n, m).unwrap()));
+    }
     for (path, model) in models {
         let mut fast = crate::Data::<f64>::new(&model);
         let mut slow = fast.clone();
@@ -67,6 +71,8 @@ fn z_axis_fast_paths_equal_the_general_path() {
         for b in &mut slow.bodies {
             b.axis_z = false;
             b.rot_z = false;
+            b.axis_k = None;
+            b.origin_identity = false;
         }
         slow.planar = false;
         planar += usize::from(fast.planar);
