@@ -81,19 +81,28 @@ fn planar_placements<T: Real>(data: &mut Data<T>) {
 /// is written without products.
 #[inline(always)]
 pub(crate) fn mix_columns<T: Real>(M: &Matrix3<T>, k: usize, c: T, s: T, mul: bool) -> Matrix3<T> {
-    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    // Constant column indices per axis, so that each case compiles to straight-line code.
+    match k {
+        0 => mix::<T, 1, 2>(M, c, s, mul),
+        1 => mix::<T, 2, 0>(M, c, s, mul),
+        _ => mix::<T, 0, 1>(M, c, s, mul),
+    }
+}
+
+#[inline(always)]
+fn mix<T: Real, const A: usize, const B: usize>(M: &Matrix3<T>, c: T, s: T, mul: bool) -> Matrix3<T> {
     let mut R = *M;
     if mul {
         for r in 0..3 {
-            let (ma, mb) = (M[(r, a)], M[(r, b)]);
-            R[(r, a)] = ma * c + mb * s;
-            R[(r, b)] = mb * c - ma * s;
+            let (ma, mb) = (M[(r, A)], M[(r, B)]);
+            R[(r, A)] = ma * c + mb * s;
+            R[(r, B)] = mb * c - ma * s;
         }
     } else {
-        R[(a, a)] = c;
-        R[(b, a)] = s;
-        R[(a, b)] = -s;
-        R[(b, b)] = c;
+        R[(A, A)] = c;
+        R[(B, A)] = s;
+        R[(A, B)] = -s;
+        R[(B, B)] = c;
     }
     R
 }
