@@ -265,7 +265,8 @@ fn bad_scenarios_give_their_errors() {
 }
 
 /// The controller's own checks refuse a scenario at load (`Scenario::load`, `load_str`), naming
-/// the field: an unstable pole, a NaN forgetting factor, an RLS reset bound that is not positive.
+/// the field: an unstable pole, a NaN pole (said to be no number, not "unstable"), a NaN
+/// forgetting factor, an RLS reset bound that is not positive.
 #[test]
 fn a_controller_the_spec_cannot_build_is_refused_at_load() {
     let path = scenario_path("adaptive");
@@ -273,6 +274,8 @@ fn a_controller_the_spec_cannot_build_is_refused_at_load() {
     assert!(Scenario::load_str(&text, &path).is_ok());
     for (from, to, field) in [
         ("fast: Continuous(-60.0)", "fast: Discrete(1.02)", "controller.fast"),
+        ("fast: Continuous(-60.0)", "fast: Continuous(NaN)", "is not a finite number"),
+        ("fast: Continuous(-60.0)", "fast: Discrete(NaN)", "is not a finite number"),
         ("forgetting: 0.8", "forgetting: NaN", "forgetting"),
         ("reset_above: 50.0", "reset_above: -1.0", "reset_above"),
     ] {

@@ -18,8 +18,8 @@ pub enum TimescaleError {
         /// Fictitious joints.
         m: usize,
     },
-    /// A requested discrete pole outside the open unit disc.
-    #[error("{which} pole z = {z} is not inside the unit circle: the closed loop would be unstable")]
+    /// A requested discrete pole outside the open unit disc (or not a number).
+    #[error("{which} pole z = {z} {}", pole_problem(.z))]
     UnstablePole {
         /// "slow" or "fast".
         which: &'static str,
@@ -29,6 +29,15 @@ pub enum TimescaleError {
     /// `A` (or `E_ep E_ep^T`) is singular at this state.
     #[error("singular matrix in the design: {0}")]
     Singular(&'static str),
+}
+
+/// What is wrong with a refused pole: not a number, or outside the unit circle.
+fn pole_problem(z: &f64) -> &'static str {
+    if z.is_finite() {
+        "is not inside the unit circle: the closed loop would be unstable"
+    } else {
+        "is not a finite number: give a finite time constant or pole (a continuous pole s < 0, a discrete |z| < 1)"
+    }
 }
 
 /// Checks a discrete pole for stability.
