@@ -204,8 +204,6 @@ pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVe
     data.J6.fill(T::zero());
     for i in 0..=data.end_body {
         let b = &data.bodies[i];
-        let R = &data.R_world[i];
-        let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
         let col = b.coord;
         if data.planar {
             // z = (0, 0, 1) exactly: z x r = (-r_y, r_x, 0).
@@ -213,7 +211,11 @@ pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVe
             let (zero, one) = (T::zero(), T::one());
             data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&Vector3::new(-r.y, r.x, zero));
             data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&Vector3::new(zero, zero, one));
-        } else if b.revolute {
+            continue;
+        }
+        let R = &data.R_world[i];
+        let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
+        if b.revolute {
             data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&cross(&z, &(e - data.p_world[i])));
             data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&z);
         } else {

@@ -45,22 +45,7 @@ pub(crate) fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
 /// `R M R^T`, written out.
 #[inline(always)]
 pub(crate) fn rotate<T: Real>(R: &Matrix3<T>, M: &Matrix3<T>) -> Matrix3<T> {
-    // RM = R M; out = RM R^T: out_ij = sum_k RM_ik R_jk.
-    let mut RM = Matrix3::zeros();
-    for j in 0..3 {
-        let c = mv(R, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
-        RM[(0, j)] = c.x;
-        RM[(1, j)] = c.y;
-        RM[(2, j)] = c.z;
-    }
-    let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        let c = mv(&RM, &Vector3::new(R[(j, 0)], R[(j, 1)], R[(j, 2)]));
-        out[(0, j)] = c.x;
-        out[(1, j)] = c.y;
-        out[(2, j)] = c.z;
-    }
-    out
+    mm(&mm(R, M), &R.transpose())
 }
 
 /// `[r]x M`: each column `r x m_j`.
@@ -99,13 +84,7 @@ pub(crate) fn outer<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Matrix3<T> {
 /// result (45 multiplications instead of 54), mirrored.
 #[inline(always)]
 pub(crate) fn rotate_sym<T: Real>(R: &Matrix3<T>, M: &Matrix3<T>) -> Matrix3<T> {
-    let mut RM = Matrix3::zeros();
-    for j in 0..3 {
-        let c = mv(R, &Vector3::new(M[(0, j)], M[(1, j)], M[(2, j)]));
-        RM[(0, j)] = c.x;
-        RM[(1, j)] = c.y;
-        RM[(2, j)] = c.z;
-    }
+    let RM = mm(R, M);
     let e = |a: usize, b: usize| RM[(a, 0)] * R[(b, 0)] + RM[(a, 1)] * R[(b, 1)] + RM[(a, 2)] * R[(b, 2)];
     let (m00, m01, m02, m11, m12, m22) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
     Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)

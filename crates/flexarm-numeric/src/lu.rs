@@ -85,14 +85,7 @@ impl<T: Real> Lu<T> {
                 }
                 y[i] = s;
             }
-            // U x = y.
-            for i in (0..n).rev() {
-                let mut s = y[i];
-                for k in i + 1..n {
-                    s -= lu[(i, k)] * y[k];
-                }
-                y[i] = s * self.rdiag[i];
-            }
+            back_substitute(lu, &self.rdiag, y);
             out.set_column(j, y);
         }
     }
@@ -154,14 +147,19 @@ fn solve<T: Real>(lu: &DMatrix<T>, rdiag: &DVector<T>, perm: &[usize], b: &mut D
         }
         scratch[i] = s;
     }
-    for i in (0..n).rev() {
-        let mut s = scratch[i];
-        for k in i + 1..n {
-            s -= lu[(i, k)] * scratch[k];
-        }
-        scratch[i] = s * rdiag[i];
-    }
+    back_substitute(lu, rdiag, scratch);
     b.copy_from(scratch);
+}
+
+/// `U x = y` in place, `U` the upper triangle of `lu` with the reciprocals `rdiag` of its diagonal.
+fn back_substitute<T: Real>(lu: &DMatrix<T>, rdiag: &DVector<T>, y: &mut DVector<T>) {
+    for i in (0..lu.nrows()).rev() {
+        let mut s = y[i];
+        for k in i + 1..lu.nrows() {
+            s -= lu[(i, k)] * y[k];
+        }
+        y[i] = s * rdiag[i];
+    }
 }
 
 /// 1-norm of a matrix or view (largest absolute column sum).

@@ -122,43 +122,40 @@ pub fn fast_gains_from<T: Real>(
             ws.R2[(i, j)] = if i == j { f2 * e + d2 } else { f2 * e };
         }
     }
-    if m == n {
-        // Square E_ep: E_ep^T (E_ep E_ep^T)^-1 = E_ep^-1, so K = E_ep^-1 R by one factorisation
-        // (and the conditioning of E_ep, not of its square).
-        if !ws.lu.factor(E_ep) {
-            return Err(TimescaleError::Singular(
-                "E_ep in (3.8): the fast modes are not controllable from the torques",
-            ));
-        }
-        for (R, K) in [(&ws.R1, &mut *K1), (&ws.R2, &mut *K2)] {
-            for j in 0..m {
-                ws.col.copy_from(&R.column(j));
-                ws.lu.solve_in_place(&mut ws.col);
-                K.set_column(j, &ws.col);
+    // Square E_ep: E_ep^T (E_ep E_ep^T)^-1 = E_ep^-1, so K = E_ep^-1 R by one factorisation
+    // (and the conditioning of E_ep, not of its square). Otherwise EEt = E_ep E_ep^T (the upper
+    // triangle, mirrored) and K = E_ep^T EEt^-1 R.
+    let square = m == n;
+    let factored = if square {
+        ws.lu.factor(E_ep)
+    } else {
+        for j in 0..m {
+            for i in 0..=j {
+                let mut acc = E_ep[(i, 0)] * E_ep[(j, 0)];
+                for r in 1..n {
+                    acc += E_ep[(i, r)] * E_ep[(j, r)];
+                }
+                ws.EEt[(i, j)] = acc;
+                ws.EEt[(j, i)] = acc;
             }
         }
-        return Ok(());
-    }
-    // EEt = E_ep E_ep^T (the upper triangle, mirrored), then K = E_ep^T EEt^-1 R column by column.
-    for j in 0..m {
-        for i in 0..=j {
-            let mut acc = E_ep[(i, 0)] * E_ep[(j, 0)];
-            for r in 1..n {
-                acc += E_ep[(i, r)] * E_ep[(j, r)];
-            }
-            ws.EEt[(i, j)] = acc;
-            ws.EEt[(j, i)] = acc;
-        }
-    }
-    if !ws.lu.factor(&ws.EEt) {
-        return Err(TimescaleError::Singular(
-            "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques",
-        ));
+        ws.lu.factor(&ws.EEt)
+    };
+    if !factored {
+        return Err(TimescaleError::Singular(if square {
+            "E_ep in (3.8): the fast modes are not controllable from the torques"
+        } else {
+            "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques"
+        }));
     }
     for (R, K) in [(&ws.R1, &mut *K1), (&ws.R2, &mut *K2)] {
         for j in 0..m {
             ws.col.copy_from(&R.column(j));
             ws.lu.solve_in_place(&mut ws.col);
+            if square {
+                K.set_column(j, &ws.col);
+                continue;
+            }
             for r in 0..n {
                 let mut s = E_ep[(0, r)] * ws.col[0];
                 for i in 1..m {
