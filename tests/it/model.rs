@@ -190,50 +190,6 @@ fn messages_say_what_is_allowed() {
     assert!(e.contains("unchecked_inertia_links"), "{e}");
 }
 
-/// A robot description written the way ROS packages publish them: a `world` link, a fixed `base`
-/// frame off `base_link`, an arm of three revolute joints, a camera on a fixed joint off link 2,
-/// `tool0` and `ee_link` frames on the last link, a two-finger prismatic gripper, meshes,
-/// transmissions and gazebo tags.
-pub(crate) fn ros_style_urdf() -> String {
-    let inertial = |m: f64, x: f64| {
-        format!(
-            r#"<inertial><origin xyz="{x} 0 0"/><mass value="{m}"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#
-        )
-    };
-    format!(
-        r#"<?xml version="1.0"?>
-<robot name="rosarm">
-  <link name="world"/>
-  <joint name="world_joint" type="fixed"><parent link="world"/><child link="base_link"/><origin xyz="0 0 0.1"/></joint>
-  <link name="base_link">{b}<visual><geometry><mesh filename="package://rosarm/meshes/base.dae"/></geometry></visual></link>
-  <joint name="base_link-base_fixed_joint" type="fixed"><parent link="base_link"/><child link="base"/><origin rpy="0 0 3.14159"/></joint>
-  <link name="base"/>
-  <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="link1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
-  <link name="link1">{l1}</link>
-  <joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="0.3 0 0" rpy="1.5708 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
-  <link name="link2">{l2}</link>
-  <joint name="camera_joint" type="fixed"><parent link="link2"/><child link="camera_link"/><origin xyz="0.1 0.05 0"/></joint>
-  <link name="camera_link"><inertial><origin xyz="0 0 0.02"/><mass value="0.3"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
-  <joint name="wrist" type="revolute"><parent link="link2"/><child link="link3"/><origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="5" velocity="1"/></joint>
-  <link name="link3">{l3}</link>
-  <joint name="tool0_joint" type="fixed"><parent link="link3"/><child link="tool0"/><origin xyz="0.1 0 0"/></joint>
-  <link name="tool0"/>
-  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee_link"/><origin xyz="0.12 0 0"/></joint>
-  <link name="ee_link"/>
-  <joint name="finger_joint1" type="prismatic"><parent link="tool0"/><child link="finger1"/><origin xyz="0.02 0 0"/><axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
-  <link name="finger1"><inertial><origin xyz="0.01 0 0"/><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
-  <joint name="finger_joint2" type="prismatic"><parent link="tool0"/><child link="finger2"/><origin xyz="0.02 0 0"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/><mimic joint="finger_joint1"/></joint>
-  <link name="finger2"><inertial><origin xyz="0.01 0 0"/><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
-  <transmission name="tran1"><type>transmission_interface/SimpleTransmission</type><joint name="shoulder"><hardwareInterface>EffortJointInterface</hardwareInterface></joint></transmission>
-  <gazebo reference="link1"><material>Gazebo/Orange</material></gazebo>
-</robot>"#,
-        b = inertial(4.0, 0.0),
-        l1 = inertial(3.0, 0.15),
-        l2 = inertial(2.0, 0.12),
-        l3 = inertial(1.0, 0.05)
-    )
-}
-
 fn ros_style(locked: &str) -> Result<Model, flexarm_model::ModelError> {
     let ron = format!(
         r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "ee_link"), task_space: Position,

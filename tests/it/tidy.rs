@@ -106,8 +106,10 @@ fn library_sources_have_module_docs_and_do_not_print() {
         let text = fs::read_to_string(&f).unwrap();
         assert!(text.starts_with("//!"), "{} must start with a //! module doc", f.display());
         // The command-line tool is an edge (like xtask): it prints.
-        let is_test =
-            f.file_name().is_some_and(|n| n == "tests.rs") || f.starts_with(root().join("crates/flexarm-cli"));
+        // Test modules (`tests.rs`, `*_tests.rs`, files under `src/tests/`) may print their measurements.
+        let is_test = f.file_name().is_some_and(|n| n == "tests.rs" || n.to_string_lossy().ends_with("_tests.rs"))
+            || f.parent().is_some_and(|d| d.ends_with("src/tests"))
+            || f.starts_with(root().join("crates/flexarm-cli"));
         for (i, line) in text.lines().enumerate() {
             let code = line.split("//").next().unwrap_or("");
             if !is_test && (code.contains("println!") || code.contains("eprintln!") || code.contains("dbg!(")) {

@@ -343,6 +343,9 @@ impl<T: RealField + Copy> ArRegressor<T> {
 }
 
 #[cfg(test)]
+mod rls_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

@@ -25,6 +25,7 @@ pub mod beam;
 mod build;
 mod description;
 mod error;
+pub mod fixtures;
 pub mod generate;
 pub mod sample;
 

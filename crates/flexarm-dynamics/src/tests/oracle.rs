@@ -6,8 +6,8 @@
 //! generalised forces they are (`[tau; -K_s delta - K_d delta_dot] - B v`) and as `diag(armature)`
 //! on the inertia, so the rigid-body part of flexarm is checked entirely by dynibo's code.
 
-use crate::common::*;
-use flexarm_dynamics::{self as dy, Data};
+use crate::{self as dy, Data};
+use flexarm_model::fixtures::*;
 use flexarm_model::{Model, Sources};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use std::fmt::Write as _;
@@ -23,7 +23,7 @@ fn with_dynibo_gravity(ron: &str) -> String {
 }
 
 fn temp_urdf(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("oracle");
+    let dir = std::env::temp_dir().join(format!("flexarm-oracle-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(format!("{name}.urdf"));
     std::fs::write(&p, text).unwrap();
@@ -264,7 +264,7 @@ fn a_ros_style_tree_agrees_with_dynibo_loading_the_whole_tree() {
         r#"ModelDescription(name: "rosarm", urdf: "rosarm.urdf", end_point: (link: "ee_link"), task_space: Position,
             {G}, locked: [(joint: "finger_joint1", position: 0.01), (joint: "finger_joint2", position: 0.03)])"#
     );
-    let urdf = crate::model::ros_style_urdf();
+    let urdf = ros_style_urdf();
     assert!(urdf.contains("<mimic"), "the tree has a mimic joint for dynibo to be spared");
     let model = Model::from_strs(&ron, &urdf, Sources { ron: "rosarm.ron", urdf: "rosarm.urdf" }).unwrap();
     let w = held_tree_agreement(&model, &urdf, "rosarm_tree", 8);

@@ -1,4 +1,13 @@
-//! Unit tests of the private helpers; the physics is tested against oracles in `tests/`.
+//! The crate's tests, here rather than in the integration crate so that `cargo mutants -p
+//! flexarm-dynamics` runs them without building the crates above: the private helpers (this file),
+//! the dynamics against dynibo loading the same URDF (`oracle`), against closed forms, finite
+//! differences and energy (`physics`), and ABA against CRBA + Cholesky (`aba`).
+
+#![allow(clippy::print_stdout)]
+
+mod aba;
+mod oracle;
+mod physics;
 
 use crate::dynamics::cholesky_solve;
 use crate::{Real, axis_angle};

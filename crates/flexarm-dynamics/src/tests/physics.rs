@@ -3,9 +3,9 @@
 //! differences, RNEA columns vs CRBA vs a world-frame spatial sum, energy, and the cartesian
 //! model (2.5)-(2.6) against the joint-space model (2.1).
 
-use crate::common::*;
-use flexarm_dynamics as dy;
+use crate as dy;
 use flexarm_model::Model;
+use flexarm_model::fixtures::*;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 
