@@ -345,3 +345,60 @@ fn the_puma_with_aluminium_tubes() {
         b.max_pos_err_m
     );
 }
+
+/// The plant's `ImplicitSprings` step on the 16-segment arm driven from rest by held torques:
+/// stable at the paper's 1-ms step where RK4 blows up, second order (the error of the joint
+/// angles and of the link's total bending against RK4 at 10 µs, fitted over h = 1 ms .. 125 µs),
+/// and allocation-free. (Released from a curled beam, which excites the modes above 1/h, the step
+/// stays stable but is not this accurate at 1 ms: those modes are not resolved.)
+#[test]
+fn implicit_springs_are_stable_and_second_order_on_a_fine_beam() {
+    use flexarm_model::generate::two_link_beam_arm;
+    use flexarm_sim::{Integrator, Plant};
+    let model = two_link_beam_arm(16, 100.0, None, 0.0).unwrap();
+    let (n, nv) = (model.n(), model.nv());
+    let start = |p: &mut Plant| {
+        p.x = DVector::from_fn(nv, |i, _| match i {
+            0 => 0.3,
+            1 => -0.5,
+            _ => 0.0,
+        });
+        p.v.fill(0.0);
+    };
+    let tau = DVector::from_column_slice(&[2.0, -1.0]);
+    let t_end = 0.3;
+    let run = |integrator: Integrator, h: f64| -> DVector<f64> {
+        let mut p = Plant::new(&model);
+        p.integrator = integrator;
+        start(&mut p);
+        p.hold(&tau, h, (t_end / h).round() as usize);
+        p.x.clone()
+    };
+    // What the test compares: both joint angles and the link's total bending.
+    let observe = |x: &DVector<f64>| [x[0], x[1], x.rows(n, nv - n).sum()];
+    let reference = observe(&run(Integrator::Rk4, 1e-5));
+    let err = |h: f64| {
+        let o = observe(&run(Integrator::ImplicitSprings, h));
+        (0..3).map(|k| (o[k] - reference[k]).abs()).fold(0.0, f64::max)
+    };
+    let hs = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
+    let e: Vec<f64> = hs.iter().map(|&h| err(h)).collect();
+    // The least-squares slope of log e against log h.
+    let (lx, ly): (Vec<f64>, Vec<f64>) = hs.iter().zip(&e).map(|(h, e)| (h.ln(), e.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / 4.0, ly.iter().sum::<f64>() / 4.0);
+    let order = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+        / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    println!(
+        "ImplicitSprings on the 16-segment arm, max error of q1, q2, total bending at t = {t_end} s: {e:?}, fitted order {order:.2}"
+    );
+    assert!(e[0] < 1e-4, "h = 1 ms within 0.1 mrad: {e:?}");
+    assert!(order > 1.8, "second order: {order} ({e:?})");
+    let rk = run(Integrator::Rk4, 1e-3);
+    assert!(!rk.iter().all(|v| v.is_finite() && v.abs() < 10.0), "RK4 at h = 1 ms is unstable on this plant");
+    // No allocation in the step.
+    let mut p = Plant::new(&model);
+    p.integrator = Integrator::ImplicitSprings;
+    start(&mut p);
+    let (count, _) = crate::alloc::allocations(|| p.hold(&tau, 1e-3, 10));
+    assert_eq!(count, 0);
+}

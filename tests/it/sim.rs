@@ -264,6 +264,33 @@ fn bad_scenarios_give_their_errors() {
     assert!(e.to_string().contains("nope.ron"), "{e}");
 }
 
+/// `integrator: ImplicitSprings` in a scenario file: read, written back, run (the paper's collocated
+/// scenario: the same run as RK4's to 1e-4 of the radius), and refused with dc motors, naming the field.
+#[test]
+fn a_scenario_chooses_its_integrator() {
+    let text = std::fs::read_to_string(scenario_path("collocated")).unwrap();
+    let implicit = text.replacen("T: 0.005,", "T: 0.005,\n    integrator: ImplicitSprings,", 1);
+    let sc = Scenario::from_ron(&implicit, "implicit.ron").unwrap();
+    assert_eq!(sc.integrator, sim::Integrator::ImplicitSprings);
+    assert_eq!(Scenario::from_ron(&sc.to_ron(), "back").unwrap(), sc);
+    let (rk, model) = load("collocated");
+    assert_eq!(rk.integrator, sim::Integrator::Rk4, "the default");
+    assert!(!rk.to_ron().contains("integrator"), "the default is not written");
+    let a = sim::run_scenario(&model, &rk).unwrap();
+    let b = sim::run_scenario(&model, &sc).unwrap();
+    assert!(a.divergence.is_none() && b.divergence.is_none());
+    let pct =
+        |tr: &sim::Trace| sim::metrics::RunMetrics::of(tr, &rk.trajectory, model.task_space()).max_pos_err_pct_of_path;
+    assert!((pct(&a) - pct(&b)).abs() < 1e-2, "max error {} vs {} % of the path", pct(&a), pct(&b));
+    assert_ne!(a.x, b.x, "another integrator ran");
+    let (pd, pd_model) = load("bodur_sezer_2link_pd_servo");
+    let mut bad = pd.clone();
+    bad.integrator = sim::Integrator::ImplicitSprings;
+    let e = sim::run_scenario(&pd_model, &bad).unwrap_err();
+    assert!(matches!(&e, SimError::BadField { field, .. } if field == "integrator"), "{e}");
+    assert!(e.to_string().contains("dc motors"), "{e}");
+}
+
 /// The controller's own checks refuse a scenario at load (`Scenario::load`, `load_str`), naming
 /// the field: an unstable pole, a NaN pole (said to be no number, not "unstable"), a NaN
 /// forgetting factor, an RLS reset bound that is not positive.

@@ -215,12 +215,23 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
     // (N, highest mode Hz, h, nv) of the link-1 cases; divergences (controller, both, N, t).
     let mut steps: Vec<(usize, f64, f64, usize)> = Vec::new();
     let mut diverged: Vec<(&str, bool, usize, f64)> = Vec::new();
+    // The same runs with the plant integrated by `ImplicitSprings` at the scenario's own step.
+    let mut implicit_table = String::new();
+    let mut wall_implicit = std::collections::BTreeMap::new();
+    let mut worst_change: f64 = 0.0;
     for (label, N, both, design, plant) in &cases {
         let mut cells = Vec::new();
         let mut row = json!({"plant": label, "N": N, "two_flexible": both});
         let mut hz_h = (0.0, 0.0);
+        let mut imp_cells = Vec::new();
+        let mut imp_row = serde_json::Map::new();
+        let mut h_own = 0.0;
         for c in controllers {
             let (mut sc, _) = flexarm_sim::Scenario::load(root.join(format!("models/scenarios/{c}.ron")))?;
+            let mut si = sc.clone();
+            si.integrator = flexarm_sim::Integrator::ImplicitSprings;
+            h_own = si.h;
+            let implicit = run_case(&si, plant, design);
             hz_h = step_for(&sc, plant)?;
             sc.h = hz_h.1;
             match run_case(&sc, plant, design) {
@@ -242,7 +253,34 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
                     row[c] = json!({"error": e.to_string()});
                 }
             }
+            match implicit {
+                Ok((err, vib, secs, div)) => {
+                    imp_cells.push(match div {
+                        Some(t) => format!("diverges at t = {t:.2} s"),
+                        None => format!("{err:.3} / {vib:.3} / {secs:.2}"),
+                    });
+                    // The change from the RK4 run's error (both runs finished).
+                    if let (None, Some(e_rk)) = (div, row[c]["max_err_pct"].as_f64())
+                        && row[c]["diverged_at"].is_null()
+                    {
+                        worst_change = worst_change.max((err - e_rk).abs());
+                    }
+                    imp_row.insert(
+                        c.into(),
+                        json!({"max_err_pct": err, "residual_vibration_mrad": vib, "seconds": secs, "diverged_at": div}),
+                    );
+                    if c == "collocated" && !both {
+                        wall_implicit.insert(*N, secs);
+                    }
+                }
+                Err(e) => {
+                    imp_cells.push(format!("refused: {e}"));
+                    imp_row.insert(c.into(), json!({"error": e.to_string()}));
+                }
+            }
         }
+        row["implicit"] = json!({"h": h_own, "runs": imp_row});
+        let _ = writeln!(implicit_table, "| {label} | {:.3} | {} |", h_own * 1e3, imp_cells.join(" | "));
         let _ = writeln!(s, "| {label} | {:.1} | {:.3} | {} |", hz_h.0, hz_h.1 * 1e3, cells.join(" | "));
         if !both {
             steps.push((*N, hz_h.0, hz_h.1, plant.nv()));
@@ -266,17 +304,38 @@ pub fn reduced_study(root: &Path, json_out: &mut serde_json::Map<String, Value>)
     if let (Some(s1), Some(s16)) = (at(1), at(16)) {
         let _ = writeln!(
             s,
-            "\nSimulation time of the collocated run (4 s of path + 2 s of hold): {:.2} s with the 16-segment plant against {:.2} s with the one-segment plant, {ratio:.1}x (goal <= 10x: {}; wall times on this 2-core machine vary by up to 2x between runs): the 16-segment plant's highest mode ({:.0} Hz) needs an RK4 step {:.1} times shorter, and it has {} coordinates instead of {}.",
+            "\nSimulation time of the collocated run (4 s of path + 2 s of hold) by RK4: {:.2} s with the 16-segment plant against {:.2} s with the one-segment plant, {ratio:.1}x (wall times on this 2-core machine vary by up to 2x between runs): the 16-segment plant's highest mode ({:.0} Hz) needs an RK4 step {:.1} times shorter, and it has {} coordinates instead of {}.",
             wall.get(&16).copied().unwrap_or(f64::NAN),
             wall.get(&1).copied().unwrap_or(f64::NAN),
-            if ratio <= 10.0 { "met" } else { "not met" },
             s16.1,
             s1.2 / s16.2,
             s16.3,
             s1.3
         );
     }
-    json_out.insert("reduced_models".into(), json!({"rows": rows, "wall_ratio_16_vs_1": ratio}));
+    // The plant by ImplicitSprings at the scenario's step.
+    let ratio_imp = wall_implicit.get(&16).copied().unwrap_or(f64::NAN) / wall.get(&1).copied().unwrap_or(f64::NAN);
+    let _ = write!(
+        s,
+        "\nThe same runs with the plant integrated by `integrator: ImplicitSprings` (`sim::Integrator`: the springs and dampers by the trapezoidal rule, inertia, Coriolis, gravity at an explicit midpoint; second order, stable in the springs at any step) at the scenario's own step h, whatever the plant's highest mode. The largest change of a run's max error from the RK4 run above: {worst_change:.2e} % of the path (runs that finished both ways).\n\n| plant | h (ms) |"
+    );
+    for c in controllers {
+        let _ = write!(s, " {c} |");
+    }
+    s.push_str("\n|---|---|---|---|---|\n");
+    s.push_str(&implicit_table);
+    let _ = writeln!(
+        s,
+        "\nSimulation time of the collocated run with the 16-segment plant by ImplicitSprings: {:.3} s, {ratio_imp:.1}x the one-segment plant's RK4 run ({:.3} s) (goal <= 10x: {}).",
+        wall_implicit.get(&16).copied().unwrap_or(f64::NAN),
+        wall.get(&1).copied().unwrap_or(f64::NAN),
+        if ratio_imp <= 10.0 { "met" } else { "not met" },
+    );
+    json_out.insert(
+        "reduced_models".into(),
+        json!({"rows": rows, "wall_ratio_16_vs_1": ratio, "wall_ratio_16_implicit_vs_1": ratio_imp,
+            "implicit_max_err_change_pct": worst_change}),
+    );
     Ok(s)
 }
 

@@ -220,6 +220,16 @@ impl ForwardAlgorithm {
     /// 6x6 transforms, 0.95x and 0.62x with the 3x3-block ones (`benches/scaling.rs`,
     /// docs/benchmarks.md); 16 is kept, so that no shipped model changed algorithm.
     pub const CROSSOVER: usize = 16;
+
+    /// The algorithm this choice runs on `model`: `Auto` is ABA from [`ForwardAlgorithm::CROSSOVER`]
+    /// coordinates on, CRBA + Cholesky below.
+    pub fn resolve(self, model: &Model) -> ForwardAlgorithm {
+        match self {
+            ForwardAlgorithm::Auto if model.nv() >= ForwardAlgorithm::CROSSOVER => ForwardAlgorithm::Aba,
+            ForwardAlgorithm::Auto => ForwardAlgorithm::Crba,
+            other => other,
+        }
+    }
 }
 
 /// Forward dynamics by the chosen algorithm (the same equations as [`crate::forward_dynamics`]).
@@ -231,10 +241,6 @@ pub fn forward_dynamics_with<'a, T: Real>(
     tau_q: &DVector<T>,
     algorithm: ForwardAlgorithm,
 ) -> &'a DVector<T> {
-    let use_aba = match algorithm {
-        ForwardAlgorithm::Auto => model.nv() >= ForwardAlgorithm::CROSSOVER,
-        ForwardAlgorithm::Crba => false,
-        ForwardAlgorithm::Aba => true,
-    };
+    let use_aba = algorithm.resolve(model) == ForwardAlgorithm::Aba;
     if use_aba { aba(model, data, x, v, tau_q) } else { crate::forward_dynamics(model, data, x, v, tau_q) }
 }

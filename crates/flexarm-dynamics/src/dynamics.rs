@@ -308,14 +308,77 @@ pub fn forward_dynamics_ext<'a, T: Real>(
     &data.ddq
 }
 
+/// The acceleration `a` of one linearly implicit step of length `h`: the springs and dampers of
+/// (2.1)+(2.2) (`B`, `K_s`, `K_d`, all diagonal and linear) taken by the trapezoidal rule about the
+/// state `(x_lin, v_lin)`, the rest (inertia, Coriolis, gravity, `tau`) at `(x, v)`:
+///
+/// `(A(x) + h/2 D + h^2/4 K) a = tau - C(x, v) - K x_lin - D v_lin - h/2 K v_lin`,
+///
+/// with `D = diag(B, K_d)`, `K = diag(0, K_s)` and `tau` the generalised force on every coordinate
+/// (`n + m`: the joint torques, zero on the deflections, plus any external force). Then
+/// `v_lin + h a` and `x_lin + h v_lin + h^2/2 a` are the trapezoidal step from `(x_lin, v_lin)`;
+/// the stiff springs of a finely discretised beam are then stable at any `h` (their energy is
+/// kept, not damped, by the rule). With `h = 0` and `(x_lin, v_lin) = (x, v)` it is
+/// [`forward_dynamics`]. Into `data.ddq`; `data.A` holds `A(x)` afterwards. Allocation-free.
+pub fn forward_dynamics_implicit<'a, T: Real>(
+    model: &Model,
+    data: &'a mut Data<T>,
+    x: &DVector<T>,
+    v: &DVector<T>,
+    (x_lin, v_lin): (&DVector<T>, &DVector<T>),
+    tau: &DVector<T>,
+    h: T,
+) -> &'a DVector<T> {
+    check_sizes(model, data, x);
+    check_sizes(model, data, v);
+    check_sizes(model, data, x_lin);
+    check_sizes(model, data, v_lin);
+    check_sizes(model, data, tau);
+    local_placements(data, x);
+    crba_local(data);
+    rnea_local(data, Some(v), None, true);
+    data.C.copy_from(&data.tau);
+    add_damping_and_springs(model, data, x_lin, v_lin, T::one());
+    let (n, nv) = (model.n(), model.nv());
+    let half: T = crate::lit(0.5);
+    let (hd, hk) = (half * h, half * half * h * h);
+    for i in 0..nv {
+        data.rhs[i] = tau[i] - data.tau[i];
+        data.shift[i] = if i < n { hd * crate::lit::<T>(model.damping()[i]) } else { T::zero() };
+    }
+    for k in 0..model.m() {
+        let i = n + k;
+        let ks: T = crate::lit(model.stiffness()[k]);
+        let kd: T = crate::lit(model.spring_damping()[k]);
+        data.rhs[i] -= hd * ks * v_lin[i];
+        data.shift[i] = hd * kd + hk * ks;
+    }
+    cholesky_solve_shifted(&data.A, Some(&data.shift), &mut data.L, &mut data.rhs);
+    data.ddq.copy_from(&data.rhs);
+    &data.ddq
+}
+
 /// Solves `A y = b` in place (`b <- y`) for symmetric positive definite `A`, using `L` as scratch.
 ///
 /// A non-positive pivot (a singular `A`, or NaN input) propagates NaN into the result, which the
 /// simulator reports as divergence; it never panics.
 pub(crate) fn cholesky_solve<T: Real>(A: &DMatrix<T>, L: &mut DMatrix<T>, b: &mut DVector<T>) {
+    cholesky_solve_shifted(A, None, L, b);
+}
+
+/// [`cholesky_solve`] of `(A + diag(shift)) y = b`; `A` is left as it is.
+pub(crate) fn cholesky_solve_shifted<T: Real>(
+    A: &DMatrix<T>,
+    shift: Option<&DVector<T>>,
+    L: &mut DMatrix<T>,
+    b: &mut DVector<T>,
+) {
     let n = A.nrows();
     for j in 0..n {
         let mut d = A[(j, j)];
+        if let Some(s) = shift {
+            d += s[j];
+        }
         for k in 0..j {
             d -= L[(j, k)] * L[(j, k)];
         }

@@ -46,8 +46,8 @@ mod tests;
 pub use aba::{ForwardAlgorithm, aba, forward_dynamics_with};
 pub use cartesian::{CartesianError, CartesianModel, cartesian_model};
 pub use dynamics::{
-    bias, coriolis_matrix, forward_dynamics, forward_dynamics_ext, gravity, inertia, inverse_dynamics, kinetic_energy,
-    potential_energy, rnea,
+    bias, coriolis_matrix, forward_dynamics, forward_dynamics_ext, forward_dynamics_implicit, gravity, inertia,
+    inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
 pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
 pub use kinematics::{
@@ -142,6 +142,8 @@ pub struct Data<T: Real = f64> {
     pub(crate) n: Vec<Vector3<T>>,
     pub(crate) L: DMatrix<T>,
     pub(crate) rhs: DVector<T>,
+    /// The diagonal added to `A` by [`forward_dynamics_implicit`].
+    pub(crate) shift: DVector<T>,
     pub(crate) sw: Vec<[Vector3<T>; 2]>,
     pub(crate) swd: Vec<[Vector3<T>; 2]>,
     pub(crate) vw: Vec<[Vector3<T>; 2]>,
@@ -223,6 +225,7 @@ impl<T: Real> Data<T> {
             n: vec![z3; nb],
             L: DMatrix::zeros(nv, nv),
             rhs: DVector::zeros(nv),
+            shift: DVector::zeros(nv),
             sw: vec![[z3; 2]; nb],
             swd: vec![[z3; 2]; nb],
             vw: vec![[z3; 2]; nb],

@@ -28,7 +28,7 @@ pub use equilibrium::static_equilibrium;
 pub use error::SimError;
 pub use flexarm_control::{ControllerSpec, Precision};
 pub use metrics::RunMetrics;
-pub use plant::Plant;
+pub use plant::{Integrator, Plant};
 pub use reference::Reference;
 pub use scenario::{InertiaError, Initial, ModelVariation, Payload, PlantChange, Scenario, build_controller};
 pub use sensors::{Channel, SensorConfig};
@@ -225,9 +225,11 @@ fn run_on(
     let mut v_meas = DVector::zeros(n + m_c);
     let mut plant = Plant::new(model);
     plant.environment = scenario.environment.clone();
+    plant.integrator = scenario.integrator;
     let mut after = changed_model.as_ref().map(|cm| {
         let mut p = Plant::new(cm);
         p.environment = scenario.environment.clone();
+        p.integrator = scenario.integrator;
         p
     });
     // The load beyond the wrist sensor: the plant's payload.

@@ -1,6 +1,7 @@
 //! The plant: the full model (2.1)+(2.2) integrated by classical RK4 with the torque held, or
 //! with dc motors ([`crate::actuator`]) whose armature currents are integrated with the arm under
-//! a held voltage.
+//! a held voltage; or, for the stiff springs of finely discretised beams, by a linearly implicit
+//! step ([`Integrator::ImplicitSprings`]).
 
 use crate::actuator::DcMotor;
 use crate::contact::{Environment, Load};
@@ -13,6 +14,27 @@ use nalgebra::DVector;
 enum Drive<'a> {
     Torque(&'a DVector<f64>),
     Motors(&'a [DcMotor], &'a DVector<f64>),
+}
+
+/// How the plant integrates a step of length `h`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Integrator {
+    /// Classical RK4 (4th order; stable for `h` below about 2.8 / the highest mode's rad/s).
+    #[default]
+    Rk4,
+    /// Second order, torque drive only: the springs and dampers (linear, diagonal) by the
+    /// trapezoidal rule, the rest (inertia, Coriolis, gravity, contact) at an explicit midpoint
+    /// ([`dy::forward_dynamics_implicit`], twice per step). Stable at any `h` in the springs: `h` is
+    /// set by the motion and the modes one wants resolved, not by the stiffest segment. Modes
+    /// above about `1 / h` rad/s keep their energy but not their frequency.
+    ImplicitSprings,
+}
+
+impl Integrator {
+    /// The default (not written to a scenario file).
+    pub fn is_rk4(&self) -> bool {
+        *self == Integrator::Rk4
+    }
 }
 
 /// The simulated arm ("truth"). Its state is `x = [q; delta]`, `v = x_dot`.
@@ -42,6 +64,8 @@ pub struct Plant {
     pub environment: Option<Environment>,
     tau_env: DVector<f64>,
     qdd: DVector<f64>,
+    /// The integrator of [`Plant::hold`] (RK4 unless set).
+    pub integrator: Integrator,
 }
 
 impl Plant {
@@ -70,6 +94,7 @@ impl Plant {
             environment: None,
             tau_env: z(),
             qdd: z(),
+            integrator: Integrator::Rk4,
         }
     }
 
@@ -174,11 +199,47 @@ impl Plant {
         self.rk4(Drive::Torque(tau_q), h);
     }
 
-    /// Holds `tau_q` over one sampling period: `substeps` RK4 steps of `h`. Allocation-free.
+    /// Holds `tau_q` over one sampling period: `substeps` steps of `h` of [`Plant::integrator`].
+    /// Allocation-free.
     pub fn hold(&mut self, tau_q: &DVector<f64>, h: f64, substeps: usize) {
         for _ in 0..substeps {
-            self.rk4_step(tau_q, h);
+            match self.integrator {
+                Integrator::Rk4 => self.rk4_step(tau_q, h),
+                Integrator::ImplicitSprings => self.implicit_step(tau_q, h),
+            }
         }
+    }
+
+    /// One step of [`Integrator::ImplicitSprings`] with `tau_q` held: a trapezoidal half step to the
+    /// midpoint, then the full step with the nonlinear terms at the midpoint and the springs and
+    /// dampers trapezoidal from the start. Allocation-free.
+    pub fn implicit_step(&mut self, tau_q: &DVector<f64>, h: f64) {
+        let (m, d) = (&self.model, &mut self.data);
+        let env = self.environment.as_ref();
+        // The generalised force at (x, v): [tau_q; 0] + J^T f of the contact.
+        let force = |d: &mut Data<f64>, x: &DVector<f64>, v: &DVector<f64>, out: &mut DVector<f64>| {
+            match env {
+                Some(e) => {
+                    Self::contact_torque(m, d, e, x, v, out);
+                }
+                None => out.fill(0.0),
+            }
+            for i in 0..tau_q.len() {
+                out[i] += tau_q[i];
+            }
+        };
+        force(d, &self.x, &self.v, &mut self.k1v);
+        let a0 = dy::forward_dynamics_implicit(m, d, &self.x, &self.v, (&self.x, &self.v), &self.k1v, 0.5 * h);
+        self.xt.copy_from(&self.x);
+        self.xt.axpy(0.5 * h, &self.v, 1.0);
+        self.xt.axpy(0.125 * h * h, a0, 1.0);
+        self.vt.copy_from(&self.v);
+        self.vt.axpy(0.5 * h, a0, 1.0);
+        force(d, &self.xt, &self.vt, &mut self.k1v);
+        let a = dy::forward_dynamics_implicit(m, d, &self.xt, &self.vt, (&self.x, &self.v), &self.k1v, h);
+        self.x.axpy(h, &self.v, 1.0);
+        self.x.axpy(0.5 * h * h, a, 1.0);
+        self.v.axpy(h, a, 1.0);
     }
 
     /// One RK4 step of length `h` of the arm and the armature currents, the voltages held. Allocation-free.

@@ -75,6 +75,10 @@ pub struct Scenario {
     /// The actuator stage: ideal torque sources (default) or dc motors (Fu §5.3).
     #[serde(default, skip_serializing_if = "Actuator::is_ideal")]
     pub actuator: Actuator,
+    /// How the plant is integrated over each step `h`: `Rk4` (default) or `ImplicitSprings`
+    /// (stiff beams; ideal actuators only).
+    #[serde(default, skip_serializing_if = "crate::plant::Integrator::is_rk4")]
+    pub integrator: crate::plant::Integrator,
     /// How the simulated plant differs from the scenario's model (payload, inertia error).
     #[serde(default, skip_serializing_if = "ModelVariation::is_none")]
     pub plant: ModelVariation,
@@ -364,6 +368,12 @@ impl Scenario {
         }
         self.sensors.validate().or_else(|reason| bad("sensors", reason))?;
         self.actuator.validate(model.n()).or_else(|reason| bad("actuator", reason))?;
+        if self.integrator == crate::plant::Integrator::ImplicitSprings && !self.actuator.is_ideal() {
+            return bad(
+                "integrator",
+                "ImplicitSprings integrates the arm under held torques: with dc motors use Rk4 (the default)".into(),
+            );
+        }
         self.plant.apply(model, "plant")?;
         self.controller_model.apply(model, "controller_model")?;
         if let Some(c) = &self.plant_change {

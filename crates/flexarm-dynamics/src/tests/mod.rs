@@ -6,6 +6,7 @@
 #![allow(clippy::print_stdout)]
 
 mod aba;
+mod kernels;
 mod oracle;
 mod physics;
 
@@ -69,6 +70,22 @@ fn z_axis_fast_paths_equal_the_general_path() {
     let shifted =
         Model::from_strs(&ron, &urdf, flexarm_model::Sources { ron: "<variant>", urdf: "<variant>" }).unwrap();
     models.push(("planar_3r, origins shifted".into(), shifted));
+    // A +z joint whose origin is pitched (a rotation about y: exact zeros at (2, 1) and (0, 1)):
+    // not a rotation about z, so not the rot_z path.
+    let pitched_urdf = std::fs::read_to_string(dir.join("planar_3r.urdf"))
+        .unwrap()
+        .replace(r#"<origin xyz="1.0 0 0" rpy="0 0 0"/>"#, r#"<origin xyz="1.0 0 0" rpy="0 0.3 0"/>"#);
+    assert!(pitched_urdf.contains("0 0.3 0"));
+    let pitched = Model::from_strs(
+        &std::fs::read_to_string(dir.join("planar_3r.ron")).unwrap(),
+        &pitched_urdf,
+        flexarm_model::Sources { ron: "<pitched>", urdf: "<pitched>" },
+    )
+    .unwrap();
+    let d = crate::Data::<f64>::new(&pitched);
+    assert_eq!(d.bodies.iter().filter(|b| b.rot_z).count(), 2, "the pitched origin is not about z");
+    assert!(!d.planar);
+    models.push(("planar_3r, one origin pitched".into(), pitched));
     // Spatial chains with joints about x, y and z and identity origins (the coordinate-axis path).
     for (n, m) in [(5, 3), (6, 6)] {
         models.push((format!("generate::chain({n}, {m})"), flexarm_model::generate::chain(n, m).unwrap()));
@@ -115,7 +132,100 @@ fn z_axis_fast_paths_equal_the_general_path() {
         let J_slow = crate::jacobian(&model, &mut slow, &x).clone();
         assert!(rel(&J_fast, &J_slow) < 1e-14, "{}: Jacobian", path);
         seen += usize::from(n_z > 0);
+        // And the fast paths do less: forward kinematics counted by the counting scalar.
+        use flexarm_opcount::{Counted, measure};
+        let mut cf = crate::Data::<Counted>::new(&model);
+        let mut cs = cf.clone();
+        for b in &mut cs.bodies {
+            b.axis_z = false;
+            b.rot_z = false;
+            b.axis_k = None;
+            b.origin_identity = false;
+        }
+        cs.planar = false;
+        let special = cf.bodies.iter().any(|b| b.rot_z || (b.axis_k.is_some() && b.origin_identity)) || cf.planar;
+        let xc = x.map(Counted);
+        let (of, _) = measure(|| {
+            crate::forward_kinematics(&model, &mut cf, &xc);
+        });
+        let (os, _) = measure(|| {
+            crate::forward_kinematics(&model, &mut cs, &xc);
+        });
+        if special {
+            assert!(of.mul < os.mul, "{path}: fast FK {} mul, general {}", of.mul, os.mul);
+        }
     }
     assert!(seen >= 3, "only {seen} shipped models have a +z joint: the fast path went untested");
     assert!(planar >= 2, "only {planar} shipped models are planar: the planar path went untested");
+}
+
+/// A workspace knows its size, and a kernel refuses a workspace made for another model or a state
+/// of the wrong length, naming which (not an index panic deep inside).
+#[test]
+fn data_knows_its_size_and_kernels_refuse_a_mismatch() {
+    use flexarm_model::sample;
+    let (two, puma) = (sample::bodur_sezer_2link(), sample::puma560());
+    let d2 = crate::Data::<f64>::new(&two);
+    assert_eq!((d2.nv(), crate::Data::<f64>::new(&puma).nv()), (two.nv(), puma.nv()));
+    assert_ne!(two.nv(), puma.nv());
+    let message = |f: &dyn Fn()| {
+        let e = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).expect_err("must panic");
+        e.downcast_ref::<String>().cloned().or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string())).unwrap()
+    };
+    let x = DVector::zeros(puma.nv());
+    let e = message(&|| {
+        let mut d = crate::Data::<f64>::new(&two);
+        crate::inertia(&puma, &mut d, &x);
+    });
+    assert!(e.contains("Data was built for another model"), "{e}");
+    let short = DVector::zeros(puma.nv() - 1);
+    let e = message(&|| {
+        let mut d = crate::Data::<f64>::new(&puma);
+        crate::rnea(&puma, &mut d, &short, &x, &x);
+    });
+    assert!(e.contains("state vector has 5 entries, the model has 6 coordinates"), "{e}");
+}
+
+/// `forward_dynamics_implicit` against its defining equation, evaluated with the public kernels
+/// and nalgebra's LU: `(A(x) + h/2 D + h^2/4 K) a = tau - C(x, v) - K x_lin - D v_lin - h/2 K v_lin`;
+/// and with `h = 0` about `(x, v)` it is `forward_dynamics`. Every shipped model with springs or
+/// damping, and a beam of 16 segments.
+#[test]
+fn implicit_springs_solve_their_defining_equation() {
+    use flexarm_model::{beam::BeamRule, fixtures::pseudo_random, generate, sample};
+    let models = [
+        ("bodur_sezer_2link", sample::bodur_sezer_2link()),
+        ("puma560_flex", sample::puma560_flex()),
+        ("spatial_rpr", flexarm_model::fixtures::spatial_rpr()),
+        ("beam_on_hub(16)", generate::beam_on_hub(16, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1, 0.02).unwrap()),
+    ];
+    for (name, model) in models {
+        let (n, nv) = (model.n(), model.nv());
+        assert!(model.m() > 0, "{name} has springs");
+        let mut d = crate::Data::<f64>::new(&model);
+        for seed in 0..4u64 {
+            let x = pseudo_random(seed, nv, 0.5);
+            let v = pseudo_random(seed + 10, nv, 1.0);
+            let (xl, vl) = (pseudo_random(seed + 20, nv, 0.5), pseudo_random(seed + 30, nv, 1.0));
+            let tau = DVector::from_fn(nv, |i, _| if i < n { pseudo_random(seed + 40, n, 5.0)[i] } else { 0.0 });
+            let tau_q = tau.rows(0, n).into_owned();
+            let plain = crate::forward_dynamics(&model, &mut d, &x, &v, &tau_q).clone();
+            let same = crate::forward_dynamics_implicit(&model, &mut d, &x, &v, (&x, &v), &tau, 0.0).clone();
+            assert!((&same - &plain).amax() < 1e-12 * (1.0 + plain.amax()), "{name}: h = 0 is forward_dynamics");
+            let h = 0.003;
+            let a = crate::forward_dynamics_implicit(&model, &mut d, &x, &v, (&xl, &vl), &tau, h).clone();
+            let A = crate::inertia(&model, &mut d, &x).clone();
+            let C = crate::bias(&model, &mut d, &x, &v).clone();
+            let Dg =
+                DVector::from_fn(nv, |i, _| if i < n { model.damping()[i] } else { model.spring_damping()[i - n] });
+            let Kg = DVector::from_fn(nv, |i, _| if i < n { 0.0 } else { model.stiffness()[i - n] });
+            let S = &A + DMatrix::from_diagonal(&(&Dg * (h / 2.0) + &Kg * (h * h / 4.0)));
+            let rhs = &tau - &C - Kg.component_mul(&xl) - Dg.component_mul(&vl) - Kg.component_mul(&vl) * (h / 2.0);
+            let expect = S.lu().solve(&rhs).unwrap();
+            let e = (&a - &expect).amax() / (1.0 + expect.amax());
+            assert!(e < 1e-11, "{name}: {e:e}");
+            // The springs matter at this h: without them the answer differs.
+            assert!((&a - &plain).amax() > 1e-6, "{name}");
+        }
+    }
 }

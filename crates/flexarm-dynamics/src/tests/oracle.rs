@@ -22,12 +22,13 @@ fn with_dynibo_gravity(ron: &str) -> String {
     format!("{}{G}{}", &ron[..i], &ron[j..])
 }
 
-fn temp_urdf(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexarm-oracle-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(format!("{name}.urdf"));
+/// dynibo loading `text` (it reads files only): written to a file of this process, loaded, removed.
+fn dynibo_robot(name: &str, text: &str) -> Result<dynibo::Robot, String> {
+    let p = std::env::temp_dir().join(format!("flexarm-oracle-{}-{name}.urdf", std::process::id()));
     std::fs::write(&p, text).unwrap();
-    p
+    let robot = dynibo::Robot::from_urdf(&p).map_err(|e| e.to_string());
+    std::fs::remove_file(&p).unwrap();
+    robot
 }
 
 /// Compares flexarm and dynibo on `states` random states; returns the largest relative differences.
@@ -35,7 +36,7 @@ fn compare(name: &str, ron: &str, urdf: &str, states: u64) -> [f64; 5] {
     let ron = with_dynibo_gravity(ron);
     let model = Model::from_strs(&ron, urdf, Sources { ron: "oracle.ron", urdf: "oracle.urdf" })
         .unwrap_or_else(|e| panic!("{name}: {e}"));
-    let mut rb = dynibo::Robot::from_urdf(temp_urdf(name, urdf)).unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
+    let mut rb = dynibo_robot(name, urdf).unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
     let nv = model.nv();
     assert_eq!(rb.generalized_count(), nv, "{name}: same number of moving joints");
     // dynibo DOF d <-> flexarm coordinate, by joint name.
@@ -235,7 +236,7 @@ fn the_oracle_sees_an_ignored_inertial_rotation() {
     }
     assert_ne!(tampered, urdf);
     let model = Model::from_strs(&ron, &tampered, Sources { ron: "t.ron", urdf: "t.urdf" }).unwrap();
-    let mut rb = dynibo::Robot::from_urdf(temp_urdf("tampered_reference", &urdf)).unwrap();
+    let mut rb = dynibo_robot("tampered_reference", &urdf).unwrap();
     let nv = model.nv();
     let x = pseudo_random(1, nv, 1.0);
     let perm: Vec<usize> =
@@ -349,8 +350,7 @@ fn held_tree_agreement(model: &Model, urdf: &str, name: &str, states: u64) -> [f
         text.replace_range(i..j, "");
     }
     let file: String = name.chars().filter(|c| c.is_ascii_alphanumeric()).collect();
-    let mut rb = dynibo::Robot::from_urdf(temp_urdf(&format!("held_{file}"), &text))
-        .unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
+    let mut rb = dynibo_robot(&format!("held_{file}"), &text).unwrap_or_else(|e| panic!("{name}: dynibo: {e}"));
     let nd = rb.generalized_count();
     let nv = model.nv();
     let map: Vec<(Option<usize>, f64)> = (0..nd)
