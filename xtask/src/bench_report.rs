@@ -105,7 +105,7 @@ pub fn bench_report() -> Result<()> {
             }
         }
     }
-    s.push_str("\n`fk_end_point` is forward kinematics of every body and the end frame; `jacobian` the geometric 6-row end-frame Jacobian (what the anchors compute); `task_point` and `task_jacobian` add the task coordinates (yaw-pitch-roll for PUMA). `bias` is RNEA at zero acceleration; `forward_dynamics` is CRBA + RNEA + Cholesky (flexarm has no ABA: for these sizes the dense solve is cheaper than the anchors' ABA).\n\n");
+    s.push_str("\n`fk_end_point` is forward kinematics of every body and the end frame; `jacobian` the geometric 6-row end-frame Jacobian (what the anchors compute); `task_point` and `task_jacobian` add the task coordinates (yaw-pitch-roll for PUMA). `bias` is RNEA at zero acceleration; `forward_dynamics` is CRBA + RNEA + Cholesky (flexarm's ABA, `dy::aba`, is what `forward_dynamics_with(Auto)` takes from 16 coordinates on: at these sizes the dense solve is cheaper).\n\n");
     s.push_str("## Control steps and closed loops\n\n| benchmark | median | target | verdict |\n|---|---|---|---|\n");
     let rows: &[(&str, &str, Option<f64>)] = &[
         (

@@ -67,9 +67,17 @@ fn z_axis_fast_paths_equal_the_general_path() {
     let ron = std::fs::read_to_string(dir.join("planar_3r.ron")).unwrap();
     let ron = ron.replace("offset: (0.0, 0.0, 0.0)", "offset: (0.1, 0.07, 0.02)");
     assert!(urdf.contains("0.2 0.05") && ron.contains("0.07"), "the variant of planar_3r was not made");
+    // The end point on a tool frame yawed off the tip: the end frame's rotation enters.
+    let urdf = urdf.replace(
+        "</robot>",
+        r#"<joint name="tool_fix" type="fixed"><parent link="tip"/><child link="tool"/><origin xyz="0.05 0.01 0" rpy="0 0 0.4"/></joint><link name="tool"/></robot>"#,
+    );
+    let ron = ron.replace(r#"end_point: (link: "tip""#, r#"end_point: (link: "tool""#);
+    assert!(ron.contains(r#"link: "tool""#), "the tool frame was not made");
     let shifted =
         Model::from_strs(&ron, &urdf, flexarm_model::Sources { ron: "<variant>", urdf: "<variant>" }).unwrap();
-    models.push(("planar_3r, origins shifted".into(), shifted));
+    assert!(crate::Data::<f64>::new(&shifted).planar, "still planar");
+    models.push(("planar_3r, origins shifted, a yawed tool frame".into(), shifted));
     // A +z joint whose origin is pitched (a rotation about y: exact zeros at (2, 1) and (0, 1)):
     // not a rotation about z, so not the rot_z path.
     let pitched_urdf = std::fs::read_to_string(dir.join("planar_3r.urdf"))
