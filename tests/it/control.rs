@@ -72,6 +72,52 @@ fn every_controller_runs_in_every_precision() {
     }
 }
 
+/// Every controller's diagnostics match their names: one value per name in every sample, names
+/// unique and non-empty, every value finite on a run that does not diverge; the resolved-motion
+/// laws' condition numbers are at least 1 and move along the path.
+#[test]
+fn every_controllers_diagnostics_match_their_names() {
+    let mut with_diagnostics = 0;
+    for name in [
+        "collocated",
+        "noncollocated",
+        "adaptive",
+        "puma560_3j_pd_servo",
+        "puma560_3j_computed_torque_ne",
+        "puma560_3j_near_min_time",
+        "puma560_3j_variable_structure",
+        "puma560_3j_nonlinear_decoupled",
+        "puma560_rmrc",
+        "puma560_rmac",
+        "puma560_rmfc",
+        "puma560_3j_mrac",
+        "puma560_3j_ar_self_tuning",
+        "puma560_3j_adaptive_perturbation",
+        "puma560_resolved_motion_adaptive",
+    ] {
+        let (mut sc, model) = load(name);
+        sc.hold_after = 0.0;
+        let tr = sim::run_scenario(&model, &sc).unwrap();
+        assert!(tr.divergence.is_none(), "{name}");
+        let k = tr.diag_names.len();
+        assert_eq!(tr.diag.len(), k * tr.len(), "{name}: one value per name per sample");
+        let mut names = tr.diag_names.clone();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), k, "{name}: unique names {:?}", tr.diag_names);
+        assert!(tr.diag_names.iter().all(|n| !n.is_empty()), "{name}");
+        assert!(tr.diag.iter().all(|v| v.is_finite()), "{name}: finite diagnostics");
+        with_diagnostics += usize::from(k > 0);
+        if let Some(c) = tr.diag_names.iter().position(|n| n == "condition") {
+            let series: Vec<f64> = (0..tr.len()).map(|s| tr.diag[s * k + c]).collect();
+            assert!(series.iter().all(|&v| v >= 1.0), "{name}: a condition number is >= 1");
+            let (lo, hi) = series.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+            assert!(hi > lo * (1.0 + 1e-6), "{name}: the condition number moves along the path ({lo}..{hi})");
+        }
+    }
+    assert!(with_diagnostics >= 6, "only {with_diagnostics} controllers report diagnostics");
+}
+
 #[test]
 fn the_registry_refuses_bad_parameters_by_field() {
     let (sc, model) = load("adaptive");

@@ -34,7 +34,8 @@ fn newton_ik_finds_the_known_solution_and_refuses_what_it_cannot() {
         let small = IkOptions { max_step: 0.01, max_iter: 500, ..opts };
         let start_gap = (&slow - &q).norm();
         let it = dy::inverse_kinematics(&model, &mut d, &mut ws, &target, &mut slow, &small).unwrap();
-        assert!(it as f64 >= (start_gap / 0.01).floor(), "{it} steps for a gap of {start_gap}");
+        let full = (start_gap / 0.01).floor();
+        assert!(it as f64 >= full && it as f64 <= full + 8.0, "{it} steps of 0.01 for a gap of {start_gap}");
         assert!((&slow - &q).amax() < 1e-9);
         // Two iterations are not enough from 0.3 rad away.
         let mut short = &q + pseudo_random(seed + 50, 2, 0.3);
@@ -46,6 +47,28 @@ fn newton_ik_finds_the_known_solution_and_refuses_what_it_cannot() {
             }
             other => panic!("{other:?}"),
         }
+    }
+    // A tolerance of zero is raised to what f64 resolves (64 ulps of the target): still solved.
+    let q = dv(&[0.4, 1.2]);
+    let target = dy::end_point(&model, &mut d, &q).clone();
+    let mut x = dv(&[0.6, 1.0]);
+    dy::inverse_kinematics(&model, &mut d, &mut ws, &target, &mut x, &IkOptions { tol: 0.0, ..opts }).unwrap();
+    assert!((&x - &q).amax() < 1e-12);
+    // A NaN target: refused at once, the state untouched.
+    let mut x = dv(&[0.6, 1.0]);
+    let e = dy::inverse_kinematics(&model, &mut d, &mut ws, &dv(&[f64::NAN, 0.5]), &mut x, &opts).unwrap_err();
+    assert!(matches!(e, IkError::OutOfReach { iterations: _, .. }), "{e}");
+    assert_eq!(x, dv(&[0.6, 1.0]));
+    // A condition bound below J_q's 1-norm condition at the seed: refused, reporting that number.
+    let J = dy::jacobian(&model, &mut d, &dv(&[0.6, 1.0])).clone();
+    let Jq: DMatrix<f64> = J.columns(0, 2).into_owned();
+    let one = |M: &DMatrix<f64>| (0..M.ncols()).map(|c| M.column(c).abs().sum()).fold(0.0, f64::max);
+    let cond = one(&Jq) * one(&Jq.clone().try_inverse().unwrap());
+    let mut x = dv(&[0.6, 1.0]);
+    match dy::inverse_kinematics(&model, &mut d, &mut ws, &target, &mut x, &IkOptions { max_cond: 0.9 * cond, ..opts })
+    {
+        Err(IkError::Singular { cond: c, .. }) => assert!((c - cond).abs() < 1e-9 * cond, "{c} vs {cond}"),
+        other => panic!("{other:?}"),
     }
     // Out of reach (the arm reaches 1.8): refused, the message names the target.
     let far = dv(&[2.5, 0.3]);
@@ -164,4 +187,42 @@ fn potential_energy_by_hand() {
         g1 - g0
     };
     assert!(((b - a) - g_part - 0.5 * ks * 0.01).abs() < 1e-9, "{} vs {}", b - a, g_part + 0.5 * ks * 0.01);
+    // Several springs, each with its own deflection: without gravity the energy is 1/2 sum K delta^2.
+    let beam = generate::beam_on_hub(3, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1, 0.0).unwrap();
+    assert_eq!(beam.m(), 3);
+    let mut d = Data::<f64>::new(&beam);
+    let x = dv(&[0.0, 0.1, -0.05, 0.02]);
+    let springs: f64 = (0..3).map(|k| 0.5 * beam.stiffness()[k] * x[1 + k] * x[1 + k]).sum();
+    dy::forward_kinematics(&beam, &mut d, &x);
+    let gravity: f64 = (0..d.bodies.len())
+        .map(|i| d.bodies[i].mass * -d.gravity.dot(&(d.p_world[i] + d.R_world[i] * d.bodies[i].com)))
+        .sum();
+    let u = dy::potential_energy(&beam, &mut d, &x);
+    assert!((u - gravity - springs).abs() < 1e-12 * (1.0 + springs), "{u} vs {} + {springs}", gravity);
+}
+
+/// `forward_dynamics_with` runs the algorithm `resolve` names: its operation count (the counting
+/// scalar) is that algorithm's, not the other's.
+#[test]
+fn auto_runs_the_resolved_algorithm() {
+    use flexarm_opcount::{Counted, measure};
+    let small = sample::bodur_sezer_2link();
+    let big = generate::beam_on_hub(32, BeamRule::Hencky, 2.0, 3.0, 1.5, 0.1, 0.0).unwrap();
+    for m in [&small, &big] {
+        let mut d = Data::<Counted>::new(m);
+        let x = pseudo_random(1, m.nv(), 0.3).map(Counted);
+        let v = pseudo_random(2, m.nv(), 0.3).map(Counted);
+        let u = pseudo_random(3, m.n(), 1.0).map(Counted);
+        let mut count = |a: ForwardAlgorithm| {
+            let (ops, _) = measure(|| {
+                dy::forward_dynamics_with(m, &mut d, &x, &v, &u, a);
+            });
+            ops
+        };
+        let (auto, crba, aba) =
+            (count(ForwardAlgorithm::Auto), count(ForwardAlgorithm::Crba), count(ForwardAlgorithm::Aba));
+        assert_ne!(crba, aba);
+        let expect = if ForwardAlgorithm::Auto.resolve(m) == ForwardAlgorithm::Aba { aba } else { crba };
+        assert_eq!(auto, expect, "nv = {}", m.nv());
+    }
 }

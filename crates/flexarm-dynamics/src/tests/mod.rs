@@ -40,6 +40,10 @@ fn cholesky_solves_spd_and_flags_indefinite_with_nan() {
     let bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
     let x = solve(bad, DVector::from_vec(vec![1.0, 1.0]));
     assert!(x.iter().any(|v: &f64| v.is_nan()), "an indefinite matrix must not give a finite answer");
+    // A singular one (a zero pivot): every entry NaN, not an infinity that a sum could cancel.
+    let singular = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+    let x = solve(singular, DVector::from_vec(vec![1.0, 2.0]));
+    assert!(x.iter().all(|v: &f64| v.is_nan()), "{x}");
 }
 
 /// The `+z` and planar fast paths (chosen at `Data::new` from the model) against the general
