@@ -54,6 +54,23 @@ fn newton_ik_finds_the_known_solution_and_refuses_what_it_cannot() {
     let mut x = dv(&[0.6, 1.0]);
     dy::inverse_kinematics(&model, &mut d, &mut ws, &target, &mut x, &IkOptions { tol: 0.0, ..opts }).unwrap();
     assert!((&x - &q).amax() < 1e-12);
+    // The floor scales with the target: an arm a thousand times larger, and a target 1e-3 from the
+    // base of an arm with equal links (where the residual cannot fall below rounding of size-1 terms).
+    let big = planar_2r(1000.0, 800.0, 2.0, 1.0);
+    let mut db = Data::<f64>::new(&big);
+    let mut wb = IkWorkspace::new(&big);
+    // (A target that FK did not produce: no state reproduces it to the last bit.)
+    let tb = dv(&[700.3, 900.7]);
+    let mut x = dv(&[0.4, 1.2]);
+    dy::inverse_kinematics(&big, &mut db, &mut wb, &tb, &mut x, &IkOptions { tol: 0.0, ..opts }).unwrap();
+    assert!((dy::end_point(&big, &mut db, &x).clone() - &tb).norm() < 1e-10);
+    let equal = planar_2r(1.0, 1.0, 2.0, 1.0);
+    let mut de = Data::<f64>::new(&equal);
+    let mut we = IkWorkspace::new(&equal);
+    let mut x = dv(&[0.3, 3.1]);
+    let near = dv(&[1e-3, 0.0]);
+    dy::inverse_kinematics(&equal, &mut de, &mut we, &near, &mut x, &IkOptions { tol: 0.0, ..opts }).unwrap();
+    assert!((dy::end_point(&equal, &mut de, &x).clone() - &near).norm() < 1e-13);
     // A NaN target: refused at once, the state untouched.
     let mut x = dv(&[0.6, 1.0]);
     let e = dy::inverse_kinematics(&model, &mut d, &mut ws, &dv(&[f64::NAN, 0.5]), &mut x, &opts).unwrap_err();
@@ -221,6 +238,14 @@ fn auto_runs_the_resolved_algorithm() {
         };
         let (auto, crba, aba) =
             (count(ForwardAlgorithm::Auto), count(ForwardAlgorithm::Crba), count(ForwardAlgorithm::Aba));
+        // Each named algorithm is the kernel of that name.
+        let (direct_crba, _) = measure(|| {
+            dy::forward_dynamics(m, &mut d, &x, &v, &u);
+        });
+        let (direct_aba, _) = measure(|| {
+            dy::aba(m, &mut d, &x, &v, &u);
+        });
+        assert_eq!((crba, aba), (direct_crba, direct_aba), "nv = {}", m.nv());
         assert_ne!(crba, aba);
         let expect = if ForwardAlgorithm::Auto.resolve(m) == ForwardAlgorithm::Aba { aba } else { crba };
         assert_eq!(auto, expect, "nv = {}", m.nv());
