@@ -129,3 +129,52 @@ fn adaptive_step_and_estimator_update_allocate_nothing() {
     });
     assert_eq!(count, 0);
 }
+
+/// The adaptive controller's diagnostics are its estimate `Theta` row by row (named
+/// `theta_r_c`), then the last prediction error and the reset count, read from its core.
+#[test]
+fn adaptive_diagnostics_are_the_estimate_row_by_row() {
+    let model = flexarm_model::sample::bodur_sezer_2link();
+    let mut c = Adaptive::<f64>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), 0.005, None).unwrap();
+    let mut y = Measurement::zeros(2, 1, 2);
+    y.q.copy_from(&dv(&[-0.8, 1.6]));
+    y.p.copy_from(&dv(&[0.7, 0.0]));
+    let (p0, p1) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]));
+    let d = Desired::task(&p1, &p0, &p0);
+    for k in 0..20 {
+        y.p[1] += 1e-4;
+        y.delta[0] = 1e-3 * (k as f64).sin();
+        let _ = c.step(k, &y, &d);
+    }
+    let names = c.diagnostic_names();
+    let diag = c.diagnostics().to_vec();
+    let theta = c.core().rls.theta().clone();
+    let (rows, cols) = theta.shape();
+    assert_eq!((rows, cols), (3, 4));
+    assert_eq!(diag.len(), rows * cols + 2);
+    for r in 0..rows {
+        for col in 0..cols {
+            assert_eq!(names[r * cols + col], format!("theta_{}_{}", r + 1, col + 1));
+            assert_eq!(diag[r * cols + col], theta[(r, col)], "theta ({r}, {col})");
+        }
+    }
+    assert!(theta.iter().any(|v| *v != 0.0), "the estimate was updated");
+    assert_eq!(diag[rows * cols], c.core().last_rls.prediction_error);
+    assert_eq!(diag[rows * cols + 1], c.core().rls.resets() as f64);
+}
+
+/// The §5.3 excitation is a zero-mean triangle of period 2i + 3 for joint i, within its amplitude.
+#[test]
+fn the_excitation_is_a_zero_mean_triangle_per_joint() {
+    let e = flexarm_control::adaptive::Excitation::bodur_sezer_1993();
+    for joint in 0..3 {
+        let period = 2 * joint + 3;
+        let one: Vec<f64> = (0..period).map(|k| e.value(joint, k)).collect();
+        assert!(one.iter().sum::<f64>().abs() < 1e-12, "joint {joint}: zero mean {one:?}");
+        assert!(one.iter().all(|v| v.abs() <= 2.0 * e.amplitude));
+        assert!(one.iter().any(|v| *v != 0.0));
+        for k in 0..3 * period {
+            assert_eq!(e.value(joint, k), e.value(joint, k + period), "periodic");
+        }
+    }
+}

@@ -264,6 +264,17 @@ fn bad_scenarios_give_their_errors() {
     assert!(e.to_string().contains("nope.ron"), "{e}");
 }
 
+/// A controller's non-default settings survive writing the scenario back (each field skipped only
+/// when it is its default): an f32 controller, written and read again.
+#[test]
+fn non_default_controller_settings_are_written_back() {
+    let (mut sc, _) = load("collocated");
+    sc.controller = sc.controller.with_precision(flexarm_control::Precision::F32);
+    let text = sc.to_ron();
+    assert!(text.contains("F32"), "{text}");
+    assert_eq!(Scenario::from_ron(&text, "back").unwrap(), sc);
+}
+
 /// `integrator: ImplicitSprings` in a scenario file: read, written back, run (the paper's collocated
 /// scenario: the same run as RK4's to 1e-4 of the radius), and refused with dc motors, naming the field.
 #[test]
