@@ -159,7 +159,7 @@ fn adaptive_diagnostics_are_the_estimate_row_by_row() {
         }
     }
     assert!(theta.iter().any(|v| *v != 0.0), "the estimate was updated");
-    assert_eq!(diag[rows * cols], c.core().last_rls.prediction_error);
+    assert_eq!(diag[rows * cols], c.core().rls.prediction_error());
     assert_eq!(diag[rows * cols + 1], c.core().rls.resets() as f64);
 }
 

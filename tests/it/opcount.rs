@@ -48,8 +48,9 @@ fn each_operation_is_counted_exactly() {
     assert_eq!(ops, Ops { add: 1, div: 1, ..Ops::default() });
 }
 
-/// The LU of `flexarm-numeric` on an `n x n` matrix, counted by hand: factor `sum_k (n-k-1)` divisions,
-/// `sum_k (n-k-1)^2` multiply-subtracts and the `n` reciprocals `1 / U_ii`; a solve `n(n-1)/2`
+/// The LU of `flexarm-numeric` on an `n x n` matrix, counted by hand: factor the `n` reciprocals
+/// `1 / U_ii` (one division a pivot), `sum_k (n-k-1)` multipliers as products by them and
+/// `sum_k (n-k-1)^2` multiply-subtracts; a solve `n(n-1)/2`
 /// multiply-subtracts forward, `n(n-1)/2` backward and `n` multiplications by the reciprocals.
 /// (Pivot comparisons use `abs`, which is free.)
 #[test]
@@ -61,9 +62,10 @@ fn lu_count_matches_the_hand_count() {
         let mut lu = flexarm_numeric::Lu::<Counted>::new(n);
         let (ops, ok) = measure(|| lu.factor(&a));
         assert!(ok);
-        let div: u64 = (0..n).map(|k| (n - k - 1) as u64).sum::<u64>() + n as u64;
+        let multipliers: u64 = (0..n).map(|k| (n - k - 1) as u64).sum();
         let mulsub: u64 = (0..n).map(|k| ((n - k - 1) * (n - k - 1)) as u64).sum();
-        assert_eq!(ops, Ops { add: mulsub, mul: mulsub, div, ..Ops::default() }, "factor n = {n}");
+        let want = Ops { add: mulsub, mul: mulsub + multipliers, div: n as u64, ..Ops::default() };
+        assert_eq!(ops, want, "factor n = {n}");
         let mut b = nalgebra::DVector::from_fn(n, |i, _| c(i as f64 + 1.0));
         let (ops, _) = measure(|| lu.solve_in_place(&mut b));
         let tri = (n * (n - 1)) as u64;

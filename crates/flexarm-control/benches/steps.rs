@@ -74,10 +74,8 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
                 k = 0;
             }
             let xk = black_box(&rec[k]);
-            p.copy_from(dy::end_point(model, &mut dt, xk));
-            for j in 0..m {
-                eps[j] = xk[n + j];
-            }
+            p.as_mut_slice().copy_from_slice(dy::end_point(model, &mut dt, xk).as_slice());
+            eps.as_mut_slice().copy_from_slice(&xk.as_slice()[n..n + m]);
             let (prev, now, next) = (&refs[k.saturating_sub(1)], &refs[k], &refs[k + 1]);
             let t = black_box(core.step(k, &p, &eps, next, now, prev)[0]);
             k += 1;

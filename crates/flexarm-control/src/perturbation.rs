@@ -404,7 +404,7 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
                 self.report.estimator_rejected = true;
             }
             let at = self.diag.len() - 2;
-            self.diag[at] = to_f64(step.prediction_error);
+            self.diag[at] = to_f64(self.rls.prediction_error());
         } else {
             let at = self.diag.len() - 2;
             self.diag[at] = 0.0;

@@ -201,25 +201,30 @@ fn write_task_point<T: Real>(model: &Model, data: &mut Data<T>) {
 pub fn frame_jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a nalgebra::DMatrix<T> {
     forward_kinematics(model, data, x);
     let e = data.end_pos;
-    data.J6.fill(T::zero());
+    let (zero, one) = (T::zero(), T::one());
+    // Column-major with 6 rows: column `k` is `J[6k..6k + 6]`. A slice fill (a memset; nalgebra's
+    // `fill` walks the matrix element by element) and one bounds check per column.
+    let J = data.J6.as_mut_slice();
+    J.fill(zero);
     for i in 0..=data.end_body {
         let b = &data.bodies[i];
-        let col = b.coord;
+        let col: &mut [T] = &mut J[6 * b.coord..6 * b.coord + 6];
         if data.planar {
             // z = (0, 0, 1) exactly: z x r = (-r_y, r_x, 0).
             let r = e - data.p_world[i];
-            let (zero, one) = (T::zero(), T::one());
-            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&Vector3::new(-r.y, r.x, zero));
-            data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&Vector3::new(zero, zero, one));
+            col[0] = -r.y;
+            col[1] = r.x;
+            col[5] = one;
             continue;
         }
         let R = &data.R_world[i];
         let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
         if b.revolute {
-            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&cross(&z, &(e - data.p_world[i])));
-            data.J6.fixed_view_mut::<3, 1>(3, col).copy_from(&z);
+            let v = cross(&z, &(e - data.p_world[i]));
+            col[..3].copy_from_slice(v.as_slice());
+            col[3..].copy_from_slice(z.as_slice());
         } else {
-            data.J6.fixed_view_mut::<3, 1>(0, col).copy_from(&z);
+            col[..3].copy_from_slice(z.as_slice());
         }
     }
     &data.J6

@@ -76,11 +76,10 @@ impl RlsConfig {
     }
 }
 
-/// What one update did.
+/// What one update did. The norm of its prediction error is [`Rls::prediction_error`], formed
+/// only when asked for (a diagnostic: `q` multiplications and a square root the update does not need).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RlsStep<T> {
-    /// Norm of the a-priori prediction error `|y - Theta_(k-1) phi|`.
-    pub prediction_error: T,
+pub struct RlsStep {
     /// The covariance was reset to `P_0` after this update.
     pub reset: bool,
     /// The data were rejected (non-finite, or `1 + phi^T P phi <= 0`); nothing changed.
@@ -162,6 +161,12 @@ impl<T: RealField + Copy> Rls<T> {
         &self.P
     }
 
+    /// The norm of the last update's a-priori prediction error, `|y - Theta_(k-1) phi|`, formed
+    /// on call from the error the update kept (zero after a rejected update, and before the first).
+    pub fn prediction_error(&self) -> T {
+        dot(self.err.as_slice(), self.err.as_slice()).sqrt()
+    }
+
     /// Number of covariance resets so far.
     pub fn resets(&self) -> usize {
         self.resets
@@ -173,7 +178,7 @@ impl<T: RealField + Copy> Rls<T> {
     }
 
     /// One update with regressor `phi` and observation `y`, eq. (4.6). Allocation-free, `O(p^2 + qp)`.
-    pub fn update(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep<T> {
+    pub fn update(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep {
         let (q, p) = self.theta.shape();
         assert!(phi.len() == p && y.len() == q, "phi must have {p} entries and y {q}");
         self.update_with(phi.as_slice(), false, y)
@@ -183,18 +188,21 @@ impl<T: RealField + Copy> Rls<T> {
     /// `y = Theta_1 phi + theta_0`, as the adaptive controller's (4.3). The same numbers as
     /// `update(&[phi; 1], y)` bit for bit, without the multiplications by the constant one
     /// (`p + q + 1` fewer).
-    pub fn update_affine(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep<T> {
+    pub fn update_affine(&mut self, phi: &DVector<T>, y: &DVector<T>) -> RlsStep {
         let (q, p) = self.theta.shape();
         assert!(p >= 1 && phi.len() + 1 == p && y.len() == q, "phi must have {} entries and y {q}", p.max(1) - 1);
         self.update_with(phi.as_slice(), true, y)
     }
 
     /// The update of (4.6) for the regressor `phi`, or `[phi; 1]` when `affine`.
-    fn update_with(&mut self, phi: &[T], affine: bool, y: &DVector<T>) -> RlsStep<T> {
+    fn update_with(&mut self, phi: &[T], affine: bool, y: &DVector<T>) -> RlsStep {
         let (q, p) = self.theta.shape();
         let h = phi.len();
-        let mut step = RlsStep { prediction_error: T::zero(), reset: false, rejected: false };
-        if phi.iter().chain(y.iter()).any(|v| !v.is_finite()) {
+        let mut step = RlsStep { reset: false, rejected: false };
+        // Branch-free over the data (one test at the end, not one per value).
+        let finite = phi.iter().chain(y.as_slice()).fold(true, |ok, v| ok & v.is_finite());
+        if !finite {
+            self.err.fill(T::zero());
             step.rejected = true;
             return step;
         }
@@ -202,10 +210,10 @@ impl<T: RealField + Copy> Rls<T> {
         // multiplications). u = P phi: P is symmetric, so u_i is column i of P dotted with phi;
         // the constant one of an affine regressor adds P_(p-1, i) (and u_(p-1) to s, Theta_(i, p-1)
         // to the prediction) without a product, in the order of the full sums.
-        for i in 0..p {
-            let col = self.P.column(i);
-            let c = col.as_slice();
-            self.u[i] = if affine { dot(&c[..h], phi) + c[h] } else { dot(c, phi) };
+        let Ps = self.P.as_slice();
+        for (i, ui) in self.u.as_mut_slice().iter_mut().enumerate() {
+            let c = &Ps[i * p..(i + 1) * p];
+            *ui = if affine { dot(&c[..h], phi) + c[h] } else { dot(c, phi) };
         }
         let s = if affine { dot(phi, &self.u.as_slice()[..h]) + self.u[h] } else { dot(phi, self.u.as_slice()) };
         let gamma: T = nalgebra::convert(self.config.forgetting);
@@ -214,48 +222,65 @@ impl<T: RealField + Copy> Rls<T> {
             RlsForm::ExponentiallyWeighted | RlsForm::PrintedNoForgetting => gamma + s,
         };
         if !(denom > T::zero()) || !denom.is_finite() {
+            self.err.fill(T::zero());
             step.rejected = true;
             return step;
         }
         let alpha = T::one() / denom;
-        // e = y - Theta phi, row by row.
-        for i in 0..q {
-            let mut acc = y[i];
-            for j in 0..h {
-                acc -= self.theta[(i, j)] * phi[j];
+        // The matrices as their column-major slices: Theta_(i, j) = th[i + j q], P_(i, j) = P[i + j p].
+        let th = self.theta.as_mut_slice();
+        let err = self.err.as_mut_slice();
+        // e = y - Theta phi: for each row the same subtractions in the same order as a row-by-row
+        // sum, taken column by column (contiguous).
+        err.copy_from_slice(y.as_slice());
+        for (j, &ph) in phi.iter().enumerate() {
+            let col = &th[j * q..(j + 1) * q];
+            for (e, &t) in err.iter_mut().zip(col) {
+                *e -= t * ph;
             }
-            if affine {
-                acc -= self.theta[(i, h)];
-            }
-            self.err[i] = acc;
         }
-        step.prediction_error = dot(self.err.as_slice(), self.err.as_slice()).sqrt();
+        if affine {
+            for (e, &t) in err.iter_mut().zip(&th[h * q..(h + 1) * q]) {
+                *e -= t;
+            }
+        }
         // w = alpha u, shared by both updates: Theta += e w^T (alpha phi^T P = w^T).
-        for j in 0..p {
-            self.w[j] = alpha * self.u[j];
+        let (u, w) = (self.u.as_slice(), self.w.as_mut_slice());
+        for (wj, &uj) in w.iter_mut().zip(u) {
+            *wj = alpha * uj;
         }
-        let (u, w) = (&self.u, &self.w);
-        for j in 0..p {
-            for i in 0..q {
-                self.theta[(i, j)] += self.err[i] * w[j];
+        for (j, &wj) in w.iter().enumerate() {
+            for (t, &e) in th[j * q..(j + 1) * q].iter_mut().zip(err.iter()) {
+                *t += e * wj;
             }
         }
-        // P = (P - w u^T) / gamma, the upper triangle mirrored: exactly symmetric. Without
-        // forgetting (gamma = 1, or the printed form) the multiplication by 1 / gamma is skipped.
+        // P = (P - w u^T) / gamma, the upper triangle (contiguous in each column) then mirrored:
+        // exactly symmetric. Without forgetting (gamma = 1, or the printed form) the
+        // multiplication by 1 / gamma is skipped.
         let inv_gamma = match self.config.form {
             RlsForm::PrintedNoForgetting => None,
             _ if self.config.forgetting == 1.0 => None,
             _ => Some(T::one() / gamma),
         };
+        let P = self.P.as_mut_slice();
+        for (j, &uj) in u.iter().enumerate() {
+            let col = &mut P[j * p..j * p + j + 1];
+            match inv_gamma {
+                Some(g) => {
+                    for (v, &wi) in col.iter_mut().zip(w.iter()) {
+                        *v = (*v - wi * uj) * g;
+                    }
+                }
+                None => {
+                    for (v, &wi) in col.iter_mut().zip(w.iter()) {
+                        *v -= wi * uj;
+                    }
+                }
+            }
+        }
         for j in 0..p {
-            for i in 0..=j {
-                let v = self.P[(i, j)] - w[i] * u[j];
-                let v = match inv_gamma {
-                    Some(g) => v * g,
-                    None => v,
-                };
-                self.P[(i, j)] = v;
-                self.P[(j, i)] = v;
+            for i in 0..j {
+                P[j + i * p] = P[i + j * p];
             }
         }
         self.updates += 1;

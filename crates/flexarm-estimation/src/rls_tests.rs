@@ -88,8 +88,10 @@ fn resets_as_configured_and_rejects_non_finite_data() {
     assert_eq!(resets.first(), Some(&4), "first reset when 20 / 0.8^5 = 61 > 50: {resets:?}");
     assert_eq!(rls.resets(), resets.len());
     let before = rls.theta().clone();
+    assert!(rls.prediction_error() > 0.0, "the last accepted update's error, before the rejections");
     let s = rls.update(&dv(&[f64::NAN, 1.0]), &dv(&[1.0]));
     assert!(s.rejected && !s.reset);
+    assert_eq!(rls.prediction_error(), 0.0, "a rejected update reports no error");
     let s = rls.update(&dv(&[1.0, 1.0]), &dv(&[f64::INFINITY]));
     assert!(s.rejected);
     assert_eq!(rls.theta(), &before, "a rejected sample changes nothing");
@@ -241,7 +243,8 @@ fn one_rls_step_by_hand() {
     for (form, denom) in [(RlsForm::BodurSezer, 11.0), (RlsForm::ExponentiallyWeighted, 10.5)] {
         let mut rls = Rls::<f64>::new(1, 2, RlsConfig { forgetting: 0.5, p0: 2.0, reset: ResetRule::Never, form });
         let step = rls.update(&phi, &y);
-        assert_eq!(step.prediction_error, 3.0);
+        assert!(!step.rejected);
+        assert_eq!(rls.prediction_error(), 3.0);
         let theta = [3.0 * 2.0 / denom, 3.0 * 4.0 / denom];
         let P = [[(2.0 - 4.0 / denom) / 0.5, (-8.0 / denom) / 0.5], [(-8.0 / denom) / 0.5, (2.0 - 16.0 / denom) / 0.5]];
         for c in 0..2 {
@@ -255,10 +258,12 @@ fn one_rls_step_by_hand() {
 
 /// The exact operation count of one update, derived by hand for `q` outputs and `p` regressors
 /// (no reset rule, so the count is the update's alone): `u = P phi` p^2 mul, p(p-1) add; `s`
-/// p mul, p-1 add; the denominator 1 add; alpha 1 div; `e = y - Theta phi` qp mul, qp add; `|e|`
-/// q mul, q-1 add, 1 sqrt; `w = alpha u` p mul; `Theta += e w^T` qp mul, qp add; one triangle of
+/// p mul, p-1 add; the denominator 1 add; alpha 1 div; `e = y - Theta phi` qp mul, qp add;
+/// `w = alpha u` p mul; `Theta += e w^T` qp mul, qp add; one triangle of
 /// `P - w u^T` p(p+1)/2 mul and add; and with forgetting (gamma != 1, not the printed form) one
 /// reciprocal and p(p+1)/2 more mul. This pins the RLSE row of Table 2 and the skipped `1/gamma`.
+/// The norm `|e|` is not part of the update: [`Rls::prediction_error`] forms it on call, q mul,
+/// q-1 add and 1 sqrt, from the error the update kept.
 #[test]
 fn one_update_costs_the_hand_count() {
     use flexarm_opcount::{Counted, measure};
@@ -277,11 +282,16 @@ fn one_update_costs_the_hand_count() {
             let (ops, step) = measure(|| rls.update(&phi, &y));
             assert!(!step.rejected);
             let tri = p * (p + 1) / 2;
-            let mul = p * p + 2 * p + 2 * q * p + q + tri + if forgets { tri } else { 0 };
-            let add = p * p + 2 * q * p + q - 1 + tri;
+            let mul = p * p + 2 * p + 2 * q * p + tri + if forgets { tri } else { 0 };
+            let add = p * p + 2 * q * p + tri;
             let div = 1 + usize::from(forgets);
             let got = (ops.add as usize, ops.mul as usize, ops.div as usize, ops.sqrt);
-            assert_eq!(got, (add, mul, div, 1), "{form:?} gamma {gamma} at (q, p) = ({q}, {p})");
+            assert_eq!(got, (add, mul, div, 0), "{form:?} gamma {gamma} at (q, p) = ({q}, {p})");
+            let (ops, e) = measure(|| rls.prediction_error());
+            assert_eq!((ops.add as usize, ops.mul as usize, ops.div, ops.sqrt), (q - 1, q, 0, 1), "|e| at q = {q}");
+            // Theta_0 = 0: the a-priori error is y itself.
+            let by_hand = y.iter().map(|v| v.0 * v.0).sum::<f64>().sqrt();
+            assert!((e.0 - by_hand).abs() < 1e-15, "|e| = |y| for Theta_0 = 0");
         }
     }
 }
@@ -311,6 +321,7 @@ fn a_non_positive_or_infinite_denominator_is_rejected() {
     let before = (rls.theta().clone(), rls.covariance().clone());
     let step = rls.update(&dv(&[1e200, 0.0]), &dv(&[1.0]));
     assert!(step.rejected, "s = 1e400 overflows: rejected");
+    assert_eq!(rls.prediction_error(), 0.0, "a rejected update reports no error");
     assert_eq!((rls.theta().clone(), rls.covariance().clone()), before, "and nothing changed");
 }
 
@@ -351,7 +362,8 @@ fn set_theta_replaces_the_estimate() {
     assert_eq!(rls.covariance(), &P);
     // y = Theta phi exactly: zero prediction error.
     let phi = dv(&[0.3, -0.2, 1.0]);
-    assert!(rls.update(&phi, &(&th * &phi)).prediction_error < 1e-15);
+    assert!(!rls.update(&phi, &(&th * &phi)).rejected);
+    assert!(rls.prediction_error() < 1e-15);
 }
 
 /// Orders other than 2: dimension 2n + 1, and order 0 is the constant regressor alone.

@@ -10,7 +10,10 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix, RawStorage};
 /// An LU factorisation of an `n x n` matrix, with its own buffers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lu<T: Real> {
-    lu: DMatrix<T>,
+    /// The factors `L \ U` row by row: entry `(i, k)` at `lu[i n + k]`, so that the row
+    /// operations of the factorisation and the solves run along contiguous memory.
+    lu: Vec<T>,
+    n: usize,
     /// `1 / U_ii`, taken once per factorisation: the solves multiply (a division's latency on
     /// every row of a back substitution is the serial bottleneck of a small solve).
     rdiag: DVector<T>,
@@ -24,7 +27,8 @@ impl<T: Real> Lu<T> {
     /// Buffers for `n x n` matrices (the only allocation).
     pub fn new(n: usize) -> Lu<T> {
         Lu {
-            lu: DMatrix::zeros(n, n),
+            lu: vec![T::zero(); n * n],
+            n,
             rdiag: DVector::zeros(n),
             perm: vec![0; n],
             col: DVector::zeros(n),
@@ -35,20 +39,20 @@ impl<T: Real> Lu<T> {
 
     /// The dimension `n`.
     pub fn dim(&self) -> usize {
-        self.lu.nrows()
+        self.n
     }
 
     /// Factors a copy of `a` (`n x n`, any storage: a matrix or a view). Returns `false` on a zero
     /// or non-finite pivot (a singular matrix); the solves are then meaningless.
     pub fn factor<S: RawStorage<T, Dyn, Dyn>>(&mut self, a: &Matrix<T, Dyn, Dyn, S>) -> bool {
-        assert_eq!(a.shape(), self.lu.shape(), "Lu::factor: matrix shape");
-        self.lu.copy_from(a);
-        self.ok = factor_in_place(&mut self.lu, &mut self.perm);
-        if self.ok {
-            for i in 0..self.lu.nrows() {
-                self.rdiag[i] = T::one() / self.lu[(i, i)];
+        let n = self.n;
+        assert_eq!(a.shape(), (n, n), "Lu::factor: matrix shape");
+        for j in 0..n {
+            for i in 0..n {
+                self.lu[i * n + j] = a[(i, j)];
             }
         }
+        self.ok = factor_in_place(&mut self.lu, n, &mut self.perm, self.rdiag.as_mut_slice());
         self.ok
     }
 
@@ -59,7 +63,7 @@ impl<T: Real> Lu<T> {
 
     /// Solves `A y = b` in place from the last factorisation.
     pub fn solve_in_place(&mut self, b: &mut DVector<T>) {
-        solve(&self.lu, &self.rdiag, &self.perm, b, &mut self.scratch);
+        solve(&self.lu, self.n, &self.rdiag, &self.perm, b, &mut self.scratch);
     }
 
     /// Writes `A^-1` into `out` (`n x n`), column by column. The forward substitution of the unit
@@ -68,7 +72,7 @@ impl<T: Real> Lu<T> {
     /// `n` general solves (`n^3` in all with the factorisation, as the hand count of a direct
     /// inversion).
     pub fn inverse_to(&mut self, out: &mut DMatrix<T>) {
-        let n = self.lu.nrows();
+        let n = self.n;
         let lu = &self.lu;
         for j in 0..n {
             let i0 = self.perm.iter().position(|&p| p == j).unwrap_or(0);
@@ -79,13 +83,13 @@ impl<T: Real> Lu<T> {
             }
             y[i0] = T::one();
             for i in i0 + 1..n {
-                let mut s = -lu[(i, i0)];
+                let mut s = -lu[i * n + i0];
                 for k in i0 + 1..i {
-                    s -= lu[(i, k)] * y[k];
+                    s -= lu[i * n + k] * y[k];
                 }
                 y[i] = s;
             }
-            back_substitute(lu, &self.rdiag, y);
+            back_substitute(lu, n, &self.rdiag, y.as_mut_slice());
             out.set_column(j, y);
         }
     }
@@ -93,10 +97,10 @@ impl<T: Real> Lu<T> {
     /// The 1-norm of `A^-1` from the last factorisation (n solves, no allocation).
     pub fn inverse_one_norm(&mut self) -> T {
         let mut best = T::zero();
-        for j in 0..self.lu.nrows() {
+        for j in 0..self.n {
             self.col.fill(T::zero());
             self.col[j] = T::one();
-            solve(&self.lu, &self.rdiag, &self.perm, &mut self.col, &mut self.scratch);
+            solve(&self.lu, self.n, &self.rdiag, &self.perm, &mut self.col, &mut self.scratch);
             let s = self.col.iter().fold(T::zero(), |a, v| a + v.abs());
             if s > best {
                 best = s;
@@ -106,57 +110,80 @@ impl<T: Real> Lu<T> {
     }
 }
 
-fn factor_in_place<T: Real>(lu: &mut DMatrix<T>, perm: &mut [usize]) -> bool {
-    let n = lu.nrows();
+/// `P A = L U` in place, with `rdiag = 1 / diag(U)`: each pivot's reciprocal is taken once and
+/// the multipliers of its column are products by it (one division a column instead of one a row).
+fn factor_in_place<T: Real>(lu: &mut [T], n: usize, perm: &mut [usize], rdiag: &mut [T]) -> bool {
     for (i, p) in perm.iter_mut().enumerate() {
         *p = i;
     }
     for k in 0..n {
         let mut piv = k;
+        let mut best = lu[k * n + k].abs();
         for i in k + 1..n {
-            if lu[(i, k)].abs() > lu[(piv, k)].abs() {
+            let v = lu[i * n + k].abs();
+            if v > best {
                 piv = i;
+                best = v;
             }
         }
         if piv != k {
-            lu.swap_rows(k, piv);
+            // Rows k and piv are the disjoint ranges [k n, k n + n) and [piv n, piv n + n).
+            let (head, tail) = lu.split_at_mut(piv * n);
+            head[k * n..k * n + n].swap_with_slice(&mut tail[..n]);
             perm.swap(k, piv);
         }
-        let d = lu[(k, k)];
+        let d = lu[k * n + k];
         if d == T::zero() || !d.is_finite() {
             return false;
         }
-        for i in k + 1..n {
-            let l = lu[(i, k)] / d;
-            lu[(i, k)] = l;
-            for j in k + 1..n {
-                let u = lu[(k, j)];
-                lu[(i, j)] -= l * u;
+        let r = T::one() / d;
+        if !r.is_finite() {
+            return false;
+        }
+        rdiag[k] = r;
+        let (upper, lower) = lu.split_at_mut((k + 1) * n);
+        let row_k = &upper[k * n + k + 1..k * n + n];
+        for i in 0..n - k - 1 {
+            let row_i = &mut lower[i * n + k..i * n + n];
+            let l = row_i[0] * r;
+            row_i[0] = l;
+            for (a, &u) in row_i[1..].iter_mut().zip(row_k) {
+                *a -= l * u;
             }
         }
     }
     true
 }
 
-fn solve<T: Real>(lu: &DMatrix<T>, rdiag: &DVector<T>, perm: &[usize], b: &mut DVector<T>, scratch: &mut DVector<T>) {
-    let n = lu.nrows();
+fn solve<T: Real>(
+    lu: &[T],
+    n: usize,
+    rdiag: &DVector<T>,
+    perm: &[usize],
+    b: &mut DVector<T>,
+    scratch: &mut DVector<T>,
+) {
+    let y = scratch.as_mut_slice();
     for i in 0..n {
+        let row = &lu[i * n..i * n + i];
         let mut s = b[perm[i]];
-        for k in 0..i {
-            s -= lu[(i, k)] * scratch[k];
+        for (l, &yk) in row.iter().zip(y.iter()) {
+            s -= *l * yk;
         }
-        scratch[i] = s;
+        y[i] = s;
     }
-    back_substitute(lu, rdiag, scratch);
-    b.copy_from(scratch);
+    back_substitute(lu, n, rdiag, y);
+    b.as_mut_slice().copy_from_slice(scratch.as_slice());
 }
 
-/// `U x = y` in place, `U` the upper triangle of `lu` with the reciprocals `rdiag` of its diagonal.
-fn back_substitute<T: Real>(lu: &DMatrix<T>, rdiag: &DVector<T>, y: &mut DVector<T>) {
-    for i in (0..lu.nrows()).rev() {
+/// `U x = y` in place, `U` the upper triangle of `lu` (row by row) with the reciprocals `rdiag`
+/// of its diagonal.
+fn back_substitute<T: Real>(lu: &[T], n: usize, rdiag: &DVector<T>, y: &mut [T]) {
+    for i in (0..n).rev() {
+        let row = &lu[i * n + i + 1..i * n + n];
         let mut s = y[i];
-        for k in i + 1..lu.nrows() {
-            s -= lu[(i, k)] * y[k];
+        for (u, &yk) in row.iter().zip(&y[i + 1..]) {
+            s -= *u * yk;
         }
         y[i] = s * rdiag[i];
     }

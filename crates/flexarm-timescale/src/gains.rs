@@ -108,6 +108,76 @@ pub fn fast_gains_from<T: Real>(
     if m > n {
         return Err(TimescaleError::Underactuated { n, m });
     }
+    if m == 1 {
+        return fast_gains_one(E_ep, E_ee[(0, 0)], K_s[0], Tp, Z1, Z2, K1, K2);
+    }
+    fast_gains_general(E_ep, E_ee, K_s, Tp, Z1, Z2, ws, K1, K2)
+}
+
+/// [`fast_gains_from`] for one fictitious joint (`m = 1`, the paper's arm): the same operations
+/// as the general path in the same order, on scalars (`E_ep E_ep^T` and `R` are `1 x 1`, the
+/// factorisation one reciprocal), so the same numbers bit for bit without its loops and buffers.
+#[allow(clippy::too_many_arguments)]
+fn fast_gains_one<T: Real>(
+    E_ep: &nalgebra::DMatrixView<'_, T>,
+    E_ee: T,
+    K_s: T,
+    Tp: T,
+    Z1: T,
+    Z2: T,
+    K1: &mut DMatrix<T>,
+    K2: &mut DMatrix<T>,
+) -> Result<(), TimescaleError> {
+    let n = E_ep.ncols();
+    let T2 = T::one() / (Tp * Tp);
+    let two = T::one() + T::one();
+    let (d1, d2) = (-T2 * (Z1 + two), T2 * (T::one() - Z2));
+    let (R1, R2) = ((-Z1 * K_s) * E_ee + d1, (-Z2 * K_s) * E_ee + d2);
+    let square = n == 1;
+    let d = if square {
+        E_ep[(0, 0)]
+    } else {
+        let mut acc = E_ep[(0, 0)] * E_ep[(0, 0)];
+        for r in 1..n {
+            acc += E_ep[(0, r)] * E_ep[(0, r)];
+        }
+        acc
+    };
+    let r = T::one() / d;
+    if d == T::zero() || !d.is_finite() || !r.is_finite() {
+        return Err(TimescaleError::Singular(if square {
+            "E_ep in (3.8): the fast modes are not controllable from the torques"
+        } else {
+            "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques"
+        }));
+    }
+    let (c1, c2) = (R1 * r, R2 * r);
+    if square {
+        K1[(0, 0)] = c1;
+        K2[(0, 0)] = c2;
+    } else {
+        for j in 0..n {
+            K1[(j, 0)] = E_ep[(0, j)] * c1;
+            K2[(j, 0)] = E_ep[(0, j)] * c2;
+        }
+    }
+    Ok(())
+}
+
+/// [`fast_gains_from`] for any `m <= n`.
+#[allow(clippy::too_many_arguments)]
+fn fast_gains_general<T: Real>(
+    E_ep: &nalgebra::DMatrixView<'_, T>,
+    E_ee: &nalgebra::DMatrixView<'_, T>,
+    K_s: &DVector<T>,
+    Tp: T,
+    Z1: T,
+    Z2: T,
+    ws: &mut FastWorkspace<T>,
+    K1: &mut DMatrix<T>,
+    K2: &mut DMatrix<T>,
+) -> Result<(), TimescaleError> {
+    let (m, n) = E_ep.shape();
     let T2 = T::one() / (Tp * Tp);
     let two = T::one() + T::one();
     // R = -T^-2 [(I + E_ee K'_s) Z + c I], K'_s = T^2 K_s, entry by entry with the factors of
@@ -211,6 +281,28 @@ mod tests {
                 let d = (K - &want).abs().max() / want.abs().max();
                 assert!(d < 1e-12, "(n, m) = ({n}, {m}): relative difference {d:e}");
             }
+            if m == 1 {
+                // The scalar path is the general one bit for bit.
+                let (mut G1, mut G2) = (DMatrix::zeros(n, m), DMatrix::zeros(n, m));
+                let (ep, ee) = (E_ep.view((0, 0), (m, n)), E_ee.view((0, 0), (m, m)));
+                fast_gains_general(&ep, &ee, &K_s, Tp, Z1, Z2, &mut ws, &mut G1, &mut G2).unwrap();
+                assert_eq!((&K1, &K2), (&G1, &G2), "(n, m) = ({n}, {m}): the m = 1 path");
+            }
+        }
+    }
+
+    /// A singular `E_ep` is refused by the scalar path as by the general one, with the same message.
+    #[test]
+    fn a_singular_E_ep_is_refused_on_both_paths() {
+        for n in [1usize, 3] {
+            let (E_ep, E_ee, K_s) =
+                (DMatrix::<f64>::zeros(1, n), DMatrix::from_element(1, 1, 1.0), DVector::from_element(1, 400.0));
+            let mut ws = FastWorkspace::new(n, 1);
+            let (mut K1, mut K2) = (DMatrix::zeros(n, 1), DMatrix::zeros(n, 1));
+            let (ep, ee) = (E_ep.view((0, 0), (1, n)), E_ee.view((0, 0), (1, 1)));
+            let one = fast_gains_from(&ep, &ee, &K_s, 0.005, -1.4, 0.49, &mut ws, &mut K1, &mut K2).unwrap_err();
+            let general = fast_gains_general(&ep, &ee, &K_s, 0.005, -1.4, 0.49, &mut ws, &mut K1, &mut K2).unwrap_err();
+            assert_eq!(one.to_string(), general.to_string(), "n = {n}");
         }
     }
 }

@@ -16,7 +16,6 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) n: usize,
     pub(super) m: usize,
     pub(super) T: T,
-    pub(super) zs: (T, T),
     pub(super) zf: (T, T),
     pub(super) pairing: Pairing,
     pub(super) excitation: Option<Excitation>,
@@ -26,6 +25,18 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) T_half: T,
     pub(super) neg_T_K_s: DVector<T>,
     pub(super) K_d_half: DVector<T>,
+    /// Constants of the step, taken once: `1 / T`, `-1 / T`, `T^-2`, `T^-2 (Z1 + 2)`,
+    /// `T^-2 (Z2 - 1)` and `1 / K_s`.
+    pub(super) inv_T: T,
+    pub(super) neg_inv_T: T,
+    pub(super) T2: T,
+    pub(super) law_e: T,
+    pub(super) law_e_prev: T,
+    pub(super) inv_K_s: DVector<T>,
+    /// The excitation of joint `i` over one period, `(2i + 3)` samples, from
+    /// `excitation_at[i]`: the values of [`Excitation::value`], taken once.
+    pub(super) excitation_table: DVector<T>,
+    pub(super) excitation_at: alloc::vec::Vec<usize>,
     /// The estimator of `Theta = [E, -T E c]`.
     pub rls: Rls<T>,
     pub(super) fast_ws: FastWorkspace<T>,
@@ -37,22 +48,23 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) lu: Lu<T>,
     pub(super) lu_try: Lu<T>,
     pub(super) z: DVector<T>,
-    // History: X = [p; eps] at k-1, k-2; applied torques over the last two periods; errors.
+    pub(super) zc: DVector<T>,
+    // History: X = [p; eps] at k-1 and its first difference `D1 = X_(k-1) - X_(k-2)`; applied
+    // torques over the last two periods; errors.
     pub(super) X1: DVector<T>,
-    pub(super) X2: DVector<T>,
+    pub(super) D1: DVector<T>,
     pub(super) tau_app1: DVector<T>,
     pub(super) tau_app2: DVector<T>,
     pub(super) e_prev: DVector<T>,
     pub(super) samples: usize,
     pub(super) phi: DVector<T>,
     pub(super) y: DVector<T>,
-    pub(super) w: DVector<T>,
     pub(super) tmp_m: DVector<T>,
     pub(super) tau: DVector<T>,
     /// What the last step did.
     pub report: StepReport,
     /// The last estimator step.
-    pub last_rls: RlsStep<T>,
+    pub last_rls: RlsStep,
 }
 
 impl<T: Real> AdaptiveCore<T> {
@@ -79,11 +91,21 @@ impl<T: Real> AdaptiveCore<T> {
             let (a, b) = p.double(T);
             (lit::<T>(a), lit::<T>(b))
         };
+        let zs = pair(config.slow);
+        let one = T::one();
+        let T2 = one / (lit::<T>(T) * lit::<T>(T));
+        let mut excitation_at = alloc::vec::Vec::with_capacity(n);
+        let mut table = alloc::vec::Vec::new();
+        if let Some(ex) = config.excitation {
+            for i in 0..n {
+                excitation_at.push(table.len());
+                table.extend((0..2 * i + 3).map(|k| lit::<T>(ex.value(i, k))));
+            }
+        }
         Ok(AdaptiveCore {
             n,
             m,
             T: lit(T),
-            zs: pair(config.slow),
             zf: pair(config.fast),
             pairing: config.pairing,
             excitation: config.excitation,
@@ -92,6 +114,14 @@ impl<T: Real> AdaptiveCore<T> {
             T_half: lit::<T>(T) * lit::<T>(0.5),
             neg_T_K_s: DVector::from_iterator(m, K_s.iter().map(|&k| -lit::<T>(T) * lit::<T>(k))),
             K_d_half: DVector::from_iterator(m, K_d.iter().map(|&k| lit::<T>(k) * lit::<T>(0.5))),
+            inv_T: one / lit::<T>(T),
+            neg_inv_T: -one / lit::<T>(T),
+            T2,
+            law_e: T2 * (zs.0 + one + one),
+            law_e_prev: T2 * (zs.1 - one),
+            inv_K_s: DVector::from_iterator(m, K_s.iter().map(|&k| one / lit::<T>(k))),
+            excitation_table: DVector::from_vec(table),
+            excitation_at,
             rls: Rls::with_prior(theta0, config.rls),
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
@@ -100,19 +130,19 @@ impl<T: Real> AdaptiveCore<T> {
             lu: Lu::new(N),
             lu_try: Lu::new(N),
             z: DVector::zeros(N),
+            zc: DVector::zeros(N),
             X1: DVector::zeros(N),
-            X2: DVector::zeros(N),
+            D1: DVector::zeros(N),
             tau_app1: DVector::zeros(n),
             tau_app2: DVector::zeros(n),
             e_prev: DVector::zeros(n),
             samples: 0,
             phi: DVector::zeros(N),
             y: DVector::zeros(N),
-            w: DVector::zeros(n),
             tmp_m: DVector::zeros(m),
             tau: DVector::zeros(n),
             report: StepReport::default(),
-            last_rls: RlsStep { prediction_error: T::zero(), reset: false, rejected: false },
+            last_rls: RlsStep { reset: false, rejected: false },
         })
     }
 
@@ -125,6 +155,11 @@ impl<T: Real> AdaptiveCore<T> {
         self.tau_app1.fill(T::zero());
         self.tau_app2.fill(T::zero());
         self.report = StepReport::default();
+    }
+
+    /// The torque of the last [`AdaptiveCore::step`] or [`AdaptiveCore::apply_law`].
+    pub fn torque(&self) -> &DVector<T> {
+        &self.tau
     }
 
     /// The estimated `E` (first `n+m` columns of `Theta`).
@@ -158,11 +193,17 @@ impl<T: Real> AdaptiveCore<T> {
     pub fn offset_estimate(&mut self) -> bool {
         let N = self.n + self.m;
         // c^e = -T^-1 (E^e)^-1 theta_c by one solve.
-        self.z.copy_from(&self.rls.theta().column(N));
-        self.lu.solve_in_place(&mut self.z);
-        let k = -T::one() / self.T;
-        for i in 0..N {
-            self.c_hat[i] = k * self.z[i];
+        // Column N of Theta (column-major: a contiguous slice), by a slice copy (nalgebra's
+        // `copy_from` walks a view element by element).
+        self.zc.as_mut_slice().copy_from_slice(&self.rls.theta().as_slice()[N * N..N * N + N]);
+        self.lu.solve_in_place(&mut self.zc);
+        self.offset_from_solve()
+    }
+
+    /// `c^e = -T^-1 zc` once `zc` holds `(E^e)^-1 theta_c`; false if a parameter is not finite.
+    fn offset_from_solve(&mut self) -> bool {
+        for i in 0..self.n + self.m {
+            self.c_hat[i] = self.neg_inv_T * self.zc[i];
         }
         self.c_hat.iter().all(|v| v.is_finite())
     }
@@ -246,32 +287,36 @@ impl<T: Real> AdaptiveCore<T> {
         pd_now: &DVector<T>,
         pd_prev: &DVector<T>,
     ) {
-        let (n, m, Tp) = (self.n, self.m, self.T);
-        // w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1).
-        let two = T::one() + T::one();
+        self.law_rhs(p, pd_next, pd_now, pd_prev);
+        self.lu.solve_in_place(&mut self.z);
+        self.law_finish(k, p, eps);
+    }
+
+    /// `z = [T^-2 w; 0]` with `w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1)` (the factors
+    /// `T^-2 (Z1 + 2)` and `T^-2 (Z2 - 1)` taken once, `D2p^d` as a difference of differences),
+    /// to be solved with `E^e` for `A^e [T^-2 w; 0]`; shifts the error history.
+    fn law_rhs(&mut self, p: &DVector<T>, pd_next: &DVector<T>, pd_now: &DVector<T>, pd_prev: &DVector<T>) {
+        let (n, m) = (self.n, self.m);
         for i in 0..n {
             let e = pd_now[i] - p[i];
-            self.w[i] = pd_next[i] - two * pd_now[i]
-                + pd_prev[i]
-                + (self.zs.0 + two) * e
-                + (self.zs.1 - T::one()) * self.e_prev[i];
+            let d2 = (pd_next[i] - pd_now[i]) - (pd_now[i] - pd_prev[i]);
+            self.z[i] = self.T2 * d2 + self.law_e * e + self.law_e_prev * self.e_prev[i];
             self.e_prev[i] = e;
-        }
-        // z = A^e [T^-2 w; 0] by one solve with E^e, then (4.7) tau = c^e_q + z_q and (4.8)
-        // tmp = K_s^-1 (c^e_eps + z_eps).
-        let T2 = T::one() / (Tp * Tp);
-        for i in 0..n {
-            self.z[i] = T2 * self.w[i];
         }
         for j in 0..m {
             self.z[n + j] = T::zero();
         }
-        self.lu.solve_in_place(&mut self.z);
+    }
+
+    /// With `z = A^e [T^-2 w; 0]`: (4.7) `tau = c^e_q + z_q`, (4.8) `tmp = K_s^-1 (c^e_eps + z_eps)`
+    /// and `K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp`, the excitation; shifts the history.
+    fn law_finish(&mut self, k: usize, p: &DVector<T>, eps: &DVector<T>) {
+        let (n, m) = (self.n, self.m);
         for i in 0..n {
             self.tau[i] = self.c_hat[i] + self.z[i];
         }
         for j in 0..m {
-            self.tmp_m[j] = (self.c_hat[n + j] + self.z[n + j]) / self.K_s[j];
+            self.tmp_m[j] = (self.c_hat[n + j] + self.z[n + j]) * self.inv_K_s[j];
         }
         // Then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
         for j in 0..m {
@@ -280,17 +325,17 @@ impl<T: Real> AdaptiveCore<T> {
                 self.tau[i] += self.K1_hat[(i, j)] * a + self.K2_hat[(i, j)] * b;
             }
         }
-        if let (Some(ex), true) = (self.excitation, self.samples > 0) {
+        if self.excitation.is_some() && self.samples > 0 {
             for i in 0..n {
-                self.tau[i] += lit::<T>(ex.value(i, k));
+                self.tau[i] += self.excitation_table[self.excitation_at[i] + k % (2 * i + 3)];
             }
         }
-        // History.
-        self.X2.copy_from(&self.X1);
-        self.X1.rows_mut(0, n).copy_from(p);
-        self.X1.rows_mut(n, m).copy_from(eps);
-        self.tau_app2.copy_from(&self.tau_app1);
-        self.tau_app1.copy_from(&self.tau);
+        // History (the first difference `D1` is shifted by the regression).
+        let X1 = self.X1.as_mut_slice();
+        X1[..n].copy_from_slice(p.as_slice());
+        X1[n..].copy_from_slice(eps.as_slice());
+        self.tau_app2.as_mut_slice().copy_from_slice(self.tau_app1.as_slice());
+        self.tau_app1.as_mut_slice().copy_from_slice(self.tau.as_slice());
         self.samples += 1;
     }
 }

@@ -147,7 +147,7 @@ impl<T: Real> Controller for Adaptive<T> {
                 self.diag[r * cols + c_] = flexarm_numeric::to_f64(theta[(r, c_)]);
             }
         }
-        self.diag[rows * cols] = flexarm_numeric::to_f64(self.core.last_rls.prediction_error);
+        self.diag[rows * cols] = flexarm_numeric::to_f64(self.core.rls.prediction_error());
         self.diag[rows * cols + 1] = self.core.rls.resets() as f64;
         &self.tau
     }
