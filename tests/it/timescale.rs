@@ -273,3 +273,34 @@ fn composite_step_allocates_nothing() {
         assert_eq!(count, 0, "{parameters:?}: composite step allocated {count} times");
     }
 }
+
+/// The composite law with its parameters along the measured state (`MeasuredState`: `x` as
+/// measured, `v` the backward difference of two samples) tracks the paper's circle as the
+/// paper's choice (along the desired trajectory) does: both within 2.5 % of the radius after the
+/// first second (1.6 % and 1.5 % when written), and within 0.5 % of each other's path (0.16 %). A wrong rate (e.g. a quotient for the
+/// difference: about 1/T rad/s at rest) puts Coriolis terms of that size into (2.7) and loses it.
+#[test]
+fn composite_along_the_measured_state_tracks_as_along_the_desired_path() {
+    use flexarm_control::composite::ParameterSource;
+    let (sc, model) = crate::sim::load("noncollocated");
+    let desired = sim::run_scenario(&model, &sc).unwrap();
+    let mut measured_sc = sc.clone();
+    match &mut measured_sc.controller {
+        sim::ControllerSpec::Composite { parameters, .. } => *parameters = ParameterSource::MeasuredState,
+        other => panic!("noncollocated is not composite: {other:?}"),
+    }
+    let measured = sim::run_scenario(&model, &measured_sc).unwrap();
+    assert!(measured.divergence.is_none() && desired.divergence.is_none());
+    let mut apart: f64 = 0.0;
+    for i in 0..2 {
+        let (a, b) =
+            (crate::sim::max_err_pct(&desired, i, 1.0, 6.0, 0.2), crate::sim::max_err_pct(&measured, i, 1.0, 6.0, 0.2));
+        println!("axis {i}: desired-path parameters {a:.3} %, measured-state parameters {b:.3} %");
+        assert!(a < 2.5 && b < 2.5, "axis {i}: {a} % / {b} %");
+        for k in 0..desired.len().min(measured.len()) {
+            apart = apart.max((desired.error(k, i) - measured.error(k, i)).abs() / 0.2 * 100.0);
+        }
+    }
+    println!("paths apart by at most {apart:.3} % of the radius");
+    assert!(apart < 0.5, "the two parameter sources' paths differ by {apart} % of the radius");
+}

@@ -75,7 +75,17 @@ fn synthetic_theta(n: usize, m: usize) -> DMatrix<f64> {
 /// Operation counts of the four parts of one adaptive step (after warm-up).
 /// Counts of one step by part: the four rows of Table 1, then [`EXTRA_ROWS`].
 fn count_parts(model: Option<&Model>, n: usize, m: usize, theta0: DMatrix<f64>) -> Result<[Ops; 6]> {
-    let config = AdaptiveConfig::bodur_sezer_1993();
+    count_parts_with(model, n, m, theta0, AdaptiveConfig::bodur_sezer_1993())
+}
+
+/// [`count_parts`] with the given settings (e.g. the literal pairing of (4.3)).
+fn count_parts_with(
+    model: Option<&Model>,
+    n: usize,
+    m: usize,
+    theta0: DMatrix<f64>,
+    config: AdaptiveConfig,
+) -> Result<[Ops; 6]> {
     let ks = vec![400.0; m];
     let kd = vec![1.0; m];
     let (ks, kd) = match model {
@@ -218,7 +228,17 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
         let x = state(&model);
         let theta0 = model_theta(&model, &x, &DVector::zeros(n + m), 0.005)
             .ok_or_else(|| anyhow::anyhow!("singular model for ({n}, {m})"))?;
-        let parts = count_parts(Some(&model), n, m, theta0)?;
+        let parts = count_parts(Some(&model), n, m, theta0.clone())?;
+        let literal = count_parts_with(
+            Some(&model),
+            n,
+            m,
+            theta0,
+            AdaptiveConfig {
+                pairing: flexarm_control::adaptive::Pairing::Literal,
+                ..AdaptiveConfig::bodur_sezer_1993()
+            },
+        )?[1];
         let formulas = paper_formulas(n as f64, m as f64);
         let mut rows = serde_json::Map::new();
         let (mut ta, mut tm) = (0, 0);
@@ -241,6 +261,22 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             rows.insert((*row).into(), json!({"add": o.add, "mul": o.mul_div(), "sqrt": o.sqrt, "transcendental": o.transcendental,
                 "paper_formula_add": formulas[i].0, "paper_formula_mul": formulas[i].1, "paper_printed_add": printed[2 * i], "paper_printed_mul": printed[2 * i + 1]}));
         }
+        let _ = writeln!(
+            report,
+            "| ({n}, {m}) | rlse, the pairing of (4.3) read literally (not the default) | {} | {} | {} / {} | {:.0} / {:.0} | {} / {} |",
+            literal.add,
+            literal.mul_div(),
+            literal.sqrt,
+            literal.transcendental,
+            formulas[1].0,
+            formulas[1].1,
+            printed[2],
+            printed[3]
+        );
+        rows.insert(
+            "rlse_literal_pairing".into(),
+            json!({"add": literal.add, "mul": literal.mul_div(), "sqrt": literal.sqrt, "transcendental": literal.transcendental}),
+        );
         let (la, lm) = (ta, tm);
         let _ = writeln!(
             report,
@@ -277,7 +313,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             "paper_total_add": printed[8], "paper_total_mul": printed[9],
             "paper_rows_total_add": la, "paper_rows_total_mul": lm}));
     }
-    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the RLSE row also forms the prediction error's norm (a diagnostic of the step's report: `n+m` multiplications and a square root); the inversion row factorises the `(n+m)` estimate `E` by LU and does not form `A^e = E^-1` (`(n+m)^3 / 3` multiplications, where Table 1's `(n+m)^3 + (n+m)` is a full inversion): `A^e` is applied by one solve in the control-law row (`A^e [T^-2 w; 0]`, `(n+m)^2` multiplications) and one in `c^e`; the control-law row is otherwise (4.7) + (4.8) with the excitation. Two parts of our step are not in Table 1 at all and are listed apart: `c^e = -T^-1 A^e theta_c` (the paper's inversion row is `E^-1` alone) and the fast gains (3.8) from the estimate's blocks, an `m x m` solve (one LU of `E_ep` when `m = n`). The small products are written out: nalgebra's generic kernels would multiply by their `alpha`/`beta` scalars, which the counting scalar counts.\n\n");
+    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the RLSE row is (4.6) on the regression (4.3) in our default centred pairing, which averages the two torques held around `t_(k-1)` and takes the deflection's centred difference: `n + m` additions more than the pairing read literally, whose row is given below it and equals the paper's additions at every (n, m), with fewer multiplications (the second differences are taken as differences of kept first differences, which the deflection's regressor shares; the prediction error's norm, a diagnostic, is formed only when asked for, not in the step); the inversion row factorises the `(n+m)` estimate `E` by LU and does not form `A^e = E^-1` (`(n+m)^3 / 3` multiplications, where Table 1's `(n+m)^3 + (n+m)` is a full inversion): `A^e` is applied by one solve in the control-law row (`A^e [T^-2 w; 0]`, `(n+m)^2` multiplications) and one in `c^e`; the control-law row is otherwise (4.7) + (4.8) with the excitation. The control-law row is at or below the paper's at (2, 1) and above it from (3, 3) on, for two reasons of different work: the solve with the factors costs `(n+m)^2` where a product with the first `n` columns of a formed `A^e` costs `n (n+m)` (the paper forms `A^e` in its inversion row), and the fast part `K1 (eps_k + tmp) + K2 (eps_(k-1) + tmp)` applies two `n x m` gains (`2nm` products) where Table 1's row has `nm`. Two parts of our step are not in Table 1 at all and are listed apart: `c^e = -T^-1 A^e theta_c` (the paper's inversion row is `E^-1` alone) and the fast gains (3.8) from the estimate's blocks, an `m x m` solve (one LU of `E_ep` when `m = n`). The small products are written out: nalgebra's generic kernels would multiply by their `alpha`/`beta` scalars, which the counting scalar counts.\n\n");
     // Fits.
     let mut pts: [Vec<(usize, usize, f64)>; 12] = Default::default();
     for n in 1..=6 {

@@ -84,9 +84,52 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
     });
 }
 
+/// The adaptive step at (n, m) = (6, 6), Table 2's largest size, on the generated spatial chain
+/// `generate::chain(6, 6)`. This law does not stabilise that chain (its fast gains from `E_ep^-1`
+/// are about 1e9), so there is no closed loop to replay: the step runs at a fixed state (the
+/// deflections constant, the desired point the measured one, the excitation on), restarted from
+/// its prior every 40 samples and after a rejected sample, as `cargo xtask reproduce` times Table 2.
+#[allow(clippy::print_stdout)] // the share of timed samples that ran the update, beside criterion's line
+fn adaptive_6_6(c: &mut Criterion) {
+    let model = flexarm_model::generate::chain(6, 6).unwrap();
+    let (n, m) = (model.n(), model.m());
+    let x = DVector::from_fn(n + m, |i, _| {
+        if i < n { 0.3 + 0.4 * (i as f64 + 1.0).sin() + if i == 1 { 0.6 } else { 0.0 } } else { 0.01 }
+    });
+    let theta0 = model_theta(&model, &x, &DVector::zeros(n + m), 0.005).unwrap();
+    let config = AdaptiveConfig::bodur_sezer_1993();
+    let mut core =
+        AdaptiveCore::<f64>::new(n, m, model.stiffness(), model.spring_damping(), &config, 0.005, theta0.clone())
+            .unwrap();
+    let mut data = Data::<f64>::new(&model);
+    let pd = dy::end_point(&model, &mut data, &x).clone();
+    let (mut p, mut eps) = (DVector::<f64>::zeros(pd.len()), DVector::<f64>::zeros(m));
+    let (mut k, mut steps) = (0usize, 0usize);
+    c.bench_function("adaptive_step_6_6/f64", |b| {
+        b.iter(|| {
+            if k == 40 || core.report.estimator_rejected {
+                core.restart(&theta0);
+                k = 0;
+            }
+            p.as_mut_slice().copy_from_slice(dy::end_point(&model, &mut data, black_box(&x)).as_slice());
+            eps.as_mut_slice().copy_from_slice(&x.as_slice()[n..n + m]);
+            let t = black_box(core.step(k, &p, &eps, &pd, &pd, &pd)[0]);
+            k += 1;
+            steps += 1;
+            t
+        })
+    });
+    let updates = core.rls.updates();
+    println!(
+        "adaptive_step_6_6/f64: the estimator updated on {:.0} % of the timed samples",
+        100.0 * updates as f64 / steps.max(1) as f64
+    );
+}
+
 fn steps(c: &mut Criterion) {
     adaptive::<f64>(c, "adaptive_step_paper_arm/f64");
     adaptive::<f32>(c, "adaptive_step_paper_arm/f32");
+    adaptive_6_6(c);
     let model = flexarm_model::sample::bodur_sezer_2link();
     let mut y = Measurement::zeros(2, 1, 2);
     y.q.copy_from(&DVector::from_column_slice(&[-0.8, 1.6]));
