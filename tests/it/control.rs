@@ -689,3 +689,121 @@ fn every_branch_of_every_step_allocates_nothing() {
     });
     assert_eq!(count, 0, "the plant in contact or the wrist sensor allocated");
 }
+
+/// The joint reference resolved from a task path (`JointTarget::load` without a joint reference,
+/// through `IkReference`): on the paper's arm, a quadratic joint path `q(t)` mapped by forward
+/// kinematics gives back `q^d = q(t_k)`, its central-difference rate `q_dot(t_k)` and acceleration
+/// `q_ddot` (exact for a quadratic, up to the IK tolerance); when the next point is out of reach,
+/// the reference is extrapolated linearly (`q^d_(k+1) = 2 q^d_k - q^d_(k-1)`: the rate is the last
+/// backward difference and the acceleration zero) and the load says so.
+#[test]
+fn the_ik_reference_has_the_paths_rates_and_extrapolates_when_out_of_reach() {
+    use flexarm_control::joint_target::{JointTarget, Load, Rates};
+    let model = flexarm_model::sample::bodur_sezer_2link();
+    let Tp = 0.005;
+    let (q0, v0, a0) = ([-0.6, 1.4], [0.4, -0.3], [0.8, 0.5]);
+    let q_at = |t: f64| [q0[0] + v0[0] * t + 0.5 * a0[0] * t * t, q0[1] + v0[1] * t + 0.5 * a0[1] * t * t];
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let mut p_at = |t: f64| {
+        let q = q_at(t);
+        flexarm_dynamics::end_point(&model, &mut data, &dv(&[q[0], q[1], 0.0])).clone()
+    };
+    let mut target = JointTarget::<f64>::new(&model, Tp, &[-0.6, 1.4], Rates::Tachometer);
+    let mut dt = flexarm_dynamics::Data::<f64>::new(&model);
+    let mut y = Measurement::zeros(2, 1, 2);
+    for k in 0..12 {
+        let t = k as f64 * Tp;
+        let (pn, pc) = (p_at(t + Tp), p_at(t));
+        y.q.copy_from_slice(&q_at(t));
+        let far = dv(&[5.0, 0.0]);
+        let next = if k == 11 { &far } else { &pn };
+        let d = Desired { next, now: &pc, prev: &pc, joint: None };
+        let load = target.load(&model, &mut dt, &y, &d);
+        if k < 11 {
+            assert_eq!(load, Load::Ok, "sample {k}");
+            let q = q_at(t);
+            for i in 0..2 {
+                let v = v0[i] + a0[i] * t;
+                assert!(
+                    (target.q_d[i] - q[i]).abs() < 1e-10,
+                    "sample {k} joint {i}: q^d {} vs {}",
+                    target.q_d[i],
+                    q[i]
+                );
+                // The first sample has no previous point: q^d_(k-1) = q^d_k (a one-sided rate).
+                if k > 0 {
+                    assert!((target.qd_d[i] - v).abs() < 1e-7, "sample {k} joint {i}: rate {} vs {v}", target.qd_d[i]);
+                    assert!(
+                        (target.qdd_d[i] - a0[i]).abs() < 1e-4,
+                        "sample {k} joint {i}: acc {} vs {}",
+                        target.qdd_d[i],
+                        a0[i]
+                    );
+                }
+            }
+        } else {
+            assert_eq!(load, Load::Extrapolated, "an unreachable next point");
+            let (q_now, q_prev) = (q_at(t), q_at(t - Tp));
+            for i in 0..2 {
+                let v = (q_now[i] - q_prev[i]) / Tp;
+                assert!((target.qd_d[i] - v).abs() < 1e-7, "extrapolated rate {} vs {v}", target.qd_d[i]);
+                assert!(target.qdd_d[i].abs() < 1e-4, "extrapolated acceleration {}", target.qdd_d[i]);
+            }
+        }
+        target.finish(&y);
+    }
+}
+
+/// A law asks the driver for the joint reference (`wants_joint_reference`) exactly when its torque
+/// reads it: for the controller of every shipped scenario, one step at the IK seed with the task
+/// reference held and the joint reference moved by 0.1 rad changes the third sample's torque if and only if the
+/// law says it wants the joint reference. (A law that reads it without asking would get the
+/// driver's fallback; one that asks without reading costs an IK pass along the whole path.)
+#[test]
+fn a_law_asks_for_the_joint_reference_exactly_when_it_reads_it() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
+        .collect();
+    names.sort();
+    let (mut asking, mut checked) = (0, 0);
+    for name in &names {
+        let (sc, model) = load(name);
+        let (n, m) = (model.n(), model.m());
+        let seed = sc.seed(&model);
+        let mut q = DVector::zeros(n + m);
+        for i in 0..n {
+            q[i] = seed.get(i).copied().unwrap_or(0.3);
+        }
+        let mut data = Data::<f64>::new(&model);
+        let p = dy::end_point(&model, &mut data, &q).clone();
+        let mut y = Measurement::zeros(n, m, p.len());
+        y.q.copy_from(&q.rows(0, n));
+        y.p.copy_from(&p);
+        let torque = |offset: f64| {
+            let mut c = sc.controller.build(&model, sc.T, &seed).unwrap();
+            c.reset();
+            let mut j = flexarm_control::JointDesired::zeros(n);
+            for i in 0..n {
+                j.now[i] = q[i] + offset;
+                j.next[i] = q[i] + offset;
+                j.prev[i] = q[i] + offset;
+            }
+            let d = Desired { next: &p, now: &p, prev: &p, joint: Some(&j) };
+            // Three samples: some laws (AR self-tuning) start from a reference-free torque.
+            for k in 0..2 {
+                let _ = c.step(k, &y, &d);
+            }
+            let tau = c.step(2, &y, &d).clone_owned();
+            (tau, c.wants_joint_reference())
+        };
+        let ((a, wants), (b, _)) = (torque(0.0), torque(0.1));
+        let reads = (&a - &b).abs().max() > 1e-9;
+        assert_eq!(wants, reads, "{name}: asks for the joint reference: {wants}, reads it: {reads} ({a:?} / {b:?})");
+        asking += usize::from(wants);
+        checked += 1;
+    }
+    println!("{checked} scenarios, {asking} of their laws ask for the joint reference");
+    assert!(asking >= 8 && checked - asking >= 8, "{asking} of {checked}");
+}
