@@ -807,3 +807,48 @@ fn a_law_asks_for_the_joint_reference_exactly_when_it_reads_it() {
     println!("{checked} scenarios, {asking} of their laws ask for the joint reference");
     assert!(asking >= 8 && checked - asking >= 8, "{asking} of {checked}");
 }
+
+/// Near-minimum-time's terminal zone uses the smaller of the two bounds, `B_i = min(v^+_i, |v^-_i|)`
+/// (the bounds are asymmetric by gravity, `v^(+/-) = +/-u_max - g(q_f)`): on `puma560_3j`, a state
+/// at rest whose coordinate `zeta_i = (D(q_f) xi)_i` lies between `B_min T^2` and `B_max T^2` (the
+/// others zero) is still driven bang-bang (its diagnostic is the bang value, not 0), while a state
+/// inside `B_min T^2` switches to the terminal law at once.
+#[test]
+fn near_minimum_time_enters_its_terminal_zone_by_the_smaller_bound() {
+    let (sc, model) = load("puma560_3j_near_min_time");
+    let (q_f, u_max) = match &sc.controller {
+        ControllerSpec::NearMinTime { target, u_max, .. } => (target.clone(), u_max.clone()),
+        other => panic!("not near-minimum-time: {other:?}"),
+    };
+    let n = model.n();
+    let mut data = Data::<f64>::new(&model);
+    let xf = DVector::from_column_slice(&q_f);
+    let D = dy::inertia(&model, &mut data, &xf).clone();
+    let g = dy::gravity(&model, &mut data, &xf).clone();
+    let i = (0..n).max_by(|&a, &b| g[a].abs().total_cmp(&g[b].abs())).unwrap();
+    let (vp, vm) = (u_max[i] - g[i], -u_max[i] - g[i]);
+    let (b_min, b_max) = (vp.min(-vm), vp.max(-vm));
+    assert!(b_max > 1.2 * b_min, "joint {i}: the bounds must be asymmetric ({vp}, {vm})");
+    let Tp = sc.T;
+    let D_inv = D.clone().try_inverse().unwrap();
+    let diag_at = |zeta_i: f64| {
+        // xi = D^-1 (zeta_i e_i): zeta = D xi has the one coordinate.
+        let xi = D_inv.column(i) * zeta_i;
+        let mut y = Measurement::zeros(n, 0, 3);
+        for j in 0..n {
+            y.q[j] = q_f[j] + xi[j];
+        }
+        let mut c = sc.controller.build(&model, Tp, &sc.seed(&model)).unwrap();
+        c.reset();
+        let p = DVector::zeros(3);
+        let _ = c.step(0, &y, &Desired::task(&p, &p, &p));
+        c.diagnostics()[i]
+    };
+    let between = diag_at(0.5 * (b_min + b_max) * Tp * Tp);
+    let inside = diag_at(0.5 * b_min * Tp * Tp);
+    println!(
+        "joint {i}: B = {b_min:.2} / {b_max:.2}; v_bang between the two zones {between:.3}, inside the smaller {inside}"
+    );
+    assert!(between != 0.0, "between B_min T^2 and B_max T^2 the law must still be bang-bang");
+    assert_eq!(inside, 0.0, "inside B_min T^2 the law is in its terminal zone");
+}

@@ -346,3 +346,63 @@ fn resolved_motion_adaptive_tracks_and_refuses_non_square_tasks() {
     let e = sc.controller.build(&position, sc.T, &sc.seed(&model)).err().expect("refused").to_string();
     assert!(e.contains("square task"), "{e}");
 }
+
+/// One sample of resolved motion adaptive control on the PUMA at a pose of its move, the joint
+/// reference at the measured joints, the hand set point given: `(torque, diagnostics)`.
+fn rma_first_step(dither: Option<f64>, shift: &[(usize, f64)]) -> (DVector<f64>, Vec<f64>) {
+    let (mut sc, model) = crate::sim::load("puma560_resolved_motion_adaptive");
+    if let flexarm_control::ControllerSpec::ResolvedMotionAdaptive { dither: d, .. } = &mut sc.controller {
+        *d = dither;
+    } else {
+        panic!("not resolved motion adaptive");
+    }
+    let n = model.n();
+    let q = [0.1, 0.9, 2.9, 0.3, 0.5, 0.2];
+    let mut data = flexarm_dynamics::Data::<f64>::new(&model);
+    let mut p = flexarm_dynamics::end_point(&model, &mut data, &DVector::from_column_slice(&q)).clone();
+    for &(i, s) in shift {
+        p[i] += s;
+    }
+    let mut y = flexarm_control::Measurement::zeros(n, 0, 6);
+    y.q.copy_from_slice(&q);
+    let mut j = flexarm_control::JointDesired::zeros(n);
+    j.now.copy_from_slice(&q);
+    j.next.copy_from_slice(&q);
+    j.prev.copy_from_slice(&q);
+    let mut c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
+    c.reset();
+    let d = flexarm_control::Desired { next: &p, now: &p, prev: &p, joint: Some(&j) };
+    let tau = c.step(0, &y, &d).clone_owned();
+    (tau, c.diagnostics().to_vec())
+}
+
+/// The declared dither adds `+-amplitude` to each joint's feedback torque, with both signs (a
+/// seeded +-1 sequence: on the first sample of the six joints), and nothing else.
+#[test]
+fn the_dither_adds_plus_or_minus_its_amplitude() {
+    let (plain, _) = rma_first_step(None, &[]);
+    let (dithered, _) = rma_first_step(Some(0.5), &[]);
+    let d = &dithered - &plain;
+    for (i, v) in d.iter().enumerate() {
+        assert!((v.abs() - 0.5).abs() < 1e-9, "joint {i}: the dither added {v}");
+    }
+    let plus = d.iter().filter(|v| **v > 0.0).count();
+    assert!(plus > 0 && plus < 6, "both signs among the first six draws: {d:?}");
+}
+
+/// The hand's orientation error is taken on (-pi, pi]: a set point whose roll angle is the
+/// measured one plus 2 pi - 0.05 gives the same `|dx|` and torque as one at -0.05.
+#[test]
+fn the_hand_orientation_error_wraps_to_the_short_way_round() {
+    use std::f64::consts::PI;
+    for i in 3..6 {
+        let (tau_a, diag_a) = rma_first_step(None, &[(i, -0.05)]);
+        let (tau_b, diag_b) = rma_first_step(None, &[(i, 2.0 * PI - 0.05)]);
+        let (na, nb) = (diag_a[diag_a.len() - 1], diag_b[diag_b.len() - 1]);
+        assert!((na - nb).abs() < 1e-12 && na > 0.04, "angle {i}: |dx| {na} vs {nb}");
+        assert!((&tau_a - &tau_b).abs().max() < 1e-6 * tau_a.abs().max(), "angle {i}: {tau_a:?} vs {tau_b:?}");
+        let (_, diag_c) = rma_first_step(None, &[(i, -2.0 * PI + 0.05)]);
+        let (_, diag_d) = rma_first_step(None, &[(i, 0.05)]);
+        assert!((diag_c[diag_c.len() - 1] - diag_d[diag_d.len() - 1]).abs() < 1e-12, "angle {i}, the other way");
+    }
+}
