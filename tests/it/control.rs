@@ -494,37 +494,14 @@ fn divergence_is_detected_on_each_bound() {
     assert!(tr.divergence.expect("overflow").what.contains("non-finite state"));
 }
 
-/// Given NaN or inf in any measured signal, every controller flags the step and returns a finite
-/// torque (it holds the last one): never NaN into the plant, never a panic.
+/// Given NaN or inf in any measured signal, the controller of every shipped scenario flags the step
+/// and returns a finite torque (it holds the last one): never NaN into the plant, never a panic.
 #[test]
 fn every_controller_survives_non_finite_measurements() {
-    for name in [
-        "collocated",
-        "collocated_static",
-        "computed_torque",
-        "noncollocated",
-        "adaptive",
-        "puma560_3j_computed_torque",
-        "puma560_3j_pd_servo",
-        "puma560_3j_computed_torque_ne",
-        "puma560_3j_near_min_time",
-        "puma560_3j_variable_structure",
-        "puma560_3j_nonlinear_decoupled",
-        "bodur_sezer_2link_variable_structure",
-        "bodur_sezer_2link_pd_servo",
-        "puma560_rmrc",
-        "puma560_position_rmrc_redundant",
-        "planar_3r_xy_rmrc_redundant",
-        "bodur_sezer_2link_rmrc",
-        "puma560_rmac",
-        "bodur_sezer_2link_rmac",
-        "puma560_rmfc",
-        "puma560_rmfc_contact",
-        "puma560_3j_mrac",
-        "puma560_3j_ar_self_tuning",
-        "puma560_3j_adaptive_perturbation",
-        "puma560_resolved_motion_adaptive",
-    ] {
+    // Every shipped scenario (a hand-kept list missed the RMRC with measured hand feedback).
+    let names = shipped_scenarios();
+    assert!(names.len() >= 60, "{} scenarios", names.len());
+    for name in &names {
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
         for precision in [Precision::F64, Precision::F32] {
@@ -568,12 +545,23 @@ fn every_controller_survives_non_finite_measurements() {
                     );
                     if k == 12 && bad_signal != 3 && !(bad_signal == 2 && m == 0) {
                         // Flagged where the controller reads the signal: q in all but the adaptive law
-                        // (which reads it only for its prior); p and delta in the non-collocated laws;
-                        // delta also with static compensation.
-                        let reads_p =
-                            matches!(spec, ControllerSpec::Composite { .. } | ControllerSpec::Adaptive { .. });
-                        let reads_delta =
-                            reads_p || matches!(spec, ControllerSpec::Collocated { static_compensation: true, .. });
+                        // (which reads it only for its prior); p and delta in the non-collocated laws,
+                        // p in RMRC with measured hand feedback; delta also with static compensation.
+                        let reads_p = matches!(
+                            spec,
+                            ControllerSpec::Composite { .. }
+                                | ControllerSpec::Adaptive { .. }
+                                | ControllerSpec::Rmrc {
+                                    feedback: flexarm_control::resolved_motion::HandFeedback::Measured { .. },
+                                    ..
+                                }
+                        );
+                        let reads_delta = matches!(
+                            spec,
+                            ControllerSpec::Composite { .. }
+                                | ControllerSpec::Adaptive { .. }
+                                | ControllerSpec::Collocated { static_compensation: true, .. }
+                        );
                         let used = match bad_signal {
                             0 => !matches!(spec, ControllerSpec::Adaptive { .. }),
                             1 => reads_p,
@@ -761,12 +749,7 @@ fn the_ik_reference_has_the_paths_rates_and_extrapolates_when_out_of_reach() {
 /// driver's fallback; one that asks without reading costs an IK pass along the whole path.)
 #[test]
 fn a_law_asks_for_the_joint_reference_exactly_when_it_reads_it() {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
-        .collect();
-    names.sort();
+    let names = shipped_scenarios();
     let (mut asking, mut checked) = (0, 0);
     for name in &names {
         let (sc, model) = load(name);
@@ -851,4 +834,15 @@ fn near_minimum_time_enters_its_terminal_zone_by_the_smaller_bound() {
     );
     assert!(between != 0.0, "between B_min T^2 and B_max T^2 the law must still be bang-bang");
     assert_eq!(inside, 0.0, "inside B_min T^2 the law is in its terminal zone");
+}
+
+/// The names of every scenario under `models/scenarios`, sorted.
+fn shipped_scenarios() -> Vec<String> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
+        .collect();
+    names.sort();
+    names
 }

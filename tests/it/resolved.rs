@@ -158,12 +158,15 @@ fn fit_roots(e: &[f64], range: std::ops::Range<usize>, T: f64) -> (f64, f64) {
 
 /// RMAC on the exact PUMA 560 from a 1-cm, 2-degree start offset: each component of `e_p` and
 /// `e_o` follows (5.7-32); the fitted `k_1`, `k_2` of `s^2 + k_1 s + k_2` are within 2 % of the
-/// placed ones.
+/// placed ones (`RmacConfig::critically_damped(10)`: `2 w`, `w^2`).
 #[test]
 fn rmac_errors_follow_5_7_32() {
     let model = flexarm_model::sample::puma560();
     let (w, T) = (10.0, 0.0005);
-    let spec = ControllerSpec::Rmac { k1: 2.0 * w, k2: w * w, max_condition: 1e8, precision: Precision::F64 };
+    // The gains from the named constructor: a double root at -w, which the fit below checks.
+    let cfg = flexarm_control::resolved_motion::RmacConfig::critically_damped(w);
+    let spec =
+        ControllerSpec::Rmac { k1: cfg.k1, k2: cfg.k2, max_condition: cfg.max_condition, precision: Precision::F64 };
     let q0 = dv(&puma_start());
     let mut c = spec.build(&model, T, q0.as_slice()).unwrap();
     let mut data = dy::Data::new(&model);
@@ -486,4 +489,26 @@ fn hand_frame_rates_move_the_hand_in_hand_axes() {
     let err = (v_hand - Vector3::new(hand[0], hand[1], hand[2])).norm()
         + (w_hand - Vector3::new(hand[3], hand[4], hand[5])).norm();
     assert!(err < 1e-5, "the hand moves with the commanded hand-frame twist: {err:e}");
+}
+
+/// RMAC's feedforward along a moving orientation: on `puma560_rmac` (the exact model, a 2-s
+/// quintic joint move that turns every yaw-pitch-roll angle), started on the path, the hand
+/// follows the resolved task path within 0.1 mm and 0.01 degree: the desired angular velocity and
+/// acceleration (5.7-6) are formed from the path's Euler-angle differences (a wrong rate or
+/// acceleration of any one angle shows at once).
+#[test]
+fn rmac_follows_a_moving_orientation_with_its_feedforward() {
+    let (sc, model) = crate::sim::load("puma560_rmac");
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    assert!(tr.divergence.is_none());
+    let worst = |i: usize| (0..tr.len()).map(|k| tr.error(k, i).abs()).fold(0.0, f64::max);
+    let (pos, ang) = ((0..3).map(worst).fold(0.0, f64::max), (3..6).map(worst).fold(0.0, f64::max));
+    println!("max position error {:.3e} m, max angle error {:.3e} deg", pos, ang.to_degrees());
+    let dim = tr.pd.len() / tr.len();
+    for i in 3..6 {
+        let moved = (tr.pd[(tr.len() - 1) * dim + i] - tr.pd[i]).abs();
+        println!("angle {i}: moved {moved:.3} rad");
+        assert!(moved > 0.05, "angle {i} moves along the path");
+    }
+    assert!(pos < 1e-4 && ang.to_degrees() < 0.01, "{pos} m, {} deg", ang.to_degrees());
 }
