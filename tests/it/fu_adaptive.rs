@@ -275,3 +275,90 @@ fn ar_with_a_vanishing_b1_degrades() {
     let tau = c.step(1, &y, &d).clone_owned();
     assert!(c.report().degraded && tau.iter().all(|v| v.is_finite()));
 }
+
+/// MRAC's adaptation (5.8-4)-(5.8-6) sample by sample against an independent computation: the
+/// model `a y'' + b y' + y = r` and the sensitivity filters `a u'' + b u' + u = -y''`,
+/// `a w'' + b w' + w = -y'` advanced over each period by RK4 (1000 substeps, inputs held) instead
+/// of the controller's exact discretisation, and `alpha += T mu eps (k2 u'' + k1 u' + k0 u)`,
+/// `beta += T mu eps (k2 w'' + k1 w' + k0 w)` with `eps = k2 e'' + k1 e' + k0 e`. The arm is held
+/// still (tachometer rates zero) under a constant reference 0.05 rad away, so `e = y - q`; the
+/// weights are set to (1, 0.5, 0.02) so that every term counts.
+#[test]
+fn mrac_adaptation_matches_an_independent_integration() {
+    let (mut sc, model) = load("puma560_3j_mrac");
+    let (om, ze, weights, mu) = match &mut sc.controller {
+        ControllerSpec::Mrac { omega_n, zeta, weights, rate, .. } => {
+            *weights = (1.0, 0.5, 0.02);
+            (omega_n.clone(), zeta.clone(), *weights, *rate)
+        }
+        other => panic!("not MRAC: {other:?}"),
+    };
+    let (k0, k1, k2) = weights;
+    let n = model.n();
+    let T = sc.T;
+    let q = [0.1, 0.9, 2.9];
+    let mut c = sc.controller.build(&model, T, &sc.seed(&model)).unwrap();
+    c.reset();
+    let mut y = Measurement::zeros(n, 0, 3);
+    y.q.copy_from_slice(&q);
+    let mut j = JointDesired::zeros(n);
+    for i in 0..n {
+        j.now[i] = q[i] + 0.05;
+        j.next[i] = q[i] + 0.05;
+        j.prev[i] = q[i] + 0.05;
+    }
+    let p = DVector::zeros(3);
+    let d = Desired { next: &p, now: &p, prev: &p, joint: Some(&j) };
+    // Independent state per joint: (y, y', u, u', w, w'), alpha, beta.
+    let a: Vec<f64> = om.iter().map(|w| 1.0 / (w * w)).collect();
+    let b: Vec<f64> = om.iter().zip(&ze).map(|(w, z)| 2.0 * z / w).collect();
+    let mut st: Vec<[f64; 6]> = q.iter().map(|&qi| [qi, 0.0, 0.0, 0.0, 0.0, 0.0]).collect();
+    let (mut alpha, mut beta) = (a.clone(), b.clone());
+    let second = |x: f64, xd: f64, input: f64, a: f64, b: f64| (input - x - b * xd) / a;
+    let (mut moved_a, mut moved_b) = (0.0f64, 0.0f64);
+    for k in 0..40 {
+        let _ = c.step(k, &y, &d);
+        let dg = c.diagnostics().to_vec();
+        for i in 0..n {
+            let r = q[i] + 0.05;
+            let [ym, ymd, u, ud, w, wd] = st[i];
+            let ymdd = second(ym, ymd, r, a[i], b[i]);
+            let udd = second(u, ud, -ymdd, a[i], b[i]);
+            let wdd = second(w, wd, -ymd, a[i], b[i]);
+            let eps = k2 * ymdd + k1 * ymd + k0 * (ym - q[i]);
+            alpha[i] = (alpha[i] + T * mu * eps * (k2 * udd + k1 * ud + k0 * u)).max(0.05 * a[i]);
+            beta[i] = (beta[i] + T * mu * eps * (k2 * wdd + k1 * wd + k0 * w)).max(0.05 * b[i]);
+            let tol = |v: f64| 1e-9 * (1.0 + v.abs());
+            assert!((dg[3 * n + i] - eps).abs() < tol(eps), "k {k} joint {i}: eps {} vs {eps}", dg[3 * n + i]);
+            assert!((dg[i] - alpha[i]).abs() < tol(alpha[i]), "k {k} joint {i}: alpha {} vs {}", dg[i], alpha[i]);
+            assert!((dg[n + i] - beta[i]).abs() < tol(beta[i]), "k {k} joint {i}: beta {} vs {}", dg[n + i], beta[i]);
+            moved_a = moved_a.max((alpha[i] - a[i]).abs() / a[i]);
+            moved_b = moved_b.max((beta[i] - b[i]).abs() / b[i]);
+            // Advance the model and the filters over T, inputs held (RK4).
+            let (ui, wi) = (-ymdd, -ymd);
+            let f = |s: [f64; 6]| {
+                [
+                    s[1],
+                    second(s[0], s[1], r, a[i], b[i]),
+                    s[3],
+                    second(s[2], s[3], ui, a[i], b[i]),
+                    s[5],
+                    second(s[4], s[5], wi, a[i], b[i]),
+                ]
+            };
+            let h = T / 1000.0;
+            let mut s = st[i];
+            for _ in 0..1000 {
+                let add = |s: [f64; 6], d: [f64; 6], c: f64| std::array::from_fn::<f64, 6, _>(|m| s[m] + c * d[m]);
+                let d1 = f(s);
+                let d2 = f(add(s, d1, h / 2.0));
+                let d3 = f(add(s, d2, h / 2.0));
+                let d4 = f(add(s, d3, h));
+                s = std::array::from_fn(|m| s[m] + h / 6.0 * (d1[m] + 2.0 * d2[m] + 2.0 * d3[m] + d4[m]));
+            }
+            st[i] = s;
+        }
+    }
+    println!("alpha moved by up to {:.2e}, beta by up to {:.2e} (relative)", moved_a, moved_b);
+    assert!(moved_a > 1e-4 && moved_b > 1e-4, "the adaptation did not move: {moved_a}, {moved_b}");
+}
