@@ -111,3 +111,6 @@ impl AdaptiveConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;
