@@ -592,3 +592,156 @@ fn dc_motors_on_the_puma() {
         other => panic!("{other:?}"),
     }
 }
+
+/// `Trajectory::rates` against central finite differences of `Trajectory::at` (and its acceleration
+/// against differences of the rates), for every analytic path (circles both ways, a line, a joint
+/// move) and every profile, away from the trapezoid's corners; the profile's end values (0 and 1,
+/// at rest); and a circle's `angular_rate` against the difference of its angle.
+#[test]
+fn trajectory_rates_are_the_derivatives_of_the_path() {
+    use sim::Profile;
+    let d = 2.0;
+    let paths = [
+        TPath::Circle { center: (0.5, 0.0), radius: 0.2, start_angle: 0.3, turns: 1.0, counter_clockwise: true },
+        TPath::Circle { center: (0.1, -0.2), radius: 0.15, start_angle: -1.0, turns: 0.5, counter_clockwise: false },
+        TPath::Line { from: vec![0.2, -0.1, 0.4], to: vec![0.6, 0.3, 0.1] },
+        TPath::JointMove { from: vec![0.0, 0.7, 3.1], to: vec![0.8, 1.2, 2.5] },
+    ];
+    let f = 0.25;
+    for profile in [Profile::Quintic, Profile::Trapezoidal { accel_fraction: f }] {
+        let (s0, sd0, _) = profile.eval(0.0, d);
+        let (s1, sd1, _) = profile.eval(d, d);
+        assert!(
+            s0.abs() < 1e-15 && (s1 - 1.0).abs() < 1e-12 && sd0.abs() < 1e-12 && sd1.abs() < 1e-12,
+            "{profile:?} ends"
+        );
+        for path in &paths {
+            let tr = Trajectory { path: path.clone(), duration: d, profile };
+            let n = tr.dim();
+            let (mut p, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let (mut pp, mut pm, mut vp, mut vm, mut scratch) =
+                (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let h = 1e-5;
+            for k in 1..40 {
+                let t = k as f64 * d / 40.0;
+                if matches!(profile, Profile::Trapezoidal { .. })
+                    && ((t - f * d).abs() < 2.0 * h || (t - (1.0 - f) * d).abs() < 2.0 * h)
+                {
+                    continue;
+                }
+                tr.rates(t, &mut p, &mut v, &mut a);
+                tr.at(t + h, &mut pp);
+                tr.at(t - h, &mut pm);
+                tr.rates(t + h, &mut scratch, &mut vp, &mut vec![0.0; n]);
+                tr.rates(t - h, &mut scratch, &mut vm, &mut vec![0.0; n]);
+                for i in 0..n {
+                    let (fv, fa) = ((pp[i] - pm[i]) / (2.0 * h), (vp[i] - vm[i]) / (2.0 * h));
+                    assert!(
+                        (v[i] - fv).abs() < 1e-6 * (1.0 + fv.abs()),
+                        "{profile:?} {path:?} t {t} rate {i}: {} vs {fv}",
+                        v[i]
+                    );
+                    assert!(
+                        (a[i] - fa).abs() < 1e-5 * (1.0 + fa.abs()),
+                        "{profile:?} {path:?} t {t} acc {i}: {} vs {fa}",
+                        a[i]
+                    );
+                }
+                if let TPath::Circle { center, .. } = path {
+                    let angle = |q: &[f64]| (q[1] - center.1).atan2(q[0] - center.0);
+                    let mut dth = angle(&pp) - angle(&pm);
+                    dth -= std::f64::consts::TAU * (dth / std::f64::consts::TAU).round();
+                    let (thd, _) = tr.angular_rate(t);
+                    assert!(
+                        (thd - dth / (2.0 * h)).abs() < 1e-6 * (1.0 + thd.abs()),
+                        "{path:?} t {t}: angular rate {thd}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// `RunMetrics::of` by hand on a run held 3 s after its 4-s path (so that the 2-s window after the
+/// path is a strict part of the hold): the residual vibration is the largest standard deviation of
+/// a deflection over `(duration, duration + 2]`, and the error in % of the path is the largest
+/// position error over the radius.
+#[test]
+fn run_metrics_by_hand() {
+    let (mut sc, model) = load("noncollocated");
+    sc.hold_after = 3.0;
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    let m = sim::metrics::RunMetrics::of(&tr, &sc.trajectory, model.task_space());
+    let dur = sc.trajectory.duration;
+    let window: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] > dur + 1e-9 && tr.t[k] <= dur + 2.0 + 1e-9).collect();
+    assert!(tr.t[tr.len() - 1] > dur + 2.5 && window.len() > 100, "the hold outlasts the window");
+    let d: Vec<f64> = window.iter().map(|&k| tr.delta(k, 0)).collect();
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    let std = (d.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / d.len() as f64).sqrt();
+    assert!((m.residual_vibration_rad - std).abs() <= 1e-12 * std, "residual {} vs {std}", m.residual_vibration_rad);
+    let path: Vec<usize> = (0..tr.len()).filter(|&k| tr.t[k] <= dur + 1e-9).collect();
+    let max_pos = path.iter().map(|&k| (tr.error(k, 0).powi(2) + tr.error(k, 1).powi(2)).sqrt()).fold(0.0, f64::max);
+    assert!(
+        (m.max_pos_err_m - max_pos).abs() <= 1e-12 * max_pos,
+        "max position error {} vs {max_pos}",
+        m.max_pos_err_m
+    );
+    let pct = max_pos / 0.2 * 100.0;
+    assert!((m.max_pos_err_pct_of_path - pct).abs() <= 1e-10 * pct, "{} % vs {pct} %", m.max_pos_err_pct_of_path);
+}
+
+/// `sweep::quantile`: the ends are the minimum and maximum, interior quantiles interpolate
+/// linearly between order statistics, NaNs are dropped, and no values give NaN.
+#[test]
+fn quantiles_by_hand() {
+    let v = [4.0, f64::NAN, 1.0, 3.0, 2.0, 10.0];
+    assert_eq!(sim::sweep::quantile(&v, 0.0), 1.0);
+    assert_eq!(sim::sweep::quantile(&v, 1.0), 10.0);
+    assert_eq!(sim::sweep::quantile(&v, 0.5), 3.0);
+    // Sorted 1 2 3 4 10: q = 0.9 sits at 3.6 of 4 steps: 4 + 0.6 (10 - 4).
+    assert!((sim::sweep::quantile(&v, 0.9) - 7.6).abs() < 1e-12);
+    assert!((sim::sweep::quantile(&v, 0.1) - 1.4).abs() < 1e-12);
+    assert!(sim::sweep::quantile(&[f64::NAN], 0.5).is_nan());
+    assert!(sim::sweep::quantile(&[], 0.5).is_nan());
+}
+
+/// The trace's size bound is on the whole run, path and hold together: a 1-s path held for 1e9 s
+/// is refused naming the field, before anything is allocated.
+#[test]
+fn a_run_too_long_in_its_hold_is_refused() {
+    let (mut sc, model) = load("noncollocated");
+    sc.trajectory.duration = 1.0;
+    sc.hold_after = 1e9;
+    let e = sc.validate(&model).unwrap_err().to_string();
+    assert!(e.contains("trajectory.duration + hold_after"), "{e}");
+}
+
+/// `--set FIELD=VALUE` (`sim::edit`): `parse` splits at the first `=` and trims, refusing an empty
+/// field or value; `apply` replaces a nested field, inserts a missing one, and refuses a path
+/// through a value that is not a struct with named fields (a wrapped unit variant, `Some(B)`).
+#[test]
+fn set_edits_by_hand() {
+    use sim::edit::{apply, parse};
+    assert_eq!(parse(" T = 0.002 "), Ok(("T", "0.002")));
+    assert_eq!(parse("a=b=c"), Ok(("a", "b=c")));
+    for bad in ["T=", "=3", "T", "  =  "] {
+        assert!(parse(bad).is_err(), "`{bad}` accepted");
+    }
+    let text = "S(a: Some(B), c: 1, d: D(e: 2, f: Some(G(h: 3))))";
+    assert_eq!(apply(text, "c", "5").unwrap(), "S(a: Some(B), c: 5, d: D(e: 2, f: Some(G(h: 3))))");
+    assert_eq!(apply(text, "d.f.h", "4").unwrap(), "S(a: Some(B), c: 1, d: D(e: 2, f: Some(G(h: 4))))");
+    assert_eq!(apply(text, "d.x", "7").unwrap(), "S(a: Some(B), c: 1, d: D(x: 7, e: 2, f: Some(G(h: 3))))");
+    let e = apply(text, "a.x", "1").unwrap_err();
+    assert!(e.contains("`a` is not a struct with named fields"), "{e}");
+    // And on a shipped scenario: the edited text loads with the new value.
+    let path = scenario_path("noncollocated");
+    let src = std::fs::read_to_string(&path).unwrap();
+    let edited = apply(&src, "controller.parameters", "MeasuredState").unwrap();
+    let sc = Scenario::from_ron(&edited, "noncollocated.ron").unwrap();
+    match sc.controller {
+        ControllerSpec::Composite { parameters, .. } => {
+            assert_eq!(parameters, flexarm_control::composite::ParameterSource::MeasuredState)
+        }
+        other => panic!("{other:?}"),
+    }
+}

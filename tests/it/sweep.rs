@@ -113,3 +113,29 @@ fn stiffness_scale_and_plant_change_are_the_plants_they_describe() {
     let e = flexarm_sim::run_scenario(&model, &bad).unwrap_err().to_string();
     assert!(e.contains("plant_change.at"), "{e}");
 }
+
+/// A grid sample's seed is SplitMix64 of its index (Steele, Lea & Flood 2014): the published
+/// first two outputs of the generator started at 0 (0xe220a8397b1dcdaf, 0x6e789e6aa1b965f4) are
+/// the seeds of samples 0 and 0x9e3779b97f4a7c15 (its state after one step). Random samples lie in
+/// their ranges, repeat for a seed and differ between seeds.
+#[test]
+fn sweep_seeds_are_splitmix64() {
+    let g = Samples::Grid(vec![(Factor::StiffnessScale, vec![0.5, 1.0])]);
+    assert_eq!(g.sample(0).1, 0xe220_a839_7b1d_cdaf);
+    assert_eq!(g.sample(0x9e37_79b9_7f4a_7c15).1, 0x6e78_9e6a_a1b9_65f4);
+    let r = |seed| Samples::Random {
+        factors: vec![(Factor::StiffnessScale, 0.5, 1.5), (Factor::TipPayload, 0.0, 0.2)],
+        count: 100,
+        seed,
+    };
+    let (a, b) = (r(7), r(8));
+    let mut distinct = std::collections::HashSet::new();
+    for i in 0..100 {
+        let (va, sa) = a.sample(i);
+        assert_eq!((va.clone(), sa), a.sample(i), "repeatable");
+        assert!((0.5..=1.5).contains(&va[0]) && (0.0..=0.2).contains(&va[1]), "{va:?}");
+        assert_ne!(va, b.sample(i).0, "sample {i} does not depend on the seed");
+        distinct.insert(sa);
+    }
+    assert_eq!(distinct.len(), 100, "run seeds repeat");
+}
