@@ -94,14 +94,20 @@ fn adaptive_closed_loop_tracks() {
     assert!(d > 0.0, "the f32 run really is another computation");
 }
 
+/// The paper's arm measured at `q = (-0.8, 1.6)` with its end point at `(0.7, 0)`, and the desired
+/// points now and next (1 mm on in y): `(y, p_now, p_next)`.
+fn paper_arm_at_rest() -> (Measurement<f64>, DVector<f64>, DVector<f64>) {
+    let mut y = Measurement::zeros(2, 1, 2);
+    y.q.copy_from(&dv(&[-0.8, 1.6]));
+    y.p.copy_from(&dv(&[0.7, 0.0]));
+    (y, dv(&[0.7, 0.0]), dv(&[0.7, 0.001]))
+}
+
 #[test]
 fn adaptive_step_and_estimator_update_allocate_nothing() {
     let model = flexarm_model::sample::bodur_sezer_2link();
     let mut c = Adaptive::<f64>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), 0.005, None).unwrap();
-    let mut y = Measurement::zeros(2, 1, 2);
-    y.q.copy_from(&dv(&[-0.8, 1.6]));
-    y.p.copy_from(&dv(&[0.7, 0.0]));
-    let (p0, p1) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]));
+    let (mut y, p0, p1) = paper_arm_at_rest();
     let d = Desired::task(&p1, &p0, &p0);
     let _ = c.step(0, &y, &d);
     let (count, _) = allocations(|| {
@@ -136,10 +142,7 @@ fn adaptive_step_and_estimator_update_allocate_nothing() {
 fn adaptive_diagnostics_are_the_estimate_row_by_row() {
     let model = flexarm_model::sample::bodur_sezer_2link();
     let mut c = Adaptive::<f64>::new(&model, &AdaptiveConfig::bodur_sezer_1993(), 0.005, None).unwrap();
-    let mut y = Measurement::zeros(2, 1, 2);
-    y.q.copy_from(&dv(&[-0.8, 1.6]));
-    y.p.copy_from(&dv(&[0.7, 0.0]));
-    let (p0, p1) = (dv(&[0.7, 0.0]), dv(&[0.7, 0.001]));
+    let (mut y, p0, p1) = paper_arm_at_rest();
     let d = Desired::task(&p1, &p0, &p0);
     for k in 0..20 {
         y.p[1] += 1e-4;

@@ -109,9 +109,25 @@ pub fn fast_gains_from<T: Real>(
         return Err(TimescaleError::Underactuated { n, m });
     }
     if m == 1 {
-        return fast_gains_one(E_ep, E_ee[(0, 0)], K_s[0], Tp, Z1, Z2, K1, K2);
+        return fast_gains_one(E_ep, E_ee[(0, 0)], K_s[0], Z1, Z2, diagonal_terms(Tp, Z1, Z2), K1, K2);
     }
-    fast_gains_general(E_ep, E_ee, K_s, Tp, Z1, Z2, ws, K1, K2)
+    fast_gains_general(E_ep, E_ee, K_s, Z1, Z2, diagonal_terms(Tp, Z1, Z2), ws, K1, K2)
+}
+
+/// The diagonal terms of `R` in (3.8): `(-T^-2 (Z1 + 2), T^-2 (1 - Z2))` (`T^-2 T^2 = 1`).
+fn diagonal_terms<T: Real>(Tp: T, Z1: T, Z2: T) -> (T, T) {
+    let T2 = T::one() / (Tp * Tp);
+    let two = T::one() + T::one();
+    (-T2 * (Z1 + two), T2 * (T::one() - Z2))
+}
+
+/// The error of a singular `E_ep` (square) or `E_ep E_ep^T` in (3.8).
+fn not_controllable(square: bool) -> TimescaleError {
+    TimescaleError::Singular(if square {
+        "E_ep in (3.8): the fast modes are not controllable from the torques"
+    } else {
+        "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques"
+    })
 }
 
 /// [`fast_gains_from`] for one fictitious joint (`m = 1`, the paper's arm): the same operations
@@ -122,16 +138,13 @@ fn fast_gains_one<T: Real>(
     E_ep: &nalgebra::DMatrixView<'_, T>,
     E_ee: T,
     K_s: T,
-    Tp: T,
     Z1: T,
     Z2: T,
+    (d1, d2): (T, T),
     K1: &mut DMatrix<T>,
     K2: &mut DMatrix<T>,
 ) -> Result<(), TimescaleError> {
     let n = E_ep.ncols();
-    let T2 = T::one() / (Tp * Tp);
-    let two = T::one() + T::one();
-    let (d1, d2) = (-T2 * (Z1 + two), T2 * (T::one() - Z2));
     let (R1, R2) = ((-Z1 * K_s) * E_ee + d1, (-Z2 * K_s) * E_ee + d2);
     let square = n == 1;
     let d = if square {
@@ -145,11 +158,7 @@ fn fast_gains_one<T: Real>(
     };
     let r = T::one() / d;
     if d == T::zero() || !d.is_finite() || !r.is_finite() {
-        return Err(TimescaleError::Singular(if square {
-            "E_ep in (3.8): the fast modes are not controllable from the torques"
-        } else {
-            "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques"
-        }));
+        return Err(not_controllable(square));
     }
     let (c1, c2) = (R1 * r, R2 * r);
     if square {
@@ -170,20 +179,17 @@ fn fast_gains_general<T: Real>(
     E_ep: &nalgebra::DMatrixView<'_, T>,
     E_ee: &nalgebra::DMatrixView<'_, T>,
     K_s: &DVector<T>,
-    Tp: T,
     Z1: T,
     Z2: T,
+    (d1, d2): (T, T),
     ws: &mut FastWorkspace<T>,
     K1: &mut DMatrix<T>,
     K2: &mut DMatrix<T>,
 ) -> Result<(), TimescaleError> {
     let (m, n) = E_ep.shape();
-    let T2 = T::one() / (Tp * Tp);
-    let two = T::one() + T::one();
     // R = -T^-2 [(I + E_ee K'_s) Z + c I], K'_s = T^2 K_s, entry by entry with the factors of
     // each column taken once: R1 = (-Z1 K_s,j) E_ee,ij - T^-2 (Z1 + 2) delta_ij and
     // R2 = (-Z2 K_s,j) E_ee,ij + T^-2 (1 - Z2) delta_ij (T^-2 T^2 = 1).
-    let (d1, d2) = (-T2 * (Z1 + two), T2 * (T::one() - Z2));
     for j in 0..m {
         let (f1, f2) = (-Z1 * K_s[j], -Z2 * K_s[j]);
         for i in 0..m {
@@ -212,11 +218,7 @@ fn fast_gains_general<T: Real>(
         ws.lu.factor(&ws.EEt)
     };
     if !factored {
-        return Err(TimescaleError::Singular(if square {
-            "E_ep in (3.8): the fast modes are not controllable from the torques"
-        } else {
-            "E_ep E_ep^T in (3.8): the fast modes are not controllable from the torques"
-        }));
+        return Err(not_controllable(square));
     }
     for (R, K) in [(&ws.R1, &mut *K1), (&ws.R2, &mut *K2)] {
         for j in 0..m {
@@ -285,7 +287,8 @@ mod tests {
                 // The scalar path is the general one bit for bit.
                 let (mut G1, mut G2) = (DMatrix::zeros(n, m), DMatrix::zeros(n, m));
                 let (ep, ee) = (E_ep.view((0, 0), (m, n)), E_ee.view((0, 0), (m, m)));
-                fast_gains_general(&ep, &ee, &K_s, Tp, Z1, Z2, &mut ws, &mut G1, &mut G2).unwrap();
+                fast_gains_general(&ep, &ee, &K_s, Z1, Z2, diagonal_terms(Tp, Z1, Z2), &mut ws, &mut G1, &mut G2)
+                    .unwrap();
                 assert_eq!((&K1, &K2), (&G1, &G2), "(n, m) = ({n}, {m}): the m = 1 path");
             }
         }
@@ -301,7 +304,8 @@ mod tests {
             let (mut K1, mut K2) = (DMatrix::zeros(n, 1), DMatrix::zeros(n, 1));
             let (ep, ee) = (E_ep.view((0, 0), (1, n)), E_ee.view((0, 0), (1, 1)));
             let one = fast_gains_from(&ep, &ee, &K_s, 0.005, -1.4, 0.49, &mut ws, &mut K1, &mut K2).unwrap_err();
-            let general = fast_gains_general(&ep, &ee, &K_s, 0.005, -1.4, 0.49, &mut ws, &mut K1, &mut K2).unwrap_err();
+            let terms = diagonal_terms(0.005, -1.4, 0.49);
+            let general = fast_gains_general(&ep, &ee, &K_s, -1.4, 0.49, terms, &mut ws, &mut K1, &mut K2).unwrap_err();
             assert_eq!(one.to_string(), general.to_string(), "n = {n}");
         }
     }

@@ -33,7 +33,7 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) law_e: T,
     pub(super) law_e_prev: T,
     pub(super) inv_K_s: DVector<T>,
-    /// The excitation of joint `i` over one period, `(2i + 3)` samples, from
+    /// The excitation of joint `i` over one period ([`Excitation::period`]), from
     /// `excitation_at[i]`: the values of [`Excitation::value`], taken once.
     pub(super) excitation_table: DVector<T>,
     pub(super) excitation_at: alloc::vec::Vec<usize>,
@@ -48,7 +48,6 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) lu: Lu<T>,
     pub(super) lu_try: Lu<T>,
     pub(super) z: DVector<T>,
-    pub(super) zc: DVector<T>,
     // History: X = [p; eps] at k-1 and its first difference `D1 = X_(k-1) - X_(k-2)`; applied
     // torques over the last two periods; errors.
     pub(super) X1: DVector<T>,
@@ -99,7 +98,7 @@ impl<T: Real> AdaptiveCore<T> {
         if let Some(ex) = config.excitation {
             for i in 0..n {
                 excitation_at.push(table.len());
-                table.extend((0..2 * i + 3).map(|k| lit::<T>(ex.value(i, k))));
+                table.extend((0..Excitation::period(i)).map(|k| lit::<T>(ex.value(i, k))));
             }
         }
         Ok(AdaptiveCore {
@@ -130,7 +129,6 @@ impl<T: Real> AdaptiveCore<T> {
             lu: Lu::new(N),
             lu_try: Lu::new(N),
             z: DVector::zeros(N),
-            zc: DVector::zeros(N),
             X1: DVector::zeros(N),
             D1: DVector::zeros(N),
             tau_app1: DVector::zeros(n),
@@ -195,15 +193,10 @@ impl<T: Real> AdaptiveCore<T> {
         // c^e = -T^-1 (E^e)^-1 theta_c by one solve.
         // Column N of Theta (column-major: a contiguous slice), by a slice copy (nalgebra's
         // `copy_from` walks a view element by element).
-        self.zc.as_mut_slice().copy_from_slice(&self.rls.theta().as_slice()[N * N..N * N + N]);
-        self.lu.solve_in_place(&mut self.zc);
-        self.offset_from_solve()
-    }
-
-    /// `c^e = -T^-1 zc` once `zc` holds `(E^e)^-1 theta_c`; false if a parameter is not finite.
-    fn offset_from_solve(&mut self) -> bool {
-        for i in 0..self.n + self.m {
-            self.c_hat[i] = self.neg_inv_T * self.zc[i];
+        self.z.as_mut_slice().copy_from_slice(&self.rls.theta().as_slice()[N * N..N * N + N]);
+        self.lu.solve_in_place(&mut self.z);
+        for i in 0..N {
+            self.c_hat[i] = self.neg_inv_T * self.z[i];
         }
         self.c_hat.iter().all(|v| v.is_finite())
     }
@@ -287,16 +280,9 @@ impl<T: Real> AdaptiveCore<T> {
         pd_now: &DVector<T>,
         pd_prev: &DVector<T>,
     ) {
-        self.law_rhs(p, pd_next, pd_now, pd_prev);
-        self.lu.solve_in_place(&mut self.z);
-        self.law_finish(k, p, eps);
-    }
-
-    /// `z = [T^-2 w; 0]` with `w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1)` (the factors
-    /// `T^-2 (Z1 + 2)` and `T^-2 (Z2 - 1)` taken once, `D2p^d` as a difference of differences),
-    /// to be solved with `E^e` for `A^e [T^-2 w; 0]`; shifts the error history.
-    fn law_rhs(&mut self, p: &DVector<T>, pd_next: &DVector<T>, pd_now: &DVector<T>, pd_prev: &DVector<T>) {
         let (n, m) = (self.n, self.m);
+        // z = [T^-2 w; 0] with w = D2p^d + (Z1 + 2) e_k + (Z2 - 1) e_(k-1) (the factors
+        // T^-2 (Z1 + 2) and T^-2 (Z2 - 1) taken once, D2p^d as a difference of differences).
         for i in 0..n {
             let e = pd_now[i] - p[i];
             let d2 = (pd_next[i] - pd_now[i]) - (pd_now[i] - pd_prev[i]);
@@ -306,12 +292,9 @@ impl<T: Real> AdaptiveCore<T> {
         for j in 0..m {
             self.z[n + j] = T::zero();
         }
-    }
-
-    /// With `z = A^e [T^-2 w; 0]`: (4.7) `tau = c^e_q + z_q`, (4.8) `tmp = K_s^-1 (c^e_eps + z_eps)`
-    /// and `K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp`, the excitation; shifts the history.
-    fn law_finish(&mut self, k: usize, p: &DVector<T>, eps: &DVector<T>) {
-        let (n, m) = (self.n, self.m);
+        // z = A^e [T^-2 w; 0] by one solve with E^e, then (4.7) tau = c^e_q + z_q and (4.8)
+        // tmp = K_s^-1 (c^e_eps + z_eps).
+        self.lu.solve_in_place(&mut self.z);
         for i in 0..n {
             self.tau[i] = self.c_hat[i] + self.z[i];
         }
@@ -327,7 +310,7 @@ impl<T: Real> AdaptiveCore<T> {
         }
         if self.excitation.is_some() && self.samples > 0 {
             for i in 0..n {
-                self.tau[i] += self.excitation_table[self.excitation_at[i] + k % (2 * i + 3)];
+                self.tau[i] += self.excitation_table[self.excitation_at[i] + k % Excitation::period(i)];
             }
         }
         // History (the first difference `D1` is shifted by the regression).

@@ -71,9 +71,13 @@ impl Excitation {
     pub fn bodur_sezer_1993() -> Excitation {
         Excitation { amplitude: 50.0 }
     }
-    /// Zero-mean triangular value for joint `i` at sample `k`: period `(2i + 3)` samples.
+    /// The period of joint `i`'s excitation: `2i + 3` samples.
+    pub fn period(joint: usize) -> usize {
+        2 * joint + 3
+    }
+    /// Zero-mean triangular value for joint `i` at sample `k`, of period [`Excitation::period`].
     pub fn value(&self, joint: usize, k: usize) -> f64 {
-        let period = 2 * joint + 3;
+        let period = Excitation::period(joint);
         let tri = |j: usize| {
             let phase = (j % period) as f64 / period as f64;
             let d = phase - 0.5;
