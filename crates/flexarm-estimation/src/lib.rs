@@ -194,13 +194,27 @@ impl<T: RealField + Copy> Rls<T> {
         self.update_with(phi.as_slice(), true, y)
     }
 
-    /// The update of (4.6) for the regressor `phi`, or `[phi; 1]` when `affine`.
+    /// The update of (4.6) for the regressor `phi`, or `[phi; 1]` when `affine`. The adaptive
+    /// controller's shape, affine with `p = q + 1`, is compiled for each small `q`
+    /// ([`flexarm_numeric::small_size`]); every other shape runs the same code at run-time sizes.
     fn update_with(&mut self, phi: &[T], affine: bool, y: &DVector<T>) -> RlsStep {
         let (q, p) = self.theta.shape();
-        let h = phi.len();
+        let y = y.as_slice();
+        if affine && p == q + 1 {
+            flexarm_numeric::small_size!(q, |q| self.update_sized(phi, true, y, q, q + 1))
+        } else {
+            self.update_sized(phi, affine, y, q, p)
+        }
+    }
+
+    /// [`Rls::update_with`] for `Theta` of shape `q x p`.
+    #[inline(always)]
+    fn update_sized(&mut self, phi: &[T], affine: bool, y: &[T], q: usize, p: usize) -> RlsStep {
+        let h = if affine { p - 1 } else { p };
+        let (phi, y) = (&phi[..h], &y[..q]);
         let mut step = RlsStep { reset: false, rejected: false };
         // Branch-free over the data (one test at the end, not one per value).
-        let finite = phi.iter().chain(y.as_slice()).fold(true, |ok, v| ok & v.is_finite());
+        let finite = phi.iter().chain(y).fold(true, |ok, v| ok & v.is_finite());
         if !finite {
             self.err.fill(T::zero());
             step.rejected = true;
@@ -210,12 +224,13 @@ impl<T: RealField + Copy> Rls<T> {
         // multiplications). u = P phi: P is symmetric, so u_i is column i of P dotted with phi;
         // the constant one of an affine regressor adds P_(p-1, i) (and u_(p-1) to s, Theta_(i, p-1)
         // to the prediction) without a product, in the order of the full sums.
-        let Ps = self.P.as_slice();
-        for (i, ui) in self.u.as_mut_slice().iter_mut().enumerate() {
+        let Ps = &self.P.as_slice()[..p * p];
+        let u = &mut self.u.as_mut_slice()[..p];
+        for (i, ui) in u.iter_mut().enumerate() {
             let c = &Ps[i * p..(i + 1) * p];
             *ui = if affine { dot(&c[..h], phi) + c[h] } else { dot(c, phi) };
         }
-        let s = if affine { dot(phi, &self.u.as_slice()[..h]) + self.u[h] } else { dot(phi, self.u.as_slice()) };
+        let s = if affine { dot(phi, &u[..h]) + u[h] } else { dot(phi, u) };
         let gamma: T = nalgebra::convert(self.config.forgetting);
         let denom = match self.config.form {
             RlsForm::BodurSezer => T::one() + s,
@@ -228,11 +243,11 @@ impl<T: RealField + Copy> Rls<T> {
         }
         let alpha = T::one() / denom;
         // The matrices as their column-major slices: Theta_(i, j) = th[i + j q], P_(i, j) = P[i + j p].
-        let th = self.theta.as_mut_slice();
-        let err = self.err.as_mut_slice();
+        let th = &mut self.theta.as_mut_slice()[..q * p];
+        let err = &mut self.err.as_mut_slice()[..q];
         // e = y - Theta phi: for each row the same subtractions in the same order as a row-by-row
         // sum, taken column by column (contiguous).
-        err.copy_from_slice(y.as_slice());
+        err.copy_from_slice(y);
         for (j, &ph) in phi.iter().enumerate() {
             let col = &th[j * q..(j + 1) * q];
             for (e, &t) in err.iter_mut().zip(col) {
@@ -245,7 +260,7 @@ impl<T: RealField + Copy> Rls<T> {
             }
         }
         // w = alpha u, shared by both updates: Theta += e w^T (alpha phi^T P = w^T).
-        let (u, w) = (self.u.as_slice(), self.w.as_mut_slice());
+        let (u, w) = (&self.u.as_slice()[..p], &mut self.w.as_mut_slice()[..p]);
         for (wj, &uj) in w.iter_mut().zip(u) {
             *wj = alpha * uj;
         }
@@ -262,7 +277,7 @@ impl<T: RealField + Copy> Rls<T> {
             _ if self.config.forgetting == 1.0 => None,
             _ => Some(T::one() / gamma),
         };
-        let P = self.P.as_mut_slice();
+        let P = &mut self.P.as_mut_slice()[..p * p];
         for (j, &uj) in u.iter().enumerate() {
             let col = &mut P[j * p..j * p + j + 1];
             match inv_gamma {
@@ -288,11 +303,11 @@ impl<T: RealField + Copy> Rls<T> {
             ResetRule::Never => false,
             ResetRule::DiagonalAbove(b) => {
                 let b: T = nalgebra::convert(b);
-                (0..p).any(|i| self.P[(i, i)] > b || !self.P[(i, i)].is_finite())
+                (0..p).any(|i| P[i * (p + 1)] > b || !P[i * (p + 1)].is_finite())
             }
             ResetRule::TraceAbove(b) => {
                 let b: T = nalgebra::convert(b);
-                let tr = self.P.trace();
+                let tr = (0..p).fold(T::zero(), |t, i| t + P[i * (p + 1)]);
                 tr > b || !tr.is_finite()
             }
         };

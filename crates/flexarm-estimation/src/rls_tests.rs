@@ -384,3 +384,32 @@ fn ar_regressor_orders() {
     none.regressor(&mut psi);
     assert_eq!(psi.as_slice(), &[1.0]);
 }
+
+/// The adaptive controller's affine shape (`p = q + 1`) is compiled for each `q` up to 6
+/// (`flexarm_numeric::small_size`): its updates equal, bit for bit, those of the same code at
+/// run-time sizes (`update_sized` with the sizes hidden from the compiler), over 40 seeded updates
+/// with forgetting and the diagonal and trace reset rules, at every compiled size and one above.
+#[test]
+fn size_compiled_updates_equal_the_run_time_size_code_bit_for_bit() {
+    use core::hint::black_box;
+    for q in 1..=7usize {
+        let p = q + 1;
+        for reset in [ResetRule::DiagonalAbove(40.0), ResetRule::TraceAbove(20.0 * p as f64 + 10.0)] {
+            let config = RlsConfig { forgetting: 0.9, p0: 20.0, reset, form: RlsForm::BodurSezer };
+            let (mut fast, mut general) = (Rls::<f64>::new(q, p, config), Rls::<f64>::new(q, p, config));
+            for k in 0..40u64 {
+                // Weakly exciting (P grows by forgetting until the rule resets it).
+                let phi = pseudo_random(100 + k, p - 1, 0.02);
+                let y = pseudo_random(500 + k, q, 1.0);
+                let a = fast.update_affine(&phi, &y);
+                let b = general.update_sized(phi.as_slice(), true, y.as_slice(), black_box(q), black_box(p));
+                assert_eq!((a.reset, a.rejected), (b.reset, b.rejected), "q = {q}, update {k}");
+                let bits = |m: &DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(fast.theta()), bits(general.theta()), "Theta at q = {q}, update {k}");
+                assert_eq!(bits(fast.covariance()), bits(general.covariance()), "P at q = {q}, update {k}");
+                assert_eq!(fast.prediction_error().to_bits(), general.prediction_error().to_bits());
+            }
+            assert!(fast.resets() > 0, "the reset rule must fire in this test (q = {q}, {reset:?})");
+        }
+    }
+}

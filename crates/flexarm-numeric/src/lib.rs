@@ -11,6 +11,44 @@ extern crate alloc;
 
 mod lu;
 
+/// Evaluates `$body` (written `|n| expr`) with `n` bound to a literal for the sizes 1 to 6 and to
+/// the run-time `$n` above them. Called on `#[inline(always)]` kernels, each small size is
+/// compiled with its loops unrolled and its bounds checks folded away: the same source, the same
+/// operations in the same order at every size (so the same numbers bit for bit), chosen by one
+/// predictable branch. The paper's arm has `n + m = 3`; Table 2's sizes reach 12.
+#[macro_export]
+macro_rules! small_size {
+    ($n:expr, |$v:ident| $body:expr) => {
+        match $n {
+            1 => {
+                let $v = 1;
+                $body
+            }
+            2 => {
+                let $v = 2;
+                $body
+            }
+            3 => {
+                let $v = 3;
+                $body
+            }
+            4 => {
+                let $v = 4;
+                $body
+            }
+            5 => {
+                let $v = 5;
+                $body
+            }
+            6 => {
+                let $v = 6;
+                $body
+            }
+            $v => $body,
+        }
+    };
+}
+
 pub use lu::{Lu, one_norm};
 
 use nalgebra::RealField;

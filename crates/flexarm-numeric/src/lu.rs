@@ -47,12 +47,8 @@ impl<T: Real> Lu<T> {
     pub fn factor<S: RawStorage<T, Dyn, Dyn>>(&mut self, a: &Matrix<T, Dyn, Dyn, S>) -> bool {
         let n = self.n;
         assert_eq!(a.shape(), (n, n), "Lu::factor: matrix shape");
-        for j in 0..n {
-            for i in 0..n {
-                self.lu[i * n + j] = a[(i, j)];
-            }
-        }
-        self.ok = factor_in_place(&mut self.lu, n, &mut self.perm, self.rdiag.as_mut_slice());
+        let (lu, perm, rdiag) = (&mut self.lu[..], &mut self.perm[..], self.rdiag.as_mut_slice());
+        self.ok = crate::small_size!(n, |n| copy_and_factor(a, lu, n, perm, rdiag));
         self.ok
     }
 
@@ -63,7 +59,10 @@ impl<T: Real> Lu<T> {
 
     /// Solves `A y = b` in place from the last factorisation.
     pub fn solve_in_place(&mut self, b: &mut DVector<T>) {
-        solve(&self.lu, self.n, &self.rdiag, &self.perm, b, &mut self.scratch);
+        let n = self.n;
+        assert_eq!(b.len(), n, "Lu::solve_in_place: vector length");
+        let (lu, rdiag, perm, y) = (&self.lu[..], self.rdiag.as_slice(), &self.perm[..], self.scratch.as_mut_slice());
+        crate::small_size!(n, |n| solve(lu, n, rdiag, perm, b.as_mut_slice(), y));
     }
 
     /// Writes `A^-1` into `out` (`n x n`), column by column. The forward substitution of the unit
@@ -89,7 +88,7 @@ impl<T: Real> Lu<T> {
                 }
                 y[i] = s;
             }
-            back_substitute(lu, n, &self.rdiag, y.as_mut_slice());
+            back_substitute(lu, n, self.rdiag.as_slice(), y.as_mut_slice());
             out.set_column(j, y);
         }
     }
@@ -100,7 +99,14 @@ impl<T: Real> Lu<T> {
         for j in 0..self.n {
             self.col.fill(T::zero());
             self.col[j] = T::one();
-            solve(&self.lu, self.n, &self.rdiag, &self.perm, &mut self.col, &mut self.scratch);
+            solve(
+                &self.lu,
+                self.n,
+                self.rdiag.as_slice(),
+                &self.perm,
+                self.col.as_mut_slice(),
+                self.scratch.as_mut_slice(),
+            );
             let s = self.col.iter().fold(T::zero(), |a, v| a + v.abs());
             if s > best {
                 best = s;
@@ -110,9 +116,29 @@ impl<T: Real> Lu<T> {
     }
 }
 
+/// Copies `a` into `lu` row by row, then [`factor_in_place`].
+#[inline(always)]
+fn copy_and_factor<T: Real, S: RawStorage<T, Dyn, Dyn>>(
+    a: &Matrix<T, Dyn, Dyn, S>,
+    lu: &mut [T],
+    n: usize,
+    perm: &mut [usize],
+    rdiag: &mut [T],
+) -> bool {
+    let lu = &mut lu[..n * n];
+    for j in 0..n {
+        for i in 0..n {
+            lu[i * n + j] = a[(i, j)];
+        }
+    }
+    factor_in_place(lu, n, perm, rdiag)
+}
+
 /// `P A = L U` in place, with `rdiag = 1 / diag(U)`: each pivot's reciprocal is taken once and
 /// the multipliers of its column are products by it (one division a column instead of one a row).
+#[inline(always)]
 fn factor_in_place<T: Real>(lu: &mut [T], n: usize, perm: &mut [usize], rdiag: &mut [T]) -> bool {
+    let (lu, perm, rdiag) = (&mut lu[..n * n], &mut perm[..n], &mut rdiag[..n]);
     for (i, p) in perm.iter_mut().enumerate() {
         *p = i;
     }
@@ -155,15 +181,10 @@ fn factor_in_place<T: Real>(lu: &mut [T], n: usize, perm: &mut [usize], rdiag: &
     true
 }
 
-fn solve<T: Real>(
-    lu: &[T],
-    n: usize,
-    rdiag: &DVector<T>,
-    perm: &[usize],
-    b: &mut DVector<T>,
-    scratch: &mut DVector<T>,
-) {
-    let y = scratch.as_mut_slice();
+/// `A x = b` in place from the factors: `L y = P b` into `y`, then `U x = y`, copied to `b`.
+#[inline(always)]
+fn solve<T: Real>(lu: &[T], n: usize, rdiag: &[T], perm: &[usize], b: &mut [T], y: &mut [T]) {
+    let (lu, rdiag, perm, b, y) = (&lu[..n * n], &rdiag[..n], &perm[..n], &mut b[..n], &mut y[..n]);
     for i in 0..n {
         let row = &lu[i * n..i * n + i];
         let mut s = b[perm[i]];
@@ -173,12 +194,14 @@ fn solve<T: Real>(
         y[i] = s;
     }
     back_substitute(lu, n, rdiag, y);
-    b.as_mut_slice().copy_from_slice(scratch.as_slice());
+    b.copy_from_slice(y);
 }
 
 /// `U x = y` in place, `U` the upper triangle of `lu` (row by row) with the reciprocals `rdiag`
 /// of its diagonal.
-fn back_substitute<T: Real>(lu: &[T], n: usize, rdiag: &DVector<T>, y: &mut [T]) {
+#[inline(always)]
+fn back_substitute<T: Real>(lu: &[T], n: usize, rdiag: &[T], y: &mut [T]) {
+    let (lu, rdiag, y) = (&lu[..n * n], &rdiag[..n], &mut y[..n]);
     for i in (0..n).rev() {
         let row = &lu[i * n + i + 1..i * n + n];
         let mut s = y[i];
@@ -251,6 +274,40 @@ mod tests {
                 assert!(d < 1e-14, "n = {n}, column {j}: {d:e}");
             }
             assert!((&a * &inv - DMatrix::identity(n, n)).norm() < 1e-13);
+        }
+    }
+
+    /// The sizes 1 to 6 are compiled with a literal `n` (`small_size`): their factors, pivots
+    /// and solves equal, bit for bit, those of the same kernels with `n` hidden from the compiler,
+    /// on seeded pivoting matrices of sizes 1 to 8.
+    #[test]
+    fn size_compiled_kernels_equal_the_run_time_size_code_bit_for_bit() {
+        use core::hint::black_box;
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=8usize {
+            for _ in 0..20 {
+                let a = DMatrix::from_fn(n, n, |_, _| next());
+                let b = DVector::from_fn(n, |_, _| next());
+                let mut fast = Lu::<f64>::new(n);
+                let ok = fast.factor(&a);
+                let (mut lu, mut perm, mut rdiag) = (vec![0.0; n * n], vec![0; n], vec![0.0; n]);
+                let ok2 = copy_and_factor(&a, &mut lu, black_box(n), &mut perm, &mut rdiag);
+                assert_eq!(ok, ok2, "n = {n}");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast.lu), bits(&lu), "factors at n = {n}");
+                assert_eq!(bits(fast.rdiag.as_slice()), bits(&rdiag), "reciprocals at n = {n}");
+                assert_eq!(fast.perm, perm, "pivots at n = {n}");
+                let mut x = b.clone();
+                fast.solve_in_place(&mut x);
+                let (mut x2, mut y) = (b.clone(), vec![0.0; n]);
+                solve(&lu, black_box(n), &rdiag, &perm, x2.as_mut_slice(), &mut y);
+                assert_eq!(bits(x.as_slice()), bits(x2.as_slice()), "solve at n = {n}");
+                assert!((&a * &x - &b).norm() < 1e-9 * (1.0 + x.norm()), "residual at n = {n}");
+            }
         }
     }
 
