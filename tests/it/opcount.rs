@@ -146,3 +146,84 @@ fn lagrange_euler_is_quartic_and_rnea_linear_in_n() {
     let seed_add: Vec<i64> = (1..=8).map(|n| 103 * n - 21).collect();
     println!("seed (Table 5.1, N-E equations): multiplications {seed_mul:?}, additions {seed_add:?}");
 }
+
+/// Table 2's claims, measured with the counting scalar on the same arms as `cargo xtask
+/// reproduce` (the paper's arm at (2, 1), generated chains otherwise), against the paper's printed
+/// values (the paper's, labelled): the whole step (kinematics, RLSE, inversion, `c^e`, fast gains,
+/// control law) at or below the printed totals, additions and multiplications+divisions apart;
+/// the RLSE additions of the literal pairing equal to the printed ones, its multiplications below;
+/// inversion + control law (the same work as the paper's two rows, `A^e` applied by solves rather
+/// than formed) below the printed sum.
+#[test]
+fn adaptive_step_counts_are_within_the_papers_table_2() {
+    use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, Pairing, model_theta};
+    use flexarm_dynamics::{self as dy, Data};
+    use nalgebra::DVector;
+    // (n, m), printed: RLSE add / mul, inversion add / mul, control law add / mul, total add / mul.
+    let printed: [((usize, usize), [u64; 8]); 4] = [
+        ((2, 1), [57, 76, 36, 30, 34, 22, 224, 251]),
+        ((3, 3), [176, 219, 252, 222, 63, 48, 692, 741]),
+        ((5, 3), [289, 353, 576, 520, 111, 82, 1259, 1307]),
+        ((6, 6), [602, 720, 1872, 1740, 162, 132, 3074, 3132]),
+    ];
+    for ((n, m), p) in printed {
+        let model = if (n, m) == (2, 1) {
+            flexarm_model::sample::bodur_sezer_2link()
+        } else {
+            flexarm_model::generate::chain(n, m).unwrap()
+        };
+        let x = DVector::from_fn(n + m, |i, _| {
+            if i < n { 0.3 + 0.4 * (i as f64 + 1.0).sin() + if i == 1 { 0.6 } else { 0.0 } } else { 0.01 }
+        });
+        let theta0 = model_theta(&model, &x, &DVector::zeros(n + m), 0.005).unwrap().map(Counted);
+        let xc = x.map(Counted);
+        let pd = DVector::from_fn(n, |i, _| c(0.5 + 0.01 * i as f64));
+        let run = |pairing: Pairing| {
+            let config = AdaptiveConfig { pairing, ..AdaptiveConfig::bodur_sezer_1993() };
+            let mut core = AdaptiveCore::<Counted>::new(
+                n,
+                m,
+                model.stiffness(),
+                model.spring_damping(),
+                &config,
+                0.005,
+                theta0.clone(),
+            )
+            .unwrap();
+            let mut data = Data::<Counted>::new(&model);
+            let mut parts = [Ops::default(); 6];
+            // Counted after warm-up (the regression needs two samples of history).
+            for k in 0..4 {
+                let p = DVector::from_fn(n, |i, _| c(0.5 + 0.001 * (k * (i + 1)) as f64));
+                let eps = DVector::from_fn(m, |j, _| c(0.01 * ((k + j) as f64).sin()));
+                let kin = measure(|| {
+                    dy::end_point(&model, &mut data, &xc);
+                })
+                .0;
+                let rls = measure(|| core.update_estimator(&p, &eps, &pd)).0;
+                let (inv, ok) = measure(|| core.invert_estimate());
+                let (ce, ok_ce) = measure(|| core.offset_estimate());
+                assert!(ok && ok_ce, "({n}, {m}): the estimate must be regular");
+                let fg = measure(|| core.estimate_fast_gains(true)).0;
+                let law = measure(|| core.apply_law(k, &p, &eps, &pd, &pd, &pd)).0;
+                parts = [kin, rls, inv, law, ce, fg];
+            }
+            parts
+        };
+        let parts = run(Pairing::Centred);
+        let (add, mul) = parts.iter().fold((0, 0), |(a, b), o| (a + o.add, b + o.mul_div()));
+        assert!(
+            add <= p[6] && mul <= p[7],
+            "({n}, {m}) whole step {add} / {mul} against the printed {} / {}",
+            p[6],
+            p[7]
+        );
+        let (ia, im) = (parts[2].add + parts[3].add, parts[2].mul_div() + parts[3].mul_div());
+        assert!(ia < p[2] + p[4] && im < p[3] + p[5], "({n}, {m}) inversion + law {ia} / {im}");
+        assert!(parts[2].add < p[2] && parts[2].mul_div() < p[3], "({n}, {m}) inversion {:?}", parts[2]);
+        let literal = run(Pairing::Literal)[1];
+        assert_eq!(literal.add, p[0], "({n}, {m}) RLSE additions, the literal pairing");
+        assert!(literal.mul_div() < p[1], "({n}, {m}) RLSE multiplications {}", literal.mul_div());
+        assert!(parts[1].mul_div() < p[1], "({n}, {m}) RLSE multiplications, the centred pairing");
+    }
+}

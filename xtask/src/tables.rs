@@ -277,6 +277,22 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             "rlse_literal_pairing".into(),
             json!({"add": literal.add, "mul": literal.mul_div(), "sqrt": literal.sqrt, "transcendental": literal.transcendental}),
         );
+        // Inversion + control law together: the same work as the paper's two rows (`A^e` applied
+        // to the law's vector), split differently (we never form `A^e`: its factors are solved
+        // with in the law row, where the paper multiplies by the formed inverse).
+        let (ia, im) = (parts[2].add + parts[3].add, parts[2].mul_div() + parts[3].mul_div());
+        let _ = writeln!(
+            report,
+            "| ({n}, {m}) | inversion + control law (`A^e` applied by solves, not formed) | {ia} | {im} | | {:.0} / {:.0} | {} / {} |",
+            formulas[2].0 + formulas[3].0,
+            formulas[2].1 + formulas[3].1,
+            printed[4] + printed[6],
+            printed[5] + printed[7]
+        );
+        rows.insert(
+            "inversion_and_control_law".into(),
+            json!({"add": ia, "mul": im, "paper_printed_add": printed[4] + printed[6], "paper_printed_mul": printed[5] + printed[7]}),
+        );
         let (la, lm) = (ta, tm);
         let _ = writeln!(
             report,
@@ -313,7 +329,7 @@ pub fn tables(report: &mut String, summary: &mut serde_json::Map<String, Value>)
             "paper_total_add": printed[8], "paper_total_mul": printed[9],
             "paper_rows_total_add": la, "paper_rows_total_mul": lm}));
     }
-    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the RLSE row is (4.6) on the regression (4.3) in our default centred pairing, which averages the two torques held around `t_(k-1)` and takes the deflection's centred difference: `n + m` additions more than the pairing read literally, whose row is given below it and equals the paper's additions at every (n, m), with fewer multiplications (the second differences are taken as differences of kept first differences, which the deflection's regressor shares; the prediction error's norm, a diagnostic, is formed only when asked for, not in the step); the inversion row factorises the `(n+m)` estimate `E` by LU and does not form `A^e = E^-1` (`(n+m)^3 / 3` multiplications, where Table 1's `(n+m)^3 + (n+m)` is a full inversion): `A^e` is applied by one solve in the control-law row (`A^e [T^-2 w; 0]`, `(n+m)^2` multiplications) and one in `c^e`; the control-law row is otherwise (4.7) + (4.8) with the excitation. The control-law row is at or below the paper's at (2, 1) and above it from (3, 3) on, for two reasons of different work: the solve with the factors costs `(n+m)^2` where a product with the first `n` columns of a formed `A^e` costs `n (n+m)` (the paper forms `A^e` in its inversion row), and the fast part `K1 (eps_k + tmp) + K2 (eps_(k-1) + tmp)` applies two `n x m` gains (`2nm` products) where Table 1's row has `nm`. Two parts of our step are not in Table 1 at all and are listed apart: `c^e = -T^-1 A^e theta_c` (the paper's inversion row is `E^-1` alone) and the fast gains (3.8) from the estimate's blocks, an `m x m` solve (one LU of `E_ep` when `m = n`). The small products are written out: nalgebra's generic kernels would multiply by their `alpha`/`beta` scalars, which the counting scalar counts.\n\n");
+    report.push_str("\nWhere our step does different work than the paper counts: the kinematics row is our forward kinematics of the end point from the measured `q`, `delta` (3-D transforms with rotation matrices, also for the planar arm, where the paper writes planar trigonometry), including the task coordinates; the RLSE row is (4.6) on the regression (4.3) in our default centred pairing, which averages the two torques held around `t_(k-1)` and takes the deflection's centred difference: `n + m` additions more than the pairing read literally, whose row is given below it and equals the paper's additions at every (n, m), with fewer multiplications (the second differences are taken as differences of kept first differences, which the deflection's regressor shares; the prediction error's norm, a diagnostic, is formed only when asked for, not in the step); the inversion row factorises the `(n+m)` estimate `E` by LU and does not form `A^e = E^-1` (`(n+m)^3 / 3` multiplications, where Table 1's `(n+m)^3 + (n+m)` is a full inversion): `A^e` is applied by one solve in the control-law row (`A^e [T^-2 w; 0]`, `(n+m)^2` multiplications) and one in `c^e`; the control-law row is otherwise (4.7) + (4.8) with the excitation. The control-law row is at or below the paper's at (2, 1) and above it from (3, 3) on, for two reasons of different work: the solve with the factors costs `(n+m)^2` where a product with the first `n` columns of a formed `A^e` costs `n (n+m)` (the paper forms `A^e` in its inversion row), and the fast part `K1 (eps_k + tmp) + K2 (eps_(k-1) + tmp)` applies two `n x m` gains (`2nm` products) where Table 1's row has `nm` ((4.8) itself has both `K1 eps_(k-1)` and `K2 eps_(k-2)`). The two rows together, the same work (the inverse of `E^e` applied to the law's vector) split differently, are given as *inversion + control law*: below the paper's sum at every (n, m), additions and multiplications apart. Two parts of our step are not in Table 1 at all and are listed apart: `c^e = -T^-1 A^e theta_c` (the paper's inversion row is `E^-1` alone) and the fast gains (3.8) from the estimate's blocks, an `m x m` solve (one LU of `E_ep` when `m = n`). The small products are written out: nalgebra's generic kernels would multiply by their `alpha`/`beta` scalars, which the counting scalar counts.\n\n");
     // Fits.
     let mut pts: [Vec<(usize, usize, f64)>; 12] = Default::default();
     for n in 1..=6 {
