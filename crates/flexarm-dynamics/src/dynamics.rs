@@ -3,7 +3,7 @@
 //! The recursions run in body frames (Luh, Walker & Paul's Newton-Euler; Featherstone's CRBA).
 //! Gravity enters as a base acceleration `-g`.
 
-use crate::kinematics::local_placements;
+use crate::kinematics::{local_placements, world_placements};
 use crate::small::{cross, mtv, mv, rotate_sym};
 use crate::{Data, Real, check_sizes};
 use flexarm_model::Model;
@@ -143,6 +143,17 @@ pub fn inertia<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>
 
 pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
     let nb = data.bodies.len();
+    if data.crba_world {
+        // Base-frame placements and each joint's motion axis in base axes, for the off-diagonal
+        // products below.
+        world_placements(data);
+        for i in 0..nb {
+            let b = &data.bodies[i];
+            let R = &data.R_world[i];
+            let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
+            data.S_world[i] = if b.revolute { [z, cross(&data.p_world[i], &z)] } else { [Vector3::zeros(), z] };
+        }
+    }
     let half = T::one() / (T::one() + T::one());
     // The composite of the bodies beyond the current one, in the current body's frame, carried
     // in locals from one step of the backward pass to the next (the chain is serial: the parent
@@ -168,14 +179,34 @@ pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
         };
         let cj = bj.coord;
         data.A[(cj, cj)] = project(bj, &f, &n) + data.armature[cj];
-        for i in (0..j).rev() {
-            // Carried to the parent frame: `f' = R f`, `n' = R n + p x f'`.
-            f = mv(&data.R_local[i + 1], &f);
-            n = mv(&data.R_local[i + 1], &n) + cross(&data.p_local[i + 1], &f);
-            let bi = &data.bodies[i];
-            let val = project(bi, &f, &n);
-            data.A[(bi.coord, cj)] = val;
-            data.A[(cj, bi.coord)] = val;
+        if data.crba_world {
+            // Column j above the diagonal as world-frame products: the force in base axes about
+            // the base origin, `f0 = R_j f`, `n0 = R_j n + o_j x f0`, against each ancestor's
+            // motion axis `[z_i; o_i x z_i]` (revolute) or `[0; z_i]` (prismatic), formed once:
+            // 6 multiplications a pair instead of carrying (f, n) frame by frame (24), and no
+            // chain of dependent products along the column.
+            if j > 0 {
+                let R = &data.R_world[j];
+                let f0 = mv(R, &f);
+                let n0 = mv(R, &n) + cross(&data.p_world[j], &f0);
+                for i in 0..j {
+                    let bi = &data.bodies[i];
+                    let [za, zl] = &data.S_world[i];
+                    let val = if bi.revolute { za.dot(&n0) + zl.dot(&f0) } else { zl.dot(&f0) };
+                    data.A[(bi.coord, cj)] = val;
+                    data.A[(cj, bi.coord)] = val;
+                }
+            }
+        } else {
+            for i in (0..j).rev() {
+                // Carried to the parent frame: `f' = R f`, `n' = R n + p x f'`.
+                f = mv(&data.R_local[i + 1], &f);
+                n = mv(&data.R_local[i + 1], &n) + cross(&data.p_local[i + 1], &f);
+                let bi = &data.bodies[i];
+                let val = project(bi, &f, &n);
+                data.A[(bi.coord, cj)] = val;
+                data.A[(cj, bi.coord)] = val;
+            }
         }
         if j > 0 {
             // The composite in the parent's frame (parallel-axis theorem with first moments):

@@ -14,6 +14,12 @@ use nalgebra::{DVector, Matrix3, Vector3};
 pub fn forward_kinematics<T: Real>(model: &Model, data: &mut Data<T>, x: &DVector<T>) {
     check_sizes(model, data, x);
     local_placements(data, x);
+    world_placements(data);
+}
+
+/// The base-frame placements (`R_world`, `p_world`, `end_pos`, `end_rot_world`) from the local
+/// ones of the last [`local_placements`].
+pub(crate) fn world_placements<T: Real>(data: &mut Data<T>) {
     if data.planar {
         planar_placements(data);
         return;

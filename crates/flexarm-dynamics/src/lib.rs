@@ -89,6 +89,12 @@ pub(crate) struct BodyConst<T: Real> {
     pub(crate) com: Vector3<T>,
 }
 
+/// The number of bodies from which CRBA forms the entries above the diagonal as base-frame
+/// products (the placements in base axes cost `O(n)` more; the `n (n-1) / 2` entries cost 6
+/// multiplications each instead of 24, independent of each other). Below it, the entries are
+/// carried frame by frame. Both forms are tested equal to 1e-14.
+pub const CRBA_WORLD_FROM: usize = 9;
+
 /// Workspace of every algorithm, sized once from a [`Model`]. Fields hold the last results.
 #[derive(Clone, Debug)]
 pub struct Data<T: Real = f64> {
@@ -101,6 +107,10 @@ pub struct Data<T: Real = f64> {
     /// Every body is `rot_z` and the end frame's rotation is about z: the kinematics take the
     /// planar path (2-D rotations, as the paper counts them), chosen here once from the model.
     pub(crate) planar: bool,
+    /// CRBA forms its off-diagonal entries as base-frame products (chosen here once: from
+    /// [`CRBA_WORLD_FROM`] bodies on), with each joint's motion axis in base axes in `S_world`.
+    pub(crate) crba_world: bool,
+    pub(crate) S_world: Vec<[Vector3<T>; 2]>,
     /// Rotation of each body frame in its parent frame.
     pub R_local: Vec<Matrix3<T>>,
     /// Position of each body origin in its parent frame.
@@ -202,6 +212,8 @@ impl<T: Real> Data<T> {
             end_offset: v3(&ep.offset),
             end_rot: m3(&ep.rot),
             planar,
+            crba_world: nb >= CRBA_WORLD_FROM,
+            S_world: vec![[z3; 2]; nb],
             R_local: vec![zm; nb],
             p_local: vec![z3; nb],
             R_world: vec![zm; nb],

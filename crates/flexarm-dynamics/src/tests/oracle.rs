@@ -209,10 +209,55 @@ fn random_chain(seed: u64, links: usize) -> (String, String) {
 
 #[test]
 fn random_spatial_chains_agree_with_dynibo() {
-    for seed in 0..12 {
-        let (ron, urdf) = random_chain(seed, 4 + (seed as usize % 4));
-        check(&format!("random_chain_{seed}"), &ron, &urdf);
+    // 4 to 7 links (CRBA carries its entries frame by frame), then 10 to 14 (from
+    // `CRBA_WORLD_FROM` bodies on, base-frame products).
+    for seed in 0..17 {
+        let links = if seed < 12 { 4 + (seed as usize % 4) } else { seed as usize - 2 };
+        let (ron, urdf) = random_chain(seed, links);
+        check(&format!("random_chain_{seed} ({links} links)"), &ron, &urdf);
     }
+}
+
+/// CRBA's two forms of the entries above the diagonal, carried frame by frame and as base-frame
+/// products (chosen at `Data::new` by `CRBA_WORLD_FROM`), agree to 1e-14 on every shipped model
+/// and on random chains of 5 to 14 links with prismatic joints and tilted axes, at seeded states.
+/// The diagonal is the same computation in both.
+#[test]
+fn crba_forms_agree() {
+    let mut models: Vec<(String, Model)> = Vec::new();
+    for name in ["bodur_sezer_2link", "planar_3r", "puma560", "puma560_3j", "puma560_flex"] {
+        let (ron, urdf) = flexarm_model::sample::shipped_text(name).unwrap();
+        models.push((name.into(), Model::from_strs(ron, urdf, Sources { ron: name, urdf: name }).unwrap()));
+    }
+    for links in [5, 9, 14] {
+        let (ron, urdf) = random_chain(40 + links as u64, links);
+        models.push((
+            format!("random chain of {links} links"),
+            Model::from_strs(&ron, &urdf, Sources { ron: "r", urdf: "r" }).unwrap(),
+        ));
+    }
+    let mut s = 0x0bad_5eed_u64;
+    let mut next = move || {
+        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
+    };
+    let mut world_seen = 0;
+    for (name, model) in &models {
+        let mut chosen = Data::<f64>::new(model);
+        assert_eq!(chosen.crba_world, chosen.bodies.len() >= crate::CRBA_WORLD_FROM, "{name}");
+        world_seen += usize::from(chosen.crba_world);
+        let mut other = chosen.clone();
+        other.crba_world = !chosen.crba_world;
+        for _ in 0..10 {
+            let x = DVector::from_fn(model.nv(), |_, _| next());
+            let a = dy::inertia(model, &mut chosen, &x).clone();
+            let b = dy::inertia(model, &mut other, &x).clone();
+            let d = (&a - &b).amax() / (1.0 + b.amax());
+            assert!(d < 1e-14, "{name}: the CRBA forms differ by {d:e}");
+            assert_eq!(a, a.transpose(), "{name}: symmetric");
+        }
+    }
+    assert!(world_seen >= 2, "the base-frame form went untested");
 }
 
 /// The oracle can fail: an inertial `rpy` that flexarm ignored would show. Zeroing every inertial
