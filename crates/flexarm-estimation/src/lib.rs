@@ -142,8 +142,13 @@ impl<T: RealField + Copy> Rls<T> {
     /// `P <- P_0 = p0 I`.
     pub fn reset_covariance(&mut self) {
         let p0: T = nalgebra::convert(self.config.p0);
-        self.P.fill(T::zero());
-        self.P.fill_diagonal(p0);
+        // On the slice (nalgebra's element-wise `fill` costs a few ns more at these sizes).
+        let p = self.P.nrows();
+        let P = self.P.as_mut_slice();
+        P.fill(T::zero());
+        for i in 0..p {
+            P[i * (p + 1)] = p0;
+        }
     }
 
     /// Replaces the estimate (e.g. after a batch initialisation); the covariance is left as is.
@@ -214,7 +219,9 @@ impl<T: RealField + Copy> Rls<T> {
         let (phi, y) = (&phi[..h], &y[..q]);
         let mut step = RlsStep { reset: false, rejected: false };
         // Branch-free over the data (one test at the end, not one per value).
-        let finite = phi.iter().chain(y).fold(true, |ok, v| ok & v.is_finite());
+        // (Two folds: a chained iterator is not unrolled.)
+        let all_finite = |v: &[T]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+        let finite = all_finite(phi) & all_finite(y);
         if !finite {
             self.err.fill(T::zero());
             step.rejected = true;
