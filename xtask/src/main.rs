@@ -6,7 +6,8 @@
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
 //! - `cargo xtask bench-scaling`: the scaling table of docs/benchmarks.md from `--bench scaling`.
-//! - `cargo xtask bench-compare`: Pinocchio from PyPI timed on this machine beside flexarm and dynibo.
+//! - `cargo xtask bench-compare [--rounds N]`: Pinocchio from PyPI timed on this machine beside
+//!   flexarm and dynibo (with `--rounds`, N rounds of all three, each kernel's best round kept).
 //! - `cargo xtask bench-python`: flexarm from Python beside Pinocchio's Python bindings, sweeps, Ray.
 //! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
 //! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
@@ -65,7 +66,23 @@ fn main() -> Result<()> {
         }
         Some("bench-report") => bench_report::bench_report(),
         Some("bench-scaling") => bench_scaling::bench_scaling(),
-        Some("bench-compare") => bench_compare::bench_compare(),
+        Some("bench-compare") => {
+            let mut rounds = 0usize;
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--rounds" => {
+                        let v = it.next().context("--rounds needs a number")?;
+                        rounds = v.parse().with_context(|| format!("--rounds: {v:?} is not a whole number"))?;
+                        if rounds == 0 {
+                            bail!("--rounds must be at least 1");
+                        }
+                    }
+                    other => bail!("unknown option {other}; usage: cargo xtask bench-compare [--rounds N]"),
+                }
+            }
+            bench_compare::bench_compare(rounds)
+        }
         Some("bench-python") => bench_python::bench_python(),
         Some("fuzz") => {
             let (mut cases, mut seed) = (1_000_000usize, 1u64);
