@@ -187,16 +187,13 @@ pub fn bench_compare(rounds: usize) -> Result<()> {
     } else {
         "\n|---|---|---|---|---|---|---|\n"
     });
-    let min_of = |v: &mut dyn Iterator<Item = Option<f64>>| {
-        v.flatten().fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.min(x))))
-    };
     for (i, first) in round_results[0].iter().enumerate() {
         let same =
             |rows: &Vec<Row>| rows.get(i).filter(|r| r.model == first.model && r.kernel == first.kernel).cloned();
         let rows: Vec<Row> = round_results.iter().filter_map(same).collect();
-        let ours = min_of(&mut rows.iter().map(|r| r.ours));
-        let dyn_ = min_of(&mut rows.iter().map(|r| r.dynibo));
-        let pin = min_of(&mut rows.iter().map(|r| Some(r.pin))).unwrap_or(f64::NAN);
+        let min_of = |v: fn(&Row) -> Option<f64>| rows.iter().filter_map(v).reduce(f64::min);
+        let (ours, dyn_) = (min_of(|r| r.ours), min_of(|r| r.dynibo));
+        let pin = min_of(|r| Some(r.pin)).unwrap_or(f64::NAN);
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.0}"));
         let best = dyn_.map_or(pin, |d| d.min(pin));
         let _ = write!(

@@ -148,10 +148,7 @@ pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
         // products below.
         world_placements(data);
         for i in 0..nb {
-            let b = &data.bodies[i];
-            let R = &data.R_world[i];
-            let z = if b.axis_z { Vector3::new(R[(0, 2)], R[(1, 2)], R[(2, 2)]) } else { mv(R, &b.axis) };
-            data.S_world[i] = if b.revolute { [z, cross(&data.p_world[i], &z)] } else { [Vector3::zeros(), z] };
+            data.sw[i] = motion_axis_world(data, i);
         }
     }
     let half = T::one() / (T::one() + T::one());
@@ -191,7 +188,7 @@ pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
                 let n0 = mv(R, &n) + cross(&data.p_world[j], &f0);
                 for i in 0..j {
                     let bi = &data.bodies[i];
-                    let [za, zl] = &data.S_world[i];
+                    let [za, zl] = &data.sw[i];
                     let val = if bi.revolute { za.dot(&n0) + zl.dot(&f0) } else { zl.dot(&f0) };
                     data.A[(bi.coord, cj)] = val;
                     data.A[(cj, bi.coord)] = val;
@@ -225,6 +222,15 @@ pub(crate) fn crba_local<T: Real>(data: &mut Data<T>) {
             beyond = Some((m, hr + p * m, Matrix3::new(d0, o01, o02, o01, d1, o12, o02, o12, d2)));
         }
     }
+}
+
+/// Joint `j`'s motion axis in base axes at the base origin, `[z; o x z]` (revolute) or `[0; z]`
+/// (prismatic), from the base-frame placements of the last `world_placements`.
+#[inline(always)]
+fn motion_axis_world<T: Real>(data: &Data<T>, j: usize) -> [Vector3<T>; 2] {
+    let (b, R) = (&data.bodies[j], &data.R_world[j]);
+    let z = mv(R, &b.axis);
+    if b.revolute { [z, cross(&data.p_world[j], &z)] } else { [Vector3::zeros(), z] }
 }
 
 /// `S^T [n; f]` for one joint: `z . n` (revolute) or `z . f` (prismatic); `n_z` on a +z axis.
@@ -480,10 +486,8 @@ pub fn coriolis_matrix<'a, T: Real>(
     // Joint motion vectors S_j (angular, linear at base origin), body velocities V_j, S_dot_j = V_j x S_j.
     let mut V = [Vector3::zeros(), Vector3::zeros()];
     for j in 0..nb {
-        let b = &data.bodies[j];
-        let z = data.R_world[j] * b.axis;
-        let s = if b.revolute { [z, data.p_world[j].cross(&z)] } else { [Vector3::zeros(), z] };
-        let qd = v[b.coord];
+        let s = motion_axis_world(data, j);
+        let qd = v[data.bodies[j].coord];
         V = [V[0] + s[0] * qd, V[1] + s[1] * qd];
         data.sw[j] = s;
         data.vw[j] = V;

@@ -108,9 +108,8 @@ pub struct Data<T: Real = f64> {
     /// planar path (2-D rotations, as the paper counts them), chosen here once from the model.
     pub(crate) planar: bool,
     /// CRBA forms its off-diagonal entries as base-frame products (chosen here once: from
-    /// [`CRBA_WORLD_FROM`] bodies on), with each joint's motion axis in base axes in `S_world`.
+    /// [`CRBA_WORLD_FROM`] bodies on), with each joint's motion axis in base axes in `sw`.
     pub(crate) crba_world: bool,
-    pub(crate) S_world: Vec<[Vector3<T>; 2]>,
     /// Rotation of each body frame in its parent frame.
     pub R_local: Vec<Matrix3<T>>,
     /// Position of each body origin in its parent frame.
@@ -154,6 +153,8 @@ pub struct Data<T: Real = f64> {
     pub(crate) rhs: DVector<T>,
     /// The diagonal added to `A` by [`forward_dynamics_implicit`].
     pub(crate) shift: DVector<T>,
+    /// Each joint's motion axis in base axes at the base origin (`coriolis_matrix`, CRBA's
+    /// base-frame form).
     pub(crate) sw: Vec<[Vector3<T>; 2]>,
     pub(crate) swd: Vec<[Vector3<T>; 2]>,
     pub(crate) vw: Vec<[Vector3<T>; 2]>,
@@ -213,7 +214,6 @@ impl<T: Real> Data<T> {
             end_rot: m3(&ep.rot),
             planar,
             crba_world: nb >= CRBA_WORLD_FROM,
-            S_world: vec![[z3; 2]; nb],
             R_local: vec![zm; nb],
             p_local: vec![z3; nb],
             R_world: vec![zm; nb],

@@ -19,31 +19,14 @@ mod lu;
 #[macro_export]
 macro_rules! small_size {
     ($n:expr, |$v:ident| $body:expr) => {
+        $crate::small_size!(@sizes $n, $v, $body, [1, 2, 3, 4, 5, 6])
+    };
+    (@sizes $n:expr, $v:ident, $body:expr, [$($k:literal),*]) => {
         match $n {
-            1 => {
-                let $v = 1;
+            $($k => {
+                let $v = $k;
                 $body
-            }
-            2 => {
-                let $v = 2;
-                $body
-            }
-            3 => {
-                let $v = 3;
-                $body
-            }
-            4 => {
-                let $v = 4;
-                $body
-            }
-            5 => {
-                let $v = 5;
-                $body
-            }
-            6 => {
-                let $v = 6;
-                $body
-            }
+            })*
             $v => $body,
         }
     };

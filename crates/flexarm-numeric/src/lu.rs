@@ -231,6 +231,15 @@ pub fn one_norm<T: Real, S: RawStorage<T, Dyn, Dyn>>(M: &Matrix<T, Dyn, Dyn, S>)
 mod tests {
     use super::*;
 
+    /// A seeded stream in [-0.5, 0.5) (Knuth's 64-bit LCG, the top 53 bits).
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     #[test]
     fn solves_and_inverts_a_pivoting_case() {
         // Needs a row swap at the first column.
@@ -254,11 +263,7 @@ mod tests {
     /// columns, on seeded matrices of sizes 1..=8 whose pivoting permutes every row.
     #[test]
     fn inverse_equals_general_solves_of_unit_columns() {
-        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = lcg(0x9e37_79b9_7f4a_7c15);
         for n in 1..=8 {
             // Small diagonal, large anti-diagonal: partial pivoting must reorder the rows.
             let a = DMatrix::from_fn(n, n, |i, j| if i + j == n - 1 { 3.0 + next() } else { 0.1 * next() });
@@ -283,11 +288,7 @@ mod tests {
     #[test]
     fn size_compiled_kernels_equal_the_run_time_size_code_bit_for_bit() {
         use core::hint::black_box;
-        let mut s = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = lcg(0x2545_f491_4f6c_dd1d);
         for n in 1..=8usize {
             for _ in 0..20 {
                 let a = DMatrix::from_fn(n, n, |_, _| next());
