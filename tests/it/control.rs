@@ -592,6 +592,7 @@ fn every_branch_of_every_step_allocates_nothing() {
         "computed_torque",
         "noncollocated",
         "adaptive",
+        "adaptive_robust",
         "puma560_3j_computed_torque",
         "puma560_3j_pd_servo",
         "puma560_3j_computed_torque_ne",

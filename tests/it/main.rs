@@ -15,6 +15,7 @@ mod opcount;
 mod perturbation;
 mod python;
 mod resolved;
+mod robust;
 mod sim;
 mod sweep;
 mod tidy;

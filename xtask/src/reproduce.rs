@@ -97,6 +97,8 @@ const COMPARISON_ONLY: &[&str] = &[
     "puma560_3j_line_computed_torque",
     "puma560_computed_torque",
     "puma560_flex_computed_torque",
+    // The robust variant of the adaptive law, with its noisy sensors (robustness study).
+    "adaptive_robust",
 ];
 
 /// One row of the comparison table (the shared writer of `flexarm-report`).

@@ -55,7 +55,7 @@ fn sample_set(
     stem: &str,
     noise_max: f64,
     csv: &mut String,
-) -> Result<(String, Value)> {
+) -> Result<(String, Value, Vec<(&'static str, Vec<Row>)>)> {
     let mut s = format!(
         "\n### {title}\n\n| law | diverged | max error median (%) | p90 | p99 | max | residual vibration median (rad) | p90 | max |\n|---|---|---|---|---|---|---|---|---|\n"
     );
@@ -170,6 +170,7 @@ fn sample_set(
                 "p10_ratio": quantile(&ratios, 0.1), "p90_ratio": quantile(&ratios, 0.9), "composite_diverged": c_div,
                 "adaptive_diverged": a_div, "verdict": verdict},
             "wall_seconds": secs}),
+        all_rows,
     ))
 }
 
@@ -230,12 +231,15 @@ pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Val
     let mut csv = String::from(
         "set,scenario,index,stiffness_scale,tip_payload_kg,sensor_noise_std,diverged,max_pos_err_pct_of_path,residual_vibration_rad\n",
     );
-    let (a, ja) = sample_set(root, out, "Plant errors and sensor noise", "robustness", 2e-4, &mut csv)?;
-    let (b, jb) = sample_set(root, out, "Plant errors alone (no sensor noise)", "robustness_model", 0.0, &mut csv)?;
+    let (a, ja, noisy_rows) = sample_set(root, out, "Plant errors and sensor noise", "robustness", 2e-4, &mut csv)?;
+    let (b, jb, quiet_rows) =
+        sample_set(root, out, "Plant errors alone (no sensor noise)", "robustness_model", 0.0, &mut csv)?;
     let (c, jc) = noise_only(root, out)?;
     s.push_str(&a);
     s.push_str(&b);
     s.push_str(&c);
+    let (v, jv) = variants(root, out, &noisy_rows, &quiet_rows, &jc)?;
+    s.push_str(&v);
     std::fs::write(out.join("robustness.csv"), &csv)?;
     let (mismatch_text, mismatch_json) = mismatch(root, out)?;
     s.push_str(&mismatch_text);
@@ -243,9 +247,174 @@ pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Val
         "robustness".into(),
         json!({"samples": SAMPLES, "seed": SEED,
             "factors": [{"name": "stiffness_scale", "lo": 0.7, "hi": 1.3}, {"name": "tip_payload_kg", "lo": 0.0, "hi": 0.5}, {"name": "sensor_noise_std", "lo": 0.0, "hi": "noise_max"}],
-            "with_noise": ja, "without_noise": jb, "noise_only": jc, "mismatch": mismatch_json}),
+            "with_noise": ja, "without_noise": jb, "noise_only": jc, "mismatch": mismatch_json, "variants": jv}),
     );
     Ok(s)
+}
+
+/// The noise levels of the variants' noise-only grid: the paper's laws' levels and three above.
+const VARIANT_NOISE_LEVELS: [f64; 11] = [0.0, 1e-6, 3e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3];
+
+/// The robust variants: every shipped scenario named `*_robust` (one home: the files), sorted.
+fn variant_names(root: &Path) -> Result<Vec<String>> {
+    let mut names: Vec<String> = std::fs::read_dir(root.join("models/scenarios"))?
+        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
+        .filter(|n| n.ends_with("_robust"))
+        .collect();
+    names.sort();
+    Ok(names)
+}
+
+/// The largest level of a noise-only grid below which (inclusive) no run diverged.
+fn max_sigma_never_diverged(levels: &[(f64, usize)]) -> f64 {
+    let mut best = 0.0;
+    for &(sg, div) in levels {
+        if div > 0 {
+            break;
+        }
+        best = sg;
+    }
+    best
+}
+
+/// The robust variants beside the paper's laws: the same 1000 plants with and without noise
+/// (lower than the composite law's max error, plant by plant), and a noise-only grid that goes
+/// beyond the paper's laws' (to 2e-3).
+fn variants(
+    root: &Path,
+    out: &Path,
+    noisy: &[(&str, Vec<Row>)],
+    quiet: &[(&str, Vec<Row>)],
+    noise_json: &Value,
+) -> Result<(String, Value)> {
+    let names = variant_names(root)?;
+    let mut s = String::from(
+        "\n### Robust variants (not in the paper)\n\nThe scenarios `models/scenarios/*_robust.ron`: the paper's law with the robust estimator options (`controller.robust`, docs/models.md), on the same plants and draws as the rows above (seed 1993) and on the noise-only grid extended to sigma = 2e-3. Their settings were chosen on sweep seeds 7 and 11, then run here once. Lower than composite: plants on which the variant's max error is below the composite law's (`noncollocated`), a diverged composite run counting for the variant. Max sigma never diverged: the largest grid level up to which no run of the 20 seeds per level diverged.\n\n| law | noisy plants: diverged | lower than composite | max error median (%) | p90 | max | noise-free plants: diverged | lower than composite | median (%) | max sigma never diverged |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let get = |set: &[(&str, Vec<Row>)], n: &str| set.iter().find(|(m, _)| *m == n).map(|(_, r)| r.clone());
+    let (comp_noisy, comp_quiet) = (
+        get(noisy, "noncollocated").context("composite rows")?,
+        get(quiet, "noncollocated").context("composite rows")?,
+    );
+    let lower = |rows: &[Row], comp: &[Row]| {
+        rows.iter()
+            .zip(comp)
+            .filter(|(r, c)| match (err_of(r), err_of(c)) {
+                (Some(e), Some(ec)) => e < ec,
+                (Some(_), None) => true,
+                _ => false,
+            })
+            .count()
+    };
+    let diverged = |rows: &[Row]| rows.iter().filter(|r| err_of(r).is_none()).count();
+    // The paper's adaptive law: its rows above, and the largest level of its noise-only grid.
+    let paper_levels: Vec<(f64, usize)> = noise_json["laws"]
+        .as_array()
+        .and_then(|l| l.iter().find(|x| x["scenario"] == "adaptive"))
+        .and_then(|l| l["levels"].as_array())
+        .map(|ls| {
+            ls.iter()
+                .map(|v| (v["sigma"].as_f64().unwrap_or(0.0), v["diverged"].as_u64().unwrap_or(0) as usize))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut table_row = |name: &str, noisy_rows: &[Row], quiet_rows: &[Row], max_sigma: f64| {
+        let errs: Vec<f64> = noisy_rows.iter().filter_map(err_of).collect();
+        let qerrs: Vec<f64> = quiet_rows.iter().filter_map(err_of).collect();
+        let _ = writeln!(
+            s,
+            "| {name} | {} of {} | {} | {:.2} | {:.2} | {:.2} | {} of {} | {} | {:.2} | {max_sigma:.0e} |",
+            diverged(noisy_rows),
+            noisy_rows.len(),
+            lower(noisy_rows, &comp_noisy),
+            quantile(&errs, 0.5),
+            quantile(&errs, 0.9),
+            quantile(&errs, 1.0),
+            diverged(quiet_rows),
+            quiet_rows.len(),
+            lower(quiet_rows, &comp_quiet),
+            quantile(&qerrs, 0.5),
+        );
+        errs
+    };
+    let paper_noisy = get(noisy, "adaptive").context("adaptive rows")?;
+    let paper_quiet = get(quiet, "adaptive").context("adaptive rows")?;
+    let paper_errs =
+        table_row("adaptive (the paper's)", &paper_noisy, &paper_quiet, max_sigma_never_diverged(&paper_levels));
+    let comp_errs: Vec<f64> = comp_noisy.iter().filter_map(err_of).collect();
+    let mut cdf = Panel::new(
+        "(a) max end-point error over the 1000 noisy plants",
+        "max error (% of radius)",
+        "fraction of the runs",
+    );
+    let mut div_panel = Panel::new(
+        "(b) diverged fraction against the sensor noise, nominal plant",
+        "log10 sigma (sigma = 0 drawn at -6.5)",
+        "diverged fraction",
+    );
+    let colors = ["#6a3d9a", "#ff7f00", "#33a02c"];
+    let cdf_line = |p: Panel, name: &str, errs: &[f64], style: Style, color: &'static str| {
+        let mut sorted = errs.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let frac: Vec<f64> = (0..sorted.len()).map(|i| (i + 1) as f64 / SAMPLES as f64).collect();
+        p.line(name, &sorted, &frac, style, color)
+    };
+    cdf = cdf_line(cdf, "adaptive (paper)", &paper_errs, Style::Dotted, "#1f4e9c");
+    cdf = cdf_line(cdf, "noncollocated (composite)", &comp_errs, Style::Dotted, "#b22222");
+    let xs_of = |levels: &[f64]| levels.iter().map(|&v| if v > 0.0 { v.log10() } else { -6.5 }).collect::<Vec<f64>>();
+    let paper_frac: Vec<f64> = paper_levels.iter().map(|&(_, d)| d as f64 / NOISE_SEEDS as f64).collect();
+    let paper_sig: Vec<f64> = paper_levels.iter().map(|&(sg, _)| sg).collect();
+    div_panel = div_panel.line("adaptive (paper)", &xs_of(&paper_sig), &paper_frac, Style::Dotted, "#1f4e9c");
+    let mut jv = Vec::new();
+    for (vi, name) in names.iter().enumerate() {
+        let color = colors[vi % colors.len()];
+        let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
+        let noisy_rows = sweep(&model, None, &sc, &samples(2e-4));
+        let quiet_rows = sweep(&model, None, &sc, &samples(0.0));
+        for rows in [&noisy_rows, &quiet_rows] {
+            let refused: Vec<&String> = rows.iter().filter_map(|r| r.error.as_ref()).collect();
+            anyhow::ensure!(refused.is_empty(), "{name}: {} samples refused: {:?}", refused.len(), refused.first());
+        }
+        let grid = Samples::Grid(vec![
+            (Factor::SensorNoise, VARIANT_NOISE_LEVELS.to_vec()),
+            (Factor::Replicate, vec![0.0; NOISE_SEEDS]),
+        ]);
+        let grid_rows = sweep(&model, None, &sc, &grid);
+        let mut levels = Vec::new();
+        let mut per = Vec::new();
+        for (li, &sg) in VARIANT_NOISE_LEVELS.iter().enumerate() {
+            let at = &grid_rows[li * NOISE_SEEDS..(li + 1) * NOISE_SEEDS];
+            let div = diverged(at);
+            let errs: Vec<f64> = at.iter().filter_map(err_of).collect();
+            levels.push((sg, div));
+            per.push(json!({"sigma": sg, "diverged": div, "median_err_pct": quantile(&errs, 0.5)}));
+        }
+        let max_sigma = max_sigma_never_diverged(&levels);
+        let errs = table_row(name, &noisy_rows, &quiet_rows, max_sigma);
+        cdf = cdf_line(cdf, name, &errs, Style::Solid, color);
+        let frac: Vec<f64> = levels.iter().map(|&(_, d)| d as f64 / NOISE_SEEDS as f64).collect();
+        div_panel = div_panel.line(name, &xs_of(&VARIANT_NOISE_LEVELS), &frac, Style::Solid, color);
+        let qerrs: Vec<f64> = quiet_rows.iter().filter_map(err_of).collect();
+        jv.push(json!({"scenario": name, "samples": noisy_rows.len(), "diverged": diverged(&noisy_rows),
+            "lower_than_composite": lower(&noisy_rows, &comp_noisy), "max_sigma_never_diverged": max_sigma,
+            "max_pos_err_pct": q4(&errs),
+            "without_noise": {"diverged": diverged(&quiet_rows), "lower_than_composite": lower(&quiet_rows, &comp_quiet),
+                "max_pos_err_pct": q4(&qerrs)},
+            "noise_only": {"seeds_per_level": NOISE_SEEDS, "levels": per}}));
+    }
+    write_figure(
+        out,
+        "robustness_variants",
+        "Robust variants beside the paper's laws",
+        &[cdf, div_panel],
+        760.0,
+        320.0,
+    )?;
+    let _ = writeln!(
+        s,
+        "\nFigure robustness_variants: (a) the distribution of the max error on the noisy plants (dotted: the paper's adaptive and composite laws), (b) divergence against the noise level."
+    );
+    Ok((s, Value::Array(jv)))
 }
 
 fn err_norm_pct(tr: &Trace, radius: f64) -> Vec<f64> {

@@ -3,7 +3,9 @@
 //! joint-space laws on the PUMA 560.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, model_theta};
+use flexarm_control::adaptive::{
+    Adaptive, AdaptiveConfig, AdaptiveCore, RegressionFilter, RobustEstimation, model_theta,
+};
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::composite::{Composite, CompositeConfig};
 use flexarm_control::scalar::InScalar;
@@ -62,6 +64,11 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
         }
         assert!(xs.iter().all(|v| v.is_finite() && v.abs() < 10.0), "{label}: the recorded run diverged at sample {k}");
     }
+    if label.ends_with("/f64") && model.nv() == 3 {
+        let rec64: Vec<DVector<f64>> =
+            rec.iter().map(|x| x.map(|v| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN))).collect();
+        robust_on(c, model, &rec64, t_s);
+    }
     let mut dt = Data::<T>::new(model);
     let (mut p, mut eps) = (DVector::<T>::zeros(dim), DVector::<T>::zeros(m));
     let refs: Vec<_> = (0..=samples).map(pd_at).collect();
@@ -82,6 +89,57 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
             t
         })
     });
+}
+
+/// The paper's adaptive law and its robust variant (`models/scenarios/adaptive_robust.ron`'s
+/// estimator: model reference, filter, projection, trace bound), both through the `Controller`
+/// interface the simulator calls, on the recorded states of [`adaptive_on`]'s run (measurements:
+/// `q`, `delta` and the end point from the state). Restarted at each wrap of the recording; the
+/// restart's prior (the model at the first sample, which allocates once) is outside the timing
+/// only in the sense that it is one sample in 1200.
+fn robust_on(c: &mut Criterion, model: &flexarm_model::Model, rec: &[DVector<f64>], t_s: f64) {
+    let (n, m) = (model.n(), model.m());
+    let dim = model.task_space().dim();
+    let robust = RobustEstimation {
+        model_reference: true,
+        filter: Some(RegressionFilter { pole: flexarm_control::poles::Pole::Continuous(-100.0), order: 1 }),
+        projection: Some(0.03),
+        max_trace: Some(100.0),
+        ..RobustEstimation::default()
+    };
+    let paper = AdaptiveConfig::bodur_sezer_1993();
+    let mut rls = paper.rls;
+    rls.forgetting = 0.9995;
+    rls.reset = flexarm_estimation::ResetRule::DiagonalAbove(1e9);
+    let variant = AdaptiveConfig { robust, rls, ..paper.clone() };
+    let mut data = Data::<f64>::new(model);
+    let ys: Vec<Measurement<f64>> = rec
+        .iter()
+        .map(|x| {
+            let mut y = Measurement::zeros(n, m, dim);
+            y.q.copy_from(&x.rows(0, n));
+            y.delta.copy_from(&x.rows(n, m));
+            y.p.copy_from(dy::end_point(model, &mut data, x));
+            y
+        })
+        .collect();
+    for (label, config) in [("adaptive_interface_paper_arm/f64", paper), ("adaptive_robust_paper_arm/f64", variant)] {
+        let mut ctl = Adaptive::<f64>::new(model, &config, t_s, None).unwrap();
+        let mut k = 0usize;
+        c.bench_function(label, |b| {
+            b.iter(|| {
+                if k == ys.len() - 1 {
+                    ctl.reset();
+                    k = 0;
+                }
+                let y = black_box(&ys[k]);
+                let d = Desired { next: &ys[k + 1].p, now: &y.p, prev: &ys[k.saturating_sub(1)].p, joint: None };
+                let t = black_box(ctl.step(k, y, &d)[0]);
+                k += 1;
+                t
+            })
+        });
+    }
 }
 
 /// The adaptive step at (n, m) = (6, 6), Table 2's largest size, on the generated spatial chain

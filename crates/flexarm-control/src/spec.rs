@@ -6,7 +6,7 @@
 //! variant here, and its arm in `build` (docs/ARCHITECTURE.md, "Adding a controller").
 
 use crate::Controller;
-use crate::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing};
+use crate::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing, RobustEstimation};
 use crate::collocated::{Collocated, CollocatedConfig};
 use crate::composite::{Composite, CompositeConfig, ParameterSource};
 use crate::computed_torque::{ComputedTorque, ComputedTorqueConfig, ComputedTorqueNe, ComputedTorqueNeConfig};
@@ -357,6 +357,10 @@ pub enum ControllerSpec {
         pairing: Pairing,
         /// Persistent-excitation amplitude (N m); None for none.
         excitation: Option<f64>,
+        /// The robust variants of the estimator (filtered regression, dead zone, projection,
+        /// bounded covariance); absent: the paper's estimator.
+        #[serde(default, skip_serializing_if = "is_default")]
+        robust: RobustEstimation,
         /// Scalar of the controller's arithmetic.
         #[serde(default)]
         precision: Precision,
@@ -938,9 +942,11 @@ impl ControllerSpec {
                 reset_above,
                 pairing,
                 excitation,
+                robust,
                 precision,
                 ..
             } => {
+                check_robust(robust, T)?;
                 check_pole("controller.slow", *slow)?;
                 check_pole("controller.fast", *fast)?;
                 if !(*forgetting > 0.0 && *forgetting <= 1.0) {
@@ -968,6 +974,7 @@ impl ControllerSpec {
                     },
                     pairing: *pairing,
                     excitation: excitation.map(|amplitude| Excitation { amplitude }),
+                    robust: *robust,
                 };
                 match precision {
                     Precision::F64 => Box::new(Adaptive::<f64>::new(model, &config, T, None)?),
@@ -977,4 +984,37 @@ impl ControllerSpec {
             }
         })
     }
+}
+
+/// The robust estimator's fields, each refusal naming `controller.robust.<field>`.
+fn check_robust(r: &RobustEstimation, T: f64) -> Result<(), ControlError> {
+    if let Some(f) = &r.filter {
+        f.pole_at(T).map_err(|reason| bad("controller.robust.filter", format!("{f:?}: {reason}")))?;
+    }
+    if !(r.noise_std >= 0.0 && r.noise_std.is_finite()) {
+        return Err(bad("controller.robust.noise_std", format!("{} must be a finite std >= 0", r.noise_std)));
+    }
+    if !(r.dead_zone >= 0.0 && r.dead_zone.is_finite()) {
+        return Err(bad("controller.robust.dead_zone", format!("{} must be a finite multiple >= 0", r.dead_zone)));
+    }
+    if r.dead_zone > 0.0 && r.noise_std == 0.0 {
+        return Err(bad(
+            "controller.robust.dead_zone",
+            "a dead zone needs the declared noise level `noise_std` > 0".into(),
+        ));
+    }
+    if let Some(p) = r.projection
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(bad(
+            "controller.robust.projection",
+            format!("{p}: the box must have a positive finite half-width (an empty set otherwise)"),
+        ));
+    }
+    if let Some(c) = r.max_trace
+        && !(c > 0.0 && c.is_finite())
+    {
+        return Err(bad("controller.robust.max_trace", format!("{c} must be positive and finite")));
+    }
+    Ok(())
 }

@@ -84,6 +84,36 @@ pub struct RlsStep {
     pub reset: bool,
     /// The data were rejected (non-finite, or `1 + phi^T P phi <= 0`); nothing changed.
     pub rejected: bool,
+    /// The prediction error was inside the dead zone ([`Robust::dead_zone`]): nothing changed.
+    pub in_dead_zone: bool,
+    /// The estimate left the parameter set and was projected back onto it ([`Rls::set_bounds`]).
+    pub projected: bool,
+    /// The covariance's trace exceeded [`Robust::max_trace`] and `P` was scaled down to it.
+    pub trace_scaled: bool,
+}
+
+/// The robust modifications of the update (4.6) that robust adaptive control uses against
+/// unmodelled noise. All are off by default, and off they leave every number of (4.6) unchanged
+/// (the update runs the same operations in the same order).
+///
+/// - A **dead zone** on the a-priori prediction error (Egardt 1979; Ioannou & Sun, *Robust
+///   Adaptive Control*, 1996, §8.5.4; Goodwin & Sin 1984, §3.6): when `|y - Theta phi| <= d0`
+///   the sample is skipped, `Theta` and `P` unchanged (so that `P` does not grow by `1/gamma`
+///   either). With `d0` above the noise's contribution to the error, noise alone cannot drive the
+///   estimate.
+/// - A **bounded covariance** (the constant-trace rule of Goodwin & Sin 1984, §3.7, as an upper
+///   bound): after the update, when `tr P > c` the covariance is scaled to `P c / tr P`. With
+///   forgetting this bounds the gain in directions that the data do not excite (no covariance
+///   wind-up) without the jump of a reset. Its price: as the unexcited directions take most of
+///   the trace, the gain in the excited ones shrinks, so learning slows.
+///
+/// Parameter projection (onto a box the user states) is [`Rls::set_bounds`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Robust {
+    /// Dead-zone width `d0` on the Euclidean norm of the prediction error (0: off).
+    pub dead_zone: f64,
+    /// Upper bound `c` on `tr P` (None: off).
+    pub max_trace: Option<f64>,
 }
 
 /// The estimator: `Theta` (`q x p`) and its covariance `P` (`p x p`).
@@ -97,6 +127,11 @@ pub struct Rls<T: RealField + Copy> {
     err: DVector<T>,
     resets: usize,
     updates: usize,
+    /// `d0^2` (the test compares squared norms) and `c` of [`Robust`]; zero and `None` when off.
+    dead_zone_sq: T,
+    max_trace: Option<T>,
+    /// The projection box `lo <= Theta <= hi`, entry by entry ([`Rls::set_bounds`]).
+    bounds: Option<(DMatrix<T>, DMatrix<T>)>,
 }
 
 impl<T: RealField + Copy> Rls<T> {
@@ -122,9 +157,59 @@ impl<T: RealField + Copy> Rls<T> {
             err: DVector::zeros(q),
             resets: 0,
             updates: 0,
+            dead_zone_sq: T::zero(),
+            max_trace: None,
+            bounds: None,
         };
         r.reset_covariance();
         r
+    }
+
+    /// The robust modifications of [`Robust`]. Panics on a negative or non-finite dead zone or a
+    /// non-positive trace bound: a programmer error (the registry checks a scenario's fields first).
+    #[track_caller]
+    pub fn set_robust(&mut self, robust: Robust) {
+        assert!(robust.dead_zone >= 0.0 && robust.dead_zone.is_finite(), "the dead zone must be finite and >= 0");
+        assert!(robust.max_trace.is_none_or(|c| c > 0.0 && c.is_finite()), "the trace bound must be positive");
+        let d0: T = nalgebra::convert(robust.dead_zone);
+        self.dead_zone_sq = d0 * d0;
+        self.max_trace = robust.max_trace.map(nalgebra::convert);
+    }
+
+    /// Parameter projection onto the box `lo <= Theta <= hi` (entry by entry, the shape of
+    /// `Theta`): after each update an entry outside its interval is set to the nearest end. For a
+    /// box this is the Euclidean projection onto the set (Ioannou & Sun 1996, §4.4.2; Goodwin &
+    /// Sin 1984, §3.6 use the same clipping). The current estimate is projected at once. The
+    /// first call allocates the box; later calls copy into it (allocation-free).
+    /// Panics when a shape differs or an interval is empty: a programmer error.
+    #[track_caller]
+    pub fn set_bounds(&mut self, lo: &DMatrix<T>, hi: &DMatrix<T>) {
+        assert!(lo.shape() == self.theta.shape() && hi.shape() == self.theta.shape(), "bounds must be shaped as Theta");
+        assert!(lo.iter().zip(hi.iter()).all(|(a, b)| a <= b), "every interval lo <= hi must be non-empty");
+        match &mut self.bounds {
+            Some((l, h)) => {
+                l.copy_from(lo);
+                h.copy_from(hi);
+            }
+            None => self.bounds = Some((lo.clone(), hi.clone())),
+        }
+        self.project();
+    }
+
+    /// Clips `Theta` into the box; true if an entry moved.
+    fn project(&mut self) -> bool {
+        let Some((lo, hi)) = &self.bounds else { return false };
+        let mut moved = false;
+        for ((t, &l), &h) in self.theta.as_mut_slice().iter_mut().zip(lo.as_slice()).zip(hi.as_slice()) {
+            if *t < l {
+                *t = l;
+                moved = true;
+            } else if *t > h {
+                *t = h;
+                moved = true;
+            }
+        }
+        moved
     }
 
     /// An estimator initialised by non-recursive least squares over the first samples (the columns of
@@ -217,7 +302,7 @@ impl<T: RealField + Copy> Rls<T> {
     fn update_sized(&mut self, phi: &[T], affine: bool, y: &[T], q: usize, p: usize) -> RlsStep {
         let h = if affine { p - 1 } else { p };
         let (phi, y) = (&phi[..h], &y[..q]);
-        let mut step = RlsStep { reset: false, rejected: false };
+        let mut step = RlsStep::default();
         // Branch-free over the data (one test at the end, not one per value).
         // (Two folds: a chained iterator is not unrolled.)
         let all_finite = |v: &[T]| v.iter().fold(true, |ok, x| ok & x.is_finite());
@@ -265,6 +350,11 @@ impl<T: RealField + Copy> Rls<T> {
             for (e, &t) in err.iter_mut().zip(&th[h * q..(h + 1) * q]) {
                 *e -= t;
             }
+        }
+        // The dead zone (off: `d0^2 = 0`, and a squared norm is never below zero).
+        if self.dead_zone_sq > T::zero() && dot(err, err) <= self.dead_zone_sq {
+            step.in_dead_zone = true;
+            return step;
         }
         // w = alpha u, shared by both updates: Theta += e w^T (alpha phi^T P = w^T).
         let (u, w) = (&self.u.as_slice()[..p], &mut self.w.as_mut_slice()[..p]);
@@ -322,7 +412,18 @@ impl<T: RealField + Copy> Rls<T> {
             self.reset_covariance();
             self.resets += 1;
             step.reset = true;
+        } else if let Some(c) = self.max_trace {
+            let P = &mut self.P.as_mut_slice()[..p * p];
+            let tr = (0..p).fold(T::zero(), |t, i| t + P[i * (p + 1)]);
+            if tr > c {
+                let scale = c / tr;
+                for v in P.iter_mut() {
+                    *v *= scale;
+                }
+                step.trace_scaled = true;
+            }
         }
+        step.projected = self.project();
         step
     }
 }
@@ -437,3 +538,6 @@ mod tests {
         assert!(resets > 0, "no covariance reset exercised");
     }
 }
+
+#[cfg(test)]
+mod robust_tests;

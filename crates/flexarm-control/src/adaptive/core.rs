@@ -1,7 +1,7 @@
 //! The model-free core of the adaptive controller (`no_std`): the estimator, the sample history
 //! and the laws (4.7) + (4.8) with the fast gains (3.8) from the estimate.
 
-use super::{AdaptiveConfig, Excitation, Pairing};
+use super::{AdaptiveConfig, Excitation, Pairing, RobustEstimation};
 use crate::StepReport;
 use crate::poles::Pole;
 use flexarm_estimation::{Rls, RlsStep};
@@ -60,6 +60,22 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) y: DVector<T>,
     pub(super) tmp_m: DVector<T>,
     pub(super) tau: DVector<T>,
+    /// The robust variants of the estimator ([`RobustEstimation`]).
+    pub(super) robust: RobustEstimation,
+    /// The regression filter's pole `a`, its sections' states for `y` and `phi` (column `s`: the
+    /// output of section `s`), and whether they hold a sample yet.
+    pub(super) filter_a: T,
+    pub(super) yf: DMatrix<T>,
+    pub(super) phif: DMatrix<T>,
+    pub(super) filter_started: bool,
+    /// Model-referenced estimation ([`RobustEstimation::model_reference`]): the model's `Theta_m`
+    /// this sample, and `Theta_m +` the estimated correction, which the law uses.
+    pub(super) referenced: bool,
+    pub(super) theta_ref: DMatrix<T>,
+    pub(super) theta_sum: DMatrix<T>,
+    /// The projection box around the prior (written at each restart), when projection is on.
+    pub(super) lo: DMatrix<T>,
+    pub(super) hi: DMatrix<T>,
     /// What the last step did.
     pub report: StepReport,
     /// The last estimator step.
@@ -93,6 +109,19 @@ impl<T: Real> AdaptiveCore<T> {
         let zs = pair(config.slow);
         let one = T::one();
         let T2 = one / (lit::<T>(T) * lit::<T>(T));
+        let robust = config.robust;
+        let filter_a = match &robust.filter {
+            Some(f) => {
+                f.pole_at(T).map_err(|_| TimescaleError::UnstablePole { which: "regression filter", z: f.pole.z(T) })?
+            }
+            None => 0.0,
+        };
+        let order = robust.filter.map_or(0, |f| f.order);
+        let mut rls = Rls::with_prior(theta0, config.rls);
+        rls.set_robust(flexarm_estimation::Robust {
+            dead_zone: robust.dead_zone_width(N, T),
+            max_trace: robust.max_trace,
+        });
         let mut excitation_at = alloc::vec::Vec::with_capacity(n);
         let mut table = alloc::vec::Vec::new();
         if let Some(ex) = config.excitation {
@@ -101,7 +130,7 @@ impl<T: Real> AdaptiveCore<T> {
                 table.extend((0..Excitation::period(i)).map(|k| lit::<T>(ex.value(i, k))));
             }
         }
-        Ok(AdaptiveCore {
+        let mut core = AdaptiveCore {
             n,
             m,
             T: lit(T),
@@ -121,7 +150,17 @@ impl<T: Real> AdaptiveCore<T> {
             inv_K_s: DVector::from_iterator(m, K_s.iter().map(|&k| one / lit::<T>(k))),
             excitation_table: DVector::from_vec(table),
             excitation_at,
-            rls: Rls::with_prior(theta0, config.rls),
+            rls,
+            robust,
+            filter_a: lit(filter_a),
+            yf: DMatrix::zeros(N, order),
+            phif: DMatrix::zeros(N, order),
+            filter_started: false,
+            referenced: robust.model_reference,
+            theta_ref: DMatrix::zeros(N, if robust.model_reference { N + 1 } else { 0 }),
+            theta_sum: DMatrix::zeros(N, if robust.model_reference { N + 1 } else { 0 }),
+            lo: DMatrix::zeros(N, if robust.projection.is_some() { N + 1 } else { 0 }),
+            hi: DMatrix::zeros(N, if robust.projection.is_some() { N + 1 } else { 0 }),
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
             K2_hat: DMatrix::zeros(n, m),
@@ -140,14 +179,57 @@ impl<T: Real> AdaptiveCore<T> {
             tmp_m: DVector::zeros(m),
             tau: DVector::zeros(n),
             report: StepReport::default(),
-            last_rls: RlsStep { reset: false, rejected: false },
-        })
+            last_rls: RlsStep::default(),
+        };
+        core.set_projection_box();
+        Ok(core)
+    }
+
+    /// The projection box `Theta_0 +- r s_i` ([`RobustEstimation::projection`]) around the current
+    /// estimate, taken as the prior. Allocation-free after the first call.
+    fn set_projection_box(&mut self) {
+        let Some(r) = self.robust.projection else { return };
+        let N = self.n + self.m;
+        let r: T = lit(r);
+        let theta = self.rls.theta();
+        // The row scale from the model's Theta when the estimate is a correction to it.
+        let scale_of = if self.referenced { &self.theta_ref } else { theta };
+        for i in 0..N {
+            let s = (0..N).fold(T::zero(), |s, j| s.max(scale_of[(i, j)].abs()));
+            for j in 0..=N {
+                self.lo[(i, j)] = theta[(i, j)] - r * s;
+                self.hi[(i, j)] = theta[(i, j)] + r * s;
+            }
+        }
+        let (lo, hi) = (core::mem::take(&mut self.lo), core::mem::take(&mut self.hi));
+        self.rls.set_bounds(&lo, &hi);
+        (self.lo, self.hi) = (lo, hi);
+    }
+
+    /// The model's `Theta_m` for this sample ([`RobustEstimation::model_reference`]), before
+    /// [`AdaptiveCore::step`]; at the first sample after a restart it also sizes the projection
+    /// box. Allocation-free. Ignored unless the core was built model-referenced.
+    pub fn set_reference(&mut self, theta_m: &DMatrix<T>) {
+        if !self.referenced {
+            return;
+        }
+        self.theta_ref.copy_from(theta_m);
+        if self.samples == 0 {
+            self.set_projection_box();
+        }
+    }
+
+    /// The `Theta` the law uses: the estimate, or the model's plus the estimated correction.
+    pub fn theta(&self) -> &DMatrix<T> {
+        if self.referenced { &self.theta_sum } else { self.rls.theta() }
     }
 
     /// Back to the state after construction, with the prior `theta0`: history cleared, `P = P_0`. Allocation-free.
     pub fn restart(&mut self, theta0: &DMatrix<T>) {
         self.rls.set_theta(theta0);
         self.rls.reset_covariance();
+        self.set_projection_box();
+        self.filter_started = false;
         self.samples = 0;
         self.tau.fill(T::zero());
         self.tau_app1.fill(T::zero());
@@ -163,7 +245,7 @@ impl<T: Real> AdaptiveCore<T> {
     /// The estimated `E` (first `n+m` columns of `Theta`).
     pub fn estimated_E(&self) -> nalgebra::DMatrixView<'_, T> {
         let N = self.n + self.m;
-        self.rls.theta().view((0, 0), (N, N))
+        self.theta().view((0, 0), (N, N))
     }
 
     /// Parameters `A^e = (E^e)^-1` (held as the factorisation of `E^e`), `c^e = -T^-1 A^e theta_c`
@@ -179,7 +261,15 @@ impl<T: Real> AdaptiveCore<T> {
     /// regular factorisation is then kept.
     pub fn invert_estimate(&mut self) -> bool {
         let N = self.n + self.m;
-        if !self.lu_try.factor(&self.rls.theta().view((0, 0), (N, N))) {
+        if self.referenced {
+            for ((s, &m), &c) in
+                self.theta_sum.as_mut_slice().iter_mut().zip(self.theta_ref.as_slice()).zip(self.rls.theta().as_slice())
+            {
+                *s = m + c;
+            }
+        }
+        let theta = if self.referenced { &self.theta_sum } else { self.rls.theta() };
+        if !self.lu_try.factor(&theta.view((0, 0), (N, N))) {
             return false;
         }
         core::mem::swap(&mut self.lu, &mut self.lu_try);
@@ -193,7 +283,8 @@ impl<T: Real> AdaptiveCore<T> {
         // c^e = -T^-1 (E^e)^-1 theta_c by one solve.
         // Column N of Theta (column-major: a contiguous slice), by a slice copy (nalgebra's
         // `copy_from` walks a view element by element).
-        self.z.as_mut_slice().copy_from_slice(&self.rls.theta().as_slice()[N * N..N * N + N]);
+        let theta = if self.referenced { &self.theta_sum } else { self.rls.theta() };
+        self.z.as_mut_slice().copy_from_slice(&theta.as_slice()[N * N..N * N + N]);
         self.lu.solve_in_place(&mut self.z);
         for i in 0..N {
             self.c_hat[i] = self.neg_inv_T * self.z[i];
@@ -248,7 +339,7 @@ impl<T: Real> AdaptiveCore<T> {
     pub fn estimate_fast_gains(&mut self, parameters_ok: bool) {
         let (n, m, Tp) = (self.n, self.m, self.T);
         let ok = parameters_ok && {
-            let E = self.rls.theta();
+            let E = if self.referenced { &self.theta_sum } else { self.rls.theta() };
             let E_ep = E.view((n, 0), (m, n));
             let E_ee = E.view((n, n), (m, m));
             ts::fast_gains_from(

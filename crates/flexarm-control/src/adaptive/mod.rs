@@ -43,7 +43,7 @@ mod wrapper;
 
 pub use self::core::AdaptiveCore;
 #[cfg(feature = "std")]
-pub use wrapper::{Adaptive, model_theta};
+pub use wrapper::{Adaptive, ModelThetaWorkspace, model_theta, model_theta_into};
 
 use crate::poles::Pole;
 use flexarm_estimation::RlsConfig;
@@ -88,6 +88,111 @@ impl Excitation {
     }
 }
 
+/// Filtered regression: both sides of (4.3) through the same stable low-pass filter
+/// `F(z) = ((1 - a) / (1 - a z^-1))^order`, `a` the discrete pole of `pole` at the sampling period.
+/// `y = Theta phi` holds for the filtered pair exactly when `Theta` is constant (the filter is
+/// linear and acts on each side alike; its DC gain is one, so the regressor's constant stays one),
+/// while the noise of the second difference, which sits near the Nyquist frequency, is cut (Ioannou
+/// & Sun 1996, §4.2 and §8.5: the filtered parametric model; Ljung 1999, §14.4: prefiltering).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "std", serde(deny_unknown_fields))]
+pub struct RegressionFilter {
+    /// The filter's pole (a continuous `s < 0`, or a discrete `0 <= z < 1`).
+    pub pole: Pole,
+    /// The number of first-order sections, 1 to 4.
+    pub order: usize,
+}
+
+impl RegressionFilter {
+    /// The filter's discrete pole at `T`, or an error naming what is wrong.
+    pub fn pole_at(&self, T: f64) -> Result<f64, &'static str> {
+        let a = self.pole.z(T);
+        if !(0.0..1.0).contains(&a) {
+            return Err("the filter's pole must be stable and non-oscillating: 0 <= z < 1 (or s < 0)");
+        }
+        if !(1..=MAX_FILTER_ORDER).contains(&self.order) {
+            return Err("the filter's order must be 1 to 4");
+        }
+        Ok(a)
+    }
+
+    /// The factor by which the filtered second difference scales white noise: the root sum of
+    /// squares of the impulse response of `F(z) (1 - z^-1)^2` (2.449 = sqrt(6) without a filter).
+    pub fn second_difference_noise_gain(filter: Option<&RegressionFilter>, T: f64) -> f64 {
+        let (a, order) = match filter.map(|f| (f.pole_at(T), f.order)) {
+            Some((Ok(a), o)) => (a, o),
+            _ => (0.0, 0),
+        };
+        // Impulse response of (1 - z^-1)^2 = [1, -2, 1], then `order` first-order sections.
+        let len = 4000;
+        let mut h = alloc::vec![0.0; len];
+        h[0] = 1.0;
+        h[1] = -2.0;
+        h[2] = 1.0;
+        for _ in 0..order {
+            let mut state = 0.0;
+            for v in h.iter_mut() {
+                state = a * state + (1.0 - a) * *v;
+                *v = state;
+            }
+        }
+        <f64 as nalgebra::ComplexField>::sqrt(h.iter().map(|v| v * v).sum::<f64>())
+    }
+}
+
+/// The largest order of a [`RegressionFilter`].
+pub const MAX_FILTER_ORDER: usize = 4;
+
+/// The robust variants of the estimator (4.5)-(4.6): filtered regression, a dead zone on the
+/// prediction error sized from the declared sensor noise, parameter projection onto a box around
+/// the prior, and a bounded covariance. All off by default: the paper's estimator, every number of
+/// Fig. 7 unchanged.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "std", serde(default, deny_unknown_fields))]
+pub struct RobustEstimation {
+    /// Filtered regression ([`RegressionFilter`]); None: the regression (4.3) as printed.
+    pub filter: Option<RegressionFilter>,
+    /// The declared standard deviation of the sensor noise on `p` and `eps` (m, rad), which sizes
+    /// the dead zone.
+    pub noise_std: f64,
+    /// The dead zone's width as a multiple of the noise's part in the prediction error:
+    /// `d0 = dead_zone * noise_std * g * sqrt(n + m) / T`, `g` the second difference's noise gain
+    /// through the filter ([`RegressionFilter::second_difference_noise_gain`]), i.e. that many
+    /// standard deviations of the norm of `y`'s noise. 0: off.
+    pub dead_zone: f64,
+    /// Parameter projection: each entry of `Theta` kept within `projection * s_i` of the prior's,
+    /// `s_i` the largest magnitude in row `i` of the prior's `E` (a box around `Theta_0`). None: off.
+    pub projection: Option<f64>,
+    /// Upper bound on the trace of `P` ([`flexarm_estimation::Robust::max_trace`]). None: off.
+    pub max_trace: Option<f64>,
+    /// Model-referenced estimation: at each sample the model's `Theta_m = [E, -T E c]` at the
+    /// measured configuration (at rest, as the paper's prior) is computed, the estimator identifies
+    /// the correction `Theta - Theta_m` from `y - Theta_m phi = (Theta - Theta_m) phi`, and the law
+    /// uses `Theta_m + ` the correction. The correction (stiffness, payload and inertia errors) varies
+    /// slowly along the path where `Theta` itself does not, so it can be averaged over many samples
+    /// of noisy data. The step then needs the model (not the `no_std` core alone). False: the
+    /// paper's model-free estimator, the model used once for the prior.
+    pub model_reference: bool,
+}
+
+impl RobustEstimation {
+    /// Whether any option is on.
+    pub fn is_active(&self) -> bool {
+        *self != RobustEstimation::default()
+    }
+
+    /// The estimator's dead zone `d0` for `N = n + m` outputs at period `T`.
+    pub fn dead_zone_width(&self, N: usize, T: f64) -> f64 {
+        if self.dead_zone == 0.0 {
+            return 0.0;
+        }
+        let g = RegressionFilter::second_difference_noise_gain(self.filter.as_ref(), T);
+        self.dead_zone * self.noise_std * g * <f64 as nalgebra::ComplexField>::sqrt(N as f64) / T
+    }
+}
+
 /// Settings of [`Adaptive`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AdaptiveConfig {
@@ -101,6 +206,8 @@ pub struct AdaptiveConfig {
     pub pairing: Pairing,
     /// Persistent excitation (None: off).
     pub excitation: Option<Excitation>,
+    /// The robust variants of the estimator (default: none, the paper's).
+    pub robust: RobustEstimation,
 }
 
 impl AdaptiveConfig {
@@ -112,6 +219,7 @@ impl AdaptiveConfig {
             rls: RlsConfig::bodur_sezer_1993(),
             pairing: Pairing::Centred,
             excitation: Some(Excitation::bodur_sezer_1993()),
+            robust: RobustEstimation::default(),
         }
     }
 }

@@ -53,10 +53,60 @@ impl<T: Real> AdaptiveCore<T> {
                     Pairing::Literal => self.neg_T_K_s[j] * e0 - self.K_d[j] * d0,
                 };
             }
+            self.subtract_reference();
+            self.filter_regression();
             // phi_k = [T tau; -T K_s eps - K_d Delta eps; 1]: the constant one is the estimator's.
             self.last_rls = self.rls.update_affine(&self.phi, &self.y);
             self.report.estimator_reset = self.last_rls.reset;
             self.report.estimator_rejected = self.last_rls.rejected;
+        }
+    }
+
+    /// Model-referenced estimation ([`super::RobustEstimation::model_reference`]):
+    /// `y <- y - Theta_m [phi; 1]`, so that the estimator fits the correction `Theta - Theta_m`.
+    fn subtract_reference(&mut self) {
+        if !self.referenced {
+            return;
+        }
+        let N = self.n + self.m;
+        for i in 0..N {
+            let mut v = self.y[i] - self.theta_ref[(i, N)];
+            for j in 0..N {
+                v -= self.theta_ref[(i, j)] * self.phi[j];
+            }
+            self.y[i] = v;
+        }
+    }
+
+    /// Filtered regression ([`super::RegressionFilter`]): `y` and `phi` in place through the same
+    /// sections `x_s <- a x_s + (1 - a) x_(s-1)`, started at the first sample's values (so that a
+    /// constant regression passes unchanged). Nothing without a filter.
+    pub(super) fn filter_regression(&mut self) {
+        let order = self.yf.ncols();
+        if order == 0 {
+            return;
+        }
+        let N = self.n + self.m;
+        let (a, one) = (self.filter_a, T::one());
+        let b = one - a;
+        if !self.filter_started {
+            for s in 0..order {
+                self.yf.column_mut(s).copy_from(&self.y);
+                self.phif.column_mut(s).copy_from(&self.phi);
+            }
+            self.filter_started = true;
+            return;
+        }
+        for i in 0..N {
+            let (mut yv, mut pv) = (self.y[i], self.phi[i]);
+            for s in 0..order {
+                yv = a * self.yf[(i, s)] + b * yv;
+                pv = a * self.phif[(i, s)] + b * pv;
+                self.yf[(i, s)] = yv;
+                self.phif[(i, s)] = pv;
+            }
+            self.y[i] = yv;
+            self.phi[i] = pv;
         }
     }
 }

@@ -66,3 +66,67 @@ fn the_regression_is_the_printed_one_for_both_pairings() {
         }
     }
 }
+
+/// The second difference's noise gain through the regression filter against its closed form:
+/// `(1 - z^-1)^2 / (1 - a z^-1)` has the impulse response `1, a - 2, (a - 1)^2 a^(k-2)` (k >= 2), so
+/// the gain of one section is `(1 - a) sqrt(1 + (a - 2)^2 + (a - 1)^4 / (1 - a^2))`; no filter: sqrt(6).
+#[test]
+fn the_noise_gain_is_the_closed_form() {
+    use super::RegressionFilter;
+    use crate::poles::Pole;
+    let T = 0.005;
+    assert!((RegressionFilter::second_difference_noise_gain(None, T) - 6f64.sqrt()).abs() < 1e-14);
+    for s in [-20.0, -100.0, -400.0] {
+        let f = RegressionFilter { pole: Pole::Continuous(s), order: 1 };
+        let a = f.pole_at(T).unwrap();
+        let want = (1.0 - a) * (1.0 + (a - 2.0).powi(2) + (a - 1.0).powi(4) / (1.0 - a * a)).sqrt();
+        let got = RegressionFilter::second_difference_noise_gain(Some(&f), T);
+        assert!((got - want).abs() < 1e-12 * want, "s = {s}: {got} against {want}");
+        // A second section cuts the noise further.
+        let f2 = RegressionFilter { order: 2, ..f };
+        assert!(RegressionFilter::second_difference_noise_gain(Some(&f2), T) < got);
+    }
+    // Unstable, oscillating or out-of-range filters are refused.
+    for (pole, order) in [(Pole::Continuous(10.0), 1), (Pole::Discrete(-0.5), 1), (Pole::Discrete(1.0), 1)] {
+        assert!(RegressionFilter { pole, order }.pole_at(T).is_err(), "{pole:?}");
+    }
+    assert!(RegressionFilter { pole: Pole::Discrete(0.5), order: 0 }.pole_at(T).is_err());
+    assert!(RegressionFilter { pole: Pole::Discrete(0.5), order: 5 }.pole_at(T).is_err());
+}
+
+/// The filtered regression is the convolution of the raw one with the filter's impulse response,
+/// computed independently: two sections have `h_k = (1 - a)^2 (k + 1) a^k`; started at the first
+/// sample's value (as if it had always been there), a constant passes unchanged.
+#[test]
+fn the_regression_filter_is_the_convolution_with_its_impulse_response() {
+    use super::{RegressionFilter, RobustEstimation};
+    use crate::poles::Pole;
+    let (n, m, Tp) = (2usize, 1usize, 0.005);
+    let N = n + m;
+    let robust = RobustEstimation {
+        filter: Some(RegressionFilter { pole: Pole::Discrete(0.6), order: 2 }),
+        ..RobustEstimation::default()
+    };
+    let config = AdaptiveConfig { robust, ..AdaptiveConfig::bodur_sezer_1993() };
+    let theta0 = DMatrix::from_fn(N, N + 1, |i, j| if i == j { 1.0 } else { 0.0 });
+    let mut core = AdaptiveCore::<f64>::new(n, m, &[400.0], &[0.0], &config, Tp, theta0).unwrap();
+    let a: f64 = 0.6;
+    let raw = |k: usize, i: usize| (0.3 * k as f64 + i as f64).sin() + 0.1 * i as f64;
+    let len = 40;
+    for k in 0..len {
+        for i in 0..N {
+            core.y[i] = raw(k, i);
+            core.phi[i] = 2.0 * raw(k, i) - 1.0;
+        }
+        core.filter_regression();
+        for i in 0..N {
+            // The first sample stands for the whole past: its weight is the tail of h.
+            let h = |j: usize| (1.0 - a).powi(2) * (j + 1) as f64 * a.powi(j as i32);
+            let tail: f64 = 1.0 - (0..k).map(h).sum::<f64>();
+            let want_y: f64 = (0..k).map(|j| h(j) * raw(k - j, i)).sum::<f64>() + tail * raw(0, i);
+            assert!((core.y[i] - want_y).abs() < 1e-12, "k {k} y[{i}]: {} against {want_y}", core.y[i]);
+            let want_phi = 2.0 * want_y - 1.0;
+            assert!((core.phi[i] - want_phi).abs() < 1e-12, "k {k} phi[{i}]");
+        }
+    }
+}

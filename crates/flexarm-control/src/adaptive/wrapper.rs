@@ -31,6 +31,66 @@ pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) ->
     Some(theta)
 }
 
+/// The workspace of [`model_theta_into`]: the dynamics' `Data`, the assembled `A` and its LU.
+#[derive(Clone, Debug)]
+pub struct ModelThetaWorkspace {
+    data: Data<f64>,
+    A: DMatrix<f64>,
+    E: DMatrix<f64>,
+    c: DVector<f64>,
+    lu: flexarm_numeric::Lu<f64>,
+    v: DVector<f64>,
+}
+
+impl ModelThetaWorkspace {
+    /// A workspace sized for `model` (allocates; [`model_theta_into`] does not).
+    pub fn new(model: &Model) -> ModelThetaWorkspace {
+        let N = model.nv();
+        ModelThetaWorkspace {
+            data: Data::new(model),
+            A: DMatrix::zeros(N, N),
+            E: DMatrix::zeros(N, N),
+            c: DVector::zeros(N),
+            lu: flexarm_numeric::Lu::new(N),
+            v: DVector::zeros(N),
+        }
+    }
+}
+
+/// [`model_theta`] at rest (`v = 0`) into `out` (`N x (N + 1)`), allocation-free: the model's
+/// `Theta_m` of model-referenced estimation. False when `J_q` or `A` is singular (`out` unchanged).
+pub fn model_theta_into(
+    model: &Model,
+    ws: &mut ModelThetaWorkspace,
+    x: &DVector<f64>,
+    T: f64,
+    out: &mut DMatrix<f64>,
+) -> bool {
+    let (N, n) = (model.nv(), model.n());
+    let ModelThetaWorkspace { data, A, E, c, lu, v } = ws;
+    let Ok(cm) = dy::cartesian_model(model, data, x, v, 1e8) else { return false };
+    A.view_mut((0, 0), (n, n)).copy_from(&cm.A_pp);
+    A.view_mut((0, n), (n, N - n)).copy_from(&cm.A_pe);
+    A.view_mut((n, 0), (N - n, n)).copy_from(&cm.A_ep);
+    A.view_mut((n, n), (N - n, N - n)).copy_from(&cm.A_ee);
+    c.rows_mut(0, n).copy_from(&cm.c_p);
+    c.rows_mut(n, N - n).copy_from(&cm.c_e);
+    if !lu.factor(&A.view((0, 0), (N, N))) {
+        return false;
+    }
+    lu.inverse_to(E);
+    out.view_mut((0, 0), (N, N)).copy_from(E);
+    // -T E c, entry by entry.
+    for i in 0..N {
+        let mut s = 0.0;
+        for j in 0..N {
+            s += E[(i, j)] * c[j];
+        }
+        out[(i, N)] = -T * s;
+    }
+    out.iter().all(|v| v.is_finite())
+}
+
 /// The adaptive controller on the simulator's f64 interface, with the core in scalar `T`
 /// (f64, or f32 as on an embedded target: measurements are rounded to `T`, torques widened back).
 ///
@@ -50,6 +110,8 @@ pub struct Adaptive<T: Real = f64> {
     tau: DVector<f64>,
     report: StepReport,
     name: &'static str,
+    /// Model-referenced estimation: the workspace, `Theta_m` in f64 and in `T`, and `x`.
+    reference: Option<(ModelThetaWorkspace, DMatrix<f64>, DMatrix<T>, DVector<f64>)>,
     /// Diagnostics: `Theta` row-major, then the a-priori prediction error and the reset count.
     diag: Vec<f64>,
 }
@@ -78,11 +140,21 @@ impl<T: Real> Adaptive<T> {
             pd: [DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)],
             tau: DVector::zeros(n),
             report: StepReport::default(),
-            name: match config.pairing {
-                Pairing::Centred => "adaptive",
-                Pairing::Literal => "adaptive_literal",
+            name: match (config.pairing, config.robust.is_active()) {
+                (Pairing::Centred, false) => "adaptive",
+                (Pairing::Literal, false) => "adaptive_literal",
+                (Pairing::Centred, true) => "adaptive_robust",
+                (Pairing::Literal, true) => "adaptive_literal_robust",
             },
             diag: vec![0.0; (n + m) * (n + m + 1) + 2],
+            reference: config.robust.model_reference.then(|| {
+                (
+                    ModelThetaWorkspace::new(model),
+                    DMatrix::zeros(n + m, n + m + 1),
+                    DMatrix::zeros(n + m, n + m + 1),
+                    DVector::zeros(n + m),
+                )
+            }),
         })
     }
 
@@ -117,7 +189,12 @@ impl<T: Real> Controller for Adaptive<T> {
         if !self.prior_ready {
             // Initialisation: the prior from the model at the measured start, at rest.
             let x = DVector::from_iterator(n + m, y.q.iter().chain(y.delta.iter()).copied());
-            match model_theta(&self.model, &x, &DVector::zeros(n + m), self.period) {
+            // Model-referenced: the estimate is a correction to the model's Theta, zero at first.
+            let prior = match self.reference {
+                Some(_) => Some(DMatrix::zeros(n + m, n + m + 1)),
+                None => model_theta(&self.model, &x, &DVector::zeros(n + m), self.period),
+            };
+            match prior {
                 Some(t0) => self.core.restart(&t0.map(lit::<T>)),
                 None => {
                     self.report = StepReport { degraded: true, ..StepReport::default() };
@@ -135,12 +212,28 @@ impl<T: Real> Controller for Adaptive<T> {
         for j in 0..m {
             self.eps[j] = lit(y.delta[j]);
         }
+        let mut reference_failed = false;
+        if let Some((ws, theta_m, theta_t, x)) = &mut self.reference {
+            for (xi, v) in x.iter_mut().zip(y.q.iter().chain(y.delta.iter())) {
+                *xi = *v;
+            }
+            // A singular model keeps the last Theta_m (the step is flagged degraded).
+            if model_theta_into(&self.model, ws, x, self.period, theta_m) {
+                for (t, &v) in theta_t.iter_mut().zip(theta_m.iter()) {
+                    *t = lit(v);
+                }
+            } else {
+                reference_failed = true;
+            }
+            self.core.set_reference(theta_t);
+        }
         let tau = self.core.step(k, &self.p, &self.eps, &self.pd[0], &self.pd[1], &self.pd[2]);
         for i in 0..n {
             self.tau[i] = flexarm_numeric::to_f64(tau[i]);
         }
         self.report = self.core.report;
-        let theta = self.core.rls.theta();
+        self.report.degraded |= reference_failed;
+        let theta = self.core.theta();
         let (rows, cols) = theta.shape();
         for r in 0..rows {
             for c_ in 0..cols {
