@@ -350,3 +350,16 @@ def test_ray_sweep_equals_the_local_sweep():
         assert flexarm.ray_sweep(s, f, samples=10, seed=11, shards=3) == local
     finally:
         ray.shutdown()
+
+
+def test_the_robust_adaptive_options_from_python():
+    """The robust variant's scenario runs from Python under its noisy sensors, and a bad value of
+    one of its `controller.robust` fields is a typed error naming the field."""
+    s = flexarm.Scenario.load(SCENARIOS / "adaptive_robust.ron")
+    tr = s.run()
+    assert tr.divergence is None
+    assert tr.metrics["diverged"] is False
+    for field, value in [("controller.robust.noise_std", -1.0), ("controller.robust.dead_zone", -2.0)]:
+        bad = flexarm.Scenario.load(SCENARIOS / "adaptive_robust.ron")
+        with pytest.raises(flexarm.ScenarioError, match=field.replace(".", r"\.")):
+            bad.set(field, value)
