@@ -507,3 +507,42 @@ fn sweep_writes_the_librarys_rows() {
         assert!(stderr(&o).contains(needle), "{factor}: {}", stderr(&o));
     }
 }
+
+/// The robust adaptive variant from the command line: `flexarm sweep` takes `sensor_noise_std`
+/// as a factor on it (no run of the six diverges, up to 1e-3), and a bad `controller.robust`
+/// value given by `--set` exits 2 naming the field.
+#[test]
+fn the_robust_variant_sweeps_over_noise_and_refuses_bad_fields() {
+    let dir = tmp("robust_sweep");
+    let sc = scenario("adaptive_robust");
+    let o = flexarm(&[
+        "sweep",
+        s(&sc),
+        "--factor",
+        "sensor_noise_std=0:1e-3",
+        "--samples",
+        "6",
+        "--seed",
+        "5",
+        "--out",
+        s(&dir),
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let j = json(&dir.join("sweep.json"));
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for r in rows {
+        assert_eq!(r["diverged"].as_bool(), Some(false), "{r}");
+        let sigma = r["sensor_noise_std"].as_f64().unwrap();
+        assert!((0.0..=1e-3).contains(&sigma));
+    }
+    for (set, field) in [
+        ("controller.robust.noise_std=-1.0", "controller.robust.noise_std"),
+        ("controller.robust.max_trace=Some(-1.0)", "controller.robust.max_trace"),
+        ("controller.robust.projection=Some(0.0)", "controller.robust.projection"),
+    ] {
+        let o = flexarm(&["run", s(&sc), "--set", set, "--out", s(&tmp("robust_bad"))]);
+        assert_eq!(code(&o), 2, "{set}: {}", stderr(&o));
+        assert!(stderr(&o).contains(field), "{set}: {}", stderr(&o));
+    }
+}
