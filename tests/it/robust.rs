@@ -114,3 +114,41 @@ fn the_robust_variant_runs_where_the_papers_law_diverges() {
     let (e_robust, e_paper) = (err(&quiet), err(&paper));
     assert!(e_robust < 2.0 * e_paper, "noise-free: robust {e_robust}, paper {e_paper}");
 }
+
+/// The law's `Theta` (the diagnostics) is the model's `Theta_m` at the measured configuration
+/// plus a correction inside the projection box (3 % of each row's largest model entry at the
+/// first sample, where the box is sized), at every
+/// sample of a noise-free run on the nominal plant: the law reads the model reference it was given.
+#[test]
+fn the_laws_theta_is_the_model_reference_plus_a_bounded_correction() {
+    let (mut sc, model) = load("adaptive_robust");
+    for ch in [&mut sc.sensors.q, &mut sc.sensors.delta, &mut sc.sensors.p] {
+        ch.noise_std = 0.0;
+    }
+    let tr = sim::run_scenario(&model, &sc).unwrap();
+    assert!(tr.divergence.is_none());
+    let N = model.nv();
+    let nd = tr.diag_names.len();
+    let theta_at = |k: usize| {
+        let x = DVector::from_column_slice(&tr.x[k * N..(k + 1) * N]);
+        model_theta(&model, &x, &DVector::zeros(N), sc.T).unwrap()
+    };
+    // The box is sized once, from the model at the first sample.
+    let first = theta_at(0);
+    let scale: Vec<f64> = (0..N).map(|i| (0..N).map(|j| first[(i, j)].abs()).fold(0.0, f64::max)).collect();
+    let mut worst = 0.0f64;
+    for k in (1..tr.len()).step_by(37) {
+        let theta_m = theta_at(k);
+        for (i, &s) in scale.iter().enumerate() {
+            for j in 0..=N {
+                let law = tr.diag[k * nd + i * (N + 1) + j];
+                let rel = (law - theta_m[(i, j)]).abs() / s;
+                worst = worst.max(rel);
+            }
+        }
+    }
+    // Inside the box (round-off between `model_theta` and the step's LU inverse aside), and the
+    // estimator did learn something.
+    assert!(worst <= 0.03 + 1e-9, "the law's Theta is {worst} of a row's scale from the model's");
+    assert!(worst > 1e-4, "the correction stayed at zero: {worst}");
+}

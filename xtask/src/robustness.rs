@@ -175,7 +175,45 @@ fn sample_set(
 }
 
 /// The divergence rate of each law against the sensor-noise level (nominal plant).
-fn noise_only(root: &Path, out: &Path) -> Result<(String, Value)> {
+/// One level of a noise-only grid: sigma, the runs that diverged, the median max error of the others.
+struct Level {
+    sigma: f64,
+    diverged: usize,
+    median_err_pct: f64,
+}
+
+impl Level {
+    fn json(&self) -> Value {
+        json!({"sigma": self.sigma, "diverged": self.diverged, "median_err_pct": self.median_err_pct})
+    }
+}
+
+/// The nominal plant at each noise level, `NOISE_SEEDS` seeds per level.
+fn noise_grid(model: &Model, sc: &Scenario, levels: &[f64]) -> Vec<Level> {
+    let grid = Samples::Grid(vec![(Factor::SensorNoise, levels.to_vec()), (Factor::Replicate, vec![0.0; NOISE_SEEDS])]);
+    let rows = sweep(model, None, sc, &grid);
+    levels
+        .iter()
+        .enumerate()
+        .map(|(li, &sigma)| {
+            let at = &rows[li * NOISE_SEEDS..(li + 1) * NOISE_SEEDS];
+            let errs: Vec<f64> = at.iter().filter_map(err_of).collect();
+            Level { sigma, diverged: at.len() - errs.len(), median_err_pct: quantile(&errs, 0.5) }
+        })
+        .collect()
+}
+
+/// The x of a divergence-against-noise plot: log10 sigma, sigma = 0 drawn at -6.5.
+fn log_sigma(levels: &[Level]) -> Vec<f64> {
+    levels.iter().map(|l| if l.sigma > 0.0 { l.sigma.log10() } else { -6.5 }).collect()
+}
+
+fn diverged_fraction(levels: &[Level]) -> Vec<f64> {
+    levels.iter().map(|l| l.diverged as f64 / NOISE_SEEDS as f64).collect()
+}
+
+/// The noise-only grid of the paper's laws; also returns the adaptive law's levels.
+fn noise_only(root: &Path, out: &Path) -> Result<(String, Value, Vec<Level>)> {
     let mut s = format!(
         "\n### Sensor noise alone\n\nThe nominal plant, noise of std sigma on the joint, deflection and end-point sensors, {NOISE_SEEDS} seeds per level: runs that diverged, and the median max error of the others (% of radius).\n\n| law |"
     );
@@ -197,31 +235,23 @@ fn noise_only(root: &Path, out: &Path) -> Result<(String, Value)> {
         "diverged fraction",
     );
     let mut laws = Vec::new();
+    let mut adaptive_levels = Vec::new();
     for (name, color) in CASES {
         let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
-        let grid = Samples::Grid(vec![
-            (Factor::SensorNoise, NOISE_LEVELS.to_vec()),
-            (Factor::Replicate, vec![0.0; NOISE_SEEDS]),
-        ]);
-        let rows = sweep(&model, None, &sc, &grid);
-        let mut cells = Vec::new();
-        let mut fr = Vec::new();
-        let mut per = Vec::new();
-        for (li, sg) in NOISE_LEVELS.iter().enumerate() {
-            let at: Vec<&Row> = rows[li * NOISE_SEEDS..(li + 1) * NOISE_SEEDS].iter().collect();
-            let div = at.iter().filter(|r| err_of(r).is_none()).count();
-            let errs: Vec<f64> = at.iter().filter_map(|r| err_of(r)).collect();
-            cells.push(format!("{div}/{NOISE_SEEDS}, {}", flexarm_report::num(quantile(&errs, 0.5), 2)));
-            fr.push(div as f64 / NOISE_SEEDS as f64);
-            per.push(json!({"sigma": sg, "diverged": div, "median_err_pct": quantile(&errs, 0.5)}));
-        }
+        let levels = noise_grid(&model, &sc, &NOISE_LEVELS);
+        let cells: Vec<String> = levels
+            .iter()
+            .map(|l| format!("{}/{NOISE_SEEDS}, {}", l.diverged, flexarm_report::num(l.median_err_pct, 2)))
+            .collect();
         let _ = writeln!(s, "| {name} | {} |", cells.join(" | "));
-        let xs: Vec<f64> = NOISE_LEVELS.iter().map(|&v| if v > 0.0 { v.log10() } else { -6.5 }).collect();
-        panel = panel.line(name, &xs, &fr, Style::Solid, color);
-        laws.push(json!({"scenario": name, "levels": per}));
+        panel = panel.line(name, &log_sigma(&levels), &diverged_fraction(&levels), Style::Solid, color);
+        laws.push(json!({"scenario": name, "levels": levels.iter().map(Level::json).collect::<Vec<_>>()}));
+        if name == "adaptive" {
+            adaptive_levels = levels;
+        }
     }
     write_figure(out, "robustness_noise", "Divergence against sensor noise, nominal plant", &[panel], 760.0, 320.0)?;
-    Ok((s, json!({"seeds_per_level": NOISE_SEEDS, "laws": laws})))
+    Ok((s, json!({"seeds_per_level": NOISE_SEEDS, "laws": laws}), adaptive_levels))
 }
 
 pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
@@ -234,11 +264,11 @@ pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Val
     let (a, ja, noisy_rows) = sample_set(root, out, "Plant errors and sensor noise", "robustness", 2e-4, &mut csv)?;
     let (b, jb, quiet_rows) =
         sample_set(root, out, "Plant errors alone (no sensor noise)", "robustness_model", 0.0, &mut csv)?;
-    let (c, jc) = noise_only(root, out)?;
+    let (c, jc, paper_levels) = noise_only(root, out)?;
     s.push_str(&a);
     s.push_str(&b);
     s.push_str(&c);
-    let (v, jv) = variants(root, out, &noisy_rows, &quiet_rows, &jc)?;
+    let (v, jv) = variants(root, out, &noisy_rows, &quiet_rows, &paper_levels)?;
     s.push_str(&v);
     std::fs::write(out.join("robustness.csv"), &csv)?;
     let (mismatch_text, mismatch_json) = mismatch(root, out)?;
@@ -265,37 +295,29 @@ fn variant_names(root: &Path) -> Result<Vec<String>> {
     Ok(names)
 }
 
-/// The largest level of a noise-only grid below which (inclusive) no run diverged.
-fn max_sigma_never_diverged(levels: &[(f64, usize)]) -> f64 {
-    let mut best = 0.0;
-    for &(sg, div) in levels {
-        if div > 0 {
-            break;
-        }
-        best = sg;
-    }
-    best
+/// The largest level of a noise-only grid up to which (inclusive) no run diverged.
+fn max_sigma_never_diverged(levels: &[Level]) -> f64 {
+    levels.iter().take_while(|l| l.diverged == 0).last().map_or(0.0, |l| l.sigma)
 }
 
 /// The robust variants beside the paper's laws: the same 1000 plants with and without noise
 /// (lower than the composite law's max error, plant by plant), and a noise-only grid that goes
 /// beyond the paper's laws' (to 2e-3).
-fn variants(
+fn variants<'a>(
     root: &Path,
     out: &Path,
-    noisy: &[(&str, Vec<Row>)],
-    quiet: &[(&str, Vec<Row>)],
-    noise_json: &Value,
+    noisy: &'a [(&str, Vec<Row>)],
+    quiet: &'a [(&str, Vec<Row>)],
+    paper_levels: &[Level],
 ) -> Result<(String, Value)> {
     let names = variant_names(root)?;
     let mut s = String::from(
         "\n### Robust variants (not in the paper)\n\nThe scenarios `models/scenarios/*_robust.ron`: the paper's law with the robust estimator options (`controller.robust`, docs/models.md), on the same plants and draws as the rows above (seed 1993) and on the noise-only grid extended to sigma = 2e-3. Their settings were chosen on sweep seeds 7 and 11, then run here once. Lower than composite: plants on which the variant's max error is below the composite law's (`noncollocated`), a diverged composite run counting for the variant. Max sigma never diverged: the largest grid level up to which no run of the 20 seeds per level diverged.\n\n| law | noisy plants: diverged | lower than composite | max error median (%) | p90 | max | noise-free plants: diverged | lower than composite | median (%) | max sigma never diverged |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let get = |set: &[(&str, Vec<Row>)], n: &str| set.iter().find(|(m, _)| *m == n).map(|(_, r)| r.clone());
-    let (comp_noisy, comp_quiet) = (
-        get(noisy, "noncollocated").context("composite rows")?,
-        get(quiet, "noncollocated").context("composite rows")?,
-    );
+    let get = |set: &'a [(&str, Vec<Row>)], n: &str| {
+        set.iter().find(|(m, _)| *m == n).map(|(_, r)| r.as_slice()).with_context(|| format!("{n}'s rows"))
+    };
+    let (comp_noisy, comp_quiet) = (get(noisy, "noncollocated")?, get(quiet, "noncollocated")?);
     let lower = |rows: &[Row], comp: &[Row]| {
         rows.iter()
             .zip(comp)
@@ -307,17 +329,6 @@ fn variants(
             .count()
     };
     let diverged = |rows: &[Row]| rows.iter().filter(|r| err_of(r).is_none()).count();
-    // The paper's adaptive law: its rows above, and the largest level of its noise-only grid.
-    let paper_levels: Vec<(f64, usize)> = noise_json["laws"]
-        .as_array()
-        .and_then(|l| l.iter().find(|x| x["scenario"] == "adaptive"))
-        .and_then(|l| l["levels"].as_array())
-        .map(|ls| {
-            ls.iter()
-                .map(|v| (v["sigma"].as_f64().unwrap_or(0.0), v["diverged"].as_u64().unwrap_or(0) as usize))
-                .collect()
-        })
-        .unwrap_or_default();
     let mut table_row = |name: &str, noisy_rows: &[Row], quiet_rows: &[Row], max_sigma: f64| {
         let errs: Vec<f64> = noisy_rows.iter().filter_map(err_of).collect();
         let qerrs: Vec<f64> = quiet_rows.iter().filter_map(err_of).collect();
@@ -326,21 +337,20 @@ fn variants(
             "| {name} | {} of {} | {} | {:.2} | {:.2} | {:.2} | {} of {} | {} | {:.2} | {max_sigma:.0e} |",
             diverged(noisy_rows),
             noisy_rows.len(),
-            lower(noisy_rows, &comp_noisy),
+            lower(noisy_rows, comp_noisy),
             quantile(&errs, 0.5),
             quantile(&errs, 0.9),
             quantile(&errs, 1.0),
             diverged(quiet_rows),
             quiet_rows.len(),
-            lower(quiet_rows, &comp_quiet),
+            lower(quiet_rows, comp_quiet),
             quantile(&qerrs, 0.5),
         );
         errs
     };
-    let paper_noisy = get(noisy, "adaptive").context("adaptive rows")?;
-    let paper_quiet = get(quiet, "adaptive").context("adaptive rows")?;
+    let (paper_noisy, paper_quiet) = (get(noisy, "adaptive")?, get(quiet, "adaptive")?);
     let paper_errs =
-        table_row("adaptive (the paper's)", &paper_noisy, &paper_quiet, max_sigma_never_diverged(&paper_levels));
+        table_row("adaptive (the paper's)", paper_noisy, paper_quiet, max_sigma_never_diverged(paper_levels));
     let comp_errs: Vec<f64> = comp_noisy.iter().filter_map(err_of).collect();
     let mut cdf = Panel::new(
         "(a) max end-point error over the 1000 noisy plants",
@@ -361,11 +371,15 @@ fn variants(
     };
     cdf = cdf_line(cdf, "adaptive (paper)", &paper_errs, Style::Dotted, "#1f4e9c");
     cdf = cdf_line(cdf, "noncollocated (composite)", &comp_errs, Style::Dotted, "#b22222");
-    let xs_of = |levels: &[f64]| levels.iter().map(|&v| if v > 0.0 { v.log10() } else { -6.5 }).collect::<Vec<f64>>();
-    let paper_frac: Vec<f64> = paper_levels.iter().map(|&(_, d)| d as f64 / NOISE_SEEDS as f64).collect();
-    let paper_sig: Vec<f64> = paper_levels.iter().map(|&(sg, _)| sg).collect();
-    div_panel = div_panel.line("adaptive (paper)", &xs_of(&paper_sig), &paper_frac, Style::Dotted, "#1f4e9c");
+    div_panel = div_panel.line(
+        "adaptive (paper)",
+        &log_sigma(paper_levels),
+        &diverged_fraction(paper_levels),
+        Style::Dotted,
+        "#1f4e9c",
+    );
     let mut jv = Vec::new();
+    let (mut quoted, mut quoted_readme) = (Vec::new(), Vec::new());
     for (vi, name) in names.iter().enumerate() {
         let color = colors[vi % colors.len()];
         let (sc, model) = Scenario::load(root.join(format!("models/scenarios/{name}.ron")))?;
@@ -375,32 +389,61 @@ fn variants(
             let refused: Vec<&String> = rows.iter().filter_map(|r| r.error.as_ref()).collect();
             anyhow::ensure!(refused.is_empty(), "{name}: {} samples refused: {:?}", refused.len(), refused.first());
         }
-        let grid = Samples::Grid(vec![
-            (Factor::SensorNoise, VARIANT_NOISE_LEVELS.to_vec()),
-            (Factor::Replicate, vec![0.0; NOISE_SEEDS]),
-        ]);
-        let grid_rows = sweep(&model, None, &sc, &grid);
-        let mut levels = Vec::new();
-        let mut per = Vec::new();
-        for (li, &sg) in VARIANT_NOISE_LEVELS.iter().enumerate() {
-            let at = &grid_rows[li * NOISE_SEEDS..(li + 1) * NOISE_SEEDS];
-            let div = diverged(at);
-            let errs: Vec<f64> = at.iter().filter_map(err_of).collect();
-            levels.push((sg, div));
-            per.push(json!({"sigma": sg, "diverged": div, "median_err_pct": quantile(&errs, 0.5)}));
-        }
+        let levels = noise_grid(&model, &sc, &VARIANT_NOISE_LEVELS);
         let max_sigma = max_sigma_never_diverged(&levels);
         let errs = table_row(name, &noisy_rows, &quiet_rows, max_sigma);
         cdf = cdf_line(cdf, name, &errs, Style::Solid, color);
-        let frac: Vec<f64> = levels.iter().map(|&(_, d)| d as f64 / NOISE_SEEDS as f64).collect();
-        div_panel = div_panel.line(name, &xs_of(&VARIANT_NOISE_LEVELS), &frac, Style::Solid, color);
+        div_panel = div_panel.line(name, &log_sigma(&levels), &diverged_fraction(&levels), Style::Solid, color);
         let qerrs: Vec<f64> = quiet_rows.iter().filter_map(err_of).collect();
+        if name == "adaptive_robust" {
+            // The sentences of docs/reproduction.md that quote this run, as the run writes them.
+            let at = |sg: f64| levels.iter().find(|l| l.sigma == sg).map_or(f64::NAN, |l| l.median_err_pct);
+            quoted_readme = vec![format!(
+                "diverges on {} of the 1000 noisy plants where the paper's law diverges on {}, though it beats the composite law's error on only {} of them",
+                if diverged(&noisy_rows) == 0 { "none".to_string() } else { diverged(&noisy_rows).to_string() },
+                diverged(paper_noisy),
+                lower(&noisy_rows, comp_noisy)
+            )];
+            quoted = vec![
+                format!(
+                    "the variant diverges on {} of the 1000 noisy plants (the paper's law: {})",
+                    diverged(&noisy_rows),
+                    diverged(paper_noisy)
+                ),
+                format!(
+                    "its max error has median {:.2} %, p90 {:.2} %, max {:.2} % of the radius",
+                    quantile(&errs, 0.5),
+                    quantile(&errs, 0.9),
+                    quantile(&errs, 1.0)
+                ),
+                format!(
+                    "is below the composite law's on {} of 1000 (the paper's law: {})",
+                    lower(&noisy_rows, comp_noisy),
+                    lower(paper_noisy, comp_noisy)
+                ),
+                format!(
+                    "is below the composite law's on {} (the paper's law: {})",
+                    lower(&quiet_rows, comp_quiet),
+                    lower(paper_quiet, comp_quiet)
+                ),
+                format!(
+                    "never diverges up to sigma = {max_sigma:.0e}, the largest level (the paper's law: {:.0e})",
+                    max_sigma_never_diverged(paper_levels)
+                ),
+                format!(
+                    "growing from {:.2} % (sigma = 0) to {:.2} % at 2e-4 and {:.2} % at 2e-3",
+                    at(0.0),
+                    at(2e-4),
+                    at(2e-3)
+                ),
+            ];
+        }
         jv.push(json!({"scenario": name, "samples": noisy_rows.len(), "diverged": diverged(&noisy_rows),
-            "lower_than_composite": lower(&noisy_rows, &comp_noisy), "max_sigma_never_diverged": max_sigma,
+            "lower_than_composite": lower(&noisy_rows, comp_noisy), "max_sigma_never_diverged": max_sigma,
             "max_pos_err_pct": q4(&errs),
-            "without_noise": {"diverged": diverged(&quiet_rows), "lower_than_composite": lower(&quiet_rows, &comp_quiet),
+            "without_noise": {"diverged": diverged(&quiet_rows), "lower_than_composite": lower(&quiet_rows, comp_quiet),
                 "max_pos_err_pct": q4(&qerrs)},
-            "noise_only": {"seeds_per_level": NOISE_SEEDS, "levels": per}}));
+            "noise_only": {"seeds_per_level": NOISE_SEEDS, "levels": levels.iter().map(Level::json).collect::<Vec<_>>()}}));
     }
     write_figure(
         out,
@@ -414,7 +457,28 @@ fn variants(
         s,
         "\nFigure robustness_variants: (a) the distribution of the max error on the noisy plants (dotted: the paper's adaptive and composite laws), (b) divergence against the noise level."
     );
+    s.push_str(&quoted_in(root, "docs/reproduction.md", &quoted)?);
+    s.push_str(&quoted_in(root, "README.md", &quoted_readme)?);
     Ok((s, Value::Array(jv)))
+}
+
+/// Whether the document `file` quotes this run: each sentence the run writes is looked for in it.
+/// A missing one is listed in the report and on stderr (the document is then stale or the run moved).
+fn quoted_in(root: &Path, file: &str, sentences: &[String]) -> Result<String> {
+    let text = std::fs::read_to_string(root.join(file))?;
+    let missing: Vec<&String> = sentences.iter().filter(|q| !text.contains(q.as_str())).collect();
+    if missing.is_empty() {
+        return Ok(format!(
+            "\n{file} quotes this run ({} sentence(s) on the robust variant checked).\n",
+            sentences.len()
+        ));
+    }
+    let mut s = format!("\n**{file} does not quote this run.** This run writes:\n\n");
+    for q in missing {
+        eprintln!("[robustness] {file} does not quote this run: \"{q}\"");
+        let _ = writeln!(s, "- \"{q}\"");
+    }
+    Ok(s)
 }
 
 fn err_norm_pct(tr: &Trace, radius: f64) -> Vec<f64> {

@@ -21,42 +21,51 @@ fn adaptive<T: Real>(c: &mut Criterion, label: &str) {
     adaptive_on::<T>(c, label, &model, x);
 }
 
-/// The adaptive step on `model`, replaying the measurements of a closed-loop run from `x` (rest):
-/// the plant is `forward_dynamics` integrated by semi-implicit Euler (400 substeps a sample), the
-/// reference a 10-cm cosine move in x over 2 s then a hold, the paper's excitation on. The run
-/// (1200 samples) is recorded first; the benchmark then feeds sample after sample to a core in
-/// the same state as in the run (restarted at each wrap), so it does exactly the run's work: the
-/// end point from the recorded state, then the step.
-fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::Model, x: DVector<f64>) {
+/// A closed-loop run of the adaptive core in `T` from `x` (rest), recorded for the benchmarks to
+/// replay: the plant is `forward_dynamics` integrated by semi-implicit Euler (400 substeps a
+/// sample), the reference a 10-cm cosine move in x over 2 s then a hold, the paper's excitation on.
+/// Returns the prior, the states (1200 samples) and the references (one more).
+struct Recording<T: Real> {
+    theta0: nalgebra::DMatrix<f64>,
+    states: Vec<DVector<T>>,
+    refs: Vec<DVector<T>>,
+}
+
+const T_S: f64 = 0.005;
+
+fn record<T: Real>(label: &str, model: &flexarm_model::Model, x: &DVector<f64>) -> Recording<T> {
     let (n, m) = (model.n(), model.m());
-    let (t_s, samples) = (0.005, 1200usize);
-    let theta0 = model_theta(model, &x, &DVector::zeros(n + m), t_s).unwrap();
+    let samples = 1200usize;
+    let theta0 = model_theta(model, x, &DVector::zeros(n + m), T_S).unwrap();
     let config = AdaptiveConfig::bodur_sezer_1993();
-    let new_core = |th: &nalgebra::DMatrix<f64>| {
-        AdaptiveCore::<T>::new(n, m, model.stiffness(), model.spring_damping(), &config, t_s, th.map(nalgebra::convert))
-            .unwrap()
-    };
-    let dim = model.task_space().dim();
-    // The recorded run (f64 plant, the core in T).
+    let mut core = AdaptiveCore::<T>::new(
+        n,
+        m,
+        model.stiffness(),
+        model.spring_damping(),
+        &config,
+        T_S,
+        theta0.map(nalgebra::convert),
+    )
+    .unwrap();
     let mut data = Data::<f64>::new(model);
-    let p0 = dy::end_point(model, &mut data, &x).clone();
+    let p0 = dy::end_point(model, &mut data, x).clone();
     let pd_at = |k: usize| {
-        let s = (k as f64 * t_s / 2.0).min(1.0);
+        let s = (k as f64 * T_S / 2.0).min(1.0);
         let mut pd = p0.clone();
         pd[0] += 0.05 * (1.0 - (std::f64::consts::PI * s).cos());
         pd.map(|v| nalgebra::convert::<f64, T>(v))
     };
-    let mut core = new_core(&theta0);
     let (mut xs, mut vs) = (x.clone(), DVector::zeros(n + m));
-    let mut rec: Vec<DVector<T>> = Vec::with_capacity(samples);
-    let h = t_s / 400.0;
+    let mut states: Vec<DVector<T>> = Vec::with_capacity(samples);
+    let h = T_S / 400.0;
     for k in 0..samples {
         let p: DVector<T> = dy::end_point(model, &mut data, &xs).map(nalgebra::convert);
         let eps: DVector<T> = xs.rows(n, m).map(nalgebra::convert);
         let (prev, now, next) = (pd_at(k.saturating_sub(1)), pd_at(k), pd_at(k + 1));
         let tau: DVector<f64> =
             core.step(k, &p, &eps, &next, &now, &prev).map(|v| nalgebra::try_convert(v).unwrap_or(f64::NAN));
-        rec.push(xs.map(nalgebra::convert));
+        states.push(xs.map(nalgebra::convert));
         for _ in 0..400 {
             let a = dy::forward_dynamics(model, &mut data, &xs, &vs, &tau).clone();
             vs += &a * h;
@@ -64,14 +73,24 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
         }
         assert!(xs.iter().all(|v| v.is_finite() && v.abs() < 10.0), "{label}: the recorded run diverged at sample {k}");
     }
-    if label.ends_with("/f64") && model.nv() == 3 {
-        let rec64: Vec<DVector<f64>> =
-            rec.iter().map(|x| x.map(|v| nalgebra::try_convert::<T, f64>(v).unwrap_or(f64::NAN))).collect();
-        robust_on(c, model, &rec64, t_s);
-    }
+    Recording { theta0, states, refs: (0..=samples).map(pd_at).collect() }
+}
+
+/// The adaptive step on `model`, replaying [`record`]'s run: the benchmark feeds sample after
+/// sample to a core in the same state as in the run (restarted at each wrap), so it does exactly
+/// the run's work: the end point from the recorded state, then the step.
+fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::Model, x: DVector<f64>) {
+    let (n, m) = (model.n(), model.m());
+    let Recording { theta0, states: rec, refs } = record::<T>(label, model, &x);
+    let samples = rec.len();
+    let config = AdaptiveConfig::bodur_sezer_1993();
+    let new_core = |th: &nalgebra::DMatrix<f64>| {
+        AdaptiveCore::<T>::new(n, m, model.stiffness(), model.spring_damping(), &config, T_S, th.map(nalgebra::convert))
+            .unwrap()
+    };
+    let dim = model.task_space().dim();
     let mut dt = Data::<T>::new(model);
     let (mut p, mut eps) = (DVector::<T>::zeros(dim), DVector::<T>::zeros(m));
-    let refs: Vec<_> = (0..=samples).map(pd_at).collect();
     let mut core = new_core(&theta0);
     let mut k = 0usize;
     c.bench_function(label, |b| {
@@ -93,12 +112,15 @@ fn adaptive_on<T: Real>(c: &mut Criterion, label: &str, model: &flexarm_model::M
 
 /// The paper's adaptive law and its robust variant (`models/scenarios/adaptive_robust.ron`'s
 /// estimator: model reference, filter, projection, trace bound), both through the `Controller`
-/// interface the simulator calls, on the recorded states of [`adaptive_on`]'s run (measurements:
+/// interface the simulator calls, on the recorded states of [`record`]'s run (measurements:
 /// `q`, `delta` and the end point from the state). Restarted at each wrap of the recording; the
 /// restart's prior (the model at the first sample, which allocates once) is outside the timing
 /// only in the sense that it is one sample in 1200.
-fn robust_on(c: &mut Criterion, model: &flexarm_model::Model, rec: &[DVector<f64>], t_s: f64) {
-    let (n, m) = (model.n(), model.m());
+fn robust_on(c: &mut Criterion) {
+    let model = &flexarm_model::sample::bodur_sezer_2link();
+    let x = DVector::from_column_slice(&[-0.8, 1.6, -0.1]);
+    let rec = record::<f64>("adaptive_interface_paper_arm", model, &x).states;
+    let (n, m, t_s) = (model.n(), model.m(), T_S);
     let dim = model.task_space().dim();
     let robust = RobustEstimation {
         model_reference: true,
@@ -187,6 +209,7 @@ fn adaptive_6_6(c: &mut Criterion) {
 fn steps(c: &mut Criterion) {
     adaptive::<f64>(c, "adaptive_step_paper_arm/f64");
     adaptive::<f32>(c, "adaptive_step_paper_arm/f32");
+    robust_on(c);
     adaptive_6_6(c);
     let model = flexarm_model::sample::bodur_sezer_2link();
     let mut y = Measurement::zeros(2, 1, 2);

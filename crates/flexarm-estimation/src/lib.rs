@@ -404,7 +404,7 @@ impl<T: RealField + Copy> Rls<T> {
             }
             ResetRule::TraceAbove(b) => {
                 let b: T = nalgebra::convert(b);
-                let tr = (0..p).fold(T::zero(), |t, i| t + P[i * (p + 1)]);
+                let tr = trace(P, p);
                 tr > b || !tr.is_finite()
             }
         };
@@ -414,7 +414,7 @@ impl<T: RealField + Copy> Rls<T> {
             step.reset = true;
         } else if let Some(c) = self.max_trace {
             let P = &mut self.P.as_mut_slice()[..p * p];
-            let tr = (0..p).fold(T::zero(), |t, i| t + P[i * (p + 1)]);
+            let tr = trace(P, p);
             if tr > c {
                 let scale = c / tr;
                 for v in P.iter_mut() {
@@ -426,6 +426,12 @@ impl<T: RealField + Copy> Rls<T> {
         step.projected = self.project();
         step
     }
+}
+
+/// The trace of the `p x p` matrix `P` held column-major in a slice.
+#[inline(always)]
+fn trace<T: RealField + Copy>(P: &[T], p: usize) -> T {
+    (0..p).fold(T::zero(), |t, i| t + P[i * (p + 1)])
 }
 
 /// `a . b` written out (the first product starts the sum: no addition of zero); zero when empty.

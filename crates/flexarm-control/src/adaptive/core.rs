@@ -1,7 +1,7 @@
 //! The model-free core of the adaptive controller (`no_std`): the estimator, the sample history
 //! and the laws (4.7) + (4.8) with the fast gains (3.8) from the estimate.
 
-use super::{AdaptiveConfig, Excitation, Pairing, RobustEstimation};
+use super::{AdaptiveConfig, Excitation, Pairing, RegressionFilter};
 use crate::StepReport;
 use crate::poles::Pole;
 use flexarm_estimation::{Rls, RlsStep};
@@ -60,15 +60,15 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) y: DVector<T>,
     pub(super) tmp_m: DVector<T>,
     pub(super) tau: DVector<T>,
-    /// The robust variants of the estimator ([`RobustEstimation`]).
-    pub(super) robust: RobustEstimation,
+    /// The projection box's relative half-width ([`super::RobustEstimation::projection`]).
+    pub(super) projection: Option<f64>,
     /// The regression filter's pole `a`, its sections' states for `y` and `phi` (column `s`: the
     /// output of section `s`), and whether they hold a sample yet.
     pub(super) filter_a: T,
     pub(super) yf: DMatrix<T>,
     pub(super) phif: DMatrix<T>,
     pub(super) filter_started: bool,
-    /// Model-referenced estimation ([`RobustEstimation::model_reference`]): the model's `Theta_m`
+    /// Model-referenced estimation ([`super::RobustEstimation::model_reference`]): the model's `Theta_m`
     /// this sample, and `Theta_m +` the estimated correction, which the law uses.
     pub(super) referenced: bool,
     pub(super) theta_ref: DMatrix<T>,
@@ -110,16 +110,22 @@ impl<T: Real> AdaptiveCore<T> {
         let one = T::one();
         let T2 = one / (lit::<T>(T) * lit::<T>(T));
         let robust = config.robust;
-        let filter_a = match &robust.filter {
+        // The registry refuses a bad filter by its field first; here an unstable pole is the
+        // design error it is for the other poles, and a bad order a programmer error.
+        let (filter_a, order) = match &robust.filter {
             Some(f) => {
-                f.pole_at(T).map_err(|_| TimescaleError::UnstablePole { which: "regression filter", z: f.pole.z(T) })?
+                assert!((1..=super::MAX_FILTER_ORDER).contains(&f.order), "the filter's order must be 1 to 4");
+                let a = f
+                    .pole_at(T)
+                    .map_err(|_| TimescaleError::UnstablePole { which: "regression filter", z: f.pole.z(T) })?;
+                (a, f.order)
             }
-            None => 0.0,
+            None => (0.0, 0),
         };
-        let order = robust.filter.map_or(0, |f| f.order);
         let mut rls = Rls::with_prior(theta0, config.rls);
+        let noise_gain = RegressionFilter::second_difference_noise_gain(filter_a, order);
         rls.set_robust(flexarm_estimation::Robust {
-            dead_zone: robust.dead_zone_width(N, T),
+            dead_zone: robust.dead_zone_width(N, T, noise_gain),
             max_trace: robust.max_trace,
         });
         let mut excitation_at = alloc::vec::Vec::with_capacity(n);
@@ -151,7 +157,7 @@ impl<T: Real> AdaptiveCore<T> {
             excitation_table: DVector::from_vec(table),
             excitation_at,
             rls,
-            robust,
+            projection: robust.projection,
             filter_a: lit(filter_a),
             yf: DMatrix::zeros(N, order),
             phif: DMatrix::zeros(N, order),
@@ -188,7 +194,7 @@ impl<T: Real> AdaptiveCore<T> {
     /// The projection box `Theta_0 +- r s_i` ([`RobustEstimation::projection`]) around the current
     /// estimate, taken as the prior. Allocation-free after the first call.
     fn set_projection_box(&mut self) {
-        let Some(r) = self.robust.projection else { return };
+        let Some(r) = self.projection else { return };
         let N = self.n + self.m;
         let r: T = lit(r);
         let theta = self.rls.theta();
@@ -221,7 +227,7 @@ impl<T: Real> AdaptiveCore<T> {
 
     /// The `Theta` the law uses: the estimate, or the model's plus the estimated correction.
     pub fn theta(&self) -> &DMatrix<T> {
-        if self.referenced { &self.theta_sum } else { self.rls.theta() }
+        law_theta(self.referenced, &self.theta_sum, &self.rls)
     }
 
     /// Back to the state after construction, with the prior `theta0`: history cleared, `P = P_0`. Allocation-free.
@@ -268,7 +274,7 @@ impl<T: Real> AdaptiveCore<T> {
                 *s = m + c;
             }
         }
-        let theta = if self.referenced { &self.theta_sum } else { self.rls.theta() };
+        let theta = law_theta(self.referenced, &self.theta_sum, &self.rls);
         if !self.lu_try.factor(&theta.view((0, 0), (N, N))) {
             return false;
         }
@@ -283,7 +289,7 @@ impl<T: Real> AdaptiveCore<T> {
         // c^e = -T^-1 (E^e)^-1 theta_c by one solve.
         // Column N of Theta (column-major: a contiguous slice), by a slice copy (nalgebra's
         // `copy_from` walks a view element by element).
-        let theta = if self.referenced { &self.theta_sum } else { self.rls.theta() };
+        let theta = law_theta(self.referenced, &self.theta_sum, &self.rls);
         self.z.as_mut_slice().copy_from_slice(&theta.as_slice()[N * N..N * N + N]);
         self.lu.solve_in_place(&mut self.z);
         for i in 0..N {
@@ -339,7 +345,7 @@ impl<T: Real> AdaptiveCore<T> {
     pub fn estimate_fast_gains(&mut self, parameters_ok: bool) {
         let (n, m, Tp) = (self.n, self.m, self.T);
         let ok = parameters_ok && {
-            let E = if self.referenced { &self.theta_sum } else { self.rls.theta() };
+            let E = law_theta(self.referenced, &self.theta_sum, &self.rls);
             let E_ep = E.view((n, 0), (m, n));
             let E_ee = E.view((n, n), (m, m));
             ts::fast_gains_from(
@@ -412,4 +418,10 @@ impl<T: Real> AdaptiveCore<T> {
         self.tau_app1.as_mut_slice().copy_from_slice(self.tau.as_slice());
         self.samples += 1;
     }
+}
+
+/// [`AdaptiveCore::theta`] from the fields it reads, so that a step can hold it beside a mutable
+/// borrow of another field (the LU, the fast gains' workspace).
+fn law_theta<'a, T: Real>(referenced: bool, theta_sum: &'a DMatrix<T>, rls: &'a Rls<T>) -> &'a DMatrix<T> {
+    if referenced { theta_sum } else { rls.theta() }
 }

@@ -118,12 +118,9 @@ impl RegressionFilter {
     }
 
     /// The factor by which the filtered second difference scales white noise: the root sum of
-    /// squares of the impulse response of `F(z) (1 - z^-1)^2` (2.449 = sqrt(6) without a filter).
-    pub fn second_difference_noise_gain(filter: Option<&RegressionFilter>, T: f64) -> f64 {
-        let (a, order) = match filter.map(|f| (f.pole_at(T), f.order)) {
-            Some((Ok(a), o)) => (a, o),
-            _ => (0.0, 0),
-        };
+    /// squares of the impulse response of `((1 - a) / (1 - a z^-1))^order (1 - z^-1)^2`, for a
+    /// pole `a` from [`RegressionFilter::pole_at`] (sqrt(6) with `order = 0`, no filter).
+    pub fn second_difference_noise_gain(a: f64, order: usize) -> f64 {
         // Impulse response of (1 - z^-1)^2 = [1, -2, 1], then `order` first-order sections.
         let len = 4000;
         let mut h = alloc::vec![0.0; len];
@@ -183,12 +180,9 @@ impl RobustEstimation {
         *self != RobustEstimation::default()
     }
 
-    /// The estimator's dead zone `d0` for `N = n + m` outputs at period `T`.
-    pub fn dead_zone_width(&self, N: usize, T: f64) -> f64 {
-        if self.dead_zone == 0.0 {
-            return 0.0;
-        }
-        let g = RegressionFilter::second_difference_noise_gain(self.filter.as_ref(), T);
+    /// The estimator's dead zone `d0` for `N = n + m` outputs at period `T`, with `g` the filter's
+    /// [`RegressionFilter::second_difference_noise_gain`].
+    pub fn dead_zone_width(&self, N: usize, T: f64, g: f64) -> f64 {
         self.dead_zone * self.noise_std * g * <f64 as nalgebra::ComplexField>::sqrt(N as f64) / T
     }
 }

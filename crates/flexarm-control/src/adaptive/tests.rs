@@ -75,16 +75,15 @@ fn the_noise_gain_is_the_closed_form() {
     use super::RegressionFilter;
     use crate::poles::Pole;
     let T = 0.005;
-    assert!((RegressionFilter::second_difference_noise_gain(None, T) - 6f64.sqrt()).abs() < 1e-14);
+    assert!((RegressionFilter::second_difference_noise_gain(0.0, 0) - 6f64.sqrt()).abs() < 1e-14);
     for s in [-20.0, -100.0, -400.0] {
         let f = RegressionFilter { pole: Pole::Continuous(s), order: 1 };
         let a = f.pole_at(T).unwrap();
         let want = (1.0 - a) * (1.0 + (a - 2.0).powi(2) + (a - 1.0).powi(4) / (1.0 - a * a)).sqrt();
-        let got = RegressionFilter::second_difference_noise_gain(Some(&f), T);
+        let got = RegressionFilter::second_difference_noise_gain(a, 1);
         assert!((got - want).abs() < 1e-12 * want, "s = {s}: {got} against {want}");
         // A second section cuts the noise further.
-        let f2 = RegressionFilter { order: 2, ..f };
-        assert!(RegressionFilter::second_difference_noise_gain(Some(&f2), T) < got);
+        assert!(RegressionFilter::second_difference_noise_gain(a, 2) < got);
     }
     // Unstable, oscillating or out-of-range filters are refused.
     for (pole, order) in [(Pole::Continuous(10.0), 1), (Pole::Discrete(-0.5), 1), (Pole::Discrete(1.0), 1)] {

@@ -15,20 +15,25 @@ pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) ->
     let N = model.nv();
     let mut data = Data::<f64>::new(model);
     let cm = dy::cartesian_model(model, &mut data, x, v, 1e8).ok()?;
-    let mut A = DMatrix::zeros(N, N);
-    let n = model.n();
-    A.view_mut((0, 0), (n, n)).copy_from(&cm.A_pp);
-    A.view_mut((0, n), (n, N - n)).copy_from(&cm.A_pe);
-    A.view_mut((n, 0), (N - n, n)).copy_from(&cm.A_ep);
-    A.view_mut((n, n), (N - n, N - n)).copy_from(&cm.A_ee);
+    let (mut A, mut cvec) = (DMatrix::zeros(N, N), DVector::zeros(N));
+    assemble(model.n(), cm, &mut A, &mut cvec);
     let E = A.try_inverse()?;
-    let mut cvec = DVector::zeros(N);
-    cvec.rows_mut(0, n).copy_from(&cm.c_p);
-    cvec.rows_mut(n, N - n).copy_from(&cm.c_e);
     let mut theta = DMatrix::zeros(N, N + 1);
     theta.view_mut((0, 0), (N, N)).copy_from(&E);
     theta.set_column(N, &(-(&E * cvec) * T));
     Some(theta)
+}
+
+/// `A = [A_pp A_pe; A_ep A_ee]` and `c = [c_p; c_eps]` of the cartesian model (2.5), for `n`
+/// actual joints.
+fn assemble(n: usize, cm: &dy::CartesianModel<f64>, A: &mut DMatrix<f64>, c: &mut DVector<f64>) {
+    let N = A.nrows();
+    A.view_mut((0, 0), (n, n)).copy_from(&cm.A_pp);
+    A.view_mut((0, n), (n, N - n)).copy_from(&cm.A_pe);
+    A.view_mut((n, 0), (N - n, n)).copy_from(&cm.A_ep);
+    A.view_mut((n, n), (N - n, N - n)).copy_from(&cm.A_ee);
+    c.rows_mut(0, n).copy_from(&cm.c_p);
+    c.rows_mut(n, N - n).copy_from(&cm.c_e);
 }
 
 /// The workspace of [`model_theta_into`]: the dynamics' `Data`, the assembled `A` and its LU.
@@ -69,12 +74,7 @@ pub fn model_theta_into(
     let (N, n) = (model.nv(), model.n());
     let ModelThetaWorkspace { data, A, E, c, lu, v } = ws;
     let Ok(cm) = dy::cartesian_model(model, data, x, v, 1e8) else { return false };
-    A.view_mut((0, 0), (n, n)).copy_from(&cm.A_pp);
-    A.view_mut((0, n), (n, N - n)).copy_from(&cm.A_pe);
-    A.view_mut((n, 0), (N - n, n)).copy_from(&cm.A_ep);
-    A.view_mut((n, n), (N - n, N - n)).copy_from(&cm.A_ee);
-    c.rows_mut(0, n).copy_from(&cm.c_p);
-    c.rows_mut(n, N - n).copy_from(&cm.c_e);
+    assemble(n, cm, A, c);
     if !lu.factor(&A.view((0, 0), (N, N))) {
         return false;
     }
