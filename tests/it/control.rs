@@ -4,8 +4,11 @@
 
 use crate::alloc::allocations;
 use crate::common::*;
+use crate::registry::{load_with_plant, shipped_scenarios};
 use crate::sim::load;
+use flexarm_control::computed_torque::ComputedTorqueConfig;
 use flexarm_control::scalar::InScalar;
+use flexarm_control::spec::LawConfig;
 use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, Real, StepReport};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
@@ -16,52 +19,52 @@ fn with_precision(spec: &ControllerSpec, p: Precision) -> ControllerSpec {
     spec.with_precision(p)
 }
 
-/// Every paper scenario's controller runs in f64, f32 and the counting scalar through the same
-/// code: the counting scalar gives the f64 run bit for bit (it only counts), f32 stays close.
+/// Every shipped scenario's controller runs in f64, f32 and the counting scalar through the same
+/// code: the counting scalar gives the f64 run bit for bit (it only counts), f32 stays close. The
+/// list is the files; the exceptions are named with their reason.
 #[test]
 fn every_controller_runs_in_every_precision() {
-    for name in [
-        "collocated",
-        "collocated_static",
-        "computed_torque",
-        "noncollocated",
-        "adaptive",
-        "puma560_3j_pd_servo",
-        "puma560_3j_computed_torque_ne",
-        "puma560_3j_near_min_time",
-        "puma560_3j_variable_structure",
-        "puma560_3j_nonlinear_decoupled",
-        "bodur_sezer_2link_variable_structure",
-        "bodur_sezer_2link_pd_servo",
-        "puma560_rmrc",
-        "puma560_position_rmrc_redundant",
-        "planar_3r_xy_rmrc_redundant",
-        "bodur_sezer_2link_rmrc",
-        "puma560_rmac",
-        "bodur_sezer_2link_rmac",
-        "puma560_rmfc",
-        "puma560_rmfc_contact",
-        "puma560_3j_mrac",
-        "puma560_3j_adaptive_perturbation",
-        "puma560_resolved_motion_adaptive",
-        // Not "puma560_3j_ar_self_tuning": in f32 its RLS loses b^1 (about 4e-7 against torques of
-        // 50 N m) and the run diverges at t = 1.3 s (docs/reproduction.md); f64 and Counted only.
-    ] {
-        let (mut sc, model) = load(name);
+    // In f32 the AR self-tuner's RLS loses b^1 (about 4e-7 against torques of 50 N m) and the run
+    // diverges at t = 1.3 s (docs/reproduction.md); f64 and Counted only.
+    let f32_diverges = |name: &str| name.starts_with("puma560_3j_ar_self_tuning");
+    let mut compared = 0;
+    for name in &shipped_scenarios() {
+        let name = name.as_str();
+        let (mut sc, model, plant) = load_with_plant(name);
+        let run = |sc: &sim::Scenario| sim::run_scenario_with(&model, plant.as_ref(), sc).unwrap();
         sc.hold_after = 0.0;
-        let base = sc.controller.clone();
-        let tr64 = sim::run_scenario(&model, &sc).unwrap();
-        assert!(tr64.divergence.is_none());
+        let base = sc.controller.with_precision(Precision::F64);
+        sc.controller = base.clone();
+        let tr64 = run(&sc);
+        if tr64.divergence.is_some() {
+            // A scenario that shows a divergence (the literal pairing of (4.3)): the counting
+            // scalar still gives the same run.
+            sc.controller = with_precision(&base, Precision::Counted);
+            let trc = run(&sc);
+            assert_eq!(tr64.x, trc.x, "{name}: the counting scalar changes no value");
+            continue;
+        }
         // The same start for every precision (an f32 controller's torque is too coarse for the
         // equilibrium solver's 1e-10 tolerance).
-        let nv = model.nv();
-        sc.initial = Initial::Given { x: tr64.x[..nv].to_vec(), v: tr64.v[..nv].to_vec() };
+        // (A scenario on its own plant model starts as written: its trace is in the design
+        // model's coordinates.)
+        if plant.is_none() {
+            let nv = model.nv();
+            sc.initial = Initial::Given { x: tr64.x[..nv].to_vec(), v: tr64.v[..nv].to_vec() };
+        }
         sc.controller = with_precision(&base, Precision::Counted);
-        let trc = sim::run_scenario(&model, &sc).unwrap();
+        let trc = run(&sc);
         assert_eq!(tr64.x, trc.x, "{name}: the counting scalar changes no value");
         assert_eq!(tr64.tau, trc.tau);
+        // On a scenario with its own plant model the start is the static equilibrium under the
+        // first torque, which an f32 torque is too coarse to meet at 1e-10 (and the plant's state
+        // is not the design model's, so it cannot be given): f64 and Counted only.
+        if f32_diverges(name) || plant.is_some() {
+            continue;
+        }
+        compared += 1;
         sc.controller = with_precision(&base, Precision::F32);
-        let tr32 = sim::run_scenario(&model, &sc).unwrap();
+        let tr32 = run(&sc);
         assert!(tr32.divergence.is_none(), "{name} f32: {:?}", tr32.divergence);
         let dx = tr64.x.iter().zip(&tr32.x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         // Force control integrates the sensed wrench (5.7-45) on a marginally damped loop: its f32
@@ -70,6 +73,7 @@ fn every_controller_runs_in_every_precision() {
         assert!(dx < bound, "{name}: f32 run within {bound} rad of f64, got {dx}");
         assert!(dx > 0.0, "{name}: f32 is really another arithmetic");
     }
+    assert!(compared >= 50, "only {compared} scenarios compared in f32");
 }
 
 /// Every controller's diagnostics match their names: one value per name in every sample, names
@@ -78,27 +82,11 @@ fn every_controller_runs_in_every_precision() {
 #[test]
 fn every_controllers_diagnostics_match_their_names() {
     let mut with_diagnostics = 0;
-    for name in [
-        "collocated",
-        "noncollocated",
-        "adaptive",
-        "puma560_3j_pd_servo",
-        "puma560_3j_computed_torque_ne",
-        "puma560_3j_near_min_time",
-        "puma560_3j_variable_structure",
-        "puma560_3j_nonlinear_decoupled",
-        "puma560_rmrc",
-        "puma560_rmac",
-        "puma560_rmfc",
-        "puma560_3j_mrac",
-        "puma560_3j_ar_self_tuning",
-        "puma560_3j_adaptive_perturbation",
-        "puma560_resolved_motion_adaptive",
-    ] {
-        let (mut sc, model) = load(name);
+    for name in &shipped_scenarios() {
+        let name = name.as_str();
+        let (mut sc, model, plant) = load_with_plant(name);
         sc.hold_after = 0.0;
-        let tr = sim::run_scenario(&model, &sc).unwrap();
-        assert!(tr.divergence.is_none(), "{name}");
+        let tr = sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
         let k = tr.diag_names.len();
         assert_eq!(tr.diag.len(), k * tr.len(), "{name}: one value per name per sample");
         let mut names = tr.diag_names.clone();
@@ -106,7 +94,9 @@ fn every_controllers_diagnostics_match_their_names() {
         names.dedup();
         assert_eq!(names.len(), k, "{name}: unique names {:?}", tr.diag_names);
         assert!(tr.diag_names.iter().all(|n| !n.is_empty()), "{name}");
-        assert!(tr.diag.iter().all(|v| v.is_finite()), "{name}: finite diagnostics");
+        // A scenario that shows a divergence (the literal pairing of (4.3), RMFC on the flexible
+        // arm) need not keep its values finite; every other one must.
+        assert!(tr.divergence.is_some() || tr.diag.iter().all(|v| v.is_finite()), "{name}: finite diagnostics");
         with_diagnostics += usize::from(k > 0);
         if let Some(c) = tr.diag_names.iter().position(|n| n == "condition") {
             let series: Vec<f64> = (0..tr.len()).map(|s| tr.diag[s * k + c]).collect();
@@ -128,31 +118,31 @@ fn the_registry_refuses_bad_parameters_by_field() {
     };
     let seed = [0.0, 1.0];
     let mut s = sc.controller.clone();
-    if let ControllerSpec::Adaptive { forgetting, .. } = &mut s {
-        *forgetting = 0.0;
+    if let LawConfig::Adaptive(c) = &mut s.law {
+        c.forgetting = 0.0;
     }
     assert_eq!(field_of(&s, 0.005, &seed), "controller.forgetting");
     let mut s = sc.controller.clone();
-    if let ControllerSpec::Adaptive { p0, .. } = &mut s {
-        *p0 = f64::NAN;
+    if let LawConfig::Adaptive(c) = &mut s.law {
+        c.p0 = f64::NAN;
     }
     assert_eq!(field_of(&s, 0.005, &seed), "controller.p0");
     let mut s = sc.controller.clone();
-    if let ControllerSpec::Adaptive { excitation, .. } = &mut s {
-        *excitation = Some(-1.0);
+    if let LawConfig::Adaptive(c) = &mut s.law {
+        c.excitation = Some(-1.0);
     }
     assert_eq!(field_of(&s, 0.005, &seed), "controller.excitation");
     assert_eq!(field_of(&sc.controller, -1.0, &seed), "T");
-    let col = ControllerSpec::Collocated {
+    let col = ControllerSpec::from(flexarm_control::collocated::CollocatedConfig {
         pole: flexarm_control::poles::Pole::Discrete(1.1),
-        static_compensation: false,
-        ik_seed: vec![],
-        precision: Precision::F64,
-    };
+        ..flexarm_control::collocated::CollocatedConfig::bodur_sezer_1993(false)
+    });
     assert_eq!(field_of(&col, 0.005, &seed), "controller.pole");
-    let ct = ControllerSpec::ComputedTorque { s: 5.0, simplified: false, ik_seed: vec![], precision: Precision::F32 };
+    let ct = ControllerSpec::from(ComputedTorqueConfig { s: 5.0, ..ComputedTorqueConfig::fu(false) })
+        .with_precision(Precision::F32);
     assert_eq!(field_of(&ct, 0.005, &seed), "controller.s");
-    let ct = ControllerSpec::ComputedTorque { s: -5.0, simplified: false, ik_seed: vec![], precision: Precision::F32 };
+    let ct = ControllerSpec::from(ComputedTorqueConfig { s: -5.0, ..ComputedTorqueConfig::fu(false) })
+        .with_precision(Precision::F32);
     assert_eq!(field_of(&ct, 0.005, &[0.0]), "ik_seed");
     // Through a scenario: the error names the field and nothing runs.
     let (mut sc, model) = load("computed_torque");
@@ -305,8 +295,7 @@ fn computed_torque_follows_its_error_recursion() {
         out
     };
     for s in [-20.0, -8.0] {
-        sc.controller =
-            ControllerSpec::ComputedTorque { s, simplified: false, ik_seed: vec![], precision: Precision::F64 };
+        sc.controller = ControllerSpec::from(ComputedTorqueConfig { s, ..ComputedTorqueConfig::fu(false) });
         let tr = sim::run_scenario(&model, &sc).unwrap();
         for joint in 0..3 {
             let e: Vec<f64> = (0..tr.len()).map(|k| tr.joint_error(k, joint).unwrap()).collect();
@@ -547,23 +536,20 @@ fn every_controller_survives_non_finite_measurements() {
                         // Flagged where the controller reads the signal: q in all but the adaptive law
                         // (which reads it only for its prior); p and delta in the non-collocated laws,
                         // p in RMRC with measured hand feedback; delta also with static compensation.
-                        let reads_p = matches!(
-                            spec,
-                            ControllerSpec::Composite { .. }
-                                | ControllerSpec::Adaptive { .. }
-                                | ControllerSpec::Rmrc {
-                                    feedback: flexarm_control::resolved_motion::HandFeedback::Measured { .. },
-                                    ..
-                                }
-                        );
-                        let reads_delta = matches!(
-                            spec,
-                            ControllerSpec::Composite { .. }
-                                | ControllerSpec::Adaptive { .. }
-                                | ControllerSpec::Collocated { static_compensation: true, .. }
-                        );
+                        let reads_p = match &spec.law {
+                            LawConfig::Composite(_) | LawConfig::Adaptive(_) => true,
+                            LawConfig::Rmrc(c) => {
+                                matches!(c.feedback, flexarm_control::resolved_motion::HandFeedback::Measured { .. })
+                            }
+                            _ => false,
+                        };
+                        let reads_delta = match &spec.law {
+                            LawConfig::Composite(_) | LawConfig::Adaptive(_) => true,
+                            LawConfig::Collocated(c) => c.static_compensation,
+                            _ => false,
+                        };
                         let used = match bad_signal {
-                            0 => !matches!(spec, ControllerSpec::Adaptive { .. }),
+                            0 => !matches!(spec.law, LawConfig::Adaptive(_)),
                             1 => reads_p,
                             _ => reads_delta,
                         };
@@ -586,34 +572,8 @@ fn every_controller_survives_non_finite_measurements() {
 /// (documented, allocates); its later steps, resets included, do not.
 #[test]
 fn every_branch_of_every_step_allocates_nothing() {
-    for name in [
-        "collocated",
-        "collocated_static",
-        "computed_torque",
-        "noncollocated",
-        "adaptive",
-        "adaptive_robust",
-        "puma560_3j_computed_torque",
-        "puma560_3j_pd_servo",
-        "puma560_3j_computed_torque_ne",
-        "puma560_3j_near_min_time",
-        "puma560_3j_variable_structure",
-        "puma560_3j_nonlinear_decoupled",
-        "bodur_sezer_2link_variable_structure",
-        "bodur_sezer_2link_pd_servo",
-        "puma560_rmrc",
-        "puma560_position_rmrc_redundant",
-        "planar_3r_xy_rmrc_redundant",
-        "bodur_sezer_2link_rmrc",
-        "puma560_rmac",
-        "bodur_sezer_2link_rmac",
-        "puma560_rmfc",
-        "puma560_rmfc_contact",
-        "puma560_3j_mrac",
-        "puma560_3j_ar_self_tuning",
-        "puma560_3j_adaptive_perturbation",
-        "puma560_resolved_motion_adaptive",
-    ] {
+    for name in &shipped_scenarios() {
+        let name = name.as_str();
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
         let mut c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
@@ -651,7 +611,7 @@ fn every_branch_of_every_step_allocates_nothing() {
                 run(&mut c, k, k == 40, k == 60);
             }
             c.reset();
-            if !matches!(sc.controller, ControllerSpec::Adaptive { .. }) {
+            if !matches!(sc.controller.law, LawConfig::Adaptive(_)) {
                 run(&mut c, 0, false, false);
             }
         });
@@ -801,7 +761,7 @@ fn a_law_asks_for_the_joint_reference_exactly_when_it_reads_it() {
 fn near_minimum_time_enters_its_terminal_zone_by_the_smaller_bound() {
     let (sc, model) = load("puma560_3j_near_min_time");
     let (q_f, u_max) = match &sc.controller {
-        ControllerSpec::NearMinTime { target, u_max, .. } => (target.clone(), u_max.clone()),
+        ControllerSpec { law: LawConfig::NearMinTime(c), .. } => (c.target.clone(), c.u_max.clone()),
         other => panic!("not near-minimum-time: {other:?}"),
     };
     let n = model.n();
@@ -835,15 +795,4 @@ fn near_minimum_time_enters_its_terminal_zone_by_the_smaller_bound() {
     );
     assert!(between != 0.0, "between B_min T^2 and B_max T^2 the law must still be bang-bang");
     assert_eq!(inside, 0.0, "inside B_min T^2 the law is in its terminal zone");
-}
-
-/// The names of every scenario under `models/scenarios`, sorted.
-fn shipped_scenarios() -> Vec<String> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
-        .collect();
-    names.sort();
-    names
 }

@@ -2,7 +2,9 @@
 //! switched on, and AR self-tuning's estimates against the exact discretisation of a joint.
 
 use crate::sim::load;
-use flexarm_control::{Controller, ControllerSpec, Desired, JointDesired, Measurement, Precision};
+use flexarm_control::fu_adaptive::{ArSelfTuningConfig, MracConfig};
+use flexarm_control::spec::LawConfig;
+use flexarm_control::{Controller, ControllerSpec, Desired, JointDesired, Measurement};
 use flexarm_model::{Model, Sources};
 use flexarm_sim::plant::Plant;
 use flexarm_sim::{self as sim};
@@ -144,14 +146,13 @@ fn one_joint(armature: f64) -> Model {
 fn ar_estimates_converge_to_the_exact_discretisation() {
     let (truth, design) = (one_joint(0.3), one_joint(0.6));
     let T = 0.002;
-    let spec = ControllerSpec::ArSelfTuning {
+    let spec = ControllerSpec::from(ArSelfTuningConfig {
         order: 2,
         forgetting: 1.0,
         p0: 1e3,
         gamma: vec![0.0],
         excitation: Some(0.2),
-        precision: Precision::F64,
-    };
+    });
     let mut c = spec.build(&design, T, &[0.0]).unwrap();
     let mut plant = Plant::new(&truth);
     let mut y = Measurement::zeros(1, 0, 2);
@@ -210,33 +211,35 @@ fn fu_adaptive_refuses_bad_parameters_by_field() {
         Err(flexarm_control::ControlError::BadField { field, .. }) => field,
         other => panic!("expected a refusal, got {:?}", other.map(|_| ())),
     };
-    let mrac = |w: f64, z: f64, weights: (f64, f64, f64), rate: f64| ControllerSpec::Mrac {
-        omega_n: vec![w; 3],
-        zeta: vec![z; 3],
-        weights,
-        rate,
-        rates: Default::default(),
-        precision: Precision::F64,
+    let mrac = |w: f64, z: f64, weights: (f64, f64, f64), rate: f64| {
+        ControllerSpec::from(MracConfig {
+            omega_n: vec![w; 3],
+            zeta: vec![z; 3],
+            weights,
+            rate,
+            rates: Default::default(),
+        })
     };
     assert_eq!(field(&mrac(0.0, 1.0, (1.0, 0.0, 0.0), 1.0)), "controller.omega_n");
     assert_eq!(field(&mrac(10.0, -1.0, (1.0, 0.0, 0.0), 1.0)), "controller.zeta");
     assert_eq!(field(&mrac(10.0, 1.0, (0.0, 0.0, 0.0), 1.0)), "controller.weights");
     assert_eq!(field(&mrac(10.0, 1.0, (1.0, 0.0, 0.0), 0.0)), "controller.rate");
-    let ar = |order: usize, mu: f64, gamma: f64| ControllerSpec::ArSelfTuning {
-        order,
-        forgetting: mu,
-        p0: 10.0,
-        gamma: vec![gamma; 3],
-        excitation: None,
-        precision: Precision::F64,
+    let ar = |order: usize, mu: f64, gamma: f64| {
+        ControllerSpec::from(ArSelfTuningConfig {
+            order,
+            forgetting: mu,
+            p0: 10.0,
+            gamma: vec![gamma; 3],
+            excitation: None,
+        })
     };
     assert_eq!(field(&ar(0, 0.99, 0.0)), "controller.order");
     assert_eq!(field(&ar(2, 1.5, 0.0)), "controller.forgetting");
     assert_eq!(field(&ar(2, 0.0, 0.0)), "controller.forgetting");
     assert_eq!(field(&ar(2, 0.99, -1.0)), "controller.gamma");
     let mut wrong = ar(2, 0.99, 0.0);
-    if let ControllerSpec::ArSelfTuning { gamma, .. } = &mut wrong {
-        gamma.pop();
+    if let LawConfig::ArSelfTuning(c) = &mut wrong.law {
+        c.gamma.pop();
     }
     assert_eq!(field(&wrong), "controller.gamma", "a size that does not match the model");
 }
@@ -286,10 +289,10 @@ fn ar_with_a_vanishing_b1_degrades() {
 #[test]
 fn mrac_adaptation_matches_an_independent_integration() {
     let (mut sc, model) = load("puma560_3j_mrac");
-    let (om, ze, weights, mu) = match &mut sc.controller {
-        ControllerSpec::Mrac { omega_n, zeta, weights, rate, .. } => {
-            *weights = (1.0, 0.5, 0.02);
-            (omega_n.clone(), zeta.clone(), *weights, *rate)
+    let (om, ze, weights, mu) = match &mut sc.controller.law {
+        LawConfig::Mrac(c) => {
+            c.weights = (1.0, 0.5, 0.02);
+            (c.omega_n.clone(), c.zeta.clone(), c.weights, c.rate)
         }
         other => panic!("not MRAC: {other:?}"),
     };

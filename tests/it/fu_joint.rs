@@ -83,7 +83,7 @@ fn servo_config(omega_n: f64, zeta: f64, ff: bool, derivative: Derivative) -> Pd
 }
 
 fn servo_spec(c: &PdServoConfig) -> ControllerSpec {
-    ControllerSpec::PdServo {
+    ControllerSpec::from(flexarm_control::pd_servo::PdServoConfig {
         omega_n: c.omega_n.clone(),
         zeta: c.zeta,
         motors: c.motors.clone(),
@@ -94,8 +94,7 @@ fn servo_spec(c: &PdServoConfig) -> ControllerSpec {
         setpoint_period: c.setpoint_period,
         sampling_rule: c.sampling_rule,
         rates: c.rates,
-        precision: flexarm_control::Precision::F64,
-    }
+    })
 }
 
 /// Runs `controller` on `plant_model` through `motors` (voltage commands) for `steps` periods,
@@ -341,11 +340,10 @@ fn computed_torque_ne_places_the_error_poles() {
     let model = flexarm_model::sample::puma560_3j();
     let T = 0.002;
     let s = -20.0;
-    let spec = ControllerSpec::ComputedTorqueNe {
+    let spec = ControllerSpec::from(flexarm_control::computed_torque::ComputedTorqueNeConfig {
         s,
         rates: flexarm_control::joint_target::Rates::Tachometer,
-        precision: flexarm_control::Precision::F64,
-    };
+    });
     let mut ctrl = spec.build(&model, T, &puma3_start()).unwrap();
     let q0 = puma3_start();
     let qd: Vec<f64> = q0.iter().zip([0.01, -0.008, 0.012]).map(|(a, b)| a + b).collect();
@@ -399,14 +397,13 @@ fn nonlinear_decoupled_step_follows_5_6_24_and_decouples() {
     let model = flexarm_model::sample::puma560_3j();
     let T = 0.001;
     let w = 20.0;
-    let spec = ControllerSpec::NonlinearDecoupled {
+    let spec = ControllerSpec::from(flexarm_control::nonlinear_decoupled::NonlinearDecoupledConfig {
         alpha0: vec![w * w; 3],
         alpha1: vec![2.0 * w; 3],
         lambda: vec![w * w; 3],
         input: flexarm_control::nonlinear_decoupled::DecoupledInput::Setpoint,
         rates: flexarm_control::joint_target::Rates::Tachometer,
-        precision: flexarm_control::Precision::F64,
-    };
+    });
     let q0 = puma3_start();
     let step = 0.1;
     for (label, plant) in [("exact", model.clone()), ("10 % inertia error", model.with_inertia_error(0.1, 3).unwrap())]
@@ -444,14 +441,13 @@ fn nonlinear_decoupled_tracking_equals_computed_torque() {
     let (sc, model) = load("puma560_computed_torque_ne");
     let T = sc.T;
     let n = model.n();
-    let nd = ControllerSpec::NonlinearDecoupled {
+    let nd = ControllerSpec::from(flexarm_control::nonlinear_decoupled::NonlinearDecoupledConfig {
         alpha0: vec![400.0; n],
         alpha1: vec![40.0; n],
         lambda: vec![3.7; n],
         input: flexarm_control::nonlinear_decoupled::DecoupledInput::Tracking,
         rates: flexarm_control::joint_target::Rates::Tachometer,
-        precision: flexarm_control::Precision::F64,
-    };
+    });
     let mut a = nd.build(&model, T, &sc.seed(&model)).unwrap();
     let mut b = sc.controller.build(&model, T, &sc.seed(&model)).unwrap();
     let samples = (2.0 / T) as usize;
@@ -486,12 +482,11 @@ fn near_min_time_meets_the_double_integrator_minimum_time() {
     let (_, g) = flexarm_control::near_min_time::NearMinTime::<f64>::linearisation(&model, &[0.0]);
     assert!(g[0].abs() < 1e-12);
     for (target, u) in [(1.0, 2.0), (-0.4, 5.0), (2.5, 1.0)] {
-        let spec = ControllerSpec::NearMinTime {
+        let spec = ControllerSpec::from(flexarm_control::near_min_time::NearMinTimeConfig {
             target: vec![target],
             u_max: vec![u],
             rates: flexarm_control::joint_target::Rates::Tachometer,
-            precision: flexarm_control::Precision::F64,
-        };
+        });
         let mut ctrl = spec.build(&model, T, &[0.0]).unwrap();
         let (D, _) = flexarm_control::near_min_time::NearMinTime::<f64>::linearisation(&model, &[target]);
         // In zeta = D xi the distance is D |target| and the bounds are +-u (no gravity).
@@ -519,7 +514,14 @@ fn near_min_time_meets_the_double_integrator_minimum_time() {
 #[test]
 fn near_min_time_on_the_puma() {
     let (sc, model) = load("puma560_3j_near_min_time");
-    let flexarm_control::ControllerSpec::NearMinTime { target, u_max, .. } = &sc.controller else { panic!() };
+    let flexarm_control::spec::LawConfig::NearMinTime(flexarm_control::near_min_time::NearMinTimeConfig {
+        target,
+        u_max,
+        ..
+    }) = &sc.controller.law
+    else {
+        panic!()
+    };
     let tr = sim::run_scenario(&model, &sc).unwrap();
     assert!(tr.divergence.is_none());
     let n = model.n();
@@ -574,15 +576,14 @@ fn near_min_time_on_the_puma() {
 }
 
 fn vsc_spec(phi: f64, rho: f64) -> ControllerSpec {
-    ControllerSpec::VariableStructure {
+    ControllerSpec::from(flexarm_control::variable_structure::VariableStructureConfig {
         c: vec![10.0; 3],
         rho: vec![rho; 3],
         eta: vec![5.0; 3],
         phi,
         tracking: false,
         rates: flexarm_control::joint_target::Rates::Tachometer,
-        precision: flexarm_control::Precision::F64,
-    }
+    })
 }
 
 /// Fu (D), the seed's regulator: the surfaces are reached within `|s_i(0)| / eta_i`, after which
@@ -681,7 +682,11 @@ fn fu_laws_refuse_bad_parameters_by_field() {
     macro_rules! servo_edit {
         ($pat:ident => $body:expr) => {
             servo(&|s: &mut ControllerSpec| {
-                if let ControllerSpec::PdServo { $pat, .. } = s {
+                if let flexarm_control::spec::LawConfig::PdServo(flexarm_control::pd_servo::PdServoConfig {
+                    $pat,
+                    ..
+                }) = &mut s.law
+                {
                     $body($pat)
                 }
             })
@@ -697,7 +702,12 @@ fn fu_laws_refuse_bad_parameters_by_field() {
     // omega_n above omega_r / 2 (5.3-39), unless allowed.
     assert_eq!(servo_edit!(omega_n => |w: &mut Vec<f64>| *w = vec![200.0, 10.0, 10.0]), "controller.omega_n");
     let mut allowed = sc.controller.clone();
-    if let ControllerSpec::PdServo { omega_n, allow_resonance, .. } = &mut allowed {
+    if let flexarm_control::spec::LawConfig::PdServo(flexarm_control::pd_servo::PdServoConfig {
+        omega_n,
+        allow_resonance,
+        ..
+    }) = &mut allowed.law
+    {
         *omega_n = vec![200.0, 10.0, 10.0];
         *allow_resonance = true;
     }
@@ -712,39 +722,47 @@ fn fu_laws_refuse_bad_parameters_by_field() {
     let n3 = || flexarm_control::Precision::F64;
     let rates = flexarm_control::joint_target::Rates::Tachometer;
     // Near-minimum-time.
-    let nmt = |target: Vec<f64>, u_max: Vec<f64>| ControllerSpec::NearMinTime { target, u_max, rates, precision: n3() };
+    let nmt = |target: Vec<f64>, u_max: Vec<f64>| {
+        ControllerSpec::from(flexarm_control::near_min_time::NearMinTimeConfig { target, u_max, rates })
+            .with_precision(n3())
+    };
     let q_f = vec![0.8, 1.1853981633974483, 2.541592653589793];
     assert_eq!(field(&nmt(q_f.clone(), vec![60.0, 0.0, 60.0])), "controller.u_max");
     assert_eq!(field(&nmt(q_f.clone(), vec![60.0, 1.0, 60.0])), "controller.u_max", "|c_i| >= u_max");
     assert_eq!(field(&nmt(vec![0.0, f64::NAN, 0.0], vec![60.0; 3])), "controller.target");
     assert_eq!(field(&nmt(vec![0.0; 2], vec![60.0; 3])), "controller.target");
     // Variable structure.
-    let vsc = |c: f64, eta: f64, phi: f64| ControllerSpec::VariableStructure {
-        c: vec![c; 3],
-        rho: vec![1.0; 3],
-        eta: vec![eta; 3],
-        phi,
-        tracking: false,
-        rates,
-        precision: n3(),
+    let vsc = |c: f64, eta: f64, phi: f64| {
+        ControllerSpec::from(flexarm_control::variable_structure::VariableStructureConfig {
+            c: vec![c; 3],
+            rho: vec![1.0; 3],
+            eta: vec![eta; 3],
+            phi,
+            tracking: false,
+            rates,
+        })
+        .with_precision(n3())
     };
     assert_eq!(field(&vsc(0.0, 1.0, 0.0)), "controller.c");
     assert_eq!(field(&vsc(10.0, -1.0, 0.0)), "controller.eta");
     assert_eq!(field(&vsc(10.0, 1.0, -0.1)), "controller.phi");
     // Nonlinear decoupled.
-    let nd = |a0: f64, a1: f64, l: f64| ControllerSpec::NonlinearDecoupled {
-        alpha0: vec![a0; 3],
-        alpha1: vec![a1; 3],
-        lambda: vec![l; 3],
-        input: Default::default(),
-        rates,
-        precision: n3(),
+    let nd = |a0: f64, a1: f64, l: f64| {
+        ControllerSpec::from(flexarm_control::nonlinear_decoupled::NonlinearDecoupledConfig {
+            alpha0: vec![a0; 3],
+            alpha1: vec![a1; 3],
+            lambda: vec![l; 3],
+            input: Default::default(),
+            rates,
+        })
+        .with_precision(n3())
     };
     assert_eq!(field(&nd(0.0, 1.0, 1.0)), "controller.alpha0");
     assert_eq!(field(&nd(1.0, -1.0, 1.0)), "controller.alpha1");
     assert_eq!(field(&nd(1.0, 1.0, 0.0)), "controller.lambda");
     // Computed torque, N-E form.
-    let ne = ControllerSpec::ComputedTorqueNe { s: 5.0, rates, precision: n3() };
+    let ne = ControllerSpec::from(flexarm_control::computed_torque::ComputedTorqueNeConfig { s: 5.0, rates })
+        .with_precision(n3());
     assert_eq!(field(&ne), "controller.s");
 }
 
@@ -752,7 +770,10 @@ fn fu_laws_refuse_bad_parameters_by_field() {
 fn sampling_rule_refuses_a_long_period() {
     let (sc, model) = load("puma560_3j_pd_servo");
     let mut s = sc.controller.clone();
-    if let ControllerSpec::PdServo { sampling_rule, .. } = &mut s {
+    if let flexarm_control::spec::LawConfig::PdServo(flexarm_control::pd_servo::PdServoConfig {
+        sampling_rule, ..
+    }) = &mut s.law
+    {
         *sampling_rule = true;
     }
     // (5.3-70) at omega_n = omega_r/2 of joint 1 (about 39 rad/s): 1/(20 f_o) = 8 ms.

@@ -14,6 +14,7 @@ mod model;
 mod opcount;
 mod perturbation;
 mod python;
+mod registry;
 mod resolved;
 mod robust;
 mod sim;

@@ -5,7 +5,7 @@
 use crate::common::*;
 use crate::sim::load;
 use flexarm_control::perturbation::{self as ap, CovarianceUpdate, Discretisation};
-use flexarm_control::{ControllerSpec, Desired, JointDesired, Measurement, Precision};
+use flexarm_control::{ControllerSpec, Desired, JointDesired, Measurement};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, sample};
@@ -122,7 +122,7 @@ fn both_covariance_updates_match_their_information_forms() {
 }
 
 fn spec(q: Vec<f64>, r: Vec<f64>) -> ControllerSpec {
-    ControllerSpec::AdaptivePerturbation {
+    ControllerSpec::from(flexarm_control::perturbation::AdaptivePerturbationConfig {
         forgetting: 0.98,
         alpha: 1000.0,
         q,
@@ -131,8 +131,8 @@ fn spec(q: Vec<f64>, r: Vec<f64>) -> ControllerSpec {
         covariance: CovarianceUpdate::Exponential,
         dither: None,
         affine: false,
-        precision: Precision::F64,
-    }
+        space: flexarm_control::perturbation::Space::Joint,
+    })
 }
 
 /// Each bad parameter is refused naming its field; a flexible design model is refused.
@@ -172,7 +172,10 @@ fn bad_adaptive_perturbation_parameters_are_refused() {
 }
 
 fn set(s: &mut ControllerSpec, f: impl Fn(&mut f64, &mut f64, &mut Vec<f64>, &mut Vec<f64>)) {
-    if let ControllerSpec::AdaptivePerturbation { forgetting, alpha, q, r, .. } = s {
+    if let flexarm_control::spec::LawConfig::AdaptivePerturbation(
+        flexarm_control::perturbation::AdaptivePerturbationConfig { forgetting, alpha, q, r, .. },
+    ) = &mut s.law
+    {
         f(forgetting, alpha, q, r);
     }
 }
@@ -240,7 +243,10 @@ fn under_model_error_the_affine_model_tracks_where_the_seeds_does_not() {
             ..Default::default()
         };
         sc.controller_model = ModelVariation { inertia_scales: Some(vec![1.1, 0.9, 1.1]), ..Default::default() };
-        if let ControllerSpec::AdaptivePerturbation { affine, .. } = &mut sc.controller {
+        if let flexarm_control::spec::LawConfig::AdaptivePerturbation(
+            flexarm_control::perturbation::AdaptivePerturbationConfig { affine, .. },
+        ) = &mut sc.controller.law
+        {
             *affine = affine_on;
         }
         let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
@@ -351,7 +357,12 @@ fn resolved_motion_adaptive_tracks_and_refuses_non_square_tasks() {
 /// reference at the measured joints, the hand set point given: `(torque, diagnostics)`.
 fn rma_first_step(dither: Option<f64>, shift: &[(usize, f64)]) -> (DVector<f64>, Vec<f64>) {
     let (mut sc, model) = crate::sim::load("puma560_resolved_motion_adaptive");
-    if let flexarm_control::ControllerSpec::ResolvedMotionAdaptive { dither: d, .. } = &mut sc.controller {
+    if let flexarm_control::spec::LawConfig::ResolvedMotionAdaptive(
+        flexarm_control::perturbation::ResolvedMotionAdaptiveConfig(
+            flexarm_control::perturbation::AdaptivePerturbationConfig { dither: d, .. },
+        ),
+    ) = &mut sc.controller.law
+    {
         *d = dither;
     } else {
         panic!("not resolved motion adaptive");

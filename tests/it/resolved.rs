@@ -5,7 +5,7 @@
 use crate::common::*;
 use crate::sim::load;
 use flexarm_control::resolved_motion::{Resolver, orientation_error};
-use flexarm_control::{ControllerSpec, Desired, Measurement, Precision};
+use flexarm_control::{ControllerSpec, Desired, Measurement};
 use flexarm_dynamics as dy;
 use flexarm_sim::plant::Plant;
 use flexarm_sim::{self as sim};
@@ -165,8 +165,11 @@ fn rmac_errors_follow_5_7_32() {
     let (w, T) = (10.0, 0.0005);
     // The gains from the named constructor: a double root at -w, which the fit below checks.
     let cfg = flexarm_control::resolved_motion::RmacConfig::critically_damped(w);
-    let spec =
-        ControllerSpec::Rmac { k1: cfg.k1, k2: cfg.k2, max_condition: cfg.max_condition, precision: Precision::F64 };
+    let spec = ControllerSpec::from(flexarm_control::resolved_motion::RmacConfig {
+        k1: cfg.k1,
+        k2: cfg.k2,
+        max_condition: cfg.max_condition,
+    });
     let q0 = dv(&puma_start());
     let mut c = spec.build(&model, T, q0.as_slice()).unwrap();
     let mut data = dy::Data::new(&model);
@@ -215,7 +218,12 @@ fn rmrc_at_the_wrist_singularity_degrades_without_nan() {
     to[0] = 0.3;
     sc.trajectory.path = sim::Path::JointMove { from: from.clone(), to };
     for damping in [0.0, 0.02] {
-        if let ControllerSpec::Rmrc { damping: d, max_condition, .. } = &mut sc.controller {
+        if let flexarm_control::spec::LawConfig::Rmrc(flexarm_control::resolved_motion::RmrcConfig {
+            damping: d,
+            max_condition,
+            ..
+        }) = &mut sc.controller.law
+        {
             *d = damping;
             *max_condition = 1e6;
         }
@@ -245,14 +253,15 @@ fn resolved_motion_refuses_bad_parameters_by_field() {
         Err(e) => panic!("unexpected {e}"),
         Ok(_) => panic!("accepted {spec:?}"),
     };
-    let rmrc = |weighting: Vec<Vec<f64>>| ControllerSpec::Rmrc {
-        weighting,
-        damping: 0.0,
-        feedback: Default::default(),
-        null_space: Default::default(),
-        servo_pole: -20.0,
-        max_condition: 1e8,
-        precision: Precision::F64,
+    let rmrc = |weighting: Vec<Vec<f64>>| {
+        ControllerSpec::from(flexarm_control::resolved_motion::RmrcConfig {
+            weighting,
+            damping: 0.0,
+            feedback: Default::default(),
+            null_space: Default::default(),
+            servo_pole: -20.0,
+            max_condition: 1e8,
+        })
     };
     let mut not_spd = vec![vec![0.0; 6]; 6];
     for i in 0..6 {
@@ -273,7 +282,9 @@ fn resolved_motion_refuses_bad_parameters_by_field() {
     let over =
         flexarm_model::Model::from_strs(&ron, urdf, flexarm_model::Sources { ron: "x.ron", urdf: "x.urdf" }).unwrap();
     assert_eq!(field(&rmrc(vec![]), &over, &[0.0, 1.0]), "controller");
-    let rmac = |k1: f64, k2: f64| ControllerSpec::Rmac { k1, k2, max_condition: 1e8, precision: Precision::F64 };
+    let rmac = |k1: f64, k2: f64| {
+        ControllerSpec::from(flexarm_control::resolved_motion::RmacConfig { k1, k2, max_condition: 1e8 })
+    };
     assert_eq!(field(&rmac(0.0, 100.0), &model, &seed), "controller.k1");
     assert_eq!(field(&rmac(20.0, -1.0), &model, &seed), "controller.k2");
     let redundant = flexarm_model::Model::from_file(sim_root().join("models/puma560_position.ron")).unwrap();
@@ -417,31 +428,51 @@ fn rmfc_refuses_bad_parameters_and_scenarios() {
     };
     use flexarm_control::resolved_motion::ForceConvergence;
     assert_eq!(
-        edit(&|s| if let ControllerSpec::Rmfc { mass, .. } = s {
+        edit(&|s| if let flexarm_control::spec::LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig {
+            mass,
+            ..
+        }) = &mut s.law
+        {
             *mass = 0.0
         }),
         "controller.mass"
     );
     assert_eq!(
-        edit(&|s| if let ControllerSpec::Rmfc { inertia, .. } = s {
-            inertia.1 = -1.0
+        edit(&|s| if let flexarm_control::spec::LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig {
+            inertia,
+            ..
+        }) = &mut s.law
+        {
+            inertia[1] = -1.0
         }),
         "controller.inertia"
     );
     assert_eq!(
-        edit(&|s| if let ControllerSpec::Rmfc { kp, .. } = s {
+        edit(&|s| if let flexarm_control::spec::LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig {
+            kp,
+            ..
+        }) = &mut s.law
+        {
             *kp = 0.0
         }),
         "controller.kp"
     );
     assert_eq!(
-        edit(&|s| if let ControllerSpec::Rmfc { convergence, .. } = s {
+        edit(&|s| if let flexarm_control::spec::LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig {
+            convergence,
+            ..
+        }) = &mut s.law
+        {
             *convergence = Some(ForceConvergence { threshold: -1.0, iterations: 1 })
         }),
         "controller.convergence.threshold"
     );
     assert_eq!(
-        edit(&|s| if let ControllerSpec::Rmfc { convergence, .. } = s {
+        edit(&|s| if let flexarm_control::spec::LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig {
+            convergence,
+            ..
+        }) = &mut s.law
+        {
             *convergence = Some(ForceConvergence { threshold: 0.1, iterations: 0 })
         }),
         "controller.convergence.iterations"

@@ -9,7 +9,7 @@ use flexarm_control::poles::Pole;
 use flexarm_control::scalar::InScalar;
 use flexarm_control::{Controller, Desired, Measurement};
 use flexarm_model::{Model, Sources};
-use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Precision, Scenario, SimError, Trajectory};
+use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Scenario, SimError, Trajectory};
 use nalgebra::DVector;
 use std::path::PathBuf;
 
@@ -171,11 +171,13 @@ fn collocated_error_dynamics_have_the_placed_poles() {
         let pole = Pole::Continuous(-20.0);
         sc.T = T;
         sc.h = T / 5.0;
-        sc.controller = ControllerSpec::Collocated {
-            pole,
-            static_compensation: false,
+        sc.controller = ControllerSpec {
             ik_seed: vec![0.0, 1.0],
-            precision: Precision::F64,
+            ..ControllerSpec::from(flexarm_control::collocated::CollocatedConfig {
+                pole,
+                static_compensation: false,
+                ik: flexarm_dynamics::IkOptions::standard(),
+            })
         };
         sc.initial = Initial::Given { x: vec![qd[0] + 0.02, qd[1] - 0.02], v: vec![0.0, 0.0] };
         let tr = sim::run_scenario(&model, &sc).unwrap();
@@ -738,8 +740,10 @@ fn set_edits_by_hand() {
     let src = std::fs::read_to_string(&path).unwrap();
     let edited = apply(&src, "controller.parameters", "MeasuredState").unwrap();
     let sc = Scenario::from_ron(&edited, "noncollocated.ron").unwrap();
-    match sc.controller {
-        ControllerSpec::Composite { parameters, .. } => {
+    match sc.controller.law {
+        flexarm_control::spec::LawConfig::Composite(flexarm_control::composite::CompositeConfig {
+            parameters, ..
+        }) => {
             assert_eq!(parameters, flexarm_control::composite::ParameterSource::MeasuredState)
         }
         other => panic!("{other:?}"),

@@ -74,7 +74,11 @@ fn a_grid_runs_every_combination_last_factor_fastest_and_a_bad_sample_is_a_row_w
     let s = sample_scenario(&sc, &field.factors(), &[-10.0], 1).unwrap();
     assert_eq!(s.controller, {
         let mut c = sc.controller.clone();
-        if let flexarm_control::ControllerSpec::Collocated { pole, .. } = &mut c {
+        if let flexarm_control::spec::LawConfig::Collocated(flexarm_control::collocated::CollocatedConfig {
+            pole,
+            ..
+        }) = &mut c.law
+        {
             *pole = flexarm_control::poles::Pole::Continuous(-10.0);
         }
         c

@@ -148,12 +148,14 @@ fn composite_in_the_rigid_limit() {
         sc.T = T;
         sc.h = T / 5.0;
         let fast = -60.0 * (ks / 400.0).sqrt();
-        sc.controller = ControllerSpec::Composite {
-            slow: Pole::Continuous(-20.0),
-            fast: Pole::Continuous(fast),
-            parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+        sc.controller = ControllerSpec {
             ik_seed: vec![0.0, 1.0],
-            precision: flexarm_control::Precision::F64,
+            ..ControllerSpec::from(flexarm_control::composite::CompositeConfig {
+                slow: Pole::Continuous(-20.0),
+                fast: Pole::Continuous(fast),
+                parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+                ik: flexarm_dynamics::IkOptions::standard(),
+            })
         };
         let tr = sim::run_scenario(&stiff, &sc).unwrap();
         assert!(tr.divergence.is_none(), "K_s = {ks}: {:?}", tr.divergence);
@@ -206,12 +208,14 @@ fn design_errors() {
     assert!(matches!(ts::check_pole("fast", -1.0), Err(TimescaleError::UnstablePole { .. })));
     // The scenario path reports the design error.
     let (mut sc, m2) = load("noncollocated");
-    sc.controller = ControllerSpec::Composite {
-        slow: Pole::Discrete(1.5),
-        fast: Pole::Continuous(-60.0),
-        parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+    sc.controller = ControllerSpec {
         ik_seed: vec![0.0, 1.0],
-        precision: flexarm_control::Precision::F64,
+        ..ControllerSpec::from(flexarm_control::composite::CompositeConfig {
+            slow: Pole::Discrete(1.5),
+            fast: Pole::Continuous(-60.0),
+            parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+            ik: flexarm_dynamics::IkOptions::standard(),
+        })
     };
     let e = sim::run_scenario(&m2, &sc).unwrap_err();
     assert!(e.to_string().contains("unit circle"), "{e}");
@@ -285,8 +289,10 @@ fn composite_along_the_measured_state_tracks_as_along_the_desired_path() {
     let (sc, model) = crate::sim::load("noncollocated");
     let desired = sim::run_scenario(&model, &sc).unwrap();
     let mut measured_sc = sc.clone();
-    match &mut measured_sc.controller {
-        sim::ControllerSpec::Composite { parameters, .. } => *parameters = ParameterSource::MeasuredState,
+    match &mut measured_sc.controller.law {
+        flexarm_control::spec::LawConfig::Composite(flexarm_control::composite::CompositeConfig {
+            parameters, ..
+        }) => *parameters = ParameterSource::MeasuredState,
         other => panic!("noncollocated is not composite: {other:?}"),
     }
     let measured = sim::run_scenario(&model, &measured_sc).unwrap();

@@ -6,6 +6,8 @@ use crate::figures::write_figure;
 use anyhow::{Context, Result};
 use flexarm_control::ControllerSpec;
 use flexarm_control::pd_servo::{PdServoConfig, PdServoDesign};
+use flexarm_control::resolved_motion::{NullSpace, RmrcConfig};
+use flexarm_control::spec::LawConfig;
 use flexarm_dynamics as dy;
 use flexarm_model::Model;
 use flexarm_report::plot::{Panel, Style};
@@ -178,16 +180,13 @@ pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenar
     // Redundancy: the same redundant run with and without the null-space cost.
     let (sc, model) = load(root, "puma560_position_rmrc_redundant")?;
     let mut plain = sc.clone();
-    if let ControllerSpec::Rmrc { null_space, .. } = &mut plain.controller {
-        *null_space = flexarm_control::resolved_motion::NullSpace::None;
+    if let LawConfig::Rmrc(RmrcConfig { null_space, .. }) = &mut plain.controller.law {
+        *null_space = NullSpace::None;
     }
     let with = sim::run_scenario(&model, &sc)?;
     let without = sim::run_scenario(&model, &plain)?;
-    let rest = match &sc.controller {
-        ControllerSpec::Rmrc {
-            null_space: flexarm_control::resolved_motion::NullSpace::RestPosture { rest, .. },
-            ..
-        } => rest.clone(),
+    let rest = match &sc.controller.law {
+        LawConfig::Rmrc(RmrcConfig { null_space: NullSpace::RestPosture { rest, .. }, .. }) => rest.clone(),
         _ => anyhow::bail!("the redundant scenario has a rest-posture cost"),
     };
     let posture = |tr: &Trace| -> Vec<f64> {
@@ -226,8 +225,8 @@ pub fn resolved_figures(root: &Path, out: &Path, runs: &BTreeMap<String, (Scenar
 /// near-minimum-time law (which goes to its target, not along the reference).
 fn joint_errors(sc: &Scenario, tr: &Trace) -> Vec<Vec<f64>> {
     let (n, nv) = (tr.n, tr.n + tr.m);
-    let target = match &sc.controller {
-        ControllerSpec::NearMinTime { target, .. } => Some(target.clone()),
+    let target = match &sc.controller.law {
+        LawConfig::NearMinTime(c) => Some(c.target.clone()),
         _ => None,
     };
     (0..n)
@@ -276,31 +275,8 @@ fn load(root: &Path, name: &str) -> Result<(Scenario, Model)> {
 }
 
 fn servo_config(spec: &ControllerSpec) -> Option<PdServoConfig> {
-    match spec {
-        ControllerSpec::PdServo {
-            omega_n,
-            zeta,
-            motors,
-            resonance,
-            allow_resonance,
-            gravity_feedforward,
-            derivative,
-            setpoint_period,
-            sampling_rule,
-            rates,
-            ..
-        } => Some(PdServoConfig {
-            omega_n: omega_n.clone(),
-            zeta: *zeta,
-            motors: motors.clone(),
-            resonance: resonance.clone(),
-            allow_resonance: *allow_resonance,
-            gravity_feedforward: *gravity_feedforward,
-            derivative: *derivative,
-            setpoint_period: *setpoint_period,
-            sampling_rule: *sampling_rule,
-            rates: *rates,
-        }),
+    match &spec.law {
+        LawConfig::PdServo(c) => Some(c.clone()),
         _ => None,
     }
 }
@@ -372,12 +348,16 @@ pub fn readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> R
     let vib = |tr: &Trace| sim::RunMetrics::of(tr, &sc.trajectory, model.task_space()).residual_vibration_rad;
     let half = sim::run_scenario(&model, &sc)?;
     let mut at_r = sc.clone();
-    if let ControllerSpec::PdServo { omega_n, allow_resonance, .. } = &mut at_r.controller {
+    if let LawConfig::PdServo(flexarm_control::pd_servo::PdServoConfig { omega_n, allow_resonance, .. }) =
+        &mut at_r.controller.law
+    {
         *omega_n = design.omega_r.clone();
         *allow_resonance = true;
     }
     let mut refused = at_r.clone();
-    if let ControllerSpec::PdServo { allow_resonance, .. } = &mut refused.controller {
+    if let LawConfig::PdServo(flexarm_control::pd_servo::PdServoConfig { allow_resonance, .. }) =
+        &mut refused.controller.law
+    {
         *allow_resonance = false;
     }
     let refusal = match sim::run_scenario(&model, &refused) {
@@ -404,7 +384,11 @@ pub fn readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> R
     let mut nmt = Vec::new();
     for plant in PLANTS {
         let (sc, model) = load(root, &format!("{plant}_near_min_time"))?;
-        let ControllerSpec::NearMinTime { target, u_max, .. } = &sc.controller else { continue };
+        let LawConfig::NearMinTime(flexarm_control::near_min_time::NearMinTimeConfig { target, u_max, .. }) =
+            &sc.controller.law
+        else {
+            continue;
+        };
         let tr = sim::run_scenario(&model, &sc)?;
         let (n, nv) = (model.n(), model.nv());
         let (D, g) = flexarm_control::near_min_time::NearMinTime::<f64>::linearisation(&model, target);
@@ -432,7 +416,11 @@ pub fn readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> R
         let base = sim::run_scenario(&model, &sc)?;
         for phi_v in [0.05, 0.0] {
             let mut sc = start_as(sc.clone(), &base);
-            if let ControllerSpec::VariableStructure { phi, .. } = &mut sc.controller {
+            if let LawConfig::VariableStructure(flexarm_control::variable_structure::VariableStructureConfig {
+                phi,
+                ..
+            }) = &mut sc.controller.law
+            {
                 *phi = phi_v;
             }
             let tr = sim::run_scenario(&model, &sc)?;
@@ -550,7 +538,9 @@ fn rmfc_readings(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> 
         let mut js = serde_json::Map::new();
         for converged in [true, false] {
             let mut sc = sc.clone();
-            if let ControllerSpec::Rmfc { mass: m, convergence, .. } = &mut sc.controller {
+            if let LawConfig::Rmfc(flexarm_control::resolved_motion::RmfcConfig { mass: m, convergence, .. }) =
+                &mut sc.controller.law
+            {
                 *m = mass;
                 if !converged {
                     *convergence = None;

@@ -5,7 +5,6 @@
 
 use crate::figures::write_figure;
 use anyhow::{Context, Result};
-use flexarm_control::ControllerSpec;
 use flexarm_control::perturbation::{self as ap, CovarianceUpdate, Discretisation};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
@@ -233,7 +232,10 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
     let mut cells: Vec<[Vec<[f64; 3]>; 3]> = Vec::new();
     let mut traces = Vec::new();
     let mut affine_sc = ap_sc.clone();
-    if let ControllerSpec::AdaptivePerturbation { affine, .. } = &mut affine_sc.controller {
+    if let flexarm_control::spec::LawConfig::AdaptivePerturbation(
+        flexarm_control::perturbation::AdaptivePerturbationConfig { affine, .. },
+    ) = &mut affine_sc.controller.law
+    {
         *affine = true;
     }
     let f3 = |c: &[f64; 3]| format!("{:.4} / {:.3} / {:.4}", c[0], c[1], c[2]);
@@ -311,7 +313,10 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
         for affine_on in [false, true] {
             for dither_amp in [None, Some(0.5)] {
                 let mut sc = case(&ap_sc, 2.27);
-                if let ControllerSpec::AdaptivePerturbation { forgetting, dither, affine, .. } = &mut sc.controller {
+                if let flexarm_control::spec::LawConfig::AdaptivePerturbation(
+                    flexarm_control::perturbation::AdaptivePerturbationConfig { forgetting, dither, affine, .. },
+                ) = &mut sc.controller.law
+                {
                     *forgetting = rho;
                     *dither = dither_amp;
                     *affine = affine_on;
@@ -335,7 +340,11 @@ pub fn readings(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, 
             (CovarianceUpdate::Printed, true),
         ] {
             let mut sc = case(&ap_sc, 2.27);
-            if let ControllerSpec::AdaptivePerturbation { discretisation, covariance, affine, .. } = &mut sc.controller
+            if let flexarm_control::spec::LawConfig::AdaptivePerturbation(
+                flexarm_control::perturbation::AdaptivePerturbationConfig {
+                    discretisation, covariance, affine, ..
+                },
+            ) = &mut sc.controller.law
             {
                 *discretisation = how;
                 *covariance = cov;
@@ -428,7 +437,12 @@ fn resolved_motion_adaptive(root: &Path, out: &Path, json_out: &mut serde_json::
         sc
     };
     let mut affine_sc = rma_sc.clone();
-    if let ControllerSpec::ResolvedMotionAdaptive { affine, .. } = &mut affine_sc.controller {
+    if let flexarm_control::spec::LawConfig::ResolvedMotionAdaptive(
+        flexarm_control::perturbation::ResolvedMotionAdaptiveConfig(
+            flexarm_control::perturbation::AdaptivePerturbationConfig { affine, .. },
+        ),
+    ) = &mut affine_sc.controller.law
+    {
         *affine = true;
     }
     let _ = writeln!(

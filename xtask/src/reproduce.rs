@@ -87,8 +87,9 @@ const CASES: &[Case] = &[
     },
 ];
 
-/// Scenarios run for the comparison table only (Fu's baselines on the PUMA plants); the paper's
-/// cases above are its first rows.
+/// The comparison table's rows after the paper's cases, in the order summary.json has always had
+/// them (Fu's baselines on the PUMA plants, then the groups of `fu.rs` and `beam.rs`); every other
+/// shipped scenario follows in name order ([`comparison_names`]), so no file is left out.
 const COMPARISON_ONLY: &[&str] = &[
     "puma560_3j_computed_torque",
     "puma560_3j_computed_torque_simplified",
@@ -100,6 +101,31 @@ const COMPARISON_ONLY: &[&str] = &[
     // The robust variant of the adaptive law, with its noisy sensors (robustness study).
     "adaptive_robust",
 ];
+
+/// Every shipped scenario that is not one of the paper's cases, in table order: the listed groups
+/// first (their order is summary.json's), then the rest of `models/scenarios/` by name.
+pub fn comparison_names(root: &Path) -> Result<Vec<String>> {
+    let mut names: Vec<String> = COMPARISON_ONLY
+        .iter()
+        .map(|s| s.to_string())
+        .chain(crate::fu::scenario_names())
+        .chain(crate::beam::COMPARISON.iter().map(|s| s.to_string()))
+        .collect();
+    let mut rest = Vec::new();
+    for e in fs::read_dir(root.join("models/scenarios"))? {
+        let p = e?.path();
+        let Some(stem) = p.file_stem().and_then(|s| s.to_str()) else { continue };
+        if p.extension().is_some_and(|x| x == "ron")
+            && !names.iter().any(|n| n == stem)
+            && !CASES.iter().any(|c| c.name == stem)
+        {
+            rest.push(stem.to_string());
+        }
+    }
+    rest.sort();
+    names.extend(rest);
+    Ok(names)
+}
 
 /// One row of the comparison table (the shared writer of `flexarm-report`).
 fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace, rows: &mut Vec<Value>, table: &mut String) {
@@ -253,12 +279,7 @@ pub fn run(out: &Path) -> Result<()> {
         }
     }
     let fu_names = crate::fu::scenario_names();
-    let names: Vec<String> = COMPARISON_ONLY
-        .iter()
-        .map(|s| s.to_string())
-        .chain(fu_names.iter().cloned())
-        .chain(crate::beam::COMPARISON.iter().map(|s| s.to_string()))
-        .collect();
+    let names = comparison_names(&root)?;
     let mut fu_runs = std::collections::BTreeMap::new();
     let mut beam_runs = std::collections::BTreeMap::new();
     for (i, name) in names.iter().enumerate() {
@@ -372,4 +393,31 @@ fn eigen_table(model: &Model, tr: &Trace, cases: &mut serde_json::Map<String, Va
     }
     cases.insert("eigen_analysis".into(), Value::Array(rows));
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{CASES, comparison_names};
+
+    /// The paper's cases and the comparison rows together are every shipped scenario, each once:
+    /// a new scenario file is in the table without being listed anywhere.
+    #[test]
+    fn every_shipped_scenario_is_in_the_report_once() {
+        let root = crate::project_root();
+        let mut all: Vec<String> = CASES.iter().map(|c| c.name.to_string()).collect();
+        all.extend(comparison_names(&root).unwrap());
+        let n = all.len();
+        all.sort();
+        all.dedup();
+        assert_eq!(all.len(), n, "a scenario listed twice");
+        let mut files: Vec<String> = std::fs::read_dir(root.join("models/scenarios"))
+            .unwrap()
+            .filter_map(|e| {
+                let p = e.ok()?.path();
+                (p.extension()? == "ron").then(|| p.file_stem()?.to_str().map(String::from))?
+            })
+            .collect();
+        files.sort();
+        assert_eq!(all, files);
+    }
 }

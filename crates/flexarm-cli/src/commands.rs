@@ -1,7 +1,6 @@
 //! `flexarm run`, `analyze`, `compare` and `animate`.
 
 use crate::Failure;
-use flexarm_control::ControllerSpec;
 use flexarm_model::Model;
 use flexarm_report::{self as report, animation::Animation, plot};
 use flexarm_sim::edit as set;
@@ -124,14 +123,12 @@ pub fn run(path: &Path, out: Option<PathBuf>, sets: &[String]) -> Result<(), Fai
 
 /// The placed slow and fast poles of a composite or adaptive scenario, as `z`.
 fn placed_poles(sc: &Scenario) -> Result<(f64, f64), Failure> {
-    match &sc.controller {
-        ControllerSpec::Composite { slow, fast, .. } | ControllerSpec::Adaptive { slow, fast, .. } => {
-            Ok((slow.z(sc.T), fast.z(sc.T)))
-        }
-        other => Err(Failure::Input(format!(
+    match sc.controller.law.slow_fast_poles() {
+        Some((slow, fast)) => Ok((slow.z(sc.T), fast.z(sc.T))),
+        None => Err(Failure::Input(format!(
             "scenario `{}`: field controller: analyze needs the composite law (3.10)+(3.15) (controller Composite or Adaptive); this scenario's controller is {}",
             sc.name,
-            format!("{other:?}").split(['(', ' ', '{']).next().unwrap_or("another")
+            sc.controller.kind()
         ))),
     }
 }

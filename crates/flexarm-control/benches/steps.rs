@@ -130,10 +130,7 @@ fn robust_on(c: &mut Criterion) {
         ..RobustEstimation::default()
     };
     let paper = AdaptiveConfig::bodur_sezer_1993();
-    let mut rls = paper.rls;
-    rls.forgetting = 0.9995;
-    rls.reset = flexarm_estimation::ResetRule::DiagonalAbove(1e9);
-    let variant = AdaptiveConfig { robust, rls, ..paper.clone() };
+    let variant = AdaptiveConfig { robust, forgetting: 0.9995, reset_above: 1e9, ..paper.clone() };
     let mut data = Data::<f64>::new(model);
     let ys: Vec<Measurement<f64>> = rec
         .iter()
@@ -262,19 +259,21 @@ fn fu_steps(c: &mut Criterion) {
     let d = Desired { next: &pd, now: &pd, prev: &pd, joint: Some(&j) };
     let rates = Rates::Tachometer;
     let precision = Precision::F64;
-    let rmrc = |null_space| ControllerSpec::Rmrc {
-        weighting: vec![],
-        damping: 0.0,
-        feedback: Default::default(),
-        null_space,
-        servo_pole: -20.0,
-        max_condition: 1e8,
-        precision,
+    let rmrc = |null_space| {
+        ControllerSpec::from(flexarm_control::resolved_motion::RmrcConfig {
+            weighting: vec![],
+            damping: 0.0,
+            feedback: Default::default(),
+            null_space,
+            servo_pole: -20.0,
+            max_condition: 1e8,
+        })
+        .with_precision(precision)
     };
     let specs = [
         (
             "fu_pd_servo_gravity_ff_puma560",
-            ControllerSpec::PdServo {
+            ControllerSpec::from(flexarm_control::pd_servo::PdServoConfig {
                 omega_n: vec![],
                 zeta: 1.0,
                 motors: gear.iter().map(|&n| MotorConstants { K_a: 0.26, K_b: 0.26, R_a: 1.6, n }).collect(),
@@ -285,62 +284,75 @@ fn fu_steps(c: &mut Criterion) {
                 setpoint_period: None,
                 sampling_rule: false,
                 rates,
-                precision,
-            },
+            })
+            .with_precision(precision),
         ),
-        ("fu_computed_torque_ne_puma560", ControllerSpec::ComputedTorqueNe { s: -20.0, rates, precision }),
+        (
+            "fu_computed_torque_ne_puma560",
+            ControllerSpec::from(flexarm_control::computed_torque::ComputedTorqueNeConfig { s: -20.0, rates })
+                .with_precision(precision),
+        ),
         (
             "fu_computed_torque_crba_puma560",
-            ControllerSpec::ComputedTorque { s: -20.0, simplified: false, ik_seed: vec![], precision },
+            ControllerSpec::from(flexarm_control::computed_torque::ComputedTorqueConfig {
+                s: -20.0,
+                simplified: false,
+                ik: flexarm_dynamics::IkOptions::standard(),
+            })
+            .with_precision(precision),
         ),
         (
             "fu_near_min_time_bang_puma560",
-            ControllerSpec::NearMinTime {
+            ControllerSpec::from(flexarm_control::near_min_time::NearMinTimeConfig {
                 target: q_f.to_vec(),
                 u_max: vec![60.0, 120.0, 60.0, 10.0, 10.0, 10.0],
                 rates,
-                precision,
-            },
+            })
+            .with_precision(precision),
         ),
         (
             "fu_variable_structure_puma560",
-            ControllerSpec::VariableStructure {
+            ControllerSpec::from(flexarm_control::variable_structure::VariableStructureConfig {
                 c: vec![10.0; 6],
                 rho: vec![5.0; 6],
                 eta: vec![5.0; 6],
                 phi: 0.05,
                 tracking: true,
                 rates,
-                precision,
-            },
+            })
+            .with_precision(precision),
         ),
         (
             "fu_nonlinear_decoupled_puma560",
-            ControllerSpec::NonlinearDecoupled {
+            ControllerSpec::from(flexarm_control::nonlinear_decoupled::NonlinearDecoupledConfig {
                 alpha0: vec![400.0; 6],
                 alpha1: vec![40.0; 6],
                 lambda: vec![400.0; 6],
                 input: Default::default(),
                 rates,
-                precision,
-            },
+            })
+            .with_precision(precision),
         ),
     ];
     let mut specs = specs.to_vec();
     use flexarm_control::resolved_motion::NullSpace;
     specs.push(("fu_rmrc_square_puma560", rmrc(NullSpace::None)));
-    specs.push(("fu_rmac_puma560", ControllerSpec::Rmac { k1: 40.0, k2: 400.0, max_condition: 1e8, precision }));
+    specs.push((
+        "fu_rmac_puma560",
+        ControllerSpec::from(flexarm_control::resolved_motion::RmacConfig { k1: 40.0, k2: 400.0, max_condition: 1e8 })
+            .with_precision(precision),
+    ));
     specs.push((
         "fu_rmfc_two_iterations_puma560",
-        ControllerSpec::Rmfc {
+        ControllerSpec::from(flexarm_control::resolved_motion::RmfcConfig {
             kv: 40.0,
             kp: 400.0,
             mass: 2.0,
-            inertia: (0.01, 0.01, 0.01),
+            inertia: [0.01, 0.01, 0.01],
             convergence: Some(flexarm_control::resolved_motion::ForceConvergence { threshold: 0.0, iterations: 2 }),
             contact: None,
-            precision,
-        },
+        })
+        .with_precision(precision),
     ));
     for (label, spec) in specs {
         let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
@@ -356,8 +368,8 @@ fn fu_steps(c: &mut Criterion) {
 
 /// Redundant RMRC (5.7-23) with the rest-posture null-space cost: the PUMA 560 with task Position.
 fn fu_redundant(c: &mut Criterion) {
+    use flexarm_control::ControllerSpec;
     use flexarm_control::resolved_motion::NullSpace;
-    use flexarm_control::{ControllerSpec, Precision};
     let text = include_str!("../../../models/puma560_position.ron");
     let urdf = include_str!("../../../models/puma560.urdf");
     let model = flexarm_model::Model::from_strs(
@@ -367,15 +379,14 @@ fn fu_redundant(c: &mut Criterion) {
     )
     .expect("the shipped model");
     let q0 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
-    let spec = ControllerSpec::Rmrc {
+    let spec = ControllerSpec::from(flexarm_control::resolved_motion::RmrcConfig {
         weighting: vec![],
         damping: 0.0,
         feedback: Default::default(),
         null_space: NullSpace::RestPosture { rest: q0.to_vec(), gain: 2.0 },
         servo_pole: -20.0,
         max_condition: 1e8,
-        precision: Precision::F64,
-    };
+    });
     let mut ctl = spec.build(&model, 0.002, &q0).expect("a valid controller");
     let mut y = Measurement::zeros(6, 0, 3);
     y.q.copy_from_slice(&q0);
@@ -393,32 +404,30 @@ fn fu_redundant(c: &mut Criterion) {
 /// Fu's adaptive joint laws: MRAC on the three-joint PUMA, AR self-tuning (order 2) on the six-joint one,
 /// adaptive perturbation on both (n = 3 and 6).
 fn fu_adaptive(c: &mut Criterion) {
-    use flexarm_control::{ControllerSpec, JointDesired, Precision};
+    use flexarm_control::{ControllerSpec, JointDesired};
     let q6 = [0.0, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 0.3, 0.5, 0.2];
     for (label, model, spec) in [
         (
             "fu_mrac_puma560_3j",
             flexarm_model::sample::puma560_3j(),
-            ControllerSpec::Mrac {
+            ControllerSpec::from(flexarm_control::fu_adaptive::MracConfig {
                 omega_n: vec![10.0; 3],
                 zeta: vec![1.0; 3],
                 weights: (1.0, 0.1, 0.0),
                 rate: 1.0,
                 rates: Default::default(),
-                precision: Precision::F64,
-            },
+            }),
         ),
         (
             "fu_ar_self_tuning_puma560",
             flexarm_model::sample::puma560(),
-            ControllerSpec::ArSelfTuning {
+            ControllerSpec::from(flexarm_control::fu_adaptive::ArSelfTuningConfig {
                 order: 2,
                 forgetting: 0.99,
                 p0: 100.0,
                 gamma: vec![0.0; 6],
                 excitation: None,
-                precision: Precision::F64,
-            },
+            }),
         ),
     ]
     .into_iter()
@@ -427,7 +436,7 @@ fn fu_adaptive(c: &mut Criterion) {
             (
                 label,
                 if n == 3 { flexarm_model::sample::puma560_3j() } else { flexarm_model::sample::puma560() },
-                ControllerSpec::AdaptivePerturbation {
+                ControllerSpec::from(flexarm_control::perturbation::AdaptivePerturbationConfig {
                     forgetting: 0.98,
                     alpha: 1000.0,
                     q: [vec![1e6; n], vec![1.0; n]].concat(),
@@ -436,25 +445,27 @@ fn fu_adaptive(c: &mut Criterion) {
                     covariance: Default::default(),
                     dither: None,
                     affine: false,
-                    precision: Precision::F64,
-                },
+                    space: flexarm_control::perturbation::Space::Joint,
+                }),
             )
         },
     ))
     .chain(std::iter::once((
         "fu_resolved_motion_adaptive_puma560",
         flexarm_model::sample::puma560(),
-        ControllerSpec::ResolvedMotionAdaptive {
-            forgetting: 0.98,
-            alpha: 1000.0,
-            q: [vec![1e6; 6], vec![1.0; 6]].concat(),
-            r: vec![1e-4; 6],
-            discretisation: Default::default(),
-            covariance: Default::default(),
-            dither: None,
-            affine: false,
-            precision: Precision::F64,
-        },
+        ControllerSpec::from(flexarm_control::perturbation::ResolvedMotionAdaptiveConfig(
+            flexarm_control::perturbation::AdaptivePerturbationConfig {
+                forgetting: 0.98,
+                alpha: 1000.0,
+                q: [vec![1e6; 6], vec![1.0; 6]].concat(),
+                r: vec![1e-4; 6],
+                discretisation: Default::default(),
+                covariance: Default::default(),
+                dither: None,
+                affine: false,
+                space: flexarm_control::perturbation::Space::Joint,
+            },
+        )),
     ))) {
         let n = model.n();
         let mut ctl = spec.build(&model, 0.002, &q6[..n]).expect("a valid controller");

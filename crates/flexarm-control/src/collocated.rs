@@ -17,20 +17,37 @@
 
 use crate::poles::Pole;
 use crate::reference::IkReference;
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
 /// Settings of [`Collocated`] (the sampling period and the IK seed are the scenario's).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CollocatedConfig {
     /// The double pole of (5.5) for every joint.
     pub pole: Pole,
     /// Static compensation of the deflection (§5.2, Fig. 5).
     pub static_compensation: bool,
-    /// Inverse-kinematics settings.
+    /// Inverse-kinematics settings (not in a scenario: the standard ones).
+    #[serde(skip, default = "IkOptions::standard")]
     pub ik: IkOptions,
+}
+
+impl ControllerConfig for CollocatedConfig {
+    const LEGACY_IK_SEED: bool = true;
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, ..Needs::default() }
+    }
+    fn validate(&self, _: &Model, T: f64, _: &[f64]) -> Result<(), ControlError> {
+        spec::pole("controller.pole", self.pole, T)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Collocated::<S>::new(model, self, T, seed)))
+    }
 }
 
 impl CollocatedConfig {

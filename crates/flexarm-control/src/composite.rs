@@ -12,7 +12,8 @@
 //! measured state (`q_k`, `delta_k` and their backward differences).
 
 use crate::poles::Pole;
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, lit};
 use flexarm_model::Model;
 use flexarm_timescale::{self as ts, DiscreteModel, FastWorkspace, SlowWorkspace, TimescaleError};
@@ -29,7 +30,8 @@ pub enum ParameterSource {
 }
 
 /// Settings of [`Composite`] (the sampling period and the IK seed are the scenario's).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CompositeConfig {
     /// Slow double pole of (3.13).
     pub slow: Pole,
@@ -37,8 +39,26 @@ pub struct CompositeConfig {
     pub fast: Pole,
     /// Where the parameters come from.
     pub parameters: ParameterSource,
-    /// Inverse kinematics (desired-trajectory parameters).
+    /// Inverse kinematics (desired-trajectory parameters; not in a scenario: the standard ones).
+    #[serde(skip, default = "IkOptions::standard")]
     pub ik: IkOptions,
+}
+
+impl ControllerConfig for CompositeConfig {
+    const LEGACY_IK_SEED: bool = true;
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, ..Needs::default() }
+    }
+    fn validate(&self, _: &Model, T: f64, _: &[f64]) -> Result<(), ControlError> {
+        spec::pole("controller.slow", self.slow, T)?;
+        spec::pole("controller.fast", self.fast, T)
+    }
+    fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
+        Some((self.slow, self.fast))
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Composite::<S>::new(model, self, T, seed)?))
+    }
 }
 
 impl CompositeConfig {

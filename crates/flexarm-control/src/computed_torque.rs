@@ -14,20 +14,46 @@
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::reference::IkReference;
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
 /// Settings of [`ComputedTorque`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ComputedTorqueConfig {
     /// Continuous double pole (1/s), e.g. -20: `K_p = s^2`, `K_v = -2s`.
     pub s: f64,
     /// Fu's simplified form: `diag(D)` and gravity only (no velocity coupling, no damping).
     pub simplified: bool,
-    /// Inverse kinematics, when the reference has no joint part.
+    /// Inverse kinematics, when the reference has no joint part (not in a scenario: the standard ones).
+    #[serde(skip, default = "IkOptions::standard")]
     pub ik: IkOptions,
+}
+
+/// A continuous pole `s` (1/s) of computed torque must be negative.
+fn stable(s: f64) -> Result<(), ControlError> {
+    if s < 0.0 && s.is_finite() {
+        Ok(())
+    } else {
+        Err(spec::bad("controller.s", format!("{s} must be negative (a stable pole)")))
+    }
+}
+
+impl ControllerConfig for ComputedTorqueConfig {
+    const LEGACY_IK_SEED: bool = true;
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, _: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        stable(self.s)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| ComputedTorque::<S>::new(model, self, T, seed)))
+    }
 }
 
 impl ComputedTorqueConfig {
@@ -182,12 +208,26 @@ impl<T: Real> Law<T> for ComputedTorque<T> {
 }
 
 /// Settings of [`ComputedTorqueNe`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ComputedTorqueNeConfig {
     /// Continuous double pole (1/s): `K_p = s^2`, `K_v = -2s` (diagonal).
     pub s: f64,
     /// Where `q_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl ControllerConfig for ComputedTorqueNeConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, _: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        stable(self.s)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| ComputedTorqueNe::<S>::new(model, self, T, seed)))
+    }
 }
 
 /// Fu's computed torque in Newton-Euler form (5.3-69): one RNEA pass of the rigid design model at

@@ -28,7 +28,8 @@
 //! degrades the step (the last torque is held).
 
 use crate::joint_target::{JointTarget, Rates};
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -37,6 +38,7 @@ use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::Model;
 use flexarm_numeric::to_f64;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
 
 /// The exact transition over `T` of `a y_ddot + b y_dot + y = r` with `r` held: `(Phi, Gamma)`.
 fn second_order_zoh(a: f64, b: f64, T: f64) -> (Matrix2<f64>, Vector2<f64>) {
@@ -65,7 +67,8 @@ fn second_order_zoh(a: f64, b: f64, T: f64) -> (Matrix2<f64>, Vector2<f64>) {
 }
 
 /// Settings of [`Mrac`]: per joint (n entries) where a list.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MracConfig {
     /// Model natural frequencies `omega_n > 0` (rad/s).
     pub omega_n: Vec<f64>,
@@ -76,7 +79,28 @@ pub struct MracConfig {
     /// Adaptation rate `mu > 0`.
     pub rate: f64,
     /// Where `x_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl ControllerConfig for MracConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        let n = model.n();
+        per_joint("controller.omega_n", &self.omega_n, n, |v| v > 0.0, "positive")?;
+        per_joint("controller.zeta", &self.zeta, n, |v| v > 0.0, "positive")?;
+        let w = self.weights;
+        let k = [w.0, w.1, w.2];
+        if k.iter().any(|v| !v.is_finite()) || k.iter().all(|v| *v == 0.0) {
+            return Err(bad("controller.weights", format!("{w:?}: finite and not all zero (5.8-4)")));
+        }
+        spec::positive("rate", self.rate, "")
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Mrac::<S>::new(model, self, T, seed)))
+    }
 }
 
 /// Dubowsky & DesForges' model-referenced adaptive control, generic over the scalar.
@@ -249,7 +273,8 @@ impl<T: Real> Law<T> for Mrac<T> {
 }
 
 /// Settings of [`ArSelfTuning`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ArSelfTuningConfig {
     /// AR order `n >= 1`.
     pub order: usize,
@@ -260,7 +285,29 @@ pub struct ArSelfTuningConfig {
     /// Effort weights `gamma_i >= 0` (n).
     pub gamma: Vec<f64>,
     /// Declared excitation: a seeded +-amplitude sequence added to `u` (N m), or none.
+    #[serde(default)]
     pub excitation: Option<f64>,
+}
+
+impl ControllerConfig for ArSelfTuningConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        if self.order == 0 {
+            return Err(bad("controller.order", "the AR order must be at least 1 (5.8-9)".into()));
+        }
+        let mu = self.forgetting;
+        if !(mu > 0.0 && mu <= 1.0) {
+            return Err(bad("controller.forgetting", format!("mu = {mu} must be in (0, 1] (5.8-14)")));
+        }
+        spec::positive("p0", self.p0, "")?;
+        per_joint("controller.gamma", &self.gamma, model.n(), |v| v >= 0.0, ">= 0 (5.8-16)")?;
+        spec::amplitude("excitation", self.excitation)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| ArSelfTuning::<S>::new(model, self, T, seed)))
+    }
 }
 
 /// Koivo & Guo's AR self-tuning controller, generic over the scalar.

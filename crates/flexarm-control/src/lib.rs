@@ -16,7 +16,9 @@
 //! target needs: the [`Controller`] trait and its types, [`poles`], and the model-free
 //! [`adaptive::AdaptiveCore`] (estimator + laws (4.7)-(4.8)); it allocates at construction only.
 //!
-//! - [`spec`]: the registry, [`ControllerSpec`] (one variant per controller) and its `build`.
+//! - [`spec`]: the registry: one line per controller naming its config ([`LawConfig`]), the
+//!   scenario's [`ControllerSpec`] (law, scalar, older IK seed), [`ControllerConfig`] (each config's
+//!   `validate`, `needs` and `build`, in the controller's file) and [`Needs`].
 //! - [`collocated`]: the rigid-model joint-space law (5.3)-(5.4), optionally with static compensation (§5.2).
 //! - [`composite`]: the non-collocated two-time-scale law (3.10) + (3.15) with calculated parameters.
 //! - [`adaptive`]: the self-tuning law (4.7) + (4.8) with recursive least squares (§4).
@@ -68,9 +70,15 @@ pub mod spec;
 pub mod variable_structure;
 
 #[cfg(feature = "std")]
-pub use spec::{ControlError, ControllerSpec, Precision};
+pub use spec::{ControlError, ControllerConfig, ControllerSpec, LawConfig, Needs, Precision};
 
 use alloc::string::String;
+
+/// Whether `v` is its type's default (serde's `skip_serializing_if` of optional fields).
+#[cfg(feature = "std")]
+pub(crate) fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
 use alloc::vec::Vec;
 pub use flexarm_numeric::Real;
 use nalgebra::DVector;

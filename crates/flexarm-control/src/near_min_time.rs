@@ -18,21 +18,51 @@
 //! the zone's edge, `(0.16 + 0.8) B_i`, stays within the bound.
 
 use crate::joint_target::Rates;
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data, Real, lit};
 use flexarm_model::Model;
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
 /// Settings of [`NearMinTime`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NearMinTimeConfig {
     /// The target pose `q_f` (n).
     pub target: Vec<f64>,
     /// Torque bounds `u_max,i > 0` (n), with `|g_i(q_f)| < u_max,i`.
     pub u_max: Vec<f64>,
     /// Where `q_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl ControllerConfig for NearMinTimeConfig {
+    fn needs(&self) -> Needs {
+        Needs::default()
+    }
+    fn validate(&self, model: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        let n = model.n();
+        spec::per_joint("controller.target", &self.target, n, |_| true, "finite")?;
+        spec::per_joint("controller.u_max", &self.u_max, n, |v| v > 0.0, "positive")?;
+        let (_, g) = NearMinTime::<f64>::linearisation(model, &self.target);
+        if let Some(i) = (0..n).find(|&i| g[i].abs() >= self.u_max[i]) {
+            return Err(spec::bad(
+                "controller.u_max",
+                alloc::format!(
+                    "joint {i}: |c_i| = |g_i(q_f)| = {:.4} N m is not below u_max = {} N m: the arm cannot hold the target (5.4-16)",
+                    g[i].abs(),
+                    self.u_max[i]
+                ),
+            ));
+        }
+        Ok(())
+    }
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| NearMinTime::<S>::new(model, self, T)))
+    }
 }
 
 /// `w T` of the terminal linear law.

@@ -14,7 +14,8 @@
 //! with `K_p = alpha_0`, `K_v = alpha_1` (an extension: the seed does not track).
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{Data, Real, lit};
 use flexarm_model::Model;
 use nalgebra::DVector;
@@ -31,7 +32,8 @@ pub enum DecoupledInput {
 }
 
 /// Settings of [`NonlinearDecoupled`]: per joint (n entries each).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NonlinearDecoupledConfig {
     /// `alpha_0i > 0`.
     pub alpha0: Vec<f64>,
@@ -40,9 +42,26 @@ pub struct NonlinearDecoupledConfig {
     /// `lambda_i != 0`.
     pub lambda: Vec<f64>,
     /// The input `w`.
+    #[serde(default)]
     pub input: DecoupledInput,
     /// Where `theta_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl ControllerConfig for NonlinearDecoupledConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        let n = model.n();
+        spec::per_joint("controller.alpha0", &self.alpha0, n, |v| v > 0.0, "positive")?;
+        spec::per_joint("controller.alpha1", &self.alpha1, n, |v| v > 0.0, "positive")?;
+        spec::per_joint("controller.lambda", &self.lambda, n, |v| v != 0.0, "non-zero")
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| NonlinearDecoupled::<S>::new(model, self, T, seed)))
+    }
 }
 
 impl NonlinearDecoupledConfig {

@@ -24,7 +24,8 @@
 //! The output is armature voltages ([`Command::Voltage`]): the plant needs dc motors.
 
 use crate::joint_target::{JointTarget, Rates};
-use crate::{Command, Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Command, Controller, Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data, Real, lit};
@@ -81,28 +82,58 @@ pub enum Derivative {
 }
 
 /// Settings of [`PdServo`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PdServoConfig {
     /// Design natural frequency `omega_n` per joint (rad/s); empty: `omega_r / 2` (5.3-39).
+    #[serde(default)]
     pub omega_n: Vec<f64>,
     /// Damping ratio `zeta >= 1` (5.3-37).
     pub zeta: f64,
     /// Motor constants, one per joint.
     pub motors: Vec<MotorConstants>,
     /// What is known of the resonance.
+    #[serde(default)]
     pub resonance: Resonance,
     /// Accept `omega_n > omega_r / 2` (for studies of (5.3-39)).
+    #[serde(default)]
     pub allow_resonance: bool,
     /// Gravity feedforward (5.3-63).
+    #[serde(default)]
     pub gravity_feedforward: bool,
     /// Where the derivative acts.
+    #[serde(default)]
     pub derivative: Derivative,
-    /// Set-point period (s), a whole multiple of `T`; `None`: set points every `T`.
+    /// Set-point period (s), a whole multiple of `T` (Fu §5.2: 0.028 with `T` = 0.000875); `None`:
+    /// set points every `T`.
+    #[serde(default)]
     pub setpoint_period: Option<f64>,
     /// Refuse a `T` longer than (5.3-70), `1 / (20 f_o)` with `f_o = max omega_n / 2 pi`.
+    #[serde(default)]
     pub sampling_rule: bool,
     /// Where `theta_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl PdServoConfig {
+    fn design(&self, model: &Model, T: f64, seed: &[f64]) -> Result<PdServoDesign, ControlError> {
+        PdServoDesign::new(model, self, T, seed)
+            .map_err(|(f, r)| spec::bad(&if f == "T" { f } else { alloc::format!("controller.{f}") }, r))
+    }
+}
+
+impl ControllerConfig for PdServoConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, command: Command::Voltage, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, T: f64, seed: &[f64]) -> Result<(), ControlError> {
+        self.design(model, T, seed).map(|_| ())
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        let design = self.design(model, T, seed)?;
+        Ok(spec::in_precision!(p, model, |S| PdServo::<S>::new(model, self, design.clone(), T, seed)))
+    }
 }
 
 /// The servo's per-joint design, in f64: what (5.3-36)-(5.3-46) give.

@@ -23,13 +23,15 @@
 //! `+-amplitude` sequence added to `du`) keeps the identification excited; it is off by default.
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, Real, lit};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, TaskSpace};
 use flexarm_numeric::{Lu, to_f64};
 use flexarm_opcount::Dual;
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
 /// How `F(0)`, `G(0)` are obtained from `A = df/dx`, `B = df/du` over the period `T`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -105,7 +107,8 @@ pub fn hand_map_at_rest(model: &Model, q: &[f64]) -> DMatrix<f64> {
 }
 
 /// Settings of [`AdaptivePerturbation`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AdaptivePerturbationConfig {
     /// Weighting factor `rho` in (0, 1) (5.8-30), (5.8-34).
     pub forgetting: f64,
@@ -115,19 +118,108 @@ pub struct AdaptivePerturbationConfig {
     pub q: Vec<f64>,
     /// Diagonal of `R` (n entries, `> 0`) (5.8-38).
     pub r: Vec<f64>,
-    /// How `F(0)`, `G(0)` are discretised.
+    /// How `F(0)`, `G(0)` are discretised ((5.8-36)/(5.8-37) printed, series, exact).
+    #[serde(default)]
     pub discretisation: Discretisation,
-    /// Which (5.8-33).
+    /// Which covariance update (5.8-33): with the `1/rho` of forgetting, or as printed.
+    #[serde(default)]
     pub covariance: CovarianceUpdate,
     /// Declared dither amplitude added to `du` (N m), or none.
+    #[serde(default)]
     pub dither: Option<f64>,
     /// An extension: identify an affine model `dx(k+1) = F dx + G du + b` (a constant regressor
     /// appended to `z`), so that the torque the feedforward's model error leaves, which (5.8-20)
     /// has no term for, is estimated in `b` instead of bending `F` and `G`; (5.8-39) then uses
     /// `F dx + b`. Off: the seed's model.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub affine: bool,
-    /// Joint or hand coordinates of the perturbation state.
+    /// Joint or hand coordinates of the perturbation state (not in a scenario: the variant,
+    /// `AdaptivePerturbation` or `ResolvedMotionAdaptive`, chooses).
+    #[serde(skip)]
     pub space: Space,
+}
+
+/// Lee & Chung's resolved motion adaptive control (§5.8.4): the adaptive perturbation law's
+/// fields, the hand state (5.8-46) of a square task as its state ([`Space::Hand`]), the N-E
+/// feedforward on the joint reference resolved from the hand set points (5.7-11), (5.7-14).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct ResolvedMotionAdaptiveConfig(pub AdaptivePerturbationConfig);
+
+impl AdaptivePerturbationConfig {
+    fn check(&self, model: &Model, ik_seed: &[f64]) -> Result<(), ControlError> {
+        let n = model.n();
+        if self.space == Space::Hand {
+            let ts = model.task_space();
+            if ts.dim() != n || ts == TaskSpace::PositionYawPitch {
+                return Err(bad(
+                    "controller",
+                    format!(
+                        "resolved motion adaptive control needs a square task (dim = n = {n}) with the hand state (5.8-46); the task {ts:?} has dim {}",
+                        ts.dim()
+                    ),
+                ));
+            }
+            spec::start_rank(model, ik_seed, 1e8)?;
+        }
+        if model.m() != 0 {
+            return Err(bad(
+                "controller_model",
+                format!(
+                    "adaptive perturbation identifies the [q; q_dot] map of a rigid design model; this one has {} fictitious joints",
+                    model.m()
+                ),
+            ));
+        }
+        let rho = self.forgetting;
+        if !(rho > 0.0 && rho < 1.0) {
+            return Err(bad("controller.forgetting", format!("rho = {rho} must be in (0, 1) (5.8-34)")));
+        }
+        let alpha = self.alpha;
+        if !(alpha > 0.0 && alpha.is_finite()) {
+            return Err(bad("controller.alpha", format!("P(0) = alpha I needs alpha > 0, not {alpha} (5.8-35)")));
+        }
+        per_joint("controller.q", &self.q, 2 * n, |v| v >= 0.0, ">= 0 (Q positive semidefinite, 5.8-38)").map_err(
+            |e| match e {
+                ControlError::BadField { field, reason } => ControlError::BadField {
+                    field,
+                    reason: reason.replace("one per actual joint", "2n: positions then rates"),
+                },
+                e => e,
+            },
+        )?;
+        if self.q.iter().all(|v| *v == 0.0) {
+            return Err(bad("controller.q", "Q = 0 asks for no feedback at all (5.8-38)".into()));
+        }
+        per_joint("controller.r", &self.r, n, |v| v > 0.0, "> 0 (R positive definite, 5.8-38)")?;
+        spec::amplitude("dither", self.dither)
+    }
+}
+
+impl ControllerConfig for AdaptivePerturbationConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
+        AdaptivePerturbationConfig { space: Space::Joint, ..self.clone() }.check(model, ik_seed)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        let config = AdaptivePerturbationConfig { space: Space::Joint, ..self.clone() };
+        Ok(spec::in_precision!(p, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, seed)))
+    }
+}
+
+impl ControllerConfig for ResolvedMotionAdaptiveConfig {
+    fn needs(&self) -> Needs {
+        self.0.needs()
+    }
+    fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
+        AdaptivePerturbationConfig { space: Space::Hand, ..self.0.clone() }.check(model, ik_seed)
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        let config = AdaptivePerturbationConfig { space: Space::Hand, ..self.0.clone() };
+        Ok(spec::in_precision!(p, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, seed)))
+    }
 }
 
 /// `A = df/dx` (2n x 2n) and `B = df/du` (2n x n) of `x_dot = [q_dot; q_ddot(q, q_dot, u)]` on a

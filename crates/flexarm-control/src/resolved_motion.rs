@@ -23,7 +23,9 @@
 //! (5.7-32), `e_ddot + k_1 e_dot + k_2 e = 0`. Square tasks only.
 
 use crate::joint_target::rnea_with_damping;
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
+use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data, Lu, Real, lit};
@@ -74,27 +76,117 @@ pub enum NullSpace {
 }
 
 /// Settings of [`Rmrc`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RmrcConfig {
-    /// The weighting `A` of (5.7-23) (n x n, symmetric positive definite); `None`: identity.
-    pub weighting: Option<DMatrix<f64>>,
+    /// The weighting `A` of (5.7-23), rows of an n x n symmetric positive definite matrix; empty: identity.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub weighting: Vec<Vec<f64>>,
     /// Damping `lambda >= 0` of the resolution (0: none).
+    #[serde(default)]
     pub damping: f64,
-    /// Hand feedback (an extension).
+    /// Hand feedback (an extension; default open loop, as Whitney).
+    #[serde(default)]
     pub feedback: HandFeedback,
-    /// Null-space task.
+    /// Null-space task (beyond the seed).
+    #[serde(default)]
     pub null_space: NullSpace,
-    /// The joint servo's double pole `s < 0` (computed torque, N-E form).
+    /// The joint servo's double pole `s < 0` (computed torque, N-E form), 1/s.
+    #[serde(default = "default_servo_pole")]
     pub servo_pole: f64,
     /// Condition number of `N A^-1 N^T` above which the step is degraded.
+    #[serde(default = "default_max_condition")]
     pub max_condition: f64,
+}
+
+fn default_servo_pole() -> f64 {
+    -20.0
+}
+
+fn default_max_condition() -> f64 {
+    1e8
+}
+
+/// `controller.max_condition` must exceed 1.
+fn condition_bound(c: f64) -> Result<(), ControlError> {
+    if c > 1.0 { Ok(()) } else { Err(bad("controller.max_condition", format!("{c} must exceed 1"))) }
+}
+
+/// `controller.<name>` a finite gain `>= 0`.
+fn gain(field: &str, g: f64) -> Result<(), ControlError> {
+    if g >= 0.0 && g.is_finite() { Ok(()) } else { Err(bad(field, format!("gain {g} must be finite and >= 0"))) }
+}
+
+impl RmrcConfig {
+    /// The weighting `A` as a matrix (`None`: identity); the rows must be `n x n` ([`ControllerConfig::validate`]).
+    pub fn weighting_matrix(&self) -> Option<DMatrix<f64>> {
+        let n = self.weighting.len();
+        (n > 0).then(|| DMatrix::from_fn(n, n, |r, c| self.weighting[r][c]))
+    }
+}
+
+impl ControllerConfig for RmrcConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
+        let (n, dim) = (model.n(), model.task_space().dim());
+        if dim > n {
+            return Err(bad(
+                "controller",
+                format!(
+                    "resolved motion needs at least as many joints as task coordinates: the task has {dim}, the arm {n}"
+                ),
+            ));
+        }
+        if !self.weighting.is_empty() {
+            if self.weighting.len() != n || self.weighting.iter().any(|r| r.len() != n) {
+                return Err(bad("controller.weighting", format!("needs {n} rows of {n} entries")));
+            }
+            let A = self.weighting_matrix().unwrap_or_else(|| DMatrix::identity(n, n));
+            let sym = (0..n).all(|r| (0..n).all(|c| (A[(r, c)] - A[(c, r)]).abs() <= 1e-12 * (1.0 + A[(r, c)].abs())));
+            if !sym || A.iter().any(|v| !v.is_finite()) || A.clone().cholesky().is_none() {
+                return Err(bad("controller.weighting", "must be symmetric positive definite (5.7-23)".into()));
+            }
+        }
+        if !(self.damping >= 0.0 && self.damping.is_finite()) {
+            return Err(bad("controller.damping", format!("{} must be finite and >= 0", self.damping)));
+        }
+        match self.feedback {
+            HandFeedback::Open => {}
+            HandFeedback::Commanded { gain: g } | HandFeedback::Measured { gain: g } => gain("controller.feedback", g)?,
+        }
+        match &self.null_space {
+            NullSpace::None => {}
+            NullSpace::RestPosture { rest, gain: g } => {
+                per_joint("controller.null_space", rest, n, |_| true, "finite")?;
+                gain("controller.null_space", *g)?;
+            }
+            NullSpace::JointLimits { lower, upper, gain: g } => {
+                per_joint("controller.null_space", lower, n, |_| true, "finite")?;
+                per_joint("controller.null_space", upper, n, |_| true, "finite")?;
+                if let Some(i) = (0..n).find(|&i| !(upper[i] > lower[i])) {
+                    return Err(bad("controller.null_space", format!("joint {i}: upper limit must exceed the lower")));
+                }
+                gain("controller.null_space", *g)?;
+            }
+        }
+        if !(self.servo_pole < 0.0 && self.servo_pole.is_finite()) {
+            return Err(bad("controller.servo_pole", format!("{} must be negative (a stable pole)", self.servo_pole)));
+        }
+        condition_bound(self.max_condition)?;
+        spec::start_rank(model, ik_seed, self.max_condition)
+    }
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Rmrc::<S>::new(model, self, T)))
+    }
 }
 
 impl RmrcConfig {
     /// Unweighted, undamped, open loop, servo pole -20, condition bound 1e8.
     pub fn whitney() -> RmrcConfig {
         RmrcConfig {
-            weighting: None,
+            weighting: Vec::new(),
             damping: 0.0,
             feedback: HandFeedback::Open,
             null_space: NullSpace::None,
@@ -261,7 +353,7 @@ impl<T: Real> Rmrc<T> {
     /// A controller for `model` at period `T`. Panics on sizes the registry checks (weighting n x n).
     pub fn new(model: &Model, config: &RmrcConfig, T: f64) -> Rmrc<T> {
         let (n, nv, d) = (model.n(), model.nv(), model.task_space().dim());
-        let A_inv = match &config.weighting {
+        let A_inv = match &config.weighting_matrix() {
             None => DMatrix::identity(n, n),
             Some(A) => A.clone().try_inverse().expect("the registry checks A is positive definite"),
         };
@@ -438,14 +530,38 @@ pub fn hand_to_base<T: Real>(R_h: &Matrix3<T>, hand: &nalgebra::Vector6<T>) -> n
 }
 
 /// Settings of [`Rmac`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RmacConfig {
     /// Velocity gain `k_1 > 0` (1/s).
     pub k1: f64,
     /// Position gain `k_2 > 0` (1/s^2).
     pub k2: f64,
     /// Condition number of `N` above which the step is degraded.
+    #[serde(default = "default_max_condition")]
     pub max_condition: f64,
+}
+
+impl ControllerConfig for RmacConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
+        let (n, dim) = (model.n(), model.task_space().dim());
+        if dim != n {
+            return Err(bad(
+                "controller",
+                format!("RMAC (5.7-36) inverts N: it needs a square task, here {dim} coordinates for {n} joints"),
+            ));
+        }
+        spec::positive("k1", self.k1, " (5.7-32)")?;
+        spec::positive("k2", self.k2, " (5.7-32)")?;
+        condition_bound(self.max_condition)?;
+        spec::start_rank(model, ik_seed, self.max_condition)
+    }
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Rmac::<S>::new(model, self, T)))
+    }
 }
 
 impl RmacConfig {
@@ -686,7 +802,8 @@ pub struct ContactCommand {
 }
 
 /// Settings of [`Rmfc`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RmfcConfig {
     /// `K_v > 0` of (5.7-41) (1/s).
     pub kv: f64,
@@ -694,12 +811,64 @@ pub struct RmfcConfig {
     pub kp: f64,
     /// The load's mass `m` of (5.7-43) (kg), > 0.
     pub mass: f64,
-    /// The load's principal moments `I_xx, I_yy, I_zz` (kg m^2), > 0.
+    /// The load's principal moments `(I_xx, I_yy, I_zz)` (kg m^2), > 0.
     pub inertia: [f64; 3],
     /// Force convergence (5.7-45): `None` is plain (5.7-44).
+    #[serde(default)]
     pub convergence: Option<ForceConvergence>,
-    /// A commanded contact force (an extension).
+    /// A commanded contact force along a surface normal (an extension).
+    #[serde(default)]
     pub contact: Option<ContactCommand>,
+}
+
+impl ControllerConfig for RmfcConfig {
+    fn needs(&self) -> Needs {
+        Needs {
+            ik_seed: true,
+            force_sensor: self.convergence.is_some(),
+            environment: self.contact.is_some(),
+            ..Needs::default()
+        }
+    }
+    fn validate(&self, _: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        spec::positive("kv", self.kv, " (5.7-42)")?;
+        spec::positive("kp", self.kp, " (5.7-42)")?;
+        spec::positive("mass", self.mass, " (5.7-43)")?;
+        if self.inertia.iter().any(|v| !(*v > 0.0 && v.is_finite())) {
+            return Err(bad(
+                "controller.inertia",
+                format!("{:?}: each moment must be positive (5.7-43)", self.inertia),
+            ));
+        }
+        if let Some(fc) = self.convergence {
+            if !(fc.threshold >= 0.0 && fc.threshold.is_finite()) {
+                return Err(bad(
+                    "controller.convergence.threshold",
+                    format!("{} must be finite and >= 0", fc.threshold),
+                ));
+            }
+            if fc.iterations == 0 {
+                return Err(bad("controller.convergence.iterations", "N must be at least 1 (5.7-45)".into()));
+            }
+        }
+        if let Some(c) = self.contact {
+            let nn = [c.normal.0, c.normal.1, c.normal.2];
+            if !(nn.iter().all(|v| v.is_finite()) && nn.iter().any(|v| *v != 0.0)) {
+                return Err(bad("controller.contact.normal", format!("{:?} must be finite and non-zero", c.normal)));
+            }
+            spec::positive("contact.force", c.force, "")?;
+            if self.convergence.is_none() {
+                return Err(bad(
+                    "controller.convergence",
+                    "a contact force needs force convergence (the sensor closes the force loop)".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| Rmfc::<S>::new(model, self, T)))
+    }
 }
 
 /// Wu & Paul's force convergence (5.7-45): `F_a(k+1) = F_a(k) + Delta F / (j + 1)` while

@@ -16,16 +16,19 @@
 //! adds `q_ddot^d`.
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
-use crate::{Desired, Law, Measurement, StepReport};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_dynamics::{Data, Real, lit};
 use flexarm_model::Model;
 use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
 
 /// Settings of [`VariableStructure`]: per joint (n entries each).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VariableStructureConfig {
     /// Surface slopes `c_i > 0` (1/s): the sliding-mode decay rate of (5.5-7).
     pub c: Vec<f64>,
@@ -34,11 +37,33 @@ pub struct VariableStructureConfig {
     /// Reaching margin `eta_i > 0` (rad/s^2).
     pub eta: Vec<f64>,
     /// Boundary-layer width `phi >= 0` of `sat(s/phi)` (rad/s); 0 is the sign function.
+    #[serde(default)]
     pub phi: f64,
     /// Track the reference's rates (an extension) instead of regulating to its position.
+    #[serde(default)]
     pub tracking: bool,
     /// Where `q_dot` comes from.
+    #[serde(default, skip_serializing_if = "crate::is_default")]
     pub rates: Rates,
+}
+
+impl ControllerConfig for VariableStructureConfig {
+    fn needs(&self) -> Needs {
+        Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
+    }
+    fn validate(&self, model: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
+        let n = model.n();
+        spec::per_joint("controller.c", &self.c, n, |v| v > 0.0, "positive")?;
+        spec::per_joint("controller.rho", &self.rho, n, |v| v >= 0.0, ">= 0")?;
+        spec::per_joint("controller.eta", &self.eta, n, |v| v > 0.0, "positive")?;
+        if !(self.phi >= 0.0 && self.phi.is_finite()) {
+            return Err(spec::bad("controller.phi", format!("{} must be finite and >= 0", self.phi)));
+        }
+        Ok(())
+    }
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(spec::in_precision!(p, model, |S| VariableStructure::<S>::new(model, self, T, seed)))
+    }
 }
 
 /// Young's variable structure controller, generic over the scalar.

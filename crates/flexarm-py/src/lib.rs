@@ -680,8 +680,8 @@ fn build_controller(
         return Err(PyValueError::new_err(format!("ik_seed[{i}] = {} is not finite", seed[i])));
     }
     let ctl = spec.build(model, T, &seed).map_err(scenario_err)?;
-    // Resolved motion force control reads a wrist wrench.
-    let wrench = matches!(spec, flexarm_control::ControllerSpec::Rmfc { .. });
+    // A law that reads the wrist sensor (its declared needs) gets a wrench buffer.
+    let wrench = spec.needs().force_sensor;
     Ok(PyController::new(ctl, model, None, 0, wrench))
 }
 

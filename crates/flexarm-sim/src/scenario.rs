@@ -388,6 +388,29 @@ impl Scenario {
         if let Some(f) = &self.force_sensor {
             f.validate().or_else(|reason| bad("force_sensor", reason))?;
         }
+        // What the law declares it reads and commands, before anything is built.
+        let needs = self.controller.needs();
+        let kind = self.controller.kind();
+        if needs.force_sensor && self.force_sensor.is_none() {
+            return bad(
+                "force_sensor",
+                format!("{kind} reads a wrist force/torque sensor: give `force_sensor: Some(ForceSensor())`"),
+            );
+        }
+        if needs.environment && self.environment.is_none() {
+            return bad(
+                "environment",
+                format!("{kind} commands a contact force: give `environment: Some(Environment(...))`"),
+            );
+        }
+        if needs.command == flexarm_control::Command::Voltage && self.actuator.is_ideal() {
+            return bad(
+                "actuator",
+                format!(
+                    "{kind} commands armature voltages: the scenario needs `actuator: DcMotors([...])`, one motor per joint"
+                ),
+            );
+        }
         Ok(())
     }
 }

@@ -122,7 +122,7 @@ impl<T: Real> AdaptiveCore<T> {
             }
             None => (0.0, 0),
         };
-        let mut rls = Rls::with_prior(theta0, config.rls);
+        let mut rls = Rls::with_prior(theta0, config.rls());
         let noise_gain = RegressionFilter::second_difference_noise_gain(filter_a, order);
         rls.set_robust(flexarm_estimation::Robust {
             dead_zone: robust.dead_zone_width(N, T, noise_gain),
@@ -130,7 +130,7 @@ impl<T: Real> AdaptiveCore<T> {
         });
         let mut excitation_at = alloc::vec::Vec::with_capacity(n);
         let mut table = alloc::vec::Vec::new();
-        if let Some(ex) = config.excitation {
+        if let Some(ex) = config.excitation() {
             for i in 0..n {
                 excitation_at.push(table.len());
                 table.extend((0..Excitation::period(i)).map(|k| lit::<T>(ex.value(i, k))));
@@ -142,7 +142,7 @@ impl<T: Real> AdaptiveCore<T> {
             T: lit(T),
             zf: pair(config.fast),
             pairing: config.pairing,
-            excitation: config.excitation,
+            excitation: config.excitation(),
             K_s: DVector::from_iterator(m, K_s.iter().map(|&k| lit(k))),
             K_d: DVector::from_iterator(m, K_d.iter().map(|&k| lit(k))),
             T_half: lit::<T>(T) * lit::<T>(0.5),

@@ -180,6 +180,11 @@ impl RobustEstimation {
         *self != RobustEstimation::default()
     }
 
+    /// Whether every option is off (the paper's estimator).
+    pub fn is_inactive(&self) -> bool {
+        !self.is_active()
+    }
+
     /// The estimator's dead zone `d0` for `N = n + m` outputs at period `T`, with `g` the filter's
     /// [`RegressionFilter::second_difference_noise_gain`].
     pub fn dead_zone_width(&self, N: usize, T: f64, g: f64) -> f64 {
@@ -187,34 +192,62 @@ impl RobustEstimation {
     }
 }
 
-/// Settings of [`Adaptive`].
+/// Settings of [`Adaptive`]: the poles, the estimator (4.5)-(4.6) with its reset, the pairing, the
+/// excitation and the robust options.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "std", serde(deny_unknown_fields))]
 pub struct AdaptiveConfig {
     /// Slow double pole.
     pub slow: Pole,
     /// Fast double pole.
     pub fast: Pole,
-    /// The estimator.
-    pub rls: RlsConfig,
+    /// Forgetting factor `gamma` of (4.5)-(4.6), in (0, 1].
+    pub forgetting: f64,
+    /// Initial covariance `P_0 = p0 I`, > 0.
+    pub p0: f64,
+    /// Reset `P` to `P_0` when a diagonal element exceeds this (§5.3).
+    pub reset_above: f64,
     /// Regression pairing.
     pub pairing: Pairing,
-    /// Persistent excitation (None: off).
-    pub excitation: Option<Excitation>,
-    /// The robust variants of the estimator (default: none, the paper's).
+    /// Persistent-excitation amplitude (N m, [`Excitation`]); None for none.
+    pub excitation: Option<f64>,
+    /// The robust variants of the estimator (filtered regression, dead zone, projection,
+    /// bounded covariance); absent: the paper's estimator.
+    #[cfg_attr(feature = "std", serde(default, skip_serializing_if = "RobustEstimation::is_inactive"))]
     pub robust: RobustEstimation,
 }
 
 impl AdaptiveConfig {
     /// §5.3: poles from s = -20 / -60 (with T = 5 ms), RLS (0.8, 20 I, reset above 50), 50 N m excitation, centred pairing.
     pub fn bodur_sezer_1993() -> AdaptiveConfig {
+        let rls = RlsConfig::bodur_sezer_1993();
         AdaptiveConfig {
             slow: Pole::bodur_sezer_slow(),
             fast: Pole::bodur_sezer_fast(),
-            rls: RlsConfig::bodur_sezer_1993(),
+            forgetting: rls.forgetting,
+            p0: rls.p0,
+            reset_above: 50.0,
             pairing: Pairing::Centred,
-            excitation: Some(Excitation::bodur_sezer_1993()),
+            excitation: Some(Excitation::bodur_sezer_1993().amplitude),
             robust: RobustEstimation::default(),
         }
+    }
+
+    /// The estimator (4.5)-(4.6): the paper's form, reset when a diagonal element of `P` exceeds
+    /// `reset_above`.
+    pub fn rls(&self) -> RlsConfig {
+        RlsConfig {
+            forgetting: self.forgetting,
+            p0: self.p0,
+            reset: flexarm_estimation::ResetRule::DiagonalAbove(self.reset_above),
+            form: flexarm_estimation::RlsForm::BodurSezer,
+        }
+    }
+
+    /// The persistent excitation, if any.
+    pub fn excitation(&self) -> Option<Excitation> {
+        self.excitation.map(|amplitude| Excitation { amplitude })
     }
 }
 

@@ -1,14 +1,80 @@
 //! The `std` wrapper of the adaptive controller: the prior `Theta_0` from the model, and the
 //! controller on the simulator's f64 interface.
 
-use super::{AdaptiveConfig, AdaptiveCore, Pairing};
+use super::{AdaptiveConfig, AdaptiveCore, Pairing, RobustEstimation};
+use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad};
 use crate::{Controller, Desired, Measurement, StepReport};
 use alloc::{format, string::String, vec, vec::Vec};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
 use flexarm_numeric::{Real, lit};
+use flexarm_opcount::Counted;
 use flexarm_timescale::TimescaleError;
 use nalgebra::{DMatrix, DVector};
+
+impl ControllerConfig for AdaptiveConfig {
+    const LEGACY_IK_SEED: bool = true;
+    fn needs(&self) -> Needs {
+        // The prior comes from the measured start, not from inverse kinematics.
+        Needs::default()
+    }
+    fn validate(&self, _: &Model, T: f64, _: &[f64]) -> Result<(), ControlError> {
+        check_robust(&self.robust, T)?;
+        spec::pole("controller.slow", self.slow, T)?;
+        spec::pole("controller.fast", self.fast, T)?;
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return Err(bad("controller.forgetting", format!("{} must be in (0, 1]", self.forgetting)));
+        }
+        spec::positive("p0", self.p0, "")?;
+        if !(self.reset_above > 0.0) {
+            return Err(bad("controller.reset_above", format!("{} must be positive", self.reset_above)));
+        }
+        spec::amplitude("excitation", self.excitation)
+    }
+    fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
+        Some((self.slow, self.fast))
+    }
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(match p {
+            Precision::F64 => Box::new(Adaptive::<f64>::new(model, self, T, None)?),
+            Precision::F32 => Box::new(Adaptive::<f32>::new(model, self, T, None)?),
+            Precision::Counted => Box::new(Adaptive::<Counted>::new(model, self, T, None)?),
+        })
+    }
+}
+
+/// The robust estimator's fields, each refusal naming `controller.robust.<field>`.
+fn check_robust(r: &RobustEstimation, T: f64) -> Result<(), ControlError> {
+    if let Some(f) = &r.filter {
+        f.pole_at(T).map_err(|reason| bad("controller.robust.filter", format!("{f:?}: {reason}")))?;
+    }
+    if !(r.noise_std >= 0.0 && r.noise_std.is_finite()) {
+        return Err(bad("controller.robust.noise_std", format!("{} must be a finite std >= 0", r.noise_std)));
+    }
+    if !(r.dead_zone >= 0.0 && r.dead_zone.is_finite()) {
+        return Err(bad("controller.robust.dead_zone", format!("{} must be a finite multiple >= 0", r.dead_zone)));
+    }
+    if r.dead_zone > 0.0 && r.noise_std == 0.0 {
+        return Err(bad(
+            "controller.robust.dead_zone",
+            "a dead zone needs the declared noise level `noise_std` > 0".into(),
+        ));
+    }
+    if let Some(p) = r.projection
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(bad(
+            "controller.robust.projection",
+            format!("{p}: the box must have a positive finite half-width (an empty set otherwise)"),
+        ));
+    }
+    if let Some(c) = r.max_trace
+        && !(c > 0.0 && c.is_finite())
+    {
+        return Err(bad("controller.robust.max_trace", format!("{c} must be positive and finite")));
+    }
+    Ok(())
+}
 
 /// `Theta = [E, -T E c]` of the model at the state `(x, v)`: the prior, and the true value in tests.
 pub fn model_theta(model: &Model, x: &DVector<f64>, v: &DVector<f64>, T: f64) -> Option<DMatrix<f64>> {

@@ -1,0 +1,159 @@
+//! The registry (`flexarm_control::spec`): a controller is its config. Every shipped scenario
+//! loads and round-trips through `to_ron`; the scenario form is the one files have always used
+//! (a struct variant, `precision` and the older `ik_seed` beside the config's fields); every
+//! controller has a shipped scenario; the needs a config declares before anything is built are
+//! what the built controller answers.
+
+use crate::sim::load;
+use flexarm_control::spec::LawConfig;
+use flexarm_control::{Command, ControllerSpec, Precision};
+use flexarm_sim::{Scenario, SimError};
+use std::collections::BTreeMap;
+
+/// The names of every scenario under `models/scenarios`, sorted.
+pub(crate) fn shipped_scenarios() -> Vec<String> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.ok()?.path();
+            (p.extension()? == "ron").then(|| p.file_stem()?.to_str().map(String::from))?
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// A shipped scenario with its design model and, where it names one, its own plant model.
+pub(crate) fn load_with_plant(name: &str) -> (Scenario, flexarm_model::Model, Option<flexarm_model::Model>) {
+    Scenario::load_with_plant(crate::sim::scenario_path(name)).unwrap()
+}
+
+/// One shipped scenario per controller (the first by name), for the tests that mean "every
+/// controller": derived from the files, so a new controller with a scenario is in them.
+pub(crate) fn one_scenario_per_controller() -> BTreeMap<&'static str, String> {
+    let mut out = BTreeMap::new();
+    for name in shipped_scenarios() {
+        let (sc, _) = load(&name);
+        out.entry(sc.controller.kind()).or_insert(name);
+    }
+    out
+}
+
+/// Each shipped file parses, and `to_ron` of the parsed scenario parses back to the same value.
+#[test]
+fn every_shipped_scenario_round_trips() {
+    let names = shipped_scenarios();
+    assert!(names.len() >= 60, "{} scenarios", names.len());
+    for name in &names {
+        let (sc, _) = load(name);
+        let text = sc.to_ron();
+        let back = Scenario::from_ron(&text, "roundtrip").unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
+        assert_eq!(back, sc, "{name}");
+        // And a second trip writes the same text (the form is a fixed point).
+        assert_eq!(back.to_ron(), text, "{name}");
+    }
+}
+
+/// Every controller the registry declares has a shipped scenario (else it is in no comparison,
+/// no figure and none of the tests that iterate the files).
+#[test]
+fn every_controller_has_a_shipped_scenario() {
+    let have = one_scenario_per_controller();
+    let missing: Vec<&str> = LawConfig::KINDS.iter().copied().filter(|k| !have.contains_key(k)).collect();
+    assert!(missing.is_empty(), "controllers without a scenario in models/scenarios: {missing:?}");
+    assert_eq!(have.len(), LawConfig::KINDS.len());
+}
+
+/// The scenario form, written out by hand: the struct variant with the config's fields, the
+/// scalar and (for the four controllers that always took it) the older `ik_seed` in any order
+/// among them; an unknown field, a duplicated `precision`, or `ik_seed` in a variant that never
+/// took it are refused, naming the field.
+#[test]
+fn the_scenario_form_is_the_struct_variant_files_have_always_used() {
+    let parse = |text: &str| -> Result<ControllerSpec, ron::error::SpannedError> { ron::from_str(text) };
+    let a = parse(
+        "Adaptive(precision: F32, slow: Continuous(-20.0), fast: Continuous(-60.0), forgetting: 0.8, p0: 20.0, \
+         reset_above: 50.0, ik_seed: [0.0, 1.0], pairing: Centred, excitation: Some(50.0))",
+    )
+    .unwrap();
+    assert_eq!(a.precision, Precision::F32);
+    assert_eq!(a.ik_seed, vec![0.0, 1.0]);
+    let LawConfig::Adaptive(c) = &a.law else { panic!("{a:?}") };
+    assert_eq!((c.forgetting, c.p0, c.reset_above, c.excitation), (0.8, 20.0, 50.0, Some(50.0)));
+    assert!(!c.robust.is_active(), "robust defaults to off");
+    // The written form puts the scalar and the seed after the config's fields and reads back.
+    let text = ron::to_string(&a).unwrap();
+    assert!(text.starts_with("Adaptive(slow:"), "{text}");
+    assert!(text.ends_with("ik_seed:[0.0,1.0],precision:F32)"), "{text}");
+    assert_eq!(parse(&text).unwrap(), a);
+    // Defaults are not written: f64 and an empty seed leave no trace.
+    let plain = ControllerSpec { precision: Precision::F64, ik_seed: vec![], ..a.clone() };
+    let t = ron::to_string(&plain).unwrap();
+    assert!(!t.contains("precision") && !t.contains("ik_seed") && !t.contains("robust"), "{t}");
+    // Refusals.
+    let e = parse("ComputedTorqueNe(s: -20.0, precison: F64)").unwrap_err();
+    assert!(e.to_string().contains("precison"), "{e}");
+    let e = parse("ComputedTorqueNe(s: -20.0, precision: F64, precision: F32)").unwrap_err();
+    assert!(e.to_string().contains("precision"), "{e}");
+    let e = parse("ComputedTorqueNe(s: -20.0, ik_seed: [0.0])").unwrap_err();
+    assert!(e.to_string().contains("ik_seed"), "a variant that never took ik_seed refuses it: {e}");
+    let e = parse("Collocatd(pole: Continuous(-20.0), static_compensation: false)").unwrap_err();
+    assert!(e.to_string().contains("Collocatd"), "{e}");
+    let e = parse("Collocated(pole: Continuous(-20.0))").unwrap_err();
+    assert!(e.to_string().contains("static_compensation"), "a missing field is named: {e}");
+    // Through a scenario file: a parse error with its position.
+    let (sc, _) = load("collocated");
+    let text = sc.to_ron().replace("static_compensation:", "static_compensaton:");
+    let e = Scenario::from_ron(&text, "typo.ron").unwrap_err();
+    assert!(matches!(&e, SimError::Ron { line, .. } if *line > 1), "{e}");
+}
+
+/// What a config declares before anything is built (`needs`) is what the built controller answers
+/// at run time, on every shipped scenario: the joint reference, the wrist sensor, the environment,
+/// the command; the IK seed is needed by every controller but the two that never solve IK.
+#[test]
+fn declared_needs_are_what_the_built_controller_answers() {
+    for name in shipped_scenarios() {
+        let (sc, model) = load(&name);
+        let needs = sc.controller.needs();
+        let c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
+        assert_eq!(needs.joint_reference, c.wants_joint_reference(), "{name}: joint reference");
+        assert_eq!(needs.force_sensor, c.needs_force_sensor(), "{name}: force sensor");
+        assert_eq!(needs.environment, c.needs_environment(), "{name}: environment");
+        assert_eq!(needs.command, c.command(), "{name}: command");
+        let no_ik = matches!(sc.controller.law, LawConfig::Adaptive(_) | LawConfig::NearMinTime(_));
+        assert_eq!(needs.ik_seed, !no_ik, "{name}: ik seed");
+    }
+    // A needs field that depends on the config: RMFC reads the sensor only with force convergence.
+    let (sc, _) = load("puma560_rmfc_plain");
+    assert!(!sc.controller.needs().force_sensor);
+    let (sc, _) = load("puma560_rmfc_contact");
+    assert!(sc.controller.needs().force_sensor && sc.controller.needs().environment);
+    let (sc, _) = load("puma560_3j_pd_servo");
+    assert_eq!(sc.controller.needs().command, Command::Voltage);
+}
+
+/// The declared needs are checked when the scenario is loaded (before any controller is built or
+/// any sample run): a law that reads the wrist sensor, pushes on an environment or commands
+/// voltages is refused without them, naming the scenario field.
+#[test]
+fn declared_needs_are_checked_at_load() {
+    for (name, field) in
+        [("puma560_rmfc", "force_sensor"), ("puma560_rmfc_contact", "environment"), ("puma560_3j_pd_servo", "actuator")]
+    {
+        let path = crate::sim::scenario_path(name);
+        let (sc, model) = load(name);
+        let mut edited = sc.clone();
+        match field {
+            "force_sensor" => edited.force_sensor = None,
+            "environment" => edited.environment = None,
+            _ => edited.actuator = flexarm_sim::Actuator::Ideal,
+        }
+        let e = edited.validate(&model).unwrap_err();
+        assert!(matches!(&e, SimError::BadField { field: f, .. } if f == field), "{name}: {e}");
+        // And from the text, at load.
+        let e = Scenario::load_str(&edited.to_ron(), &path).unwrap_err();
+        assert!(matches!(&e, SimError::BadField { field: f, .. } if f == field), "{name}: {e}");
+    }
+}
