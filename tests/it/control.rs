@@ -9,9 +9,10 @@ use crate::sim::load;
 use flexarm_control::computed_torque::ComputedTorqueConfig;
 use flexarm_control::scalar::InScalar;
 use flexarm_control::spec::LawConfig;
-use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, Real, StepReport};
+use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, StepReport};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
+use flexarm_numeric::Real;
 use flexarm_sim::{self as sim, Initial, Reference, SimError};
 use nalgebra::DVector;
 

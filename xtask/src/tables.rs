@@ -176,7 +176,7 @@ const RESTART: usize = 40;
 
 /// Also returns the fraction of the timed samples whose estimator update ran (a rejected sample
 /// skips the RLS work, so a timing with rejections understates the step).
-fn time_adaptive<T: flexarm_dynamics::Real>(model: &Model) -> Result<(f64, f64)> {
+fn time_adaptive<T: flexarm_numeric::Real>(model: &Model) -> Result<(f64, f64)> {
     let (n, m) = (model.n(), model.m());
     let x = state(model);
     let theta0 = model_theta(model, &x, &DVector::zeros(n + m), 0.005)

@@ -19,8 +19,9 @@ use crate::poles::Pole;
 use crate::reference::IkReference;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
+use flexarm_dynamics::{self as dy, Data, IkOptions};
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 

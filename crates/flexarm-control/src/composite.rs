@@ -14,8 +14,9 @@
 use crate::poles::Pole;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Real, lit};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use flexarm_timescale::{self as ts, DiscreteModel, FastWorkspace, SlowWorkspace, TimescaleError};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};

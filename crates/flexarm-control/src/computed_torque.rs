@@ -16,8 +16,9 @@ use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::reference::IkReference;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, IkOptions, Real, lit};
+use flexarm_dynamics::{self as dy, Data, IkOptions};
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 

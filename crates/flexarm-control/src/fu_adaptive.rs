@@ -33,10 +33,11 @@ use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{self as dy, Data};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::Model;
 use flexarm_numeric::to_f64;
+use flexarm_numeric::{Real, lit};
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 

@@ -8,8 +8,9 @@
 
 use crate::reference::IkReference;
 use crate::{Desired, Measurement};
-use flexarm_dynamics::{Data, IkOptions, Real, lit};
+use flexarm_dynamics::{Data, IkOptions};
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 

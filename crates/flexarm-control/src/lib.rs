@@ -80,7 +80,7 @@ pub(crate) fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()
 }
 use alloc::vec::Vec;
-pub use flexarm_numeric::Real;
+use flexarm_numeric::Real;
 use nalgebra::DVector;
 
 /// What the controller sees at a sample: the paper measures the end point and the deflections;

@@ -21,8 +21,9 @@ use crate::joint_target::Rates;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::vec::Vec;
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 

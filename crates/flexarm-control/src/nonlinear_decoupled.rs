@@ -16,8 +16,9 @@
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{Data, Real, lit};
+use flexarm_dynamics::Data;
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 

@@ -28,8 +28,9 @@ use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
 use crate::{Command, Controller, Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::{CoordIdx, CoordKind, Model};
+use flexarm_numeric::{Real, lit};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 

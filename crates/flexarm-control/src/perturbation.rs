@@ -25,10 +25,11 @@
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
 use crate::{Controller, Desired, Law, Measurement, StepReport};
-use flexarm_dynamics::{self as dy, Data, Real, lit};
+use flexarm_dynamics::{self as dy, Data};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, TaskSpace};
 use flexarm_numeric::{Lu, to_f64};
+use flexarm_numeric::{Real, lit};
 use flexarm_opcount::Dual;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};

@@ -2,8 +2,9 @@
 //! the task path, sample by sample.
 
 use crate::Real;
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, lit};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
+use flexarm_numeric::lit;
 use nalgebra::DVector;
 
 /// The joint reference `q^d_(k-1)`, `q^d_k`, `q^d_(k+1)` from the end-point path by inverse

@@ -28,8 +28,9 @@ use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
-use flexarm_dynamics::{self as dy, Data, Lu, Real, lit};
+use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::{Model, TaskSpace};
+use flexarm_numeric::{Lu, Real, lit};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 

@@ -21,8 +21,9 @@ use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
-use flexarm_dynamics::{Data, Real, lit};
+use flexarm_dynamics::Data;
 use flexarm_model::Model;
+use flexarm_numeric::{Real, lit};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 

@@ -57,7 +57,7 @@ pub use kinematics::{
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-pub use flexarm_numeric::{Lu, Real, lit};
+use flexarm_numeric::{Real, lit};
 
 /// The constants of one body in the scalar `T`, copied from the model once.
 #[derive(Clone, Debug)]

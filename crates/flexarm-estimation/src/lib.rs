@@ -26,8 +26,6 @@ extern crate alloc;
 
 use nalgebra::{DMatrix, DVector, RealField};
 
-pub use flexarm_numeric::{Real, lit};
-
 /// Which gain normalisation (4.6) uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RlsForm {

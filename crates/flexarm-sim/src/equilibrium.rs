@@ -91,7 +91,7 @@ pub(crate) fn static_equilibrium_mapped(
     let mut rp = DVector::zeros(nv);
     let mut rm = DVector::zeros(nv);
     let mut Jm = DMatrix::zeros(nv, nv);
-    let mut lu = dy::Lu::new(nv);
+    let mut lu = flexarm_numeric::Lu::new(nv);
     residual(model, &mut data, controller, d, &x, voltage_motors, map, &mut r);
     let scale = 1.0 + r.abs().max();
     for _ in 0..50 {

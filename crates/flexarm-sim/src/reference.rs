@@ -11,8 +11,9 @@
 use crate::error::SimError;
 use crate::trajectory::Trajectory;
 use flexarm_control::JointDesired;
-use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace, Lu};
+use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
+use flexarm_numeric::Lu;
 use nalgebra::DVector;
 
 /// The resolved reference, samples `k = -1 ..= len` in flat row-major buffers.

@@ -2,9 +2,10 @@
 //! [`fast_gains`] on a [`DiscreteModel`], and the companion matrices of the design loops.
 
 use crate::gains::{FastWorkspace, TimescaleError, fast_gains_from};
-use flexarm_dynamics::{CartesianModel, Real, lit};
+use flexarm_dynamics::CartesianModel;
 use flexarm_model::Model;
 use flexarm_numeric::Lu;
+use flexarm_numeric::{Real, lit};
 use nalgebra::{DMatrix, DVector};
 
 /// The coefficients of the discrete model (2.7) at one point, and `E = A^-1` (3.4).
