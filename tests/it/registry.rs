@@ -10,9 +10,9 @@ use flexarm_control::{Command, ControllerSpec, Precision};
 use flexarm_sim::{Scenario, SimError};
 use std::collections::BTreeMap;
 
-/// The names of every scenario under `models/scenarios`, sorted.
-pub(crate) fn shipped_scenarios() -> Vec<String> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios");
+/// The names of the scenario files in `dir` (relative to `tests/`), sorted.
+fn names_in(dir: &str) -> Vec<String> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(dir);
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| {
@@ -20,6 +20,16 @@ pub(crate) fn shipped_scenarios() -> Vec<String> {
             (p.extension()? == "ron").then(|| p.file_stem()?.to_str().map(String::from))?
         })
         .collect();
+    names.sort();
+    names
+}
+
+/// The names of every scenario the tests know: the shipped ones (`models/scenarios/`) and the
+/// test fixtures (`tests/fixtures/scenarios/`: the toy controller's), sorted. The tests that mean
+/// "every controller" or "every scenario" iterate these files, never a hand-kept list.
+pub(crate) fn shipped_scenarios() -> Vec<String> {
+    let mut names = names_in("../models/scenarios");
+    names.extend(names_in("fixtures/scenarios"));
     names.sort();
     names
 }
@@ -44,7 +54,7 @@ pub(crate) fn one_scenario_per_controller() -> BTreeMap<&'static str, String> {
 #[test]
 fn every_shipped_scenario_round_trips() {
     let names = shipped_scenarios();
-    assert!(names.len() >= 60, "{} scenarios", names.len());
+    assert!(names.len() >= 62, "{} scenarios", names.len());
     for name in &names {
         let (sc, _) = load(name);
         let text = sc.to_ron();
@@ -63,6 +73,11 @@ fn every_controller_has_a_shipped_scenario() {
     let missing: Vec<&str> = LawConfig::KINDS.iter().copied().filter(|k| !have.contains_key(k)).collect();
     assert!(missing.is_empty(), "controllers without a scenario in models/scenarios: {missing:?}");
     assert_eq!(have.len(), LawConfig::KINDS.len());
+    // Every controller but the test-only toy has a *shipped* scenario, one a user can run.
+    let shipped = names_in("../models/scenarios");
+    for (kind, name) in &have {
+        assert!(*kind == "Toy" || shipped.contains(name), "{kind}: its scenario {name} is not shipped");
+    }
 }
 
 /// The scenario form, written out by hand: the struct variant with the config's fields, the
@@ -156,4 +171,69 @@ fn declared_needs_are_checked_at_load() {
         let e = Scenario::load_str(&edited.to_ron(), &path).unwrap_err();
         assert!(matches!(&e, SimError::BadField { field: f, .. } if f == field), "{name}: {e}");
     }
+}
+
+/// The check that a controller is one file and one registry line: the toy controller
+/// (`crates/flexarm-control/src/toy.rs`, `Toy(ToyConfig)` in `registry!`, behind the test-only
+/// feature `toy-controller`) is named nowhere else, yet it is a `LawConfig` kind, its fixture
+/// scenario is among the files the "every controller" tests iterate (every precision, diagnostics,
+/// allocation, non-finite measurements, round trip, declared needs), and it tracks its move.
+#[test]
+fn the_toy_controller_is_one_file_and_one_registry_line() {
+    assert!(LawConfig::KINDS.contains(&"Toy"));
+    assert!(shipped_scenarios().iter().any(|n| n == "toy_pd"), "the iterated files include the toy's");
+    assert_eq!(one_scenario_per_controller().get("Toy").map(String::as_str), Some("toy_pd"));
+    let (sc, model) = load("toy_pd");
+    assert_eq!(sc.controller.kind(), "Toy");
+    let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
+    assert!(tr.divergence.is_none());
+    assert_eq!(tr.diag_names, vec!["joint_error_norm".to_string()]);
+    // A PD with gravity feedforward: within a few mrad along the move, and settled after it.
+    let err = (0..tr.len()).map(|k| tr.diag[k]).fold(0.0, f64::max);
+    let last = tr.diag[tr.len() - 1];
+    assert!(err < 0.05 && last < 1e-3, "max joint error {err} rad, final {last} rad");
+    // Refusals name the field like every other controller's.
+    let bad = ControllerSpec::from(flexarm_control::toy::ToyConfig { kp: -1.0, kv: 1.0, rates: Default::default() });
+    match bad.build(&model, sc.T, &sc.seed(&model)) {
+        Err(flexarm_control::ControlError::BadField { field, .. }) => assert_eq!(field, "controller.kp"),
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+}
+
+/// A loaded case runs once built: on every scenario file, `Case::run` gives the trace the older
+/// entry points give (bit for bit: states, torques, diagnostics), and a second `run` of the same
+/// case (the controller reset, not rebuilt) gives it again.
+#[test]
+fn a_case_is_loaded_once_and_runs_like_the_older_entry_points() {
+    for name in shipped_scenarios() {
+        let path = crate::sim::scenario_path(&name);
+        let case = flexarm_sim::Case::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let (mut sc, model, plant) = load_with_plant(&name);
+        assert_eq!(case.scenario(), &sc);
+        assert_eq!(case.plant().is_some(), plant.is_some());
+        // The same case without its hold after the path (a shorter run, the same code).
+        sc.hold_after = 0.0;
+        let mut case = flexarm_sim::Case::new(sc.clone(), model.clone(), plant.clone()).unwrap();
+        let old = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
+        let first = case.run().unwrap();
+        let second = case.run().unwrap();
+        for (what, tr) in [("first", &first), ("second", &second)] {
+            assert_eq!(tr.x, old.x, "{name}: {what} run's states");
+            assert_eq!(tr.tau, old.tau, "{name}: {what} run's torques");
+            let first_diff = tr.diag.iter().zip(&old.diag).position(|(a, b)| a.to_bits() != b.to_bits());
+            assert!(
+                first_diff.is_none() && tr.diag.len() == old.diag.len(),
+                "{name}: {what} run's diagnostics differ at {first_diff:?} of {} ({:?} against {:?}; names {:?})",
+                tr.diag.len(),
+                first_diff.map(|i| tr.diag[i]),
+                first_diff.map(|i| old.diag[i]),
+                tr.diag_names
+            );
+            assert_eq!(tr.divergence, old.divergence, "{name}");
+        }
+    }
+    // Its refusals are the loader's.
+    let path = crate::sim::scenario_path("collocated");
+    let text = std::fs::read_to_string(&path).unwrap().replace("T: 0.005", "T: -0.005");
+    assert!(flexarm_sim::Case::load_str(&text, &path).is_err());
 }

@@ -13,8 +13,11 @@ use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Scenario,
 use nalgebra::DVector;
 use std::path::PathBuf;
 
+/// A scenario by name: shipped (`models/scenarios/`) or a test fixture (`tests/fixtures/scenarios/`).
 pub(crate) fn scenario_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios").join(format!("{name}.ron"))
+    let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/scenarios").join(format!("{name}.ron"));
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenarios").join(format!("{name}.ron"));
+    if shipped.exists() || !fixture.exists() { shipped } else { fixture }
 }
 
 pub(crate) fn load(name: &str) -> (Scenario, Model) {

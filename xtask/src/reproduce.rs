@@ -420,4 +420,19 @@ mod tests {
         files.sort();
         assert_eq!(all, files);
     }
+
+    /// The toy controller (test-only feature; one file and one registry line) gets its row of the
+    /// comparison table through the same writer as every shipped scenario.
+    #[test]
+    fn the_toy_controller_gets_a_comparison_row() {
+        let file = crate::project_root().join("tests/fixtures/scenarios/toy_pd.ron");
+        let (sc, model, plant) = flexarm_sim::Scenario::load_with_plant(&file).unwrap();
+        let tr = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
+        let (mut rows, mut table) = (Vec::new(), String::new());
+        super::comparison_row(&sc, &model, &tr, &mut rows, &mut table);
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0]["scenario"], "toy_pd", "{}", rows[0]);
+        assert!(table.contains("toy"), "{table}");
+        assert!(tr.divergence.is_none());
+    }
 }

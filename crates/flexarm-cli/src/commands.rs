@@ -4,7 +4,7 @@ use crate::Failure;
 use flexarm_model::Model;
 use flexarm_report::{self as report, animation::Animation, plot};
 use flexarm_sim::edit as set;
-use flexarm_sim::{Scenario, Trace};
+use flexarm_sim::{Case, Scenario, Trace};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -13,10 +13,24 @@ use std::time::Duration;
 /// A scenario as loaded (with the `--set` edits), its model and its plant model if finer.
 pub struct Loaded {
     pub path: PathBuf,
-    pub sc: Scenario,
-    pub model: Model,
-    pub plant: Option<Model>,
+    /// The scenario, its models and its controller, checked and built once.
+    pub case: Case,
     pub overrides: Vec<String>,
+}
+
+impl Loaded {
+    /// The scenario (as edited by `--set`).
+    pub fn sc(&self) -> &Scenario {
+        self.case.scenario()
+    }
+    /// The scenario's (design) model.
+    pub fn model(&self) -> &Model {
+        self.case.model()
+    }
+    /// The plant model the scenario names, if any.
+    pub fn plant(&self) -> Option<&Model> {
+        self.case.plant()
+    }
 }
 
 /// Reads the scenario, applies `--set` edits to its text, and loads it as a file would be.
@@ -27,7 +41,7 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
         let (field, value) = set::parse(a)?;
         text = set::apply(&text, field, value).map_err(|e| format!("--set {a}: {e}"))?;
     }
-    let (sc, model, plant) = Scenario::load_with_plant_str(&text, path).map_err(|e| {
+    let case = Case::load_str(&text, path).map_err(|e| {
         let mut msg = e.to_string();
         if !msg.contains(&path.display().to_string()) {
             msg = format!("{}: {msg}", path.display());
@@ -40,23 +54,22 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
         }
         msg
     })?;
-    Ok(Loaded { path: path.to_path_buf(), sc, model, plant, overrides: sets.to_vec() })
+    Ok(Loaded { path: path.to_path_buf(), case, overrides: sets.to_vec() })
 }
 
 /// Runs a loaded scenario (on its plant model when it names one), with a spinner on a terminal.
-pub fn simulate(l: &Loaded) -> Result<Trace, Failure> {
+pub fn simulate(l: &mut Loaded) -> Result<Trace, Failure> {
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("a valid template"));
     bar.set_message(format!(
         "running `{}`: {:.2} s simulated, T = {} s, h = {} s",
-        l.sc.name,
-        l.sc.trajectory.duration + l.sc.hold_after,
-        l.sc.T,
-        l.sc.h
+        l.sc().name,
+        l.sc().trajectory.duration + l.sc().hold_after,
+        l.sc().T,
+        l.sc().h
     ));
     bar.enable_steady_tick(Duration::from_millis(120));
-    let tr = flexarm_sim::run_scenario_with(&l.model, l.plant.as_ref(), &l.sc)
-        .map_err(|e| format!("{}: {e}", l.path.display()));
+    let tr = l.case.run().map_err(|e| format!("{}: {e}", l.path.display()));
     bar.finish_and_clear();
     Ok(tr?)
 }
@@ -83,18 +96,18 @@ fn divergence_json(tr: &Trace) -> Value {
 
 /// `flexarm run`.
 pub fn run(path: &Path, out: Option<PathBuf>, sets: &[String]) -> Result<(), Failure> {
-    let l = load(path, sets)?;
-    let tr = simulate(&l)?;
-    let dir = out_dir(out, &l.sc.name)?;
-    let size = report::size_of(&l.sc, &l.model, &tr);
+    let mut l = load(path, sets)?;
+    let tr = simulate(&mut l)?;
+    let dir = out_dir(out, &l.sc().name)?;
+    let size = report::size_of(l.sc(), l.model(), &tr);
     write(&dir.join("trace.csv"), report::csv(&tr, size, "`flexarm run`"))?;
-    let names = report::coordinate_names(&l.model);
-    let caption = format!("{}: {} on {}", l.sc.name, tr.controller, tr.plant);
-    figure(&dir, "tracking", &report::tracking_figure(&caption, &tr, &report::task_names(&l.model), size))?;
+    let names = report::coordinate_names(l.model());
+    let caption = format!("{}: {} on {}", l.sc().name, tr.controller, tr.plant);
+    figure(&dir, "tracking", &report::tracking_figure(&caption, &tr, &report::task_names(l.model()), size))?;
     figure(&dir, "deflection", &report::deflection_figure(&caption, &tr, &names[tr.n..], &names[..tr.n]))?;
-    let (row, line) = report::comparison_row(&l.sc, &l.model, &tr);
+    let (row, line) = report::comparison_row(l.sc(), l.model(), &tr);
     let summary = json!({
-        "scenario": l.sc.name,
+        "scenario": l.sc().name,
         "scenario_file": l.path.display().to_string(),
         "overrides": l.overrides,
         "samples": tr.len(),
@@ -141,21 +154,21 @@ pub fn analyze(
     out: Option<PathBuf>,
     sets: &[String],
 ) -> Result<(), Failure> {
-    let l = load(path, sets)?;
-    let (zs, zf) = placed_poles(&l.sc)?;
-    if l.plant.is_some() {
+    let mut l = load(path, sets)?;
+    let (zs, zf) = placed_poles(l.sc())?;
+    if l.plant().is_some() {
         return Err(Failure::Input(format!(
             "{}: field plant_model: analyze freezes the controller's model along the path; run it on the scenario without plant_model",
             path.display()
         )));
     }
-    let dur = l.sc.trajectory.duration;
+    let dur = l.sc().trajectory.duration;
     let at = at.unwrap_or_else(|| (0..9).map(|i| dur * i as f64 / 8.0).collect());
     if let Some(bad) = at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
         return Err(Failure::Input(format!("--at {bad}: times must be finite and >= 0")));
     }
-    let tr = simulate(&l)?;
-    let points = report::eigen_along(&l.model, &tr, &at, zs, zf);
+    let tr = simulate(&mut l)?;
+    let points = report::eigen_along(l.model(), &tr, &at, zs, zf);
     let rows: Vec<Value> = points
         .iter()
         .map(|p| match &p.analysis {
@@ -166,11 +179,11 @@ pub fn analyze(
             Err(e) => json!({"t": p.t, "sample": p.k, "error": e}),
         })
         .collect();
-    let doc = json!({"scenario": l.sc.name, "z_slow": zs, "z_fast": zf, "T": l.sc.T,
+    let doc = json!({"scenario": l.sc().name, "z_slow": zs, "z_fast": zf, "T": l.sc().T,
         "divergence": divergence_json(&tr), "points": rows});
     let mut table = format!(
         "closed-loop eigenvalues of the composite law at points of `{}` (placed z: slow {zs:.4}, fast {zf:.4}); (2.7): the discrete model; sampled: the continuous arm, exact zero-order hold\n\n| t (s) | spectral radius (2.7) | spectral radius (sampled) | decay-rate ratio | max dist. slow / fast from placed | verdict |\n|---|---|---|---|---|---|\n",
-        l.sc.name
+        l.sc().name
     );
     for p in &points {
         match &p.analysis {
@@ -184,7 +197,7 @@ pub fn analyze(
         print!("{table}");
     }
     if let Some(dir) = out {
-        let dir = out_dir(Some(dir), &l.sc.name)?;
+        let dir = out_dir(Some(dir), &l.sc().name)?;
         write(&dir.join("analysis.json"), serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())? + "\n")?;
         write(&dir.join("analysis.md"), &table)?;
         let ok: Vec<(f64, &flexarm_timescale::analysis::Analysis)> =
@@ -216,7 +229,7 @@ pub fn analyze(
         figure(
             &dir,
             "analysis",
-            &plot::svg(&format!("{}: eigen-analysis along the path", l.sc.name), &[a, b], 760.0, 300.0),
+            &plot::svg(&format!("{}: eigen-analysis along the path", l.sc().name), &[a, b], 760.0, 300.0),
         )?;
         eprintln!("wrote analysis.json, analysis.md, analysis.svg/png to {}", dir.display());
     }
@@ -232,7 +245,7 @@ pub fn analyze(
 /// `flexarm compare`.
 pub fn compare(paths: &[PathBuf], out: Option<PathBuf>, sets: &[String]) -> Result<(), Failure> {
     // Load everything first: a bad file is reported before any run.
-    let loaded: Vec<Loaded> = paths.iter().map(|p| load(p, sets)).collect::<Result<_, _>>()?;
+    let mut loaded: Vec<Loaded> = paths.iter().map(|p| load(p, sets)).collect::<Result<_, _>>()?;
     let dir = out_dir(out, "compare")?;
     let bar = ProgressBar::new(loaded.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("a valid template"));
@@ -247,16 +260,16 @@ pub fn compare(paths: &[PathBuf], out: Option<PathBuf>, sets: &[String]) -> Resu
     );
     let mut diverged = Vec::new();
     let mut used = std::collections::BTreeMap::<String, usize>::new();
-    for (i, l) in loaded.iter().enumerate() {
-        bar.set_message(l.sc.name.clone());
+    for (i, l) in loaded.iter_mut().enumerate() {
+        bar.set_message(l.sc().name.clone());
         let tr = simulate(l)?;
         bar.inc(1);
-        let count = used.entry(l.sc.name.clone()).or_insert(0);
+        let count = used.entry(l.sc().name.clone()).or_insert(0);
         *count += 1;
-        let stem = if *count == 1 { l.sc.name.clone() } else { format!("{}_{}", l.sc.name, count) };
-        let size = report::size_of(&l.sc, &l.model, &tr);
+        let stem = if *count == 1 { l.sc().name.clone() } else { format!("{}_{}", l.sc().name, count) };
+        let size = report::size_of(l.sc(), l.model(), &tr);
         write(&dir.join(format!("{stem}.csv")), report::csv(&tr, size, "`flexarm compare`"))?;
-        let (row, line) = report::comparison_row(&l.sc, &l.model, &tr);
+        let (row, line) = report::comparison_row(l.sc(), l.model(), &tr);
         table.push_str(&line);
         let f = |k: &str| row[k].as_f64().map_or(String::new(), |v| format!("{v:e}"));
         csv.push_str(&format!(
@@ -277,7 +290,7 @@ pub fn compare(paths: &[PathBuf], out: Option<PathBuf>, sets: &[String]) -> Resu
             row["diverged"]
         ));
         rows.push(row);
-        let np = flexarm_sim::metrics::task_position_dims(l.model.task_space()).min(tr.dim);
+        let np = flexarm_sim::metrics::task_position_dims(l.model().task_space()).min(tr.dim);
         let e: Vec<f64> =
             (0..tr.len()).map(|k| (0..np).map(|d| tr.error(k, d).powi(2)).sum::<f64>().sqrt() / size * 100.0).collect();
         let (color, style) = (report::PALETTE[i % report::PALETTE.len()], report::STYLES[i % report::STYLES.len()]);
@@ -339,20 +352,20 @@ pub fn animate(
         Some("yz") => Some([1, 2]),
         Some(v) => return Err(Failure::Input(format!("--view {v}: expected xy, xz or yz"))),
     };
-    let l = load(path, sets)?;
-    if let Some(p) = &l.plant {
+    let mut l = load(path, sets)?;
+    if let Some(p) = l.plant() {
         return Err(Failure::Input(format!(
             "{}: field plant_model: the animation draws the controller's model `{}`; the finer plant `{}` is not drawn yet",
             path.display(),
-            l.model.name(),
+            l.model().name(),
             p.name()
         )));
     }
-    let tr = simulate(&l)?;
-    let dir = out_dir(out, &l.sc.name)?;
-    let size = report::size_of(&l.sc, &l.model, &tr);
+    let tr = simulate(&mut l)?;
+    let dir = out_dir(out, &l.sc().name)?;
+    let size = report::size_of(l.sc(), l.model(), &tr);
     write(&dir.join("trace.csv"), report::csv(&tr, size, "`flexarm animate`"))?;
-    let anim = Animation::new(&l.model, &tr, fps, exaggerate, axes);
+    let anim = Animation::new(l.model(), &tr, fps, exaggerate, axes);
     write(&dir.join("animation.svg"), anim.animated_svg())?;
     if frames {
         let fdir = dir.join("frames");
@@ -426,14 +439,14 @@ pub fn sweep(
     let design = Samples::Random { factors: fs, count: samples, seed };
     // Refuse a factor that no sample can take before running them all.
     let (v0, s0) = design.sample(0);
-    flexarm_sim::sweep::sample_scenario(&l.sc, &design.factors(), &v0, s0)
-        .and_then(|sc| sc.validate(&l.model).map(|_| sc))
+    flexarm_sim::sweep::sample_scenario(l.sc(), &design.factors(), &v0, s0)
+        .and_then(|sc| sc.validate(l.model()).map(|_| sc))
         .map_err(|e| format!("--factor: the first sample is refused: {e}"))?;
-    let dir = out_dir(out, &format!("{}_sweep", l.sc.name))?;
+    let dir = out_dir(out, &format!("{}_sweep", l.sc().name))?;
     let bar = ProgressBar::new_spinner();
-    bar.set_message(format!("sweeping `{}` over {samples} samples", l.sc.name));
+    bar.set_message(format!("sweeping `{}` over {samples} samples", l.sc().name));
     bar.enable_steady_tick(Duration::from_millis(120));
-    let rows = flexarm_sim::sweep::sweep(&l.model, l.plant.as_ref(), &l.sc, &design);
+    let rows = flexarm_sim::sweep::sweep(l.model(), l.plant(), l.sc(), &design);
     bar.finish_and_clear();
     let names: Vec<String> = design.factors().iter().map(|f| f.name()).collect();
     let mut csv = format!(
@@ -470,13 +483,13 @@ pub fn sweep(
         .filter_map(|r| r.metrics.as_ref().filter(|m| !m.diverged).map(|m| m.max_pos_err_pct_of_path))
         .collect();
     let q = |p: f64| flexarm_sim::sweep::quantile(&errs, p);
-    let summary = json!({"scenario": l.sc.name, "samples": samples, "seed": seed, "factors": names,
+    let summary = json!({"scenario": l.sc().name, "samples": samples, "seed": seed, "factors": names,
         "diverged": diverged, "refused": refused,
         "max_pos_err_pct_of_path": {"median": q(0.5), "p90": q(0.9), "max": q(1.0)}, "rows": json_rows});
     write(&dir.join("sweep.json"), serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n")?;
     println!(
         "{}: {samples} samples, {diverged} diverged, {refused} refused; max pos err (% of path) median {}, p90 {}, max {}",
-        l.sc.name,
+        l.sc().name,
         report::num(q(0.5), 3),
         report::num(q(0.9), 3),
         report::num(q(1.0), 3)

@@ -66,6 +66,8 @@ pub mod resolved_motion;
 pub mod scalar;
 #[cfg(feature = "std")]
 pub mod spec;
+#[cfg(feature = "toy-controller")]
+pub mod toy;
 #[cfg(feature = "std")]
 pub mod variable_structure;
 

@@ -415,6 +415,7 @@ impl<T: Real> Law<T> for Rmrc<T> {
     fn reset(&mut self) {
         self.started = false;
         self.report = StepReport::default();
+        self.diag = [0.0];
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let (n, m) = (self.model.n(), self.model.m());
@@ -683,6 +684,7 @@ impl<T: Real> Law<T> for Rmac<T> {
     }
     fn reset(&mut self) {
         self.report = StepReport::default();
+        self.diag = [0.0];
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let (n, m) = (self.model.n(), self.model.m());
@@ -992,6 +994,7 @@ impl<T: Real> Law<T> for Rmfc<T> {
         self.started = false;
         self.count = 0;
         self.report = StepReport::default();
+        self.diag = [0.0; 6];
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let (n, m) = (self.model.n(), self.model.m());

@@ -234,6 +234,16 @@ impl<T: RealField + Copy> Rls<T> {
         }
     }
 
+    /// Back to the state just after [`Rls::with_prior`]`(theta0, ..)`, the robust options and bounds
+    /// kept: `Theta = Theta_0`, `P = P_0`, no updates or resets counted. Allocation-free.
+    pub fn restart(&mut self, theta0: &DMatrix<T>) {
+        self.theta.copy_from(theta0);
+        self.reset_covariance();
+        self.resets = 0;
+        self.updates = 0;
+        self.err.fill(T::zero());
+    }
+
     /// Replaces the estimate (e.g. after a batch initialisation); the covariance is left as is.
     pub fn set_theta(&mut self, theta: &DMatrix<T>) {
         self.theta.copy_from(theta);

@@ -10,6 +10,7 @@
 #![allow(non_snake_case)]
 
 pub mod actuator;
+pub mod case;
 pub mod contact;
 pub mod edit;
 mod equilibrium;
@@ -24,6 +25,7 @@ pub mod sweep;
 pub mod trajectory;
 
 pub use actuator::{Actuator, DcMotor, VoltageCurve};
+pub use case::Case;
 pub use equilibrium::static_equilibrium;
 pub use error::SimError;
 pub use flexarm_control::{ControllerSpec, Precision};

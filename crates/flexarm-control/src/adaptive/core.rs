@@ -232,8 +232,8 @@ impl<T: Real> AdaptiveCore<T> {
 
     /// Back to the state after construction, with the prior `theta0`: history cleared, `P = P_0`. Allocation-free.
     pub fn restart(&mut self, theta0: &DMatrix<T>) {
-        self.rls.set_theta(theta0);
-        self.rls.reset_covariance();
+        // The reset count restarts too: a diagnostic of the run, not of the controller's life.
+        self.rls.restart(theta0);
         self.set_projection_box();
         self.filter_started = false;
         self.samples = 0;

@@ -1,0 +1,95 @@
+//! A loaded case: a scenario read, checked and built once, then run.
+//!
+//! [`Case::load`] reads the scenario and the models it names and checks everything once: the
+//! scenario against its model, the plant model against the design model, the controller's fields
+//! and declared needs. It then builds the controller once. [`Case::run`] resets that controller
+//! and runs the closed loop, on the scenario's own plant model when it names one. No other entry
+//! point is needed; `run_scenario`, `run_scenario_with` and `run_reduced` remain for code that
+//! builds scenarios in memory.
+
+use crate::{Scenario, run_on};
+use crate::{SimError, Trace, reduced, scenario};
+use flexarm_control::Controller;
+use flexarm_model::Model;
+use std::path::Path;
+
+/// A scenario with its design model, its own plant model (if it names one) and its controller, built
+/// once and checked once.
+pub struct Case {
+    scenario: Scenario,
+    model: Model,
+    plant: Option<Model>,
+    controller: Box<dyn Controller>,
+}
+
+impl std::fmt::Debug for Case {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Case")
+            .field("scenario", &self.scenario.name)
+            .field("controller", &self.controller.name())
+            .field("plant_model", &self.scenario.plant_model)
+            .finish()
+    }
+}
+
+impl Case {
+    /// Reads the scenario file, the model (and plant model) it names, checks and builds it.
+    pub fn load(path: impl AsRef<Path>) -> Result<Case, SimError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+        Case::load_str(&text, path)
+    }
+
+    /// [`Case::load`] of the scenario text `text` standing for the file `path` (the model paths
+    /// are relative to it; errors name it): for a scenario edited in memory, e.g. by `--set`.
+    pub fn load_str(text: &str, path: impl AsRef<Path>) -> Result<Case, SimError> {
+        let path = path.as_ref();
+        let scenario = Scenario::from_ron(text, &path.display().to_string())?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let model = Model::from_file(dir.join(&scenario.model))?;
+        let plant = match &scenario.plant_model {
+            None => None,
+            Some(file) => Some(Model::from_file(dir.join(file))?),
+        };
+        Case::new(scenario, model, plant)
+    }
+
+    /// Checks `scenario` against `model` (and `plant`, the finer model the scenario runs on, if
+    /// any) and builds its controller on the design model.
+    pub fn new(scenario: Scenario, model: Model, plant: Option<Model>) -> Result<Case, SimError> {
+        scenario.validate(&model)?;
+        if let Some(p) = &plant {
+            reduced::DeltaMap::link_sums(&model, p)?;
+        }
+        let controller = scenario::build_validated(&model, &scenario)?;
+        Ok(Case { scenario, model, plant, controller })
+    }
+
+    /// Runs the closed loop from the controller's state just after construction (it is reset
+    /// first, so a case runs any number of times with the same result). Divergence is reported in
+    /// the trace.
+    pub fn run(&mut self) -> Result<Trace, SimError> {
+        self.controller.reset();
+        run_on(&self.model, self.plant.as_ref(), &self.scenario, self.controller.as_mut())
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The design model (the one the scenario names).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The plant model the scenario runs on, when it names one (`plant_model`).
+    pub fn plant(&self) -> Option<&Model> {
+        self.plant.as_ref()
+    }
+
+    /// The built controller.
+    pub fn controller(&self) -> &dyn Controller {
+        self.controller.as_ref()
+    }
+}
