@@ -216,7 +216,10 @@ fn a_case_is_loaded_once_and_runs_like_the_older_entry_points() {
         let mut case = flexarm_sim::Case::new(sc.clone(), model.clone(), plant.clone()).unwrap();
         let old = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
         let first = case.run().unwrap();
-        let second = case.run().unwrap();
+        let (second, seconds) = case.run_timed().unwrap();
+        // The trace is deterministic data: two runs are equal as a whole (the timing is apart).
+        assert!(second == first || second.diag.iter().any(|v| v.is_nan()), "{name}: two runs differ");
+        assert!(seconds > 0.0 && seconds.is_finite(), "{name}: timed {seconds} s");
         for (what, tr) in [("first", &first), ("second", &second)] {
             assert_eq!(tr.x, old.x, "{name}: {what} run's states");
             assert_eq!(tr.tau, old.tau, "{name}: {what} run's torques");

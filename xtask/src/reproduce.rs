@@ -128,8 +128,16 @@ pub fn comparison_names(root: &Path) -> Result<Vec<String>> {
 }
 
 /// One row of the comparison table (the shared writer of `flexarm-report`).
-fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace, rows: &mut Vec<Value>, table: &mut String) {
-    let (row, line) = flexarm_report::comparison_row(sc, model, tr);
+/// `controller_seconds`: the run's controller time (`Case::run_timed`), for `us_per_step`.
+fn comparison_row(
+    sc: &Scenario,
+    model: &Model,
+    tr: &Trace,
+    controller_seconds: Option<f64>,
+    rows: &mut Vec<Value>,
+    table: &mut String,
+) {
+    let (row, line) = flexarm_report::comparison_row(sc, model, tr, controller_seconds);
     rows.push(row);
     table.push_str(&line);
 }
@@ -213,8 +221,9 @@ pub fn run(out: &Path) -> Result<()> {
         let file = root.join("models/scenarios").join(format!("{}.ron", case.name));
         eprint!("[{}/{}] {:<28}", i + 1, CASES.len(), case.name);
         let t0 = Instant::now();
-        let (sc, model) = Scenario::load(&file).with_context(|| format!("loading {}", file.display()))?;
-        let tr = sim::run_scenario(&model, &sc).with_context(|| format!("running {}", case.name))?;
+        let mut loaded = sim::Case::load(&file).with_context(|| format!("loading {}", file.display()))?;
+        let (tr, controller_seconds) = loaded.run_timed().with_context(|| format!("running {}", case.name))?;
+        let (sc, model) = (loaded.scenario().clone(), loaded.model().clone());
         let radius = radius_of(&sc);
         let m = metrics(&tr, radius);
         eprintln!(" {} samples in {:.1} ms", tr.len(), t0.elapsed().as_secs_f64() * 1e3);
@@ -271,7 +280,7 @@ pub fn run(out: &Path) -> Result<()> {
                 o.insert("max_rel_error_E_after_1s".into(), json!(worst_rel));
             }
         }
-        comparison_row(&sc, &model, &tr, &mut comparison, &mut comparison_table);
+        comparison_row(&sc, &model, &tr, Some(controller_seconds), &mut comparison, &mut comparison_table);
         if case.name == "collocated_static" {
             drawing = Some((model, sc, tr));
         } else if case.name == "noncollocated" {
@@ -286,14 +295,14 @@ pub fn run(out: &Path) -> Result<()> {
         let file = root.join("models/scenarios").join(format!("{name}.ron"));
         eprint!("[comparison {}/{}] {:<40}", i + 1, names.len(), name);
         let t0 = Instant::now();
-        let (sc, model, plant) =
-            Scenario::load_with_plant(&file).with_context(|| format!("loading {}", file.display()))?;
-        let tr = sim::run_scenario_with(&model, plant.as_ref(), &sc).with_context(|| format!("running {name}"))?;
+        let mut case = sim::Case::load(&file).with_context(|| format!("loading {}", file.display()))?;
+        let (tr, controller_seconds) = case.run_timed().with_context(|| format!("running {name}"))?;
+        let (sc, model, plant) = (case.scenario().clone(), case.model().clone(), case.plant().cloned());
         let secs = t0.elapsed().as_secs_f64();
         eprintln!(" {} samples in {:.1} ms", tr.len(), secs * 1e3);
         let size = sim::metrics::path_size(&sc.trajectory, &tr, model.task_space());
         fs::write(out.join(format!("{name}.csv")), csv(&tr, size))?;
-        comparison_row(&sc, &model, &tr, &mut comparison, &mut comparison_table);
+        comparison_row(&sc, &model, &tr, Some(controller_seconds), &mut comparison, &mut comparison_table);
         if fu_names.contains(name) {
             fu_runs.insert(name.clone(), (sc, model, tr));
         } else if crate::beam::COMPARISON.contains(&name.as_str()) {
@@ -429,7 +438,7 @@ mod tests {
         let (sc, model, plant) = flexarm_sim::Scenario::load_with_plant(&file).unwrap();
         let tr = flexarm_sim::run_scenario_with(&model, plant.as_ref(), &sc).unwrap();
         let (mut rows, mut table) = (Vec::new(), String::new());
-        super::comparison_row(&sc, &model, &tr, &mut rows, &mut table);
+        super::comparison_row(&sc, &model, &tr, None, &mut rows, &mut table);
         assert_eq!(rows.len(), 1);
         assert_eq!(rows[0]["scenario"], "toy_pd", "{}", rows[0]);
         assert!(table.contains("toy"), "{table}");

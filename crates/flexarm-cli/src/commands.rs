@@ -57,8 +57,9 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded, Failure> {
     Ok(Loaded { path: path.to_path_buf(), case, overrides: sets.to_vec() })
 }
 
-/// Runs a loaded scenario (on its plant model when it names one), with a spinner on a terminal.
-pub fn simulate(l: &mut Loaded) -> Result<Trace, Failure> {
+/// Runs a loaded scenario (on its plant model when it names one), with a spinner on a terminal:
+/// the trace and the wall-clock time of the controller's steps (s).
+pub fn simulate(l: &mut Loaded) -> Result<(Trace, f64), Failure> {
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("a valid template"));
     bar.set_message(format!(
@@ -69,7 +70,7 @@ pub fn simulate(l: &mut Loaded) -> Result<Trace, Failure> {
         l.sc().h
     ));
     bar.enable_steady_tick(Duration::from_millis(120));
-    let tr = l.case.run().map_err(|e| format!("{}: {e}", l.path.display()));
+    let tr = l.case.run_timed().map_err(|e| format!("{}: {e}", l.path.display()));
     bar.finish_and_clear();
     Ok(tr?)
 }
@@ -97,7 +98,7 @@ fn divergence_json(tr: &Trace) -> Value {
 /// `flexarm run`.
 pub fn run(path: &Path, out: Option<PathBuf>, sets: &[String]) -> Result<(), Failure> {
     let mut l = load(path, sets)?;
-    let tr = simulate(&mut l)?;
+    let (tr, seconds) = simulate(&mut l)?;
     let dir = out_dir(out, &l.sc().name)?;
     let size = report::size_of(l.sc(), l.model(), &tr);
     write(&dir.join("trace.csv"), report::csv(&tr, size, "`flexarm run`"))?;
@@ -105,7 +106,7 @@ pub fn run(path: &Path, out: Option<PathBuf>, sets: &[String]) -> Result<(), Fai
     let caption = format!("{}: {} on {}", l.sc().name, tr.controller, tr.plant);
     figure(&dir, "tracking", &report::tracking_figure(&caption, &tr, &report::task_names(l.model()), size))?;
     figure(&dir, "deflection", &report::deflection_figure(&caption, &tr, &names[tr.n..], &names[..tr.n]))?;
-    let (row, line) = report::comparison_row(l.sc(), l.model(), &tr);
+    let (row, line) = report::comparison_row(l.sc(), l.model(), &tr, Some(seconds));
     let summary = json!({
         "scenario": l.sc().name,
         "scenario_file": l.path.display().to_string(),
@@ -167,7 +168,7 @@ pub fn analyze(
     if let Some(bad) = at.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
         return Err(Failure::Input(format!("--at {bad}: times must be finite and >= 0")));
     }
-    let tr = simulate(&mut l)?;
+    let (tr, _) = simulate(&mut l)?;
     let points = report::eigen_along(l.model(), &tr, &at, zs, zf);
     let rows: Vec<Value> = points
         .iter()
@@ -262,14 +263,14 @@ pub fn compare(paths: &[PathBuf], out: Option<PathBuf>, sets: &[String]) -> Resu
     let mut used = std::collections::BTreeMap::<String, usize>::new();
     for (i, l) in loaded.iter_mut().enumerate() {
         bar.set_message(l.sc().name.clone());
-        let tr = simulate(l)?;
+        let (tr, seconds) = simulate(l)?;
         bar.inc(1);
         let count = used.entry(l.sc().name.clone()).or_insert(0);
         *count += 1;
         let stem = if *count == 1 { l.sc().name.clone() } else { format!("{}_{}", l.sc().name, count) };
         let size = report::size_of(l.sc(), l.model(), &tr);
         write(&dir.join(format!("{stem}.csv")), report::csv(&tr, size, "`flexarm compare`"))?;
-        let (row, line) = report::comparison_row(l.sc(), l.model(), &tr);
+        let (row, line) = report::comparison_row(l.sc(), l.model(), &tr, Some(seconds));
         table.push_str(&line);
         let f = |k: &str| row[k].as_f64().map_or(String::new(), |v| format!("{v:e}"));
         csv.push_str(&format!(
@@ -361,7 +362,7 @@ pub fn animate(
             p.name()
         )));
     }
-    let tr = simulate(&mut l)?;
+    let (tr, _) = simulate(&mut l)?;
     let dir = out_dir(out, &l.sc().name)?;
     let size = report::size_of(l.sc(), l.model(), &tr);
     write(&dir.join("trace.csv"), report::csv(&tr, size, "`flexarm animate`"))?;

@@ -128,7 +128,7 @@ fn run_writes_the_library_numbers_for_the_papers_adaptive_case() {
     let summary = json(&dir.join("summary.json"));
     let (scn, model) = Scenario::load(&sc).unwrap();
     let tr = flexarm_sim::run_scenario(&model, &scn).unwrap();
-    let (row, _) = flexarm_report::comparison_row(&scn, &model, &tr);
+    let (row, _) = flexarm_report::comparison_row(&scn, &model, &tr, None);
     let got = &summary["comparison"];
     for (k, v) in row.as_object().unwrap() {
         if k == "us_per_step" {
@@ -289,7 +289,7 @@ fn a_users_two_flexible_link_arm_runs_end_to_end() {
     assert!(header.starts_with("t,q1,q2,delta1,delta2,"), "{header}");
     let (sc, model) = Scenario::load(dir.join("circle.ron")).unwrap();
     let tr = flexarm_sim::run_scenario(&model, &sc).unwrap();
-    let (row, _) = flexarm_report::comparison_row(&sc, &model, &tr);
+    let (row, _) = flexarm_report::comparison_row(&sc, &model, &tr, None);
     let got = json(&out.join("summary.json"));
     assert_eq!(got["comparison"]["max_pos_err_m"], row["max_pos_err_m"]);
     assert_eq!(got["comparison"]["residual_vibration_rad"], row["residual_vibration_rad"]);

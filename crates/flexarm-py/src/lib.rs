@@ -496,9 +496,13 @@ impl PyScenario {
     /// Runs the scenario (the GIL released): the recorded trace.
     fn run(&self, py: Python<'_>) -> PyResult<PyTrace> {
         let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
-        let tr =
-            py.detach(move || flexarm_sim::run_scenario_with(&model, plant.as_deref(), &sc)).map_err(scenario_err)?;
-        Ok(PyTrace { tr, sc: self.sc.clone(), model: self.model.clone() })
+        let (tr, seconds) = py
+            .detach(move || {
+                let mut case = flexarm_sim::Case::new(sc, (*model).clone(), plant.map(|p| (*p).clone()))?;
+                case.run_timed()
+            })
+            .map_err(scenario_err)?;
+        Ok(PyTrace { tr, sc: self.sc.clone(), model: self.model.clone(), controller_seconds: Some(seconds) })
     }
     /// The scenario's controller, built on its (controller) model at its `T`, with the scenario's
     /// reference, for a user's own loop.
@@ -840,6 +844,8 @@ pub struct PyTrace {
     tr: Trace,
     sc: Scenario,
     model: Arc<Model>,
+    /// The wall-clock time of the run's controller steps (s), where the run was timed.
+    controller_seconds: Option<f64>,
 }
 
 #[pymethods]
@@ -928,7 +934,7 @@ impl PyTrace {
     /// The comparison-table metrics of report.md / summary.json `comparison`, as JSON (computed
     /// on the call: the joint error may resolve a joint reference).
     fn metrics_json(&self) -> String {
-        flexarm_report::comparison_row(&self.sc, &self.model, &self.tr).0.to_string()
+        flexarm_report::comparison_row(&self.sc, &self.model, &self.tr, self.controller_seconds).0.to_string()
     }
 }
 

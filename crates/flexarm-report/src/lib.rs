@@ -135,7 +135,9 @@ pub fn num(v: f64, digits: usize) -> String {
 ///
 /// When the controller did not resolve a joint reference, one is resolved here (outside the run)
 /// for the joint-error metric.
-pub fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace) -> (Value, String) {
+/// `controller_seconds`: the wall-clock time of the run's controller steps
+/// ([`flexarm_sim::Case::run_timed`]), for `us_per_step`; `None` writes it as unknown.
+pub fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace, controller_seconds: Option<f64>) -> (Value, String) {
     let mut tr = tr.clone();
     if tr.qd.is_empty() {
         let samples = (((sc.trajectory.duration + sc.hold_after) / sc.T).round() as usize) + 1;
@@ -144,7 +146,10 @@ pub fn comparison_row(sc: &Scenario, model: &Model, tr: &Trace) -> (Value, Strin
         }
     }
     let tr = &tr;
-    let m = RunMetrics::of(tr, &sc.trajectory, model.task_space());
+    let mut m = RunMetrics::of(tr, &sc.trajectory, model.task_space());
+    if let Some(s) = controller_seconds {
+        m = m.timed(tr, s);
+    }
     let row = format!(
         "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         sc.name,

@@ -69,8 +69,17 @@ impl Case {
     /// first, so a case runs any number of times with the same result). Divergence is reported in
     /// the trace.
     pub fn run(&mut self) -> Result<Trace, SimError> {
+        self.run_timed().map(|(trace, _)| trace)
+    }
+
+    /// [`Case::run`], and the wall-clock time spent in the controller's steps (s), summed over the
+    /// run: the `us_per_step` of the comparison table ([`crate::RunMetrics::timed`]). The trace
+    /// itself holds no timing (it is deterministic data).
+    pub fn run_timed(&mut self) -> Result<(Trace, f64), SimError> {
         self.controller.reset();
-        run_on(&self.model, self.plant.as_ref(), &self.scenario, self.controller.as_mut())
+        let mut seconds = 0.0;
+        let trace = run_on(&self.model, self.plant.as_ref(), &self.scenario, self.controller.as_mut(), &mut seconds)?;
+        Ok((trace, seconds))
     }
 
     /// The scenario.

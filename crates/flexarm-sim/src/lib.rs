@@ -94,8 +94,6 @@ pub struct Trace {
     pub qd: Vec<f64>,
     /// Samples at which a torque limit cut the command.
     pub saturated: usize,
-    /// Wall-clock time spent in the controller's steps (s), summed over the run.
-    pub controller_seconds: f64,
     /// Controller reported a degraded step.
     pub degraded: Vec<bool>,
     /// Estimator covariance reset this step.
@@ -170,7 +168,7 @@ pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) 
 }
 
 fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
-    run_on(model, None, scenario, controller)
+    run_on(model, None, scenario, controller, &mut 0.0)
 }
 
 /// Runs the scenario's controller, built on `model`, on the finer `plant` (the same actuated
@@ -180,14 +178,17 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
 pub fn run_reduced(model: &Model, plant: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
     scenario.validate(model)?;
     let mut controller = scenario::build_validated(model, scenario)?;
-    run_on(model, Some(plant), scenario, controller.as_mut())
+    run_on(model, Some(plant), scenario, controller.as_mut(), &mut 0.0)
 }
 
+/// The closed loop; the wall-clock time of the controller's steps (s) is added to
+/// `controller_seconds` (kept out of the trace, which is deterministic data).
 fn run_on(
     model: &Model,
     plant_base: Option<&Model>,
     scenario: &Scenario,
     controller: &mut dyn Controller,
+    controller_seconds: &mut f64,
 ) -> Result<Trace, SimError> {
     let subs = substeps(scenario.T, scenario.h)?;
     let T = scenario.T;
@@ -333,7 +334,6 @@ fn run_on(
         current: Vec::with_capacity(if motors.is_empty() { 0 } else { n_samples * n }),
         qd: Vec::with_capacity(if has_joint { n_samples * n } else { 0 }),
         saturated: 0,
-        controller_seconds: 0.0,
         degraded: Vec::with_capacity(n_samples),
         estimator_reset: Vec::with_capacity(n_samples),
         diag_names: controller.diagnostic_names(),
@@ -402,7 +402,7 @@ fn run_on(
         let d = Desired { next: &pd_next, now: &pd_now, prev: &pd_prev, joint: has_joint.then_some(&joint) };
         let started = std::time::Instant::now();
         tau_buf.copy_from(controller.step(k, &y, &d));
-        trace.controller_seconds += started.elapsed().as_secs_f64();
+        *controller_seconds += started.elapsed().as_secs_f64();
         let report = controller.report();
         let finite = tau_buf.iter().all(|v| v.is_finite());
         if finite && !scenario.torque_limits.is_empty() {

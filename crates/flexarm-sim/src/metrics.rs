@@ -27,7 +27,8 @@ pub struct RunMetrics {
     pub peak_abs_tau_nm: f64,
     /// RMS of the applied torques over joints and samples (N m).
     pub rms_tau_nm: f64,
-    /// Mean wall-clock time of a controller step (µs), measured in this run.
+    /// Mean wall-clock time of a controller step (µs), measured in this run; NaN where the run was
+    /// not timed ([`RunMetrics::timed`]).
     pub us_per_step: f64,
     /// Samples at which a torque limit cut the command.
     pub saturated_steps: usize,
@@ -60,7 +61,16 @@ pub fn task_position_dims(task: TaskSpace) -> usize {
 }
 
 impl RunMetrics {
-    /// The metrics of `trace`, a run of `trajectory` on a model with task space `task`.
+    /// These metrics with the controller's mean step time: `controller_seconds` (the wall-clock
+    /// time of the run's controller steps, [`crate::Case::run_timed`]) over the trace's samples,
+    /// in microseconds.
+    pub fn timed(mut self, trace: &Trace, controller_seconds: f64) -> RunMetrics {
+        self.us_per_step = if trace.is_empty() { f64::NAN } else { controller_seconds / trace.len() as f64 * 1e6 };
+        self
+    }
+
+    /// The metrics of `trace`, a run of `trajectory` on a model with task space `task`; the step
+    /// time `us_per_step` is NaN (a trace holds no timing; see [`RunMetrics::timed`]).
     pub fn of(trace: &Trace, trajectory: &Trajectory, task: TaskSpace) -> RunMetrics {
         let (n, m, dim) = (trace.n, trace.m, trace.dim);
         let dur = trace.trajectory_duration;
@@ -105,7 +115,7 @@ impl RunMetrics {
             residual_vibration_rad: residual,
             peak_abs_tau_nm: peak,
             rms_tau_nm: rms,
-            us_per_step: if trace.is_empty() { f64::NAN } else { trace.controller_seconds / trace.len() as f64 * 1e6 },
+            us_per_step: f64::NAN,
             saturated_steps: trace.saturated,
             degraded_steps: trace.degraded.iter().filter(|d| **d).count(),
             diverged: trace.divergence.is_some(),
