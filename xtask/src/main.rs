@@ -1,8 +1,11 @@
 //! flexarm's task runner.
 //!
 //! - `cargo xtask test [--no-python] [-- ARGS]`: the whole suite, Rust and Python (what CI runs).
-//! - `cargo xtask reproduce [--out DIR]`: runs the paper's scenarios and writes figures (SVG, PNG),
-//!   CSVs, `report.md` and `summary.json` (default `target/reproduce/`).
+//! - `cargo xtask reproduce [--out DIR] [--check | --update-docs]`: runs the paper's scenarios and
+//!   writes figures (SVG, PNG), CSVs, `report.md` and `summary.json` (default `target/reproduce/`);
+//!   the numbers the docs quote from the run are checked against it (`quotes.rs`): listed when
+//!   they differ, an error with `--check`, rewritten with `--update-docs`.
+//! - `cargo xtask quotes [--summary FILE] [--update]`: the same check against a run's summary.json.
 //! - `cargo xtask bench-report`: turns the criterion results under `target/criterion` (from
 //!   `cargo bench`) into `docs/benchmarks.md`.
 //! - `cargo xtask bench-scaling`: the scaling table of docs/benchmarks.md from `--bench scaling`.
@@ -24,6 +27,7 @@ mod fu;
 mod fu_perturbation;
 mod fuzz;
 mod latency;
+mod quotes;
 mod reproduce;
 mod robustness;
 mod tables;
@@ -41,14 +45,37 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("reproduce") => {
             let mut out = project_root().join("target/reproduce");
+            let mut quotes = quotes::Mode::Report;
             let mut it = args[1..].iter();
             while let Some(a) = it.next() {
                 match a.as_str() {
                     "--out" => out = PathBuf::from(it.next().context("--out needs a directory")?),
-                    other => bail!("unknown option {other}; usage: cargo xtask reproduce [--out DIR]"),
+                    "--check" => quotes = quotes::Mode::Check,
+                    "--update-docs" => quotes = quotes::Mode::Update,
+                    other => bail!(
+                        "unknown option {other}; usage: cargo xtask reproduce [--out DIR] [--check | --update-docs]"
+                    ),
                 }
             }
-            reproduce::run(&out)
+            reproduce::run(&out, quotes)
+        }
+        Some("quotes") => {
+            // The docs' quotes against a run's summary.json, without rerunning it.
+            let mut summary = project_root().join("target/reproduce/summary.json");
+            let mut mode = quotes::Mode::Check;
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--summary" => summary = PathBuf::from(it.next().context("--summary needs a file")?),
+                    "--update" => mode = quotes::Mode::Update,
+                    other => bail!("unknown option {other}; usage: cargo xtask quotes [--summary FILE] [--update]"),
+                }
+            }
+            let text = std::fs::read_to_string(&summary)
+                .with_context(|| format!("reading {} (run `cargo xtask reproduce` first)", summary.display()))?;
+            let note = quotes::check(&project_root(), &serde_json::from_str(&text)?, mode)?;
+            eprint!("{note}");
+            Ok(())
         }
         Some("test") => {
             let (mut python, mut rest) = (true, Vec::new());

@@ -200,7 +200,7 @@ fn f2(v: f64) -> String {
     if v.is_finite() { format!("{v:.2} %") } else { "-".into() }
 }
 
-pub fn run(out: &Path) -> Result<()> {
+pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let root = project_root();
     let mut cases_json = serde_json::Map::new();
@@ -367,7 +367,15 @@ pub fn run(out: &Path) -> Result<()> {
         "robustness": robustness_json.remove("robustness").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    // The numbers the docs quote from the run, against it (written before a `--check` failure,
+    // so the run's outputs are there to look at).
+    let checked = crate::quotes::check(&root, &summary, quotes);
+    report.push_str(&match &checked {
+        Ok(note) => note.clone(),
+        Err(e) => format!("\n**{e}**\n"),
+    });
     fs::write(out.join("report.md"), &report)?;
+    checked?;
     eprintln!("wrote {}", out.display());
     Ok(())
 }

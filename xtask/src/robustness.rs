@@ -465,7 +465,8 @@ fn variants<'a>(
 /// Whether the document `file` quotes this run: each sentence the run writes is looked for in it.
 /// A missing one is listed in the report and on stderr (the document is then stale or the run moved).
 fn quoted_in(root: &Path, file: &str, sentences: &[String]) -> Result<String> {
-    let text = std::fs::read_to_string(root.join(file))?;
+    // As the markdown renders (the numbers quoted from summary.json keep their values).
+    let text = crate::quotes::rendered(&std::fs::read_to_string(root.join(file))?);
     let missing: Vec<&String> = sentences.iter().filter(|q| !text.contains(q.as_str())).collect();
     if missing.is_empty() {
         return Ok(format!(
