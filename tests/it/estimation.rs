@@ -6,7 +6,7 @@ use crate::alloc::allocations;
 use crate::common::*;
 use crate::sim::{load, max_err_pct};
 use flexarm_control::adaptive::{Adaptive, AdaptiveConfig, Excitation, Pairing, model_theta};
-use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_control::{Desired, Law, Measurement};
 use flexarm_estimation::{Rls, RlsConfig};
 use flexarm_sim as sim;
 use nalgebra::DVector;

@@ -4,7 +4,7 @@
 use crate::sim::load;
 use flexarm_control::fu_adaptive::{ArSelfTuningConfig, MracConfig};
 use flexarm_control::spec::LawConfig;
-use flexarm_control::{Controller, ControllerSpec, Desired, JointDesired, Measurement};
+use flexarm_control::{ControllerSpec, Desired, JointDesired, Law, Measurement};
 use flexarm_model::{Model, Sources};
 use flexarm_sim::plant::Plant;
 use flexarm_sim::{self as sim};

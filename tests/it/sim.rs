@@ -7,7 +7,7 @@ use crate::common::*;
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::poles::Pole;
 use flexarm_control::scalar::InScalar;
-use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_control::{Desired, Law, Measurement};
 use flexarm_model::{Model, Sources};
 use flexarm_sim::{self as sim, ControllerSpec, Initial, Path as TPath, Scenario, SimError, Trajectory};
 use nalgebra::DVector;

@@ -4,7 +4,7 @@
 
 use crate::common::*;
 use crate::sim::{load, max_err_pct};
-use flexarm_control::Controller;
+use flexarm_control::Law;
 use flexarm_control::composite::{Composite, CompositeConfig};
 use flexarm_control::poles::Pole;
 use flexarm_dynamics as dy;

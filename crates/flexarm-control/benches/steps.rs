@@ -9,7 +9,7 @@ use flexarm_control::adaptive::{
 use flexarm_control::collocated::{Collocated, CollocatedConfig};
 use flexarm_control::composite::{Composite, CompositeConfig};
 use flexarm_control::scalar::InScalar;
-use flexarm_control::{Controller, Desired, Measurement};
+use flexarm_control::{Desired, Law, Measurement};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_numeric::Real;
 use nalgebra::DVector;

@@ -4,7 +4,8 @@
 //! index, the [`Measurement`] `(q_k, delta_k, p_k, q_dot_k)` and the [`Desired`] end points (and
 //! joint reference), and writes the actuator torque into a buffer it owns. Construction
 //! allocates; a step never does. A law is written once, generic over the scalar ([`Law`]), and
-//! runs in f64, f32 or the counting scalar ([`Precision`]).
+//! runs in f64, f32 or the counting scalar ([`Precision`]); a [`Controller`] is a `Law<f64>`
+//! (one trait, not two copies of its methods).
 //!
 //! Timing convention. The discrete model (2.7) uses backward differences: the torque `tau_k`
 //! held over `[t_(k-1), t_k)` moves the arm from `p_(k-1)` to `p_k`. A controller stepping at
@@ -230,42 +231,10 @@ pub trait Law<T: Real> {
     }
 }
 
-/// A sampled-data controller on the simulator's f64 interface.
-pub trait Controller {
-    /// Short name for reports.
-    fn name(&self) -> &str;
-    /// The sampling period `T` (s) the controller was designed for; the simulator refuses another.
-    fn period(&self) -> f64;
-    /// What the output means (torques unless the law says otherwise).
-    fn command(&self) -> Command {
-        Command::Torque
-    }
-    /// Whether the law reads the wrist force/torque sensor ([`Measurement::wrench`]); the
-    /// simulator refuses a scenario without one.
-    fn needs_force_sensor(&self) -> bool {
-        false
-    }
-    /// Whether the law commands a contact force, so that the scenario needs an environment.
-    fn needs_environment(&self) -> bool {
-        false
-    }
-    /// Returns to the state just after construction (history, estimates).
-    fn reset(&mut self);
-    /// Whether the controller reads [`Desired::joint`] (see [`Law::wants_joint_reference`]); a
-    /// joint-space trajectory always provides it.
-    fn wants_joint_reference(&self) -> bool {
-        false
-    }
-    /// Computes the torque for the next period; allocation-free.
-    fn step(&mut self, k: usize, y: &Measurement<f64>, desired: &Desired<'_, f64>) -> &DVector<f64>;
-    /// What happened in the last step.
-    fn report(&self) -> StepReport;
-    /// Names of the controller's diagnostic values (called once, outside the loop).
-    fn diagnostic_names(&self) -> Vec<String> {
-        Vec::new()
-    }
-    /// Diagnostic values of the last step, in the order of [`Controller::diagnostic_names`] (e.g. estimates).
-    fn diagnostics(&self) -> &[f64] {
-        &[]
-    }
-}
+/// A sampled-data controller on the simulator's f64 interface: a [`Law`] in f64. It is one trait,
+/// not a second copy of the methods: every `Law<f64>` is a `Controller` (the blanket impl below),
+/// a law in another scalar becomes one through [`scalar::InScalar`], and the simulator holds a
+/// `Box<dyn Controller>`.
+pub trait Controller: Law<f64> {}
+
+impl<C: Law<f64> + ?Sized> Controller for C {}

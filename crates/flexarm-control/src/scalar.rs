@@ -2,7 +2,7 @@
 //! law is written once against [`Law`] in its own scalar `T`; [`InScalar`] rounds the simulator's
 //! f64 measurement and reference into `T` ([`Boundary`]) and widens the torque back.
 
-use crate::{Controller, Desired, JointDesired, Law, Measurement, Real, StepReport};
+use crate::{Desired, JointDesired, Law, Measurement, Real, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_numeric::lit;
@@ -120,7 +120,7 @@ impl<T: Real> Boundary<T> {
     }
 }
 
-/// A [`Law`] in scalar `T` behind the f64 [`Controller`] interface.
+/// A [`Law`] in scalar `T` behind the f64 [`crate::Controller`] interface.
 #[derive(Clone, Debug)]
 pub struct InScalar<T: Real, L> {
     law: L,
@@ -143,7 +143,7 @@ impl<T: Real, L: Law<T>> InScalar<T, L> {
     }
 }
 
-impl<T: Real, L: Law<T>> Controller for InScalar<T, L> {
+impl<T: Real, L: Law<T>> Law<f64> for InScalar<T, L> {
     fn name(&self) -> &str {
         self.law.name()
     }

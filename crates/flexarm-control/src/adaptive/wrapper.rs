@@ -3,7 +3,7 @@
 
 use super::{AdaptiveConfig, AdaptiveCore, Pairing, RobustEstimation};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad};
-use crate::{Controller, Desired, Measurement, StepReport};
+use crate::{Controller, Desired, Law, Measurement, StepReport};
 use alloc::{format, string::String, vec, vec::Vec};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
@@ -161,7 +161,7 @@ pub fn model_theta_into(
 /// (f64, or f32 as on an embedded target: measurements are rounded to `T`, torques widened back).
 ///
 /// With a given prior nothing but the core runs in a step. Without one, the first step after
-/// construction or [`Controller::reset`] computes the prior from the model at the measured start
+/// construction or [`Law::reset`] computes the prior from the model at the measured start
 /// (this initialisation allocates once); every later step is allocation-free.
 #[derive(Clone, Debug)]
 pub struct Adaptive<T: Real = f64> {
@@ -230,7 +230,7 @@ impl<T: Real> Adaptive<T> {
     }
 }
 
-impl<T: Real> Controller for Adaptive<T> {
+impl<T: Real> Law<f64> for Adaptive<T> {
     fn name(&self) -> &str {
         self.name
     }
