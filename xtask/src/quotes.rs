@@ -3,7 +3,9 @@
 //! A quoted number is written in the markdown as `<!--run KEY FMT-->VALUE<!--/run-->`. Rendered,
 //! only VALUE shows. KEY is a path into `summary.json`:
 //! - `.` separates object keys;
-//! - `comparison[NAME]` selects the comparison row whose `scenario` is NAME.
+//! - `list[NAME]` selects the row of `list` whose `scenario` is NAME, `list[KEY=VALUE]` the row
+//!   whose KEY is VALUE;
+//! - a number selects an entry of a list (`clamped_modes_rad_s.0`).
 //!
 //! FMT says how the run's number is written:
 //! - `f0` to `f4`: fixed decimals;
@@ -89,13 +91,17 @@ fn lookup<'a>(summary: &'a Value, key: &str) -> Result<&'a Value> {
         v = match seg.split_once('[') {
             Some((name, sel)) => {
                 let sel = sel.strip_suffix(']').with_context(|| format!("`{key}`: `{seg}` lacks `]`"))?;
+                let (field, want) = sel.split_once('=').unwrap_or(("scenario", sel));
                 let rows =
                     v.get(name).and_then(Value::as_array).with_context(|| format!("`{key}`: no list `{name}`"))?;
                 rows.iter()
-                    .find(|r| r.get("scenario").and_then(Value::as_str) == Some(sel))
-                    .with_context(|| format!("`{key}`: no row with scenario `{sel}` in `{name}`"))?
+                    .find(|r| r.get(field).and_then(Value::as_str) == Some(want))
+                    .with_context(|| format!("`{key}`: no row with {field} `{want}` in `{name}`"))?
             }
-            None => v.get(seg).with_context(|| format!("`{key}`: no `{seg}`"))?,
+            None => match (v.as_array(), seg.parse::<usize>()) {
+                (Some(list), Ok(i)) => list.get(i).with_context(|| format!("`{key}`: no entry {i}"))?,
+                _ => v.get(seg).with_context(|| format!("`{key}`: no `{seg}`"))?,
+            },
         };
     }
     Ok(v)
@@ -177,6 +183,7 @@ mod tests {
         json!({
             "cases": {"collocated": {"max_abs_ex_pct": 14.3129, "std": 1.869e-4, "divergence": "t = 0.245 s: delta_1 = -1.3 rad"}},
             "comparison": [{"scenario": "a", "x": 0.5}, {"scenario": "b", "x": 0.25}],
+            "fu": {"runs": [{"plant": "p1", "modes": [85.31, 107.4]}]},
         })
     }
 
@@ -188,6 +195,8 @@ mod tests {
         assert_eq!(render(&s, "cases.collocated.divergence", "t").unwrap(), "0.245");
         assert_eq!(render(&s, "comparison[b].x", "pct1").unwrap(), "25.0");
         assert!(render(&s, "comparison[c].x", "f2").unwrap_err().to_string().contains("no row"));
+        assert_eq!(render(&s, "fu.runs[plant=p1].modes.1", "f1").unwrap(), "107.4");
+        assert!(render(&s, "fu.runs[plant=p1].modes.2", "f1").is_err());
         assert!(render(&s, "cases.collocated.nope", "f2").is_err());
         assert!(render(&s, "cases.collocated.max_abs_ex_pct", "g7").is_err());
     }
