@@ -4,7 +4,7 @@
 
 use crate::alloc::allocations;
 use crate::common::*;
-use crate::registry::{load_with_plant, shipped_scenarios};
+use crate::registry::{known_scenarios, load_with_plant};
 use crate::sim::load;
 use flexarm_control::computed_torque::ComputedTorqueConfig;
 use flexarm_control::scalar::InScalar;
@@ -29,7 +29,7 @@ fn every_controller_runs_in_every_precision() {
     // diverges at t = 1.3 s (docs/reproduction.md); f64 and Counted only.
     let f32_diverges = |name: &str| name.starts_with("puma560_3j_ar_self_tuning");
     let mut compared = 0;
-    for name in &shipped_scenarios() {
+    for name in &known_scenarios() {
         let name = name.as_str();
         let (mut sc, model, plant) = load_with_plant(name);
         let run = |sc: &sim::Scenario| sim::run_scenario_with(&model, plant.as_ref(), sc).unwrap();
@@ -83,7 +83,7 @@ fn every_controller_runs_in_every_precision() {
 #[test]
 fn every_controllers_diagnostics_match_their_names() {
     let mut with_diagnostics = 0;
-    for name in &shipped_scenarios() {
+    for name in &known_scenarios() {
         let name = name.as_str();
         let (mut sc, model, plant) = load_with_plant(name);
         sc.hold_after = 0.0;
@@ -489,7 +489,7 @@ fn divergence_is_detected_on_each_bound() {
 #[test]
 fn every_controller_survives_non_finite_measurements() {
     // Every shipped scenario (a hand-kept list missed the RMRC with measured hand feedback).
-    let names = shipped_scenarios();
+    let names = known_scenarios();
     assert!(names.len() >= 60, "{} scenarios", names.len());
     for name in &names {
         let (sc, model) = load(name);
@@ -573,7 +573,7 @@ fn every_controller_survives_non_finite_measurements() {
 /// (documented, allocates); its later steps, resets included, do not.
 #[test]
 fn every_branch_of_every_step_allocates_nothing() {
-    for name in &shipped_scenarios() {
+    for name in &known_scenarios() {
         let name = name.as_str();
         let (sc, model) = load(name);
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
@@ -711,7 +711,7 @@ fn the_ik_reference_has_the_paths_rates_and_extrapolates_when_out_of_reach() {
 /// driver's fallback; one that asks without reading costs an IK pass along the whole path.)
 #[test]
 fn a_law_asks_for_the_joint_reference_exactly_when_it_reads_it() {
-    let names = shipped_scenarios();
+    let names = known_scenarios();
     let (mut asking, mut checked) = (0, 0);
     for name in &names {
         let (sc, model) = load(name);

@@ -27,7 +27,7 @@ fn names_in(dir: &str) -> Vec<String> {
 /// The names of every scenario the tests know: the shipped ones (`models/scenarios/`) and the
 /// test fixtures (`tests/fixtures/scenarios/`: the toy controller's), sorted. The tests that mean
 /// "every controller" or "every scenario" iterate these files, never a hand-kept list.
-pub(crate) fn shipped_scenarios() -> Vec<String> {
+pub(crate) fn known_scenarios() -> Vec<String> {
     let mut names = names_in("../models/scenarios");
     names.extend(names_in("fixtures/scenarios"));
     names.sort();
@@ -43,7 +43,7 @@ pub(crate) fn load_with_plant(name: &str) -> (Scenario, flexarm_model::Model, Op
 /// controller": derived from the files, so a new controller with a scenario is in them.
 pub(crate) fn one_scenario_per_controller() -> BTreeMap<&'static str, String> {
     let mut out = BTreeMap::new();
-    for name in shipped_scenarios() {
+    for name in known_scenarios() {
         let (sc, _) = load(&name);
         out.entry(sc.controller.kind()).or_insert(name);
     }
@@ -53,7 +53,7 @@ pub(crate) fn one_scenario_per_controller() -> BTreeMap<&'static str, String> {
 /// Each shipped file parses, and `to_ron` of the parsed scenario parses back to the same value.
 #[test]
 fn every_shipped_scenario_round_trips() {
-    let names = shipped_scenarios();
+    let names = known_scenarios();
     assert!(names.len() >= 62, "{} scenarios", names.len());
     for name in &names {
         let (sc, _) = load(name);
@@ -129,7 +129,7 @@ fn the_scenario_form_is_the_struct_variant_files_have_always_used() {
 /// the command; the IK seed is needed by every controller but the two that never solve IK.
 #[test]
 fn declared_needs_are_what_the_built_controller_answers() {
-    for name in shipped_scenarios() {
+    for name in known_scenarios() {
         let (sc, model) = load(&name);
         let needs = sc.controller.needs();
         let c = sc.controller.build(&model, sc.T, &sc.seed(&model)).unwrap();
@@ -181,7 +181,7 @@ fn declared_needs_are_checked_at_load() {
 #[test]
 fn the_toy_controller_is_one_file_and_one_registry_line() {
     assert!(LawConfig::KINDS.contains(&"Toy"));
-    assert!(shipped_scenarios().iter().any(|n| n == "toy_pd"), "the iterated files include the toy's");
+    assert!(known_scenarios().iter().any(|n| n == "toy_pd"), "the iterated files include the toy's");
     assert_eq!(one_scenario_per_controller().get("Toy").map(String::as_str), Some("toy_pd"));
     let (sc, model) = load("toy_pd");
     assert_eq!(sc.controller.kind(), "Toy");
@@ -205,7 +205,7 @@ fn the_toy_controller_is_one_file_and_one_registry_line() {
 /// case (the controller reset, not rebuilt) gives it again.
 #[test]
 fn a_case_is_loaded_once_and_runs_like_the_older_entry_points() {
-    for name in shipped_scenarios() {
+    for name in known_scenarios() {
         let path = crate::sim::scenario_path(&name);
         let case = flexarm_sim::Case::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
         let (mut sc, model, plant) = load_with_plant(&name);

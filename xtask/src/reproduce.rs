@@ -223,7 +223,7 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
         let t0 = Instant::now();
         let mut loaded = sim::Case::load(&file).with_context(|| format!("loading {}", file.display()))?;
         let (tr, controller_seconds) = loaded.run_timed().with_context(|| format!("running {}", case.name))?;
-        let (sc, model) = (loaded.scenario().clone(), loaded.model().clone());
+        let (sc, model, _) = loaded.into_parts();
         let radius = radius_of(&sc);
         let m = metrics(&tr, radius);
         eprintln!(" {} samples in {:.1} ms", tr.len(), t0.elapsed().as_secs_f64() * 1e3);
@@ -297,7 +297,7 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
         let t0 = Instant::now();
         let mut case = sim::Case::load(&file).with_context(|| format!("loading {}", file.display()))?;
         let (tr, controller_seconds) = case.run_timed().with_context(|| format!("running {name}"))?;
-        let (sc, model, plant) = (case.scenario().clone(), case.model().clone(), case.plant().cloned());
+        let (sc, model, plant) = case.into_parts();
         let secs = t0.elapsed().as_secs_f64();
         eprintln!(" {} samples in {:.1} ms", tr.len(), secs * 1e3);
         let size = sim::metrics::path_size(&sc.trajectory, &tr, model.task_space());

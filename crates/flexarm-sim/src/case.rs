@@ -97,6 +97,11 @@ impl Case {
         self.plant.as_ref()
     }
 
+    /// The scenario, the design model and the plant model, the controller dropped.
+    pub fn into_parts(self) -> (Scenario, Model, Option<Model>) {
+        (self.scenario, self.model, self.plant)
+    }
+
     /// The built controller.
     pub fn controller(&self) -> &dyn Controller {
         self.controller.as_ref()

@@ -246,43 +246,15 @@ fn run_on(
         actuator::Actuator::Ideal => &[],
         actuator::Actuator::DcMotors(m) => m,
     };
-    if controller.needs_force_sensor() && scenario.force_sensor.is_none() {
-        return Err(SimError::BadField {
-            field: "force_sensor".into(),
-            reason: format!(
-                "{} reads a wrist force/torque sensor: give `force_sensor: Some(ForceSensor())`",
-                controller.name()
-            ),
-        });
-    }
-    if controller.needs_environment() && scenario.environment.is_none() {
-        return Err(SimError::BadField {
-            field: "environment".into(),
-            reason: format!(
-                "{} commands a contact force: give `environment: Some(Environment(...))`",
-                controller.name()
-            ),
-        });
-    }
-    let voltage = controller.command() == flexarm_control::Command::Voltage;
-    if voltage && motors.is_empty() {
-        return Err(SimError::BadField {
-            field: "actuator".into(),
-            reason: format!(
-                "{} commands armature voltages: the scenario needs `actuator: DcMotors([...])`, one motor per joint",
-                controller.name()
-            ),
-        });
-    }
-    if voltage && !scenario.torque_limits.is_empty() {
-        return Err(SimError::BadField {
-            field: "torque_limits".into(),
-            reason: format!(
-                "{} commands voltages; its limit is each motor's V_max (torque limits apply to torque commands)",
-                controller.name()
-            ),
-        });
-    }
+    // A controller built elsewhere (not from the scenario's spec) is checked by its answers.
+    let needs = flexarm_control::Needs {
+        force_sensor: controller.needs_force_sensor(),
+        environment: controller.needs_environment(),
+        command: controller.command(),
+        ..flexarm_control::Needs::default()
+    };
+    scenario.check_needs(&needs, controller.name())?;
+    let voltage = needs.command == flexarm_control::Command::Voltage;
     let mut volts = DVector::zeros(n);
     let mut rng = sensors::Rng::new(scenario.sensors.seed);
     let mut y = Measurement::zeros(n, m_c, dim);

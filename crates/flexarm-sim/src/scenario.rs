@@ -389,25 +389,40 @@ impl Scenario {
             f.validate().or_else(|reason| bad("force_sensor", reason))?;
         }
         // What the law declares it reads and commands, before anything is built.
-        let needs = self.controller.needs();
-        let kind = self.controller.kind();
+        self.check_needs(&self.controller.needs(), self.controller.kind())
+    }
+
+    /// Refuses a scenario that lacks what a controller (`who`) reads or commands: a wrist sensor,
+    /// an environment, dc motors for voltages (and no torque limits on them). At load from the
+    /// declared [`flexarm_control::Needs`]; at run from the answers of a controller built elsewhere.
+    pub(crate) fn check_needs(&self, needs: &flexarm_control::Needs, who: &str) -> Result<(), SimError> {
+        let bad = |field: &str, reason: String| Err(SimError::BadField { field: field.into(), reason });
         if needs.force_sensor && self.force_sensor.is_none() {
             return bad(
                 "force_sensor",
-                format!("{kind} reads a wrist force/torque sensor: give `force_sensor: Some(ForceSensor())`"),
+                format!("{who} reads a wrist force/torque sensor: give `force_sensor: Some(ForceSensor())`"),
             );
         }
         if needs.environment && self.environment.is_none() {
             return bad(
                 "environment",
-                format!("{kind} commands a contact force: give `environment: Some(Environment(...))`"),
+                format!("{who} commands a contact force: give `environment: Some(Environment(...))`"),
             );
         }
-        if needs.command == flexarm_control::Command::Voltage && self.actuator.is_ideal() {
+        let voltage = needs.command == flexarm_control::Command::Voltage;
+        if voltage && self.actuator.is_ideal() {
             return bad(
                 "actuator",
                 format!(
-                    "{kind} commands armature voltages: the scenario needs `actuator: DcMotors([...])`, one motor per joint"
+                    "{who} commands armature voltages: the scenario needs `actuator: DcMotors([...])`, one motor per joint"
+                ),
+            );
+        }
+        if voltage && !self.torque_limits.is_empty() {
+            return bad(
+                "torque_limits",
+                format!(
+                    "{who} commands voltages; its limit is each motor's V_max (torque limits apply to torque commands)"
                 ),
             );
         }
