@@ -18,6 +18,7 @@ mod registry;
 mod resolved;
 mod robust;
 mod sim;
+mod spillover;
 mod sweep;
 mod tidy;
 mod timescale;

@@ -154,6 +154,7 @@ fn composite_in_the_rigid_limit() {
                 slow: Pole::Continuous(-20.0),
                 fast: Pole::Continuous(fast),
                 parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+                output_weight: 1.0,
                 ik: flexarm_dynamics::IkOptions::standard(),
             })
         };
@@ -214,6 +215,7 @@ fn design_errors() {
             slow: Pole::Discrete(1.5),
             fast: Pole::Continuous(-60.0),
             parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
+            output_weight: 1.0,
             ik: flexarm_dynamics::IkOptions::standard(),
         })
     };

@@ -40,9 +40,29 @@ pub struct CompositeConfig {
     pub fast: Pole,
     /// Where the parameters come from.
     pub parameters: ParameterSource,
+    /// Output redefinition for spillover (not in the paper; 1 = the paper's law, bit for bit): the
+    /// law feeds back `p_alpha = f(q, 0) + alpha (p - f(q, 0))` instead of the measured end point
+    /// `p` (the rigid end point plus a fraction `alpha` of what the bending adds, the "reflected"
+    /// or redefined output of Wang & Vidyasagar, 1992, and De Luca & Lanari, 1995), and tracks
+    /// `p^d - (1 - alpha) (f(x^d) - f(q^d, 0))` with it, so that the tip still reaches `p^d` when
+    /// the bending is the model's quasi-static one. `alpha < 1` moves the zeros of the loop
+    /// from the tip towards the joints, where unmodelled modes of a beam no longer drive the
+    /// slow loop unstable (`flexarm_report::spillover`). In `(0, 1]`; needs desired-trajectory
+    /// parameters.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub output_weight: f64,
     /// Inverse kinematics (desired-trajectory parameters; not in a scenario: the standard ones).
     #[serde(skip, default = "IkOptions::standard")]
     pub ik: IkOptions,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 impl ControllerConfig for CompositeConfig {
@@ -52,7 +72,20 @@ impl ControllerConfig for CompositeConfig {
     }
     fn validate(&self, _: &Model, T: f64, _: &[f64]) -> Result<(), ControlError> {
         spec::pole("controller.slow", self.slow, T)?;
-        spec::pole("controller.fast", self.fast, T)
+        spec::pole("controller.fast", self.fast, T)?;
+        let a = self.output_weight;
+        if !(a > 0.0 && a <= 1.0) {
+            return Err(spec::bad("controller.output_weight", format!("{a} must be in (0, 1]")));
+        }
+        if a < 1.0 && self.parameters != ParameterSource::DesiredTrajectory {
+            return Err(spec::bad(
+                "controller.output_weight",
+                format!(
+                    "{a} < 1 needs `parameters: DesiredTrajectory` (the tip's quasi-static bending along the path)"
+                ),
+            ));
+        }
+        Ok(())
     }
     fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
         Some((self.slow, self.fast))
@@ -69,6 +102,7 @@ impl CompositeConfig {
             slow: Pole::bodur_sezer_slow(),
             fast: Pole::bodur_sezer_fast(),
             parameters: ParameterSource::DesiredTrajectory,
+            output_weight: 1.0,
             ik: IkOptions::standard(),
         }
     }
@@ -118,6 +152,12 @@ pub struct Composite<T: Real = f64> {
     qdot: DVector<T>,
     pd_rate: DVector<T>,
     tau: DVector<T>,
+    /// `alpha` of [`CompositeConfig::output_weight`] and the scratch of the redefined output.
+    alpha: T,
+    x_rigid: DVector<T>,
+    p_rigid: DVector<T>,
+    p_bend_des: DVector<T>,
+    p_alpha: DVector<T>,
 }
 
 impl<T: Real> Composite<T> {
@@ -181,6 +221,11 @@ impl<T: Real> Composite<T> {
             qdot: DVector::zeros(n),
             pd_rate: DVector::zeros(n),
             tau: DVector::zeros(n),
+            alpha: lit(config.output_weight),
+            x_rigid: DVector::zeros(nv),
+            p_rigid: DVector::zeros(n),
+            p_bend_des: DVector::zeros(n),
+            p_alpha: DVector::zeros(n),
         })
     }
 
@@ -263,24 +308,53 @@ impl<T: Real> Composite<T> {
             self.report.degraded = true;
             return &self.tau;
         }
+        let redefined = self.alpha != T::one();
+        // The end point the law feeds back: the measured p, or the redefined output.
+        self.p_alpha.copy_from(&y.p);
+        if redefined {
+            self.x_rigid.fill(T::zero());
+            self.x_rigid.rows_mut(0, n).copy_from(&y.q);
+            self.p_rigid.copy_from(dy::end_point(&self.model, &mut self.data, &self.x_rigid));
+            for i in 0..n {
+                self.p_alpha[i] = self.p_rigid[i] + self.alpha * (y.p[i] - self.p_rigid[i]);
+            }
+        }
         if !self.started {
             self.q_prev.copy_from(&y.q);
             self.d_prev.copy_from(&y.delta);
-            self.p_prev.copy_from(&y.p);
+            self.p_prev.copy_from(&self.p_alpha);
             self.eps_prev.copy_from(&y.delta);
             for i in 0..n {
-                self.e_prev[i] = pd_now[i] - y.p[i];
+                self.e_prev[i] = pd_now[i] - self.p_alpha[i];
             }
         }
         for i in 0..n {
             self.d2pd[i] = pd_next[i] - two * pd_now[i] + pd_prev[i];
             self.dpd[i] = pd_next[i] - pd_now[i];
-            self.dp[i] = y.p[i] - self.p_prev[i];
-            self.e_now[i] = pd_now[i] - y.p[i];
+            self.dp[i] = self.p_alpha[i] - self.p_prev[i];
+            self.e_now[i] = pd_now[i] - self.p_alpha[i];
         }
         // Parameters of (2.7).
         let ok = match self.config.parameters {
-            ParameterSource::DesiredTrajectory => self.desired_parameters(pd_next, pd_now, pd_prev),
+            ParameterSource::DesiredTrajectory => {
+                let ok = self.desired_parameters(pd_next, pd_now, pd_prev);
+                if ok && redefined {
+                    // What the quasi-static bending adds to the tip along the path, f(x^d) - f(q^d, 0):
+                    // the redefined output's target is p^d minus (1 - alpha) of it.
+                    self.p_bend_des.copy_from(dy::end_point(&self.model, &mut self.data, &self.x_des));
+                    self.x_rigid.fill(T::zero());
+                    self.x_rigid.rows_mut(0, n).copy_from(&self.x_des.rows(0, n));
+                    let p0 = dy::end_point(&self.model, &mut self.data, &self.x_rigid);
+                    for i in 0..n {
+                        self.p_bend_des[i] -= p0[i];
+                        self.e_now[i] -= (T::one() - self.alpha) * self.p_bend_des[i];
+                    }
+                    if !self.started {
+                        self.e_prev.copy_from(&self.e_now);
+                    }
+                }
+                ok
+            }
             ParameterSource::MeasuredState => {
                 self.x.rows_mut(0, n).copy_from(&y.q);
                 self.x.rows_mut(n, m).copy_from(&y.delta);
@@ -337,7 +411,7 @@ impl<T: Real> Composite<T> {
         // History.
         self.q_prev.copy_from(&y.q);
         self.d_prev.copy_from(&y.delta);
-        self.p_prev.copy_from(&y.p);
+        self.p_prev.copy_from(&self.p_alpha);
         self.eps_prev.copy_from(&y.delta);
         self.e_prev.copy_from(&self.e_now);
         &self.tau
@@ -351,7 +425,7 @@ impl<T: Real> Composite<T> {
 
 impl<T: Real> Law<T> for Composite<T> {
     fn name(&self) -> &str {
-        "composite"
+        if self.alpha == T::one() { "composite" } else { "composite_redefined" }
     }
 
     fn period(&self) -> f64 {

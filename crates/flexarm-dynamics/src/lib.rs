@@ -24,6 +24,7 @@
 //! | [`inverse_dynamics`] | left side of (2.1)+(2.2) | |
 //! | [`forward_dynamics`] | `x_ddot` of (2.1)+(2.2) | `aba` |
 //! | [`cartesian_model`] | `A_pp ... c_eps`, eqs. (2.5)-(2.6) | |
+//! | [`linear::linearise`] | `A`, `B`, `C_p` of the state-space linearisation (dual numbers) | `computeABADerivatives` |
 //!
 //! The scalar is generic ([`Real`]): f64 by default, f32 for embedded targets, and other
 //! `RealField` types (operation counting, dual numbers) run the same code.
@@ -37,6 +38,7 @@ mod cartesian;
 mod dynamics;
 mod ik;
 mod kinematics;
+pub mod linear;
 pub mod reference;
 mod small;
 

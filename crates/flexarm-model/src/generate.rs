@@ -180,6 +180,20 @@ pub fn long_chain_text(n: usize) -> (String, String) {
 /// the paper's `K_s = 400 N m/rad`, at the root (the rule's `2EI/L`) instead of mid-link.
 #[allow(non_snake_case)]
 pub fn two_link_beam_arm(n1: usize, EI1: f64, n2: Option<usize>, EI2: f64) -> Result<Model, ModelError> {
+    two_link_beam_arm_damped(n1, EI1, n2, EI2, 0.0)
+}
+
+/// [`two_link_beam_arm`] with structural damping on each beam: `zeta` of critical on the first
+/// clamped-free mode, stiffness-proportional (`BeamDamping::FirstModeRatio`, so that mode k has
+/// `zeta omega_k / omega_1`); `zeta = 0` is [`two_link_beam_arm`] itself.
+#[allow(non_snake_case)]
+pub fn two_link_beam_arm_damped(
+    n1: usize,
+    EI1: f64,
+    n2: Option<usize>,
+    EI2: f64,
+    zeta: f64,
+) -> Result<Model, ModelError> {
     let link = |name: &str| {
         format!(
             r#"<link name="{name}"><inertial><origin xyz="0.25 0 0"/><mass value="10.0"/><inertia ixx="0.005" ixy="0" ixz="0" iyy="0.2083333333333333" iyz="0" izz="0.2083333333333333"/></inertial></link>"#
@@ -198,9 +212,10 @@ pub fn two_link_beam_arm(n1: usize, EI1: f64, n2: Option<usize>, EI2: f64) -> Re
         link("link1"),
         link("link2")
     );
-    let mut beams = format!(r#"(link: "link1", segments: {n1}, EI: {EI1}, rho_A: Some(20.0))"#);
+    let damping = if zeta == 0.0 { String::new() } else { format!(", damping: FirstModeRatio({zeta:?})") };
+    let mut beams = format!(r#"(link: "link1", segments: {n1}, EI: {EI1}, rho_A: Some(20.0){damping})"#);
     if let Some(n2) = n2 {
-        let _ = write!(beams, r#", (link: "link2", segments: {n2}, EI: {EI2}, rho_A: Some(20.0))"#);
+        let _ = write!(beams, r#", (link: "link2", segments: {n2}, EI: {EI2}, rho_A: Some(20.0){damping})"#);
     }
     let ron = format!(
         r#"ModelDescription(name: "two_link_beam_arm", urdf: "two_link_beam_arm.urdf", end_point: (link: "tip"), task_space: PlanarXY,

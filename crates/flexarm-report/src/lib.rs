@@ -8,6 +8,7 @@
 #![allow(non_snake_case)]
 
 pub mod plot;
+pub mod spillover;
 
 use flexarm_model::Model;
 use flexarm_sim::{Reference, RunMetrics, Scenario, Trace, metrics::path_size};

@@ -83,6 +83,70 @@ fn feedback(
     Some((L1, L2, Bf, S))
 }
 
+/// The composite law's linear feedback at a frozen point, `tau_k = L1 X_k + L2 X_(k-1)` with
+/// `X = [p; eps]` (`n x (n + m)` each): the slow gains (3.12) on the end-point error, the fast gains
+/// (3.8) on the deflection, and the quasi-static deflection (3.5) through the measured `Delta p_k`.
+/// The feedforward and the `c` terms are affine and left out. `None` when `A_pp` is singular.
+pub fn composite_feedback(
+    dm: &DiscreteModel<f64>,
+    K1_bar: &DMatrix<f64>,
+    K2_bar: &DMatrix<f64>,
+    K1_hat: &DMatrix<f64>,
+    K2_hat: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    feedback(dm, K1_bar, K2_bar, K1_hat, K2_hat).map(|(L1, L2, _, _)| (L1, L2))
+}
+
+/// Transition matrix of a sampled-data loop on any plant discretised for the zero-order hold,
+/// `s_(k+1) = Phi s_k + Gamma tau_k`, under a law that reads `X_k = C s_k` and feeds back
+/// `tau_k = L1 X_k + L2 X_(k-1)` (as [`composite_feedback`]): state `[s_k; X_(k-1)]`.
+///
+/// With the plant the law was designed on, linearised about rest without gravity, its eigenvalues
+/// are those of [`sampled_data_matrix`] (the same loop in other coordinates; a test). With a finer
+/// plant (more fictitious joints than the design has, `C` summing them per link) it is the loop
+/// that [`crate`]'s users run on a beam: its unstable eigenvalues are the spillover.
+pub fn output_feedback_loop(
+    Phi: &DMatrix<f64>,
+    Gamma: &DMatrix<f64>,
+    C: &DMatrix<f64>,
+    L1: &DMatrix<f64>,
+    L2: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let (ns, ny) = (Phi.nrows(), C.nrows());
+    let mut M = DMatrix::<f64>::zeros(ns + ny, ns + ny);
+    let top: DMatrix<f64> = Phi + Gamma * L1 * C;
+    M.view_mut((0, 0), (ns, ns)).copy_from(&top);
+    M.view_mut((0, ns), (ns, ny)).copy_from(&(Gamma * L2));
+    M.view_mut((ns, 0), (ny, ns)).copy_from(C);
+    M
+}
+
+/// The composite gains designed at the state `(x, v)` of `model`: the discrete model (2.7) there,
+/// slow gains (3.12) for the double pole `z_slow`, fast gains (3.8) for `z_fast`.
+pub type Design = (DiscreteModel<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// See [`Design`].
+pub fn design_at(
+    model: &flexarm_model::Model,
+    x: &nalgebra::DVector<f64>,
+    v: &nalgebra::DVector<f64>,
+    T: f64,
+    z_slow: f64,
+    z_fast: f64,
+) -> Result<Design, String> {
+    let (n, m) = (model.n(), model.m());
+    let mut data = flexarm_dynamics::Data::<f64>::new(model);
+    let cm = flexarm_dynamics::cartesian_model(model, &mut data, x, v, 1e8).map_err(|e| e.to_string())?;
+    let mut dm = DiscreteModel::<f64>::new(model, T);
+    dm.update(cm).map_err(|e| e.to_string())?;
+    let (mut K1, mut K2) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    crate::slow_gains(&dm.A.view((0, 0), (n, n)), &dm.B_pp, T, -2.0 * z_slow, z_slow * z_slow, &mut K1, &mut K2);
+    let (mut H1, mut H2) = (DMatrix::zeros(n, m), DMatrix::zeros(n, m));
+    crate::fast_gains(&dm, -2.0 * z_fast, z_fast * z_fast, &mut crate::FastWorkspace::new(n, m), &mut H1, &mut H2)
+        .map_err(|e| e.to_string())?;
+    Ok((dm, K1, K2, H1, H2))
+}
+
 /// Companion matrix of the frozen closed loop on the discrete model (2.7) (see the module docs).
 ///
 /// `K1_bar, K2_bar` are the slow gains (3.12), `K1_hat, K2_hat` the fast gains (3.8). The
@@ -214,15 +278,6 @@ pub fn analyse_state(
     z_slow: f64,
     z_fast: f64,
 ) -> Result<Analysis, String> {
-    let (n, m) = (model.n(), model.m());
-    let mut data = flexarm_dynamics::Data::<f64>::new(model);
-    let cm = flexarm_dynamics::cartesian_model(model, &mut data, x, v, 1e8).map_err(|e| e.to_string())?;
-    let mut dm = DiscreteModel::<f64>::new(model, T);
-    dm.update(cm).map_err(|e| e.to_string())?;
-    let (mut K1, mut K2) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
-    crate::slow_gains(&dm.A.view((0, 0), (n, n)), &dm.B_pp, T, -2.0 * z_slow, z_slow * z_slow, &mut K1, &mut K2);
-    let (mut H1, mut H2) = (DMatrix::zeros(n, m), DMatrix::zeros(n, m));
-    crate::fast_gains(&dm, -2.0 * z_fast, z_fast * z_fast, &mut crate::FastWorkspace::new(n, m), &mut H1, &mut H2)
-        .map_err(|e| e.to_string())?;
+    let (dm, K1, K2, H1, H2) = design_at(model, x, v, T, z_slow, z_fast)?;
     analyse(&dm, &K1, &K2, &H1, &H2, z_slow, z_fast).ok_or_else(|| "singular closed-loop matrix".to_string())
 }

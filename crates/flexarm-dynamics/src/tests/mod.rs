@@ -7,6 +7,7 @@
 
 mod aba;
 mod kernels;
+mod linear;
 mod oracle;
 mod physics;
 
