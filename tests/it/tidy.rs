@@ -14,7 +14,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("flexarm-opcount", &[]),
     ("flexarm-estimation", &["flexarm-numeric"]),
     ("flexarm-model", &[]),
-    ("flexarm-dynamics", &["flexarm-numeric", "flexarm-model"]),
+    ("flexarm-dynamics", &["flexarm-numeric", "flexarm-opcount", "flexarm-model"]),
     ("flexarm-timescale", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics"]),
     (
         "flexarm-control",

@@ -480,3 +480,91 @@ pub fn tube_study(
     json_out.insert("puma_tubes".into(), json!({"models": models_json, "runs": rows, "step_check": h_rows}));
     Ok(s)
 }
+
+/// Why the composite law diverges on beams, and the fine scenario's design: the loop of the law
+/// designed on one segment, closed around each link-1 plant and linearised exactly at the start
+/// of the path (`flexarm_report::spillover`), beside the simulated runs of the fine scenario.
+pub fn spillover_study(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    use flexarm_control::spec::LawConfig;
+    use flexarm_model::generate::{two_link_beam_arm, two_link_beam_arm_damped};
+    use flexarm_report::spillover::composite_on_plant;
+    use flexarm_sim::reduced::DeltaMap;
+    const ZETA: f64 = 0.01;
+    let (mut paper, _) = flexarm_sim::Scenario::load(root.join("models/scenarios/noncollocated.ron"))?;
+    let fine_name = "two_link_beam_arm_composite_fine";
+    let (fine, _) = flexarm_sim::Scenario::load(root.join(format!("models/scenarios/{fine_name}.ron")))?;
+    let poles = |sc: &flexarm_sim::Scenario| match &sc.controller.law {
+        LawConfig::Composite(c) => Ok((c.slow.z(sc.T), c.fast.z(sc.T), c.output_weight, c.slow, c.fast)),
+        other => anyhow::bail!("{} is not a composite scenario: {other:?}", sc.name),
+    };
+    let (zs, zf, _, _, _) = poles(&paper)?;
+    let (fzs, fzf, alpha, fslow, ffast) = poles(&fine)?;
+    let T = paper.T;
+    let design = two_link_beam_arm(1, 100.0, None, 0.0)?;
+    // The state at the path's start: the paper's scenario's static equilibrium on each plant.
+    paper.hold_after = 0.0;
+    paper.trajectory.duration = 0.5;
+    paper.integrator = flexarm_sim::Integrator::ImplicitSprings;
+    let start = |plant: &flexarm_model::Model| -> Result<(DVector<f64>, DVector<f64>, DeltaMap)> {
+        let tr = flexarm_sim::run_reduced(&design, plant, &paper)?;
+        let xp = DVector::from_column_slice(&tr.x[0..plant.nv()]);
+        let map = DeltaMap::link_sums(&design, plant)?;
+        let n = design.n();
+        let mut xd = DVector::zeros(design.nv());
+        xd.rows_mut(0, n).copy_from(&xp.rows(0, n));
+        map.reduce(&xp.as_slice()[n..], &mut xd.as_mut_slice()[n..]);
+        Ok((xd, xp, map))
+    };
+    let mut s = format!(
+        "\n### Why the composite law diverges on beams\n\nThe composite law designed on the one-segment link, closed around each plant of the table above, linearised exactly at the start of the path (`flexarm_report::spillover`: the plant by dual numbers through the dynamics, gravity's stiffness included, discretised for the zero-order hold over T; the law's feedback `tau_k = L1 X_k + L2 X_(k-1)` on the plant's end point and link 1's total bending). Radius: the loop's largest eigenvalue modulus (> 1: unstable). Growing mode: the plant's flexible mode (joints free) holding most of the growing eigenvector's modal energy. The same loop on the plants with {:.0} % structural damping on the first mode (stiffness-proportional, `BeamDamping::FirstModeRatio`), and with the design of `{fine_name}.ron` (slow {:?}, fast {:?}, `output_weight: {alpha}`: the law feeds back `f(q, 0) + {alpha} (p - f(q, 0))`). Last column: that scenario run on each plant (max end-point error over the path, % of the radius / diverged).\n\n| plant | paper's poles: radius | growing eigenvalue (Hz, sampled) | growing mode: Hz (share of its energy) | plant's free modes (Hz) | 1 % damping: radius | `{fine_name}`: radius | `{fine_name}` simulated |\n|---|---|---|---|---|---|---|---|\n",
+        ZETA * 100.0,
+        fslow,
+        ffast,
+    );
+    let mut rows = Vec::new();
+    for N in [1usize, 2, 4, 8, 16] {
+        let plant = two_link_beam_arm(N, 100.0, None, 0.0)?;
+        let damped = two_link_beam_arm_damped(N, 100.0, None, 0.0, ZETA)?;
+        let (xd, xp, map) = start(&plant)?;
+        let an = |p: &flexarm_model::Model, zs: f64, zf: f64, a: f64| {
+            composite_on_plant(&design, &xd, p, &xp, &map, T, zs, zf, a).map_err(anyhow::Error::msg)
+        };
+        let paper_loop = an(&plant, zs, zf, 1.0)?;
+        let damped_loop = an(&damped, zs, zf, 1.0)?;
+        let fine_loop = an(&plant, fzs, fzf, alpha)?;
+        let tr = flexarm_sim::run_reduced(&design, &plant, &fine)?;
+        let mt = flexarm_sim::metrics::RunMetrics::of(&tr, &fine.trajectory, plant.task_space());
+        let div = tr.divergence.as_ref().map(|d| d.t);
+        let w = &paper_loop.worst;
+        let modes: Vec<String> = paper_loop.plant_free_hz.iter().take(3).map(|h| format!("{h:.2}")).collect();
+        let _ = writeln!(
+            s,
+            "| link 1 in {N} segments | {:.4} | {:.2} | {:.2} ({:.0} %) | {} | {:.4} | {:.4} | {:.2} / {} |",
+            paper_loop.spectral_radius,
+            w.sampled_hz,
+            w.dominant_hz,
+            w.share * 100.0,
+            modes.join(", "),
+            damped_loop.spectral_radius,
+            fine_loop.spectral_radius,
+            mt.max_pos_err_pct_of_path,
+            div.map_or("no".to_string(), |t| format!("at t = {t:.2} s")),
+        );
+        rows.push(json!({"N": N, "paper_radius": paper_loop.spectral_radius, "growing_sampled_hz": w.sampled_hz,
+            "growing_mode": w.dominant_mode, "growing_mode_hz": w.dominant_hz, "growing_mode_share": w.share,
+            "plant_free_hz": paper_loop.plant_free_hz, "damped_radius": damped_loop.spectral_radius,
+            "fine_design_radius": fine_loop.spectral_radius, "fine_max_err_pct": mt.max_pos_err_pct_of_path,
+            "fine_diverged_at": div}));
+    }
+    let worst_fine = rows.iter().filter_map(|r| r["fine_design_radius"].as_f64()).fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "\nOur reading: the growing eigenvalue is the closed loop's fast mode, which the fast gains (3.8) place for the one-segment link (s = -60, about 10 Hz); on the beam it couples the first mode with the second (7.5-10 Hz with the joints free, inside the loop's bandwidth), which the one-segment design does not know. It is not an artefact of the undamped plants: with 1 % damping the loop is as unstable. The redefined output with slower poles (`{fine_name}.ron`) gives a largest modulus of at most {worst_fine:.4} on these plants (stable on 1-2 segments; on 4-16 the undamped plants' weakly coupled high modes sit on the unit circle within {:.0e} per sample, and none of the runs diverges in the 6 s), but the slow poles lose the quasi-static compensation: its error is that of the collocated law, not 1.5x the composite law's on one segment (the issue's goal, not met).",
+        (worst_fine - 1.0).max(0.0)
+    );
+    json_out.insert(
+        "spillover".into(),
+        json!({"rows": rows, "damping_zeta": ZETA, "fine_scenario": fine_name, "fine_output_weight": alpha}),
+    );
+    Ok(s)
+}

@@ -95,7 +95,12 @@ fn lookup<'a>(summary: &'a Value, key: &str) -> Result<&'a Value> {
                 let rows =
                     v.get(name).and_then(Value::as_array).with_context(|| format!("`{key}`: no list `{name}`"))?;
                 rows.iter()
-                    .find(|r| r.get(field).and_then(Value::as_str) == Some(want))
+                    .find(|r| match r.get(field) {
+                        Some(Value::String(s)) => s == want,
+                        // A number matches its JSON text (`rows[N=8]`).
+                        Some(n @ Value::Number(_)) => n.to_string() == want,
+                        _ => false,
+                    })
                     .with_context(|| format!("`{key}`: no row with {field} `{want}` in `{name}`"))?
             }
             None => match (v.as_array(), seg.parse::<usize>()) {
@@ -184,6 +189,7 @@ mod tests {
             "cases": {"collocated": {"max_abs_ex_pct": 14.3129, "std": 1.869e-4, "divergence": "t = 0.245 s: delta_1 = -1.3 rad"}},
             "comparison": [{"scenario": "a", "x": 0.5}, {"scenario": "b", "x": 0.25}],
             "fu": {"runs": [{"plant": "p1", "modes": [85.31, 107.4]}]},
+            "beam": {"rows": [{"N": 1, "r": 0.5}, {"N": 8, "r": 1.25}]},
         })
     }
 
@@ -197,6 +203,8 @@ mod tests {
         assert!(render(&s, "comparison[c].x", "f2").unwrap_err().to_string().contains("no row"));
         assert_eq!(render(&s, "fu.runs[plant=p1].modes.1", "f1").unwrap(), "107.4");
         assert!(render(&s, "fu.runs[plant=p1].modes.2", "f1").is_err());
+        assert_eq!(render(&s, "beam.rows[N=8].r", "f2").unwrap(), "1.25");
+        assert!(render(&s, "beam.rows[N=2].r", "f2").is_err());
         assert!(render(&s, "cases.collocated.nope", "f2").is_err());
         assert!(render(&s, "cases.collocated.max_abs_ex_pct", "g7").is_err());
     }
