@@ -98,7 +98,7 @@ fn lookup<'a>(summary: &'a Value, key: &str) -> Result<&'a Value> {
                     .find(|r| match r.get(field) {
                         Some(Value::String(s)) => s == want,
                         // A number matches its JSON text (`rows[N=8]`).
-                        Some(n @ Value::Number(_)) => n.to_string() == want,
+                        Some(Value::Number(n)) => want.parse::<serde_json::Number>().is_ok_and(|w| &w == n),
                         _ => false,
                     })
                     .with_context(|| format!("`{key}`: no row with {field} `{want}` in `{name}`"))?
