@@ -15,12 +15,8 @@ fn start_states(design: &flexarm_model::Model, plant: &flexarm_model::Model) -> 
     sc.trajectory.duration = 0.5;
     sc.integrator = flexarm_sim::Integrator::ImplicitSprings;
     let tr = flexarm_sim::run_reduced(design, plant, &sc).unwrap();
-    let nv = plant.nv();
-    let xp = DVector::from_column_slice(&tr.x[0..nv]);
-    let map = DeltaMap::link_sums(design, plant).unwrap();
-    let mut xd = DVector::zeros(design.nv());
-    xd.rows_mut(0, 2).copy_from(&xp.rows(0, 2));
-    map.reduce(&xp.as_slice()[2..], &mut xd.as_mut_slice()[2..]);
+    let xp = DVector::from_column_slice(&tr.x[0..plant.nv()]);
+    let (xd, map) = flexarm_report::spillover::design_view(design, plant, &xp).unwrap();
     (xd, xp, map)
 }
 

@@ -508,11 +508,7 @@ pub fn spillover_study(root: &Path, json_out: &mut serde_json::Map<String, Value
     let start = |plant: &flexarm_model::Model| -> Result<(DVector<f64>, DVector<f64>, DeltaMap)> {
         let tr = flexarm_sim::run_reduced(&design, plant, &paper)?;
         let xp = DVector::from_column_slice(&tr.x[0..plant.nv()]);
-        let map = DeltaMap::link_sums(&design, plant)?;
-        let n = design.n();
-        let mut xd = DVector::zeros(design.nv());
-        xd.rows_mut(0, n).copy_from(&xp.rows(0, n));
-        map.reduce(&xp.as_slice()[n..], &mut xd.as_mut_slice()[n..]);
+        let (xd, map) = flexarm_report::spillover::design_view(&design, plant, &xp).map_err(anyhow::Error::msg)?;
         Ok((xd, xp, map))
     };
     let mut s = format!(

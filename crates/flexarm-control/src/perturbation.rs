@@ -13,7 +13,7 @@
 //! **Initial estimates.** `F(0)`, `G(0)` from `A = df/dx`, `B = df/du` of the state equation
 //! `x_dot = [q_dot; D^-1 (u - h - c - B q_dot)]` at `x_n(0) = [q_seed; 0]`, `u_n(0) = c(q_seed)`
 //! (the move starts at rest at the IK seed), computed exactly by the forward-mode dual scalar
-//! [`flexarm_opcount::Dual`] through `forward_dynamics`. Discretised as printed (5.8-36)/(5.8-37)
+//! `flexarm_opcount::Dual` through `forward_dynamics` (`flexarm_dynamics::linear::linearise`). Discretised as printed (5.8-36)/(5.8-37)
 //! (which lack `T^2/2` and `T^3/6` in `G`), as the series `I + AT + A^2T^2/2`,
 //! `BT + ABT^2/2 + A^2BT^3/6`, or by the exact zero-order hold ([`Discretisation`]).
 //!
@@ -30,7 +30,6 @@ use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, TaskSpace};
 use flexarm_numeric::{Lu, to_f64};
 use flexarm_numeric::{Real, lit};
-use flexarm_opcount::Dual;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -229,24 +228,9 @@ impl ControllerConfig for ResolvedMotionAdaptiveConfig {
 pub fn linearise(model: &Model, q: &[f64], qd: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = model.n();
     assert!(model.m() == 0 && q.len() == n && qd.len() == n && u.len() == n, "a rigid model and n-vectors");
-    let mut data = Data::<Dual>::new(model);
-    let mut A = DMatrix::zeros(2 * n, 2 * n);
-    let mut B = DMatrix::zeros(2 * n, n);
-    for dir in 0..3 * n {
-        let seed = |i: usize, base: usize, v: f64| if dir == base + i { Dual::variable(v) } else { Dual::constant(v) };
-        let xq = DVector::from_fn(n, |i, _| seed(i, 0, q[i]));
-        let xv = DVector::from_fn(n, |i, _| seed(i, n, qd[i]));
-        let xu = DVector::from_fn(n, |i, _| seed(i, 2 * n, u[i]));
-        let qdd = dy::forward_dynamics(model, &mut data, &xq, &xv, &xu);
-        let col = if dir < 2 * n { A.column_mut(dir) } else { B.column_mut(dir - 2 * n) };
-        let mut col = col;
-        for i in 0..n {
-            // d(q_dot_i)/d(direction) and d(q_ddot_i)/d(direction).
-            col[i] = xv[i].du;
-            col[n + i] = qdd[i].du;
-        }
-    }
-    (A, B)
+    let v = |s: &[f64]| DVector::from_column_slice(s);
+    let lin = dy::linear::linearise(model, &v(q), &v(qd), &v(u));
+    (lin.A, lin.B)
 }
 
 /// `exp(M)` by scaling and squaring with a degree-16 Taylor polynomial (f64, at construction).

@@ -68,6 +68,17 @@ fn eigenvector(M: &DMatrix<f64>, z: (f64, f64)) -> DVector<Complex<f64>> {
     w
 }
 
+/// The design model's view of a plant state `x_plant`: the plant's `q` and each link's total
+/// bending (`DeltaMap::link_sums`), with the map itself.
+pub fn design_view(design: &Model, plant: &Model, x_plant: &DVector<f64>) -> Result<(DVector<f64>, DeltaMap), String> {
+    let map = DeltaMap::link_sums(design, plant).map_err(|e| e.to_string())?;
+    let n = design.n();
+    let mut x = DVector::zeros(design.nv());
+    x.rows_mut(0, n).copy_from(&x_plant.rows(0, n));
+    map.reduce(&x_plant.as_slice()[n..], &mut x.as_mut_slice()[n..]);
+    Ok((x, map))
+}
+
 /// The composite law with double poles `z_slow`, `z_fast`, period `T` and output weight `alpha`
 /// (`CompositeConfig::output_weight`: the law reads `alpha p + (1 - alpha) f(q, 0)`, `f` the design
 /// model's end point; 1 is the paper's law), designed on `design` at `x_design`, closed around

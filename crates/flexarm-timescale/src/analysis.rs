@@ -188,16 +188,14 @@ pub fn sampled_data_matrix(
     let nm = dm.n + dm.m;
     let (L1, L2, Bf, S) = feedback(dm, K1_bar, K2_bar, K1_hat, K2_hat)?;
     let Ainv = dm.A.clone().try_inverse()?;
-    // Augmented [[Ac, Bc], [0, 0]] for Phi and Gamma in one exponential.
-    let N = 2 * nm + n;
-    let mut Aug = DMatrix::<f64>::zeros(N, N);
-    Aug.view_mut((0, nm), (nm, nm)).copy_from(&DMatrix::identity(nm, nm));
-    Aug.view_mut((nm, 0), (nm, nm)).copy_from(&(-(&Ainv * S)));
-    Aug.view_mut((nm, nm), (nm, nm)).copy_from(&(-(&Ainv * Bf)));
-    Aug.view_mut((nm, 2 * nm), (nm, n)).copy_from(&Ainv.view((0, 0), (nm, n)));
-    let E = (Aug * Tp).exp();
-    let Phi = E.view((0, 0), (2 * nm, 2 * nm)).into_owned();
-    let Gam = E.view((0, 2 * nm), (2 * nm, n)).into_owned();
+    // The continuous plant s_dot = Ac s + Bc tau, s = [X; X_dot], held over T.
+    let mut Ac = DMatrix::<f64>::zeros(2 * nm, 2 * nm);
+    Ac.view_mut((0, nm), (nm, nm)).copy_from(&DMatrix::identity(nm, nm));
+    Ac.view_mut((nm, 0), (nm, nm)).copy_from(&(-(&Ainv * S)));
+    Ac.view_mut((nm, nm), (nm, nm)).copy_from(&(-(&Ainv * Bf)));
+    let mut Bc = DMatrix::<f64>::zeros(2 * nm, n);
+    Bc.view_mut((nm, 0), (nm, n)).copy_from(&Ainv.view((0, 0), (nm, n)));
+    let (Phi, Gam) = flexarm_dynamics::linear::zero_order_hold(&Ac, &Bc, Tp);
     let mut M = DMatrix::<f64>::zeros(3 * nm, 3 * nm);
     M.view_mut((0, 0), (2 * nm, 2 * nm)).copy_from(&Phi);
     let GL1 = &Gam * L1;
