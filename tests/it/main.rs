@@ -7,6 +7,7 @@ mod beam;
 mod common;
 mod control;
 mod estimation;
+mod frequency;
 mod fu_adaptive;
 mod fu_joint;
 mod fuzz;

@@ -41,6 +41,7 @@ mod kinematics;
 pub mod linear;
 pub mod reference;
 mod small;
+pub mod statics;
 
 #[cfg(test)]
 mod tests;

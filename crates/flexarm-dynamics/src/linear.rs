@@ -67,3 +67,117 @@ pub fn zero_order_hold(A: &DMatrix<f64>, B: &DMatrix<f64>, T: f64) -> (DMatrix<f
     let E = (Aug * T).exp();
     (E.view((0, 0), (ns, ns)).into_owned(), E.view((0, ns), (ns, nu)).into_owned())
 }
+
+/// A linear model with named states, inputs and outputs: `s_dot = A s + B tau_q`, `y = C s + D tau_q`
+/// (deviations from the point of linearisation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedLinearisation {
+    /// State names: each coordinate's name, then the same with `_dot`.
+    pub states: Vec<String>,
+    /// Input names: `tau_<joint>` for each actuated joint.
+    pub inputs: Vec<String>,
+    /// Output names, one per row of `C`.
+    pub outputs: Vec<String>,
+    /// `2nv x 2nv`.
+    pub A: DMatrix<f64>,
+    /// `2nv x n`.
+    pub B: DMatrix<f64>,
+    /// `outputs x 2nv`.
+    pub C: DMatrix<f64>,
+    /// `outputs x n`: zero (no output reads the torque directly).
+    pub D: DMatrix<f64>,
+}
+
+/// An output name that names nothing in the model.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "unknown output `{name}`; outputs are a coordinate's name ({known}), with `_dot` for its rate, `end_point` or `end_point.<{task}>`"
+)]
+pub struct UnknownOutput {
+    /// The name asked for.
+    pub name: String,
+    /// The coordinates' names, comma-separated.
+    pub known: String,
+    /// The task coordinates' names.
+    pub task: String,
+}
+
+/// Each coordinate's names in `x = [q; delta]` order: its URDF joint name, and the canonical
+/// `q<i>` (actuated, from 1) or `delta<j>` (fictitious, from 1).
+fn coordinate_aliases(model: &Model) -> Vec<(String, String)> {
+    let n = model.n();
+    let canonical = |c: usize| if c < n { format!("q{}", c + 1) } else { format!("delta{}", c - n + 1) };
+    model.coordinate_names().into_iter().enumerate().map(|(c, j)| (j, canonical(c))).collect()
+}
+
+/// The rows of `C` for one output name (see [`UnknownOutput`]), with their names.
+fn output_rows(model: &Model, C_p: &DMatrix<f64>, name: &str) -> Result<Vec<(String, Vec<f64>)>, UnknownOutput> {
+    let nv = model.nv();
+    let names = coordinate_aliases(model);
+    let labels = model.task_space().labels();
+    let row = |c: usize, rate: bool| {
+        let mut r = vec![0.0; 2 * nv];
+        r[c + if rate { nv } else { 0 }] = 1.0;
+        r
+    };
+    let (base, rate) = match name.strip_suffix("_dot") {
+        Some(b) => (b, true),
+        None => (name, false),
+    };
+    if let Some(c) = names.iter().position(|(j, _)| j == base).or_else(|| names.iter().position(|(_, k)| k == base)) {
+        return Ok(vec![(name.to_string(), row(c, rate))]);
+    }
+    if name == "end_point" {
+        return Ok(labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (format!("end_point.{l}"), C_p.row(i).iter().copied().collect()))
+            .collect());
+    }
+    if let Some(l) = name.strip_prefix("end_point.")
+        && let Some(i) = labels.iter().position(|x| *x == l)
+    {
+        return Ok(vec![(name.to_string(), C_p.row(i).iter().copied().collect())]);
+    }
+    Err(UnknownOutput {
+        name: name.to_string(),
+        known: names
+            .iter()
+            .map(|(j, k)| if j == k { j.clone() } else { format!("{j} ({k})") })
+            .collect::<Vec<_>>()
+            .join(", "),
+        task: labels.join("|"),
+    })
+}
+
+/// [`linearise`] with the outputs named in `outputs` (see [`UnknownOutput`]); an empty list
+/// gives the end point.
+pub fn linearise_named(
+    model: &Model,
+    x: &DVector<f64>,
+    v: &DVector<f64>,
+    tau_q: &DVector<f64>,
+    outputs: &[&str],
+) -> Result<NamedLinearisation, UnknownOutput> {
+    let lin = linearise(model, x, v, tau_q);
+    let wanted: Vec<&str> = if outputs.is_empty() { vec!["end_point"] } else { outputs.to_vec() };
+    let mut rows = Vec::new();
+    for o in wanted {
+        rows.extend(output_rows(model, &lin.C_p, o)?);
+    }
+    let ns = 2 * model.nv();
+    let C = DMatrix::from_fn(rows.len(), ns, |i, j| rows[i].1[j]);
+    let names = coordinate_aliases(model);
+    let mut states: Vec<String> = names.iter().map(|(j, _)| j.clone()).collect();
+    states.extend(names.iter().map(|(j, _)| format!("{j}_dot")));
+    let inputs = names.iter().take(model.n()).map(|(j, _)| format!("tau_{j}")).collect();
+    Ok(NamedLinearisation {
+        states,
+        inputs,
+        outputs: rows.into_iter().map(|r| r.0).collect(),
+        D: DMatrix::zeros(C.nrows(), model.n()),
+        C,
+        A: lin.A,
+        B: lin.B,
+    })
+}

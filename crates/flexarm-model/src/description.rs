@@ -59,6 +59,17 @@ impl TaskSpace {
             TaskSpace::PositionYawPitch => 5,
         }
     }
+
+    /// The task coordinates' names, in order (`x`, `y`, `z`, `theta`, `alpha`, `beta`, `gamma`).
+    pub fn labels(self) -> &'static [&'static str] {
+        match self {
+            TaskSpace::PlanarXY => &["x", "y"],
+            TaskSpace::PlanarXYTheta => &["x", "y", "theta"],
+            TaskSpace::Position => &["x", "y", "z"],
+            TaskSpace::PositionYawPitchRoll => &["x", "y", "z", "alpha", "beta", "gamma"],
+            TaskSpace::PositionYawPitch => &["x", "y", "z", "alpha", "beta"],
+        }
+    }
 }
 
 /// Where the end point sits: a point fixed in a link.

@@ -204,6 +204,11 @@ impl Model {
     pub fn name(&self) -> &str {
         &self.name
     }
+    /// The coordinates' names in `x = [q; delta]` order: each one's URDF joint name.
+    pub fn coordinate_names(&self) -> Vec<String> {
+        (0..self.nv()).map(|c| self.bodies[self.coords.body_of(CoordIdx(c)).0].joint.clone()).collect()
+    }
+
     /// Bodies in chain order from the base.
     pub fn bodies(&self) -> &[Body] {
         &self.bodies

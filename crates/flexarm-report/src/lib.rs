@@ -204,12 +204,11 @@ pub fn task_names(model: &Model) -> Vec<String> {
 
 /// The joint names of the coordinates in eq. (2.1) order (`q` then `delta`).
 pub fn coordinate_names(model: &Model) -> Vec<String> {
-    (0..model.nv())
-        .map(|c| model.bodies()[model.coords().body_of(flexarm_model::CoordIdx(c)).0].joint.clone())
-        .collect()
+    model.coordinate_names()
 }
 
 pub mod animation;
+pub mod loops;
 
 /// One point of the closed-loop eigen-analysis along a run.
 #[derive(Clone, Debug)]

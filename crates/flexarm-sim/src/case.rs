@@ -106,4 +106,21 @@ impl Case {
     pub fn controller(&self) -> &dyn Controller {
         self.controller.as_ref()
     }
+
+    /// The built controller, to step it outside a run (e.g. to read its linear form); [`Case::run`]
+    /// resets it first.
+    pub fn controller_mut(&mut self) -> &mut dyn Controller {
+        self.controller.as_mut()
+    }
+
+    /// The desired path as the controller reads it (the same [`crate::Reference`] a run builds).
+    pub fn reference(&self) -> Result<crate::Reference, SimError> {
+        crate::reference_for(&self.model, &self.scenario, self.controller.as_ref())
+    }
+
+    /// The model the plant is built from: the scenario's plant model (or the design model) with
+    /// the scenario's plant variation (payload, inertia error, stiffness) applied.
+    pub fn plant_model(&self) -> Result<Model, SimError> {
+        self.scenario.plant.apply(self.plant.as_ref().unwrap_or(&self.model), "plant")
+    }
 }

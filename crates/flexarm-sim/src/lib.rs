@@ -181,6 +181,21 @@ pub fn run_reduced(model: &Model, plant: &Model, scenario: &Scenario) -> Result<
     run_on(model, Some(plant), scenario, controller.as_mut(), &mut 0.0)
 }
 
+/// The desired path of `scenario` as `controller` reads it: with the joint reference resolved at
+/// load when the law reads it (or the path is a joint move), the task path alone otherwise.
+pub(crate) fn reference_for(
+    model: &Model,
+    scenario: &Scenario,
+    controller: &dyn Controller,
+) -> Result<Reference, SimError> {
+    let n_samples = scenario.samples();
+    if controller.wants_joint_reference() || scenario.trajectory.is_joint_space() {
+        Reference::resolve(model, &scenario.trajectory, scenario.T, n_samples, &scenario.seed(model))
+    } else {
+        Ok(Reference::task_only(model, &scenario.trajectory, scenario.T, n_samples))
+    }
+}
+
 /// The closed loop; the wall-clock time of the controller's steps (s) is added to
 /// `controller_seconds` (kept out of the trace, which is deterministic data).
 fn run_on(
@@ -204,13 +219,8 @@ fn run_on(
         Some(p) => reduced::DeltaMap::link_sums(model, p)?,
         None => reduced::DeltaMap::identity(m_c),
     };
-    let total = scenario.trajectory.duration + scenario.hold_after;
-    let n_samples = (total / T).round() as usize + 1;
-    let reference = if controller.wants_joint_reference() || scenario.trajectory.is_joint_space() {
-        Reference::resolve(model, &scenario.trajectory, T, n_samples, &scenario.seed(model))?
-    } else {
-        Reference::task_only(model, &scenario.trajectory, T, n_samples)
-    };
+    let n_samples = scenario.samples();
+    let reference = reference_for(model, scenario, controller)?;
     // The plant may differ from the nominal model (payload, inertia error); the reference is the nominal one's.
     let plant_model = scenario.plant.apply(plant_base.unwrap_or(model), "plant")?;
     // A plant change mid-run: the second plant is built here, and takes over the state at its sample.

@@ -138,6 +138,11 @@ impl Reference {
             .fold(0.0, f64::max)
     }
 
+    /// The number of samples it covers (`k = 0 .. samples`, with `k = -1` and `k = samples` beside).
+    pub fn samples(&self) -> usize {
+        (self.pd.len() / self.dim.max(1)).saturating_sub(2)
+    }
+
     /// Whether the run has a joint reference.
     pub fn has_joint(&self) -> bool {
         !self.q.is_empty()

@@ -202,6 +202,11 @@ impl ModelVariation {
 }
 
 impl Scenario {
+    /// The number of samples of a run: the path and the hold after it, at `T`.
+    pub fn samples(&self) -> usize {
+        ((self.trajectory.duration + self.hold_after) / self.T).round() as usize + 1
+    }
+
     /// Parses a scenario from RON text.
     pub fn from_ron(text: &str, file: &str) -> Result<Scenario, SimError> {
         ron::from_str(text).map_err(|e: ron::error::SpannedError| SimError::Ron {

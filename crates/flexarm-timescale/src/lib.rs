@@ -26,6 +26,8 @@ extern crate alloc;
 pub mod analysis;
 mod gains;
 #[cfg(feature = "std")]
+pub mod lti;
+#[cfg(feature = "std")]
 mod model;
 #[cfg(feature = "std")]
 pub mod modes;

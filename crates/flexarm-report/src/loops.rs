@@ -1,0 +1,285 @@
+//! The loop of any controller at a point of its run, linearised: the plant exactly
+//! (`flexarm_dynamics::linear`, dual numbers), the controller from its own step, and the margins
+//! of the loop broken at each plant input (`flexarm_timescale::lti`).
+//!
+//! **The controller's linear form** is read from the law itself, not from a formula: at sample
+//! `k` the law is reset, stepped `WARM_UP` times on the measurement `y0` of the plant's state
+//! there (the desired path held at sample `k`), then the measurement of one channel is moved by
+//! `+-eps` for one step and back; the difference of the torques over the next `HORIZON` steps,
+//! over `2 eps`, is that channel's impulse response. A law that is linear over a finite past
+//! (the composite law: `tau_k = L1 X_k + L2 X_(k-1)`; a PD servo: `tau_k = D_0 y_k`) is then a
+//! finite impulse response `tau_k = sum_j D_j y_(k-j)`, realised as a discrete state space whose
+//! state is the past measurements. An adaptive law is linearised with its estimator at its prior
+//! (as just after a reset); a law whose response has not died out within `HORIZON` steps is
+//! marked `truncated`.
+//!
+//! The measurement is ideal (no noise, no tachometer dynamics) and the torque limits are left
+//! out: this is the small-signal loop about the run's state at `k`.
+
+use flexarm_control::{Desired, JointDesired, Measurement};
+use flexarm_dynamics::linear::{NamedLinearisation, linearise_named};
+use flexarm_model::Model;
+use flexarm_sim::{Case, Trace, reduced::DeltaMap};
+use flexarm_timescale::lti::{self, Loop, Margins, StateSpace};
+use nalgebra::{DMatrix, DVector};
+
+/// Steps on the nominal measurement before the probe.
+pub const WARM_UP: usize = 4;
+/// Steps of the impulse response read after the probe.
+pub const HORIZON: usize = 48;
+/// The probe's size on a channel of magnitude `|y|`: `EPS (1 + |y|)`.
+pub const EPS: f64 = 1e-6;
+
+/// A controller's finite-impulse-response linear form `tau_k = sum_j D_j y_(k-j)` about a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerForm {
+    /// The measurement channels, in the order of `y`: `q.<joint>`, `delta.<joint>`, `p.<x|y|..>`,
+    /// `qdot.<joint>`.
+    pub channels: Vec<String>,
+    /// `D_0 .. D_d` (`n x channels` each), trailing taps below `1e-9` of the largest dropped.
+    pub taps: Vec<DMatrix<f64>>,
+    /// The last tap read (`D_HORIZON`) over the largest, in norm: `0` for a law of finite memory.
+    pub tail: f64,
+    /// Whether the response was still alive at the horizon (`tail > 1e-6`).
+    pub truncated: bool,
+}
+
+impl ControllerForm {
+    /// The discrete realisation (period `T`): state `[y_(k-1); ..; y_(k-d)]` restricted to the
+    /// channels that a delayed tap reads (a channel read only at the current sample adds no state).
+    pub fn state_space(&self, T: f64) -> StateSpace {
+        let (n, ny) = (self.taps[0].nrows(), self.taps[0].ncols());
+        let d = self.taps.len() - 1;
+        let big = self.taps.iter().map(|t| t.norm()).fold(0.0f64, f64::max);
+        let kept: Vec<usize> =
+            (0..ny).filter(|&c| self.taps[1..].iter().any(|t| t.column(c).amax() > 1e-9 * big)).collect();
+        let nk = kept.len();
+        let nc = d * nk;
+        let mut A = DMatrix::zeros(nc, nc);
+        let mut B = DMatrix::zeros(nc, ny);
+        let mut C = DMatrix::zeros(n, nc);
+        for j in 0..d {
+            if j > 0 {
+                A.view_mut((j * nk, (j - 1) * nk), (nk, nk)).fill_with_identity();
+            }
+            for (r, &c) in kept.iter().enumerate() {
+                if j == 0 {
+                    B[(r, c)] = 1.0;
+                }
+                C.set_column(j * nk + r, &self.taps[j + 1].column(c));
+            }
+        }
+        StateSpace { A, B, C, D: self.taps[0].clone(), T: Some(T) }
+    }
+}
+
+/// The measurement the controller takes of the plant at `x` (the design model's deflections
+/// through `map`), ideal.
+pub fn measure(plant: &Model, map: &DeltaMap, x: &DVector<f64>, v: &DVector<f64>) -> Measurement<f64> {
+    let n = plant.n();
+    let mut data = flexarm_dynamics::Data::<f64>::new(plant);
+    let p = flexarm_dynamics::end_point(plant, &mut data, x).clone_owned();
+    let mut y = Measurement::zeros(n, map.groups.len(), p.len());
+    y.q.copy_from(&x.rows(0, n));
+    map.reduce(&x.as_slice()[n..plant.nv()], y.delta.as_mut_slice());
+    y.p.copy_from(&p);
+    y.qdot.copy_from(&v.rows(0, n));
+    y
+}
+
+fn channels(design: &Model) -> Vec<String> {
+    let names = design.coordinate_names();
+    let n = design.n();
+    let mut c: Vec<String> = names[..n].iter().map(|j| format!("q.{j}")).collect();
+    c.extend(names[n..].iter().map(|j| format!("delta.{j}")));
+    c.extend(design.task_space().labels().iter().map(|l| format!("p.{l}")));
+    c.extend(names[..n].iter().map(|j| format!("qdot.{j}")));
+    c
+}
+
+fn get(y: &Measurement<f64>, i: usize) -> f64 {
+    let (n, m, d) = (y.q.len(), y.delta.len(), y.p.len());
+    if i < n {
+        y.q[i]
+    } else if i < n + m {
+        y.delta[i - n]
+    } else if i < n + m + d {
+        y.p[i - n - m]
+    } else {
+        y.qdot[i - n - m - d]
+    }
+}
+
+fn set(y: &mut Measurement<f64>, i: usize, v: f64) {
+    let (n, m, d) = (y.q.len(), y.delta.len(), y.p.len());
+    if i < n {
+        y.q[i] = v
+    } else if i < n + m {
+        y.delta[i - n] = v
+    } else if i < n + m + d {
+        y.p[i - n - m] = v
+    } else {
+        y.qdot[i - n - m - d] = v
+    }
+}
+
+/// The linear form of `case`'s controller at sample `k` about the measurement `y0` (see the
+/// module docs). Refused for a law that commands voltages or reads the wrist sensor.
+pub fn controller_form(case: &mut Case, k: usize, y0: &Measurement<f64>) -> Result<ControllerForm, String> {
+    let reference = case.reference().map_err(|e| e.to_string())?;
+    let design = case.model().clone();
+    let n = design.n();
+    let ctrl = case.controller_mut();
+    if ctrl.command() != flexarm_control::Command::Torque {
+        return Err(format!(
+            "{} commands armature voltages; its loop through the dc motors is not linearised",
+            ctrl.name()
+        ));
+    }
+    if ctrl.needs_force_sensor() || ctrl.needs_environment() {
+        return Err(format!(
+            "{} reads the wrist force sensor; its loop through the contact is not linearised",
+            ctrl.name()
+        ));
+    }
+    let kk = k.min(reference.samples().saturating_sub(1));
+    let (pp, p0, pn) = (
+        DVector::from_column_slice(reference.pd(kk as isize - 1)),
+        DVector::from_column_slice(reference.pd(kk as isize)),
+        DVector::from_column_slice(reference.pd(kk as isize + 1)),
+    );
+    let mut joint = JointDesired::zeros(n);
+    let has_joint = reference.joint_at(kk, &mut joint);
+    let desired = Desired { next: &pn, now: &p0, prev: &pp, joint: has_joint.then_some(&joint) };
+    let ny = y0.q.len() + y0.delta.len() + y0.p.len() + y0.qdot.len();
+    let base = k.saturating_sub(WARM_UP);
+    let probe_at = base + WARM_UP;
+    let mut response = |c: usize, h: f64| -> Vec<DVector<f64>> {
+        ctrl.reset();
+        let mut y = y0.clone();
+        let mut out = Vec::with_capacity(HORIZON + 1);
+        for s in base..=probe_at + HORIZON {
+            if c < ny {
+                set(&mut y, c, get(y0, c) + if s == probe_at { h } else { 0.0 });
+            }
+            let tau = ctrl.step(s, &y, &desired).clone_owned();
+            if s >= probe_at {
+                out.push(tau);
+            }
+        }
+        out
+    };
+    let mut taps = vec![DMatrix::<f64>::zeros(n, ny); HORIZON + 1];
+    for c in 0..ny {
+        let h = EPS * (1.0 + get(y0, c).abs());
+        let (up, down) = (response(c, h), response(c, -h));
+        for j in 0..=HORIZON {
+            let col = (&up[j] - &down[j]) / (2.0 * h);
+            taps[j].set_column(c, &col);
+        }
+    }
+    ctrl.reset();
+    if taps.iter().any(|t| t.iter().any(|v| !v.is_finite())) {
+        return Err("the controller's step gave non-finite torques about this point".into());
+    }
+    let big = taps.iter().map(|t| t.norm()).fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
+    let tail = taps[HORIZON].norm() / big;
+    let last = taps.iter().rposition(|t| t.norm() > 1e-9 * big).unwrap_or(0);
+    taps.truncate(last + 1);
+    Ok(ControllerForm { channels: channels(&design), taps, tail, truncated: tail > 1e-6 })
+}
+
+/// The plant's measurement matrix: `y = C_y s` for the channels of [`ControllerForm`], on the
+/// plant's state `s = [x; x_dot]` (the design's deflections as sums of the plant's, `map`).
+pub fn measurement_matrix(plant: &Model, map: &DeltaMap, C_p: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, nv) = (plant.n(), plant.nv());
+    let (mc, dim) = (map.groups.len(), C_p.nrows());
+    let ny = 2 * n + mc + dim;
+    let mut C = DMatrix::zeros(ny, 2 * nv);
+    for i in 0..n {
+        C[(i, i)] = 1.0;
+        C[(n + mc + dim + i, nv + i)] = 1.0;
+    }
+    for (j, g) in map.groups.iter().enumerate() {
+        for &i in g {
+            C[(n + j, n + i)] = 1.0;
+        }
+    }
+    C.view_mut((n + mc, 0), (dim, 2 * nv)).copy_from(C_p);
+    C
+}
+
+/// The linearised loop of a case at one sample of its run.
+#[derive(Clone, Debug)]
+pub struct LoopAnalysis {
+    /// The sample and its time (s).
+    pub k: usize,
+    /// Time (s).
+    pub t: f64,
+    /// The plant linearised at the run's state at `k` (continuous; outputs: the measurement).
+    pub plant: NamedLinearisation,
+    /// The controller's linear form there.
+    pub form: ControllerForm,
+    /// The sampled-data loop (plant held over `T`).
+    pub lp: Loop,
+    /// The closed loop's poles (`z`), by modulus.
+    pub poles: Vec<(f64, f64)>,
+    /// Their largest modulus.
+    pub spectral_radius: f64,
+    /// Loop-at-a-time margins at each plant input (`tau_<joint>`).
+    pub margins: Vec<(String, Margins)>,
+    /// `max_w sigma_max((I + L)^-1)`, the loop broken at all inputs at once, and where (rad/s).
+    pub input_sensitivity_peak: (f64, f64),
+}
+
+/// The frequency grid of a discrete loop of period `T`: 400 points from `1e-3 pi / T` to just
+/// below the Nyquist frequency.
+pub fn grid(T: f64) -> Vec<f64> {
+    let ny = std::f64::consts::PI / T;
+    lti::log_grid(1e-3 * ny, 0.999 * ny, 400)
+}
+
+/// [`LoopAnalysis`] of `case` at sample `k` of its run `trace` (the plant's state, rates and
+/// torque there).
+pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis, String> {
+    if k >= trace.len() {
+        return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
+    }
+    let plant = case.plant_model().map_err(|e| e.to_string())?;
+    let map = match case.plant() {
+        Some(p) => DeltaMap::link_sums(case.model(), p).map_err(|e| e.to_string())?,
+        None => DeltaMap::identity(case.model().m()),
+    };
+    let nv = plant.nv();
+    let n = plant.n();
+    let x = DVector::from_column_slice(&trace.x[k * nv..(k + 1) * nv]);
+    let v = DVector::from_column_slice(&trace.v[k * nv..(k + 1) * nv]);
+    let tau = DVector::from_column_slice(&trace.tau[k * n..(k + 1) * n]);
+    let y0 = measure(&plant, &map, &x, &v);
+    let form = controller_form(case, k, &y0)?;
+    let lin = linearise_named(&plant, &x, &v, &tau, &["end_point"]).map_err(|e| e.to_string())?;
+    let T = case.scenario().T;
+    let Cy = measurement_matrix(&plant, &map, &lin.C);
+    let named = NamedLinearisation { outputs: form.channels.clone(), D: DMatrix::zeros(Cy.nrows(), n), C: Cy, ..lin };
+    let cont = StateSpace::new(named.A.clone(), named.B.clone(), named.C.clone(), named.D.clone(), None)
+        .map_err(|e| e.to_string())?;
+    let g = lti::discretise(&cont, T).map_err(|e| e.to_string())?;
+    let lp = Loop::new(g, form.state_space(T)).map_err(|e| e.to_string())?;
+    let poles = lp.poles();
+    let spectral_radius = poles.iter().map(|p| p.0.hypot(p.1)).fold(0.0, f64::max);
+    let w = grid(T);
+    let margins = (0..n).map(|i| (named.inputs[i].clone(), lti::margins(&lp.at_input(i), &w))).collect();
+    let input_sensitivity_peak =
+        w.iter().map(|&x| (lp.input_sensitivity(x), x)).fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    Ok(LoopAnalysis {
+        k,
+        t: k as f64 * T,
+        plant: named,
+        form,
+        lp,
+        poles,
+        spectral_radius,
+        margins,
+        input_sensitivity_peak,
+    })
+}
