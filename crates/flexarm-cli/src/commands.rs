@@ -75,18 +75,18 @@ pub fn simulate(l: &mut Loaded) -> Result<(Trace, f64), Failure> {
     Ok(tr?)
 }
 
-fn out_dir(out: Option<PathBuf>, name: &str) -> Result<PathBuf, Failure> {
+pub fn out_dir(out: Option<PathBuf>, name: &str) -> Result<PathBuf, Failure> {
     let dir = out.unwrap_or_else(|| PathBuf::from("flexarm-out").join(name));
     std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: cannot create the directory: {e}", dir.display()))?;
     Ok(dir)
 }
 
-fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), Failure> {
+pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), Failure> {
     std::fs::write(path, bytes).map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Writes `stem.svg` and `stem.png`.
-fn figure(dir: &Path, stem: &str, svg: &str) -> Result<(), Failure> {
+pub fn figure(dir: &Path, stem: &str, svg: &str) -> Result<(), Failure> {
     write(&dir.join(format!("{stem}.svg")), svg)?;
     write(&dir.join(format!("{stem}.png")), plot::png(svg).map_err(|e| e.to_string())?)
 }

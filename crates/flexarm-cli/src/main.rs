@@ -6,6 +6,7 @@
 //! - `flexarm compare A.ron B.ron ...`: one comparison table and overlaid error figures.
 //! - `flexarm sweep SCENARIO.ron --factor NAME=LO:HI ...`: a seeded sweep, one row per run.
 //! - `flexarm animate SCENARIO.ron`: an animated SVG (and GIF) of the arm.
+//! - `flexarm linearize FILE.ron`: the linear model (ss.json), Bode and pole-zero figures; for a scenario, the loop's margins.
 //!
 //! Exit codes: 0 success, 1 a run diverged (outputs written up to the divergence), 2 bad input.
 
@@ -13,6 +14,7 @@
 
 mod commands;
 mod inspect;
+mod linearize;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -95,6 +97,30 @@ enum Command {
         #[arg(long = "set", value_name = "FIELD=VALUE")]
         set: Vec<String>,
     },
+    /// The linear model of a model at a pose (open loop) or of a scenario at a time of its run (the plant, and the loop
+    /// with its controller): ss.json, Bode and pole-zero figures (SVG + PNG); for a scenario, margins.json and margins.md.
+    #[command(
+        after_help = "Example:\n  flexarm linearize models/bodur_sezer_2link.ron --pose 0,1.2 --outputs q1,q2,end_point --out out/lin\n  flexarm linearize models/scenarios/noncollocated.ron --at 1.0 --out out/lin_nc\n\nA model is linearised at rest at --pose (the actual joints; the deflections at their static equilibrium, gravity held by its static torque). A scenario is run, and its plant linearised at the state of the run at --at t (default 0); its controller's linear form is read from the controller's own step. Outputs: a coordinate's name (q1, delta1, or its URDF joint name), with _dot for its rate, end_point or end_point.x (default end_point)."
+    )]
+    Linearize {
+        /// A model description (RON) or a scenario (RON).
+        file: PathBuf,
+        /// The actual joints `q` (comma-separated) of a model's operating point; default 0.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        pose: Option<Vec<f64>>,
+        /// The time (s) of a scenario's run to linearise at; default 0.
+        #[arg(long, allow_negative_numbers = true)]
+        at: Option<f64>,
+        /// The outputs (comma-separated); default end_point.
+        #[arg(long, value_delimiter = ',')]
+        outputs: Option<Vec<String>>,
+        /// Output directory (default: flexarm-out/<name>_linear or flexarm-out/<model name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overrides a scenario field; repeatable.
+        #[arg(long = "set", value_name = "FIELD=VALUE")]
+        set: Vec<String>,
+    },
     /// Runs several scenarios: one comparison table (markdown, CSV, JSON) and overlaid error figures.
     #[command(
         after_help = "Example:\n  flexarm compare models/scenarios/collocated.ron models/scenarios/noncollocated.ron models/scenarios/adaptive.ron --out out/cmp"
@@ -170,6 +196,9 @@ fn main() -> ExitCode {
         Command::Inspect { model, json, pose } => inspect::inspect(&model, json, pose.as_deref()),
         Command::Run { scenario, out, set } => commands::run(&scenario, out, &set),
         Command::Analyze { scenario, at, json, out, set } => commands::analyze(&scenario, at, json, out, &set),
+        Command::Linearize { file, pose, at, outputs, out, set } => {
+            linearize::linearize(&file, pose, at, outputs, out, &set)
+        }
         Command::Compare { scenarios, out, set } => commands::compare(&scenarios, out, &set),
         Command::Sweep { scenario, factor, samples, seed, out, set } => {
             commands::sweep(&scenario, &factor, samples, seed, out, &set)

@@ -48,7 +48,7 @@ fn s(p: &Path) -> &str {
 
 #[test]
 fn every_subcommand_has_help_with_an_example() {
-    for sub in ["inspect", "run", "analyze", "compare", "sweep", "animate"] {
+    for sub in ["inspect", "run", "analyze", "compare", "sweep", "animate", "linearize"] {
         let o = flexarm(&[sub, "--help"]);
         assert_eq!(code(&o), 0, "{sub} --help");
         let out = String::from_utf8_lossy(&o.stdout);
@@ -545,4 +545,66 @@ fn the_robust_variant_sweeps_over_noise_and_refuses_bad_fields() {
         assert_eq!(code(&o), 2, "{set}: {}", stderr(&o));
         assert!(stderr(&o).contains(field), "{set}: {}", stderr(&o));
     }
+}
+
+/// `flexarm linearize` on a model: ss.json with the named states, inputs and outputs, the matrices
+/// of the library's linearisation at rest at the pose, poles (the eigenvalues of A: their sum is
+/// its trace) and, for the square joint-angle output, zeros; figures. On a scenario: the loop's
+/// margins and the closed loop's poles. Bad outputs and poses exit 2 naming them.
+#[test]
+fn linearize_writes_the_state_space_and_the_margins() {
+    let dir = tmp("linearize_model");
+    let model = root().join("models/bodur_sezer_2link.ron");
+    let o = flexarm(&["linearize", s(&model), "--pose", "0.3,1.2", "--outputs", "q1,q2", "--out", s(&dir)]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let d = json(&dir.join("ss.json"));
+    assert_eq!(d["states"], serde_json::json!(["q1", "q2", "delta1", "q1_dot", "q2_dot", "delta1_dot"]));
+    assert_eq!(d["inputs"], serde_json::json!(["tau_q1", "tau_q2"]));
+    assert_eq!(d["outputs"], serde_json::json!(["q1", "q2"]));
+    let m = Model::from_file(&model).unwrap();
+    let (x, v, tau) = flexarm_dynamics::statics::rest_at(&m, &[0.3, 1.2]);
+    let lin = flexarm_dynamics::linear::linearise(&m, &x, &v, &tau);
+    let A = d["A"].as_array().unwrap();
+    assert_eq!(A.len(), 6);
+    for i in 0..6 {
+        for j in 0..6 {
+            assert_eq!(A[i][j].as_f64().unwrap(), lin.A[(i, j)]);
+        }
+    }
+    let poles = d["poles"].as_array().unwrap();
+    assert_eq!(poles.len(), 6);
+    let sum: f64 = poles.iter().map(|p| p[0].as_f64().unwrap()).sum();
+    assert!((sum - lin.A.trace()).abs() < 1e-9 * (1.0 + lin.A.trace().abs()));
+    // Joint angles out, torques in: the zeros are those of the clamped-joints spring, +-j w.
+    let zeros = d["zeros"].as_array().unwrap();
+    assert_eq!(zeros.len(), 2, "{zeros:?}");
+    for f in ["bode.svg", "bode.png", "pole_zero.svg", "pole_zero.png"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let dir = tmp("linearize_scenario");
+    let o = flexarm(&["linearize", s(&scenario("noncollocated")), "--at", "1", "--out", s(&dir)]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let mj = json(&dir.join("margins.json"));
+    assert_eq!(mj["sample"], 200);
+    assert_eq!(mj["closed_loop_stable"], true);
+    assert_eq!(mj["loop_at_a_time"].as_array().unwrap().len(), 2);
+    assert!(mj["loop_at_a_time"][0]["phase_margin_deg"].as_f64().unwrap().is_finite());
+    assert!(mj["spectral_radius"].as_f64().unwrap() < 1.0);
+    for f in ["ss.json", "margins.md", "loop_bode.png", "closed_loop_poles.svg"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    for (args, needle) in [
+        (vec!["--outputs", "elbow"], "`elbow`"),
+        (vec!["--pose", "0.1"], "--pose has 1 values"),
+        (vec!["--at", "1"], "--at and --set are for scenarios"),
+    ] {
+        let mut a = vec!["linearize", s(&model)];
+        a.extend(args);
+        let o = flexarm(&a);
+        assert_eq!(code(&o), 2);
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    let o = flexarm(&["linearize", s(&scenario("noncollocated")), "--at", "99"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("--at 99"), "{}", stderr(&o));
 }

@@ -283,3 +283,197 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
         input_sensitivity_peak,
     })
 }
+
+/// `[re, im]` pairs as JSON.
+fn pairs(v: &[(f64, f64)]) -> serde_json::Value {
+    serde_json::Value::Array(v.iter().map(|p| serde_json::json!([p.0, p.1])).collect())
+}
+
+fn rows(M: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array((0..M.nrows()).map(|i| serde_json::json!(M.row(i).iter().collect::<Vec<_>>())).collect())
+}
+
+/// The continuous model of `lin` as the `ss.json` document of `flexarm linearize`: `states`,
+/// `inputs`, `outputs`, `A`, `B`, `C`, `D` (row-major nested lists), the operating point, `poles`
+/// and (square systems) `zeros`, `[re, im]` in rad/s.
+pub fn state_space_json(
+    lin: &NamedLinearisation,
+    x: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+) -> serde_json::Value {
+    let sys = continuous(lin);
+    let zeros = match sys.zeros() {
+        Ok(z) => pairs(&z),
+        Err(_) => serde_json::Value::Null,
+    };
+    serde_json::json!({
+        "states": lin.states, "inputs": lin.inputs, "outputs": lin.outputs,
+        "A": rows(&lin.A), "B": rows(&lin.B), "C": rows(&lin.C), "D": rows(&lin.D),
+        "operating_point": {"x": x.as_slice(), "x_dot": v.as_slice(), "tau": tau.as_slice()},
+        "poles": pairs(&sys.poles()), "zeros": zeros,
+        "units": "poles and zeros in rad/s; states rad and rad/s (m, m/s for prismatic joints); inputs N m (N)",
+    })
+}
+
+/// The continuous [`StateSpace`] of a named linearisation.
+pub fn continuous(lin: &NamedLinearisation) -> StateSpace {
+    StateSpace { A: lin.A.clone(), B: lin.B.clone(), C: lin.C.clone(), D: lin.D.clone(), T: None }
+}
+
+/// A frequency grid (rad/s) for a continuous model: two decades below its smallest non-zero pole
+/// to one above its largest, 500 points.
+pub fn grid_for(sys: &StateSpace) -> Vec<f64> {
+    let mags: Vec<f64> = sys.poles().iter().map(|p| p.0.hypot(p.1)).filter(|m| *m > 1e-6).collect();
+    let lo = mags.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = mags.iter().copied().fold(0.0, f64::max);
+    if lo.is_finite() { lti::log_grid(lo / 100.0, hi * 10.0, 500) } else { lti::log_grid(0.01, 1000.0, 500) }
+}
+
+const COLORS: [&str; 6] = ["#1f4e9c", "#b22222", "#2e8b57", "#8b4513", "#6a0dad", "#444444"];
+
+/// The responses of every input-output pair of `sys` (the first six) over `w`, labelled
+/// `input -> output`: the curves of [`bode_figure`].
+pub fn pair_responses(
+    sys: &StateSpace,
+    inputs: &[String],
+    outputs: &[String],
+    w: &[f64],
+) -> Vec<(String, Vec<lti::C64>)> {
+    let resp: Vec<DMatrix<lti::C64>> = w.iter().map(|&x| sys.response(x)).collect();
+    let mut out = Vec::new();
+    for o in 0..sys.ny() {
+        for i in 0..sys.nu() {
+            if out.len() < COLORS.len() {
+                out.push((format!("{} -> {}", inputs[i], outputs[o]), resp.iter().map(|r| r[(o, i)]).collect()));
+            }
+        }
+    }
+    out
+}
+
+/// A Bode figure (magnitude in dB, phase in degrees unwrapped, against `log10` of the frequency
+/// in Hz) of up to six labelled responses over `w` (rad/s).
+pub fn bode_figure(title: &str, curves: &[(String, Vec<lti::C64>)], w: &[f64]) -> String {
+    use crate::plot::{Panel, Style, svg};
+    let f: Vec<f64> = w.iter().map(|w| (w / (2.0 * std::f64::consts::PI)).log10()).collect();
+    let mut mag = Panel::new("(a) magnitude", "log10 frequency (Hz)", "dB");
+    let mut ph = Panel::new("(b) phase", "log10 frequency (Hz)", "deg");
+    for (c, (label, r)) in curves.iter().take(COLORS.len()).enumerate() {
+        let m: Vec<f64> = r.iter().map(|v| 20.0 * v.norm().log10()).collect();
+        let mut p: Vec<f64> = Vec::with_capacity(r.len());
+        for v in r {
+            let a = v.arg().to_degrees();
+            let a = match p.last() {
+                Some(prev) => a + 360.0 * ((prev - a) / 360.0).round(),
+                None => a,
+            };
+            p.push(a);
+        }
+        mag = mag.line(label, &f, &m, Style::Solid, COLORS[c]);
+        ph = ph.line(label, &f, &p, Style::Solid, COLORS[c]);
+    }
+    svg(title, &[mag, ph], 760.0, 320.0)
+}
+
+/// A pole-zero map: poles red, zeros blue; in the `z` plane with the unit circle for a discrete
+/// system (`discrete`), in the `s` plane (rad/s) otherwise.
+pub fn pole_zero_figure(title: &str, poles: &[(f64, f64)], zeros: &[(f64, f64)], discrete: bool) -> String {
+    use crate::plot::{Panel, Style, svg};
+    let (xl, yl) = if discrete { ("Re z", "Im z") } else { ("Re s (rad/s)", "Im s (rad/s)") };
+    let mut p = Panel::new(if discrete { "closed-loop poles, z plane" } else { "poles and zeros, s plane" }, xl, yl);
+    p.equal_aspect = discrete;
+    if discrete {
+        let th: Vec<f64> = (0..=200).map(|i| i as f64 * std::f64::consts::TAU / 200.0).collect();
+        p = p.line(
+            "|z| = 1",
+            &th.iter().map(|t| t.cos()).collect::<Vec<_>>(),
+            &th.iter().map(|t| t.sin()).collect::<Vec<_>>(),
+            Style::Dotted,
+            "black",
+        );
+    }
+    for (set, color, r) in [(poles, "#b22222", 4.0), (zeros, "#1f4e9c", 3.0)] {
+        for &(re, im) in set {
+            if re.is_finite() && im.is_finite() {
+                p.dots.push((re, im, r, color));
+                p.segments.push((re, im, re, im, 0.0, color));
+            }
+        }
+    }
+    p = p.line(&format!("poles ({}, red)", poles.len()), &[f64::NAN], &[f64::NAN], Style::Solid, "#b22222");
+    if !zeros.is_empty() {
+        p = p.line(&format!("zeros ({}, blue)", zeros.len()), &[f64::NAN], &[f64::NAN], Style::Solid, "#1f4e9c");
+    }
+    svg(title, &[p], 640.0, 520.0)
+}
+
+fn hz(w: Option<f64>) -> Option<f64> {
+    w.map(|w| w / (2.0 * std::f64::consts::PI))
+}
+
+/// The margins of a [`LoopAnalysis`] as JSON (frequencies in Hz, delay margins in s and in
+/// samples).
+pub fn margins_json(la: &LoopAnalysis) -> serde_json::Value {
+    let T = la.lp.plant.T.unwrap_or(f64::NAN);
+    let per: Vec<serde_json::Value> = la
+        .margins
+        .iter()
+        .map(|(name, m)| {
+            serde_json::json!({
+                "input": name,
+                "gain_margin_db": m.gain_margin_db, "phase_crossover_hz": hz(m.phase_crossover),
+                "phase_margin_deg": m.phase_margin_deg, "gain_crossover_hz": hz(m.gain_crossover),
+                "delay_margin_s": m.delay_margin, "delay_margin_samples": m.delay_margin.map(|d| d / T),
+                "sensitivity_peak": m.sensitivity_peak, "sensitivity_peak_hz": m.sensitivity_peak_at / (2.0 * std::f64::consts::PI),
+                "phase_crossovers": m.phase_crossovers.iter().map(|p| serde_json::json!({"hz": p.0 / (2.0 * std::f64::consts::PI), "gain_margin_db": p.1})).collect::<Vec<_>>(),
+                "gain_crossovers": m.gain_crossovers.iter().map(|p| serde_json::json!({"hz": p.0 / (2.0 * std::f64::consts::PI), "phase_margin_deg": p.1})).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "t": la.t, "sample": la.k, "T": T,
+        "closed_loop_stable": la.spectral_radius < 1.0, "spectral_radius": la.spectral_radius,
+        "closed_loop_poles_z": pairs(&la.poles),
+        "controller": {"channels": la.form.channels, "taps": la.form.taps.len(), "truncated": la.form.truncated, "tail": la.form.tail},
+        "loop_at_a_time": per,
+        "input_sensitivity_peak": la.input_sensitivity_peak.0, "input_sensitivity_peak_hz": la.input_sensitivity_peak.1 / (2.0 * std::f64::consts::PI),
+        "convention": "loop broken at one plant input, the others closed; L = -K G; gain margin: nearest phase crossover to 0 dB; phase margin: smallest in magnitude over the gain crossovers; delay margin: PM / w_c; sensitivity |1/(1+L)|",
+    })
+}
+
+fn cell(v: Option<f64>, prec: usize) -> String {
+    v.map_or("-".into(), |v| format!("{v:.prec$}"))
+}
+
+/// The margins of a [`LoopAnalysis`] as a markdown table.
+pub fn margins_markdown(title: &str, la: &LoopAnalysis) -> String {
+    let T = la.lp.plant.T.unwrap_or(f64::NAN);
+    let mut s = format!(
+        "{title}: the loop at t = {:.3} s (sample {}), closed-loop spectral radius {:.4} ({}); controller read from its step: {} taps{}\n\n| input | gain margin (dB) | at (Hz) | phase margin (deg) | at (Hz) | delay margin (ms) | delay margin (samples) | sensitivity peak |\n|---|---|---|---|---|---|---|---|\n",
+        la.t,
+        la.k,
+        la.spectral_radius,
+        if la.spectral_radius < 1.0 { "stable" } else { "unstable: margins are of an unstable loop" },
+        la.form.taps.len(),
+        if la.form.truncated { " (truncated: the response had not died out)" } else { "" }
+    );
+    for (name, m) in &la.margins {
+        s.push_str(&format!(
+            "| {name} | {} | {} | {} | {} | {} | {} | {:.3} |\n",
+            cell(m.gain_margin_db, 2),
+            cell(hz(m.phase_crossover), 3),
+            cell(m.phase_margin_deg, 2),
+            cell(hz(m.gain_crossover), 3),
+            cell(m.delay_margin.map(|d| d * 1e3), 2),
+            cell(m.delay_margin.map(|d| d / T), 2),
+            m.sensitivity_peak
+        ));
+    }
+    s.push_str(&format!(
+        "\nAll inputs broken at once: input sensitivity peak {:.3} at {:.3} Hz.\n",
+        la.input_sensitivity_peak.0,
+        la.input_sensitivity_peak.1 / (2.0 * std::f64::consts::PI)
+    ));
+    s
+}
