@@ -411,6 +411,36 @@ impl PyWorkspace {
         read_into("v", v, &mut self.v)?;
         out1(py, dy::jdot_v(&self.model, &mut self.data, &self.x, &self.v), out)
     }
+    /// The continuous linear model about `(x, v, tau)`, exactly (dual numbers): `(A, B, C, D,
+    /// states, inputs, outputs)` with `s = [x; v]`; outputs by name (a coordinate, `<name>_dot`,
+    /// `end_point`, `end_point.x`), default the end point.
+    #[pyo3(signature = (x, v, tau, outputs = None))]
+    #[allow(clippy::type_complexity)]
+    fn linearize<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        outputs: Option<Vec<String>>,
+    ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Arr2<'py>, Vec<String>, Vec<String>, Vec<String>)> {
+        read_into("x", x, &mut self.x)?;
+        read_into("v", v, &mut self.v)?;
+        read_into("tau", tau, &mut self.tau)?;
+        let names: Vec<String> = outputs.unwrap_or_default();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        let lin = flexarm_dynamics::linear::linearise_named(&self.model, &self.x, &self.v, &self.tau, &refs)
+            .map_err(|e| PyValueError::new_err(format!("outputs: {e}")))?;
+        Ok((
+            arr2(py, &lin.A)?,
+            arr2(py, &lin.B)?,
+            arr2(py, &lin.C)?,
+            arr2(py, &lin.D)?,
+            lin.states,
+            lin.inputs,
+            lin.outputs,
+        ))
+    }
     /// The flexible modes at `x`: (frequencies in Hz, mode shapes m x m as columns); joints locked or free.
     #[pyo3(signature = (x, free = false))]
     fn modes<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>, free: bool) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
@@ -492,6 +522,25 @@ impl PyScenario {
     #[getter]
     fn model(&self) -> PyModel {
         PyModel { inner: self.model.clone() }
+    }
+    /// The scenario's loop linearised at time `t` of its run, as JSON text
+    /// (`flexarm_report::loops::loop_json`): margins, closed-loop poles, the plant's and the
+    /// controller's matrices and each loop-at-a-time transfer.
+    fn linearize_json(&self, py: Python<'_>, t: f64) -> PyResult<String> {
+        let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
+        py.detach(move || -> Result<String, String> {
+            let mut case =
+                flexarm_sim::Case::new(sc, (*model).clone(), plant.map(|p| (*p).clone())).map_err(|e| e.to_string())?;
+            let T = case.scenario().T;
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("t = {t}: a time of the run (s, >= 0)"));
+            }
+            let tr = case.run().map_err(|e| e.to_string())?;
+            let k = (t / T).round() as usize;
+            let la = flexarm_report::loops::loop_at(&mut case, &tr, k)?;
+            Ok(flexarm_report::loops::loop_json(&la).to_string())
+        })
+        .map_err(ScenarioError::new_err)
     }
     /// Runs the scenario (the GIL released): the recorded trace.
     fn run(&self, py: Python<'_>) -> PyResult<PyTrace> {

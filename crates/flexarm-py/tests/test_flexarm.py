@@ -363,3 +363,91 @@ def test_the_robust_adaptive_options_from_python():
         bad = flexarm.Scenario.load(SCENARIOS / "adaptive_robust.ron")
         with pytest.raises(flexarm.ScenarioError, match=field.replace(".", r"\.")):
             bad.set(field, value)
+
+
+def test_linearize_against_central_differences():
+    m = flexarm.Model.from_file(str(ROOT / "models/bodur_sezer_2link.ron"))
+    dyn = flexarm.Dynamics(m)
+    x, v, tau = np.array([0.3, 1.1, 0.01]), np.array([0.2, -0.1, 0.05]), np.array([1.0, 0.5])
+    A, B, C, D, states, inputs, outputs = dyn.linearize(x, v, tau)
+    assert states == ["q1", "q2", "delta1", "q1_dot", "q2_dot", "delta1_dot"]
+    assert inputs == ["tau_q1", "tau_q2"] and outputs == ["end_point.x", "end_point.y"]
+    nv = 3
+
+    def f(s, u):
+        return np.concatenate([s[nv:], dyn.forward_dynamics(s[:nv], s[nv:], u)])
+
+    s0 = np.concatenate([x, v])
+    h = 1e-6
+    for j in range(2 * nv):
+        e = np.zeros(2 * nv)
+        e[j] = h
+        col = (f(s0 + e, tau) - f(s0 - e, tau)) / (2 * h)
+        assert np.allclose(A[:, j], col, rtol=1e-6, atol=1e-6), j
+        if j < nv:
+            cp = (dyn.end_point(x + e[:nv]) - dyn.end_point(x - e[:nv])) / (2 * h)
+            assert np.allclose(C[:, j], cp, rtol=1e-7, atol=1e-9)
+    for j in range(2):
+        e = np.zeros(2)
+        e[j] = h
+        assert np.allclose(B[:, j], (f(s0, tau + e) - f(s0, tau - e)) / (2 * h), rtol=1e-6, atol=1e-6)
+    assert np.all(D == 0)
+    with pytest.raises(ValueError, match="unknown output `elbow`"):
+        dyn.linearize(x, v, tau, outputs=["elbow"])
+
+
+def test_python_control_gives_the_same_poles_zeros_and_margins():
+    """The exported loop of the paper's composite law at t = 1 s, in python-control 0.10: the
+    plant's poles and transmission zeros (relative 1e-8 and 1e-6), the closed loop's poles
+    (1e-8), and the margins at each plant input from a dense frequency-response grid (GM within
+    0.01 dB, PM within 0.01 deg, crossovers within 1e-4 relative; our sensitivity peak, read on a
+    400-point grid, within 1 % below theirs on 20000 points)."""
+    control = pytest.importorskip("control")
+    sc = flexarm.Scenario.load(str(ROOT / "models/scenarios/noncollocated.ron"))
+    d = sc.linearize(1.0)
+    pe = d["plant_end_point"]
+    P = flexarm.to_control(pe)
+
+    def csort(z):
+        z = np.asarray(z, dtype=complex)
+        return z[np.lexsort((z.imag, np.abs(z)))]
+
+    def ours(pairs):
+        return csort([complex(a, b) for a, b in pairs])
+
+    def same(a, b, rtol):
+        a, b = csort(a), csort(b)
+        assert len(a) == len(b), (a, b)
+        for z in a:
+            assert np.min(np.abs(b - z)) <= rtol * (1 + abs(z)), (z, b)
+
+    same(control.poles(P), ours(pe["poles"]), 1e-8)
+    assert len(pe["zeros"]) == 2
+    same(control.zeros(P), ours(pe["zeros"]), 1e-6)
+    cl = control.feedback(flexarm.to_control(d["plant_discrete"]), flexarm.to_control(d["controller_ss"]), sign=+1)
+    same(control.poles(cl), ours(d["closed_loop_poles_z"]), 1e-8)
+    T = d["T"]
+    w = np.logspace(np.log10(1e-3 * np.pi / T), np.log10(0.999 * np.pi / T), 20000)
+    for L, m in zip(d["loop_at_input"], d["loop_at_a_time"]):
+        frd = control.FrequencyResponseData(flexarm.to_control(L), w)
+        gm, pm, sm, wpc, wgc, wms = control.stability_margins(frd, returnall=True)
+        gms = sorted(zip(wpc, 20 * np.log10(gm)))
+        mine = sorted((c["hz"] * 2 * np.pi, c["gain_margin_db"]) for c in m["phase_crossovers"])
+        assert len(gms) == len(mine), (gms, mine)
+        for (w1, g1), (w2, g2) in zip(gms, mine):
+            assert abs(g1 - g2) < 0.01 and abs(w1 - w2) < 1e-4 * w1
+        pms = sorted(zip(wgc, pm))
+        mine = sorted((c["hz"] * 2 * np.pi, c["phase_margin_deg"]) for c in m["gain_crossovers"])
+        assert len(pms) == len(mine), (pms, mine)
+        for (w1, p1), (w2, p2) in zip(pms, mine):
+            assert abs(p1 - p2) < 0.01 and abs(w1 - w2) < 1e-4 * w1
+        theirs = 1 / np.min(sm)
+        assert m["sensitivity_peak"] <= theirs * (1 + 1e-9) and m["sensitivity_peak"] > 0.99 * theirs
+
+
+def test_state_space_helper_names_the_signals():
+    control = pytest.importorskip("control")
+    m = flexarm.Model.from_file(str(ROOT / "models/bodur_sezer_2link.ron"))
+    s = flexarm.Dynamics(m).state_space([0.3, 1.2, 0.0], [0, 0, 0], [0, 0], outputs=["q1", "end_point"])
+    assert isinstance(s, control.StateSpace)
+    assert s.input_labels == ["tau_q1", "tau_q2"] and s.output_labels == ["q1", "end_point_x", "end_point_y"]

@@ -218,6 +218,8 @@ pub struct LoopAnalysis {
     pub t: f64,
     /// The plant linearised at the run's state at `k` (continuous; outputs: the measurement).
     pub plant: NamedLinearisation,
+    /// The operating point: the plant's coordinates, rates and torque at `k`.
+    pub point: (DVector<f64>, DVector<f64>, DVector<f64>),
     /// The controller's linear form there.
     pub form: ControllerForm,
     /// The sampled-data loop (plant held over `T`).
@@ -275,6 +277,7 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
         k,
         t: k as f64 * T,
         plant: named,
+        point: (x, v, tau),
         form,
         lp,
         poles,
@@ -476,4 +479,30 @@ pub fn margins_markdown(title: &str, la: &LoopAnalysis) -> String {
         la.input_sensitivity_peak.1 / (2.0 * std::f64::consts::PI)
     ));
     s
+}
+
+fn ss_json(s: &StateSpace) -> serde_json::Value {
+    serde_json::json!({"A": rows(&s.A), "B": rows(&s.B), "C": rows(&s.C), "D": rows(&s.D), "T": s.T})
+}
+
+/// Everything of a [`LoopAnalysis`] as JSON: [`margins_json`], the continuous plant
+/// ([`state_space_json`]) with the measurement channels as outputs (`plant_continuous`) and with
+/// the end point alone (`plant_end_point`, square on a non-redundant arm: with its zeros), and the matrices of the discrete
+/// plant, the controller and each loop-at-a-time transfer `L_i` (for other tools to check).
+pub fn loop_json(la: &LoopAnalysis) -> serde_json::Value {
+    let mut doc = margins_json(la);
+    doc["plant_continuous"] = state_space_json(&la.plant, &la.point.0, &la.point.1, &la.point.2);
+    let p_rows: Vec<usize> = (0..la.plant.outputs.len()).filter(|&i| la.plant.outputs[i].starts_with("p.")).collect();
+    let end = NamedLinearisation {
+        outputs: p_rows.iter().map(|&i| la.plant.outputs[i].replacen("p.", "end_point.", 1)).collect(),
+        C: la.plant.C.select_rows(&p_rows),
+        D: la.plant.D.select_rows(&p_rows),
+        ..la.plant.clone()
+    };
+    doc["plant_end_point"] = state_space_json(&end, &la.point.0, &la.point.1, &la.point.2);
+    doc["plant_discrete"] = ss_json(&la.lp.plant);
+    doc["controller_ss"] = ss_json(&la.lp.controller);
+    doc["loop_at_input"] =
+        serde_json::Value::Array((0..la.margins.len()).map(|i| ss_json(&la.lp.at_input(i))).collect());
+    doc
 }

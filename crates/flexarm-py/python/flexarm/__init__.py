@@ -27,6 +27,7 @@ __all__ = [
     "controller",
     "sweep",
     "ray_sweep",
+    "to_control",
     "FlexarmError",
     "ModelError",
     "ScenarioError",
@@ -86,13 +87,28 @@ class Dynamics(_native.Workspace):
     coriolis_matrix(x, v) @ v the velocity part of the bias, rnea(x, v, a) (no armature, springs
     or damping), inverse_dynamics(x, v, a) (the left side of (2.1)+(2.2)), forward_dynamics(x, v,
     tau) (tau: n actuator torques), end_point(x), jacobian(x) (dim, nv), jdot_v(x, v), and
-    modes(x, free=False) -> (Hz, mass-normalised shapes as columns)."""
+    modes(x, free=False) -> (Hz, mass-normalised shapes as columns), and linearize(x, v, tau,
+    outputs=None) -> (A, B, C, D, states, inputs, outputs), the exact continuous linear model
+    about (x, v, tau) (forward-mode dual numbers through the dynamics; s = [x; v], outputs by
+    name: a coordinate, "<name>_dot", "end_point" or "end_point.x"; default the end point)."""
 
     def __new__(cls, model: Model):
         return super().__new__(cls, model._m)
 
     def __init__(self, model: Model):
         self.model = model
+
+    def state_space(self, x, v, tau, outputs=None):
+        """The linear model of linearize() as a python-control ``StateSpace`` (continuous), with
+        its state, input and output names. Needs the optional ``control`` package
+        (``pip install control``)."""
+        try:
+            import control
+        except ImportError as e:  # an optional dependency
+            raise ImportError("Dynamics.state_space needs python-control: pip install control") from e
+        A, B, C, D, states, inputs, outs = self.linearize(x, v, tau, outputs)
+        # python-control's signal names allow no ".": end_point.x becomes end_point_x.
+        return control.ss(A, B, C, D, states=states, inputs=inputs, outputs=[o.replace(".", "_") for o in outs])
 
 
 class Trace:
@@ -188,6 +204,26 @@ class Scenario:
         # Picklable (for Ray and multiprocessing): its text and the file it stands for.
         return (Scenario.from_ron, (self.to_ron(), self.path))
 
+    def linearize(self, t: float = 0.0) -> Dict[str, object]:
+        """The loop linearised at time ``t`` of the run: the plant exactly (dual numbers) at the
+        run's state there, the controller's linear form read from its own step, the closed loop's
+        poles (z) and the loop-at-a-time margins at each plant input (frequencies in Hz). The
+        matrices (``plant_continuous``, ``plant_discrete``, ``controller_ss``, ``loop_at_input``)
+        are numpy arrays; see ``to_control`` for python-control systems."""
+        d = json.loads(self._s.linearize_json(float(t)))
+
+        def arrays(s):
+            return {k: (np.array(v, dtype=float).reshape(len(v), -1) if k in "ABCD" else v) for k, v in s.items()}
+
+        for key in ("plant_discrete", "controller_ss"):
+            d[key] = arrays(d[key])
+        d["loop_at_input"] = [arrays(s) for s in d["loop_at_input"]]
+        for key in ("plant_continuous", "plant_end_point"):
+            pc = d[key]
+            for k in "ABCD":
+                pc[k] = np.array(pc[k], dtype=float).reshape(len(pc[k]), -1)
+        return d
+
     def run(self) -> Trace:
         """Runs the scenario (the GIL released while it runs)."""
         return Trace(self._s.run())
@@ -242,6 +278,18 @@ class Controller:
     def diagnostics(self) -> Dict[str, float]:
         names, values = self._c.diagnostics()
         return dict(zip(names, values))
+
+
+def to_control(system: Dict[str, object]):
+    """A python-control ``StateSpace`` of one system of ``Scenario.linearize`` (a dict with A, B,
+    C, D and, when discrete, T). Needs the optional ``control`` package."""
+    try:
+        import control
+    except ImportError as e:  # an optional dependency
+        raise ImportError("flexarm.to_control needs python-control: pip install control") from e
+    T = system.get("T")
+    args = (system["A"], system["B"], system["C"], system["D"])
+    return control.ss(*args, T) if T else control.ss(*args)
 
 
 def _spec_json(spec: Dict[str, object]) -> str:
