@@ -221,6 +221,11 @@ fn the_composite_loop_has_the_eigenvalues_analyze_reports() {
     // The law reads p and delta over two samples: D_0 = L1, D_1 = L2 on those channels.
     assert_eq!(la.form.taps.len(), 2, "{:?}", la.form);
     assert!(!la.form.truncated);
+    // Later in the run the law is replayed on the run's states: it gives the run's torques
+    // (ideal sensors, no limits), and its linear form is still the formula's.
+    let later = flexarm_report::loops::controller_form(&mut case, &tr, 200).unwrap();
+    assert!(later.replay_residual < 1e-9, "{}", later.replay_residual);
+    assert_eq!(later.taps.len(), 2);
     let (dm, K1, K2, H1, H2) = flexarm_timescale::analysis::design_at(
         &model,
         &DVector::from_column_slice(&tr.x[0..3]),
@@ -252,4 +257,25 @@ fn the_composite_loop_has_the_eigenvalues_analyze_reports() {
         assert!(m.sensitivity_peak.is_finite() && m.sensitivity_peak >= 1.0 - 1e-9, "{name}: {m:?}");
         assert!(m.phase_margin_deg.is_some(), "{name}: {m:?}");
     }
+}
+
+/// The adaptive law (4.5)-(4.8) replayed on its run to t = 2 s and frozen there: its estimator
+/// stops (the taps die within the composite law's two samples, not truncated), the replay gives
+/// the run's torques, and the frozen loop is stable where the run converged.
+#[test]
+fn the_adaptive_law_frozen_at_its_estimate_has_a_finite_linear_form() {
+    let mut case = flexarm_sim::Case::load(crate::sim::scenario_path("adaptive")).unwrap();
+    let tr = case.run().unwrap();
+    assert!(tr.divergence.is_none());
+    let la = flexarm_report::loops::loop_at(&mut case, &tr, 400).unwrap();
+    println!(
+        "adaptive at 2 s: {} taps, tail {:.2e}, residual {:.2e}, radius {:.4}",
+        la.form.taps.len(),
+        la.form.tail,
+        la.form.replay_residual,
+        la.spectral_radius
+    );
+    assert!(!la.form.truncated && la.form.taps.len() <= 3, "{:?}", la.form);
+    assert!(la.form.replay_residual < 1e-9);
+    assert!(la.spectral_radius < 1.0);
 }

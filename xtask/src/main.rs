@@ -23,6 +23,7 @@ mod bench_python;
 mod bench_report;
 mod bench_scaling;
 mod figures;
+mod frequency;
 mod fu;
 mod fu_perturbation;
 mod fuzz;

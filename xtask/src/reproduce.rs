@@ -330,6 +330,9 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     eprintln!("[robustness] the paper's laws over {} plants with errors each", crate::robustness::SAMPLES);
     let mut robustness_json = serde_json::Map::new();
     let robustness_section = crate::robustness::study(&root, out, &mut robustness_json)?;
+    eprintln!("[frequency] margins of the paper's laws, the beam plants, the arm's zeros");
+    let mut frequency_json = serde_json::Map::new();
+    let frequency_section = crate::frequency::study(&root, out, &mut frequency_json)?;
     if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
         b.extend(reduced_json);
     }
@@ -345,6 +348,7 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     report.push_str(&ap_section);
     report.push_str(&beam_section);
     report.push_str(&robustness_section);
+    report.push_str(&frequency_section);
     let mut eigen = serde_json::Map::new();
     if let Some((model, _, tr)) = &composite_run {
         report.push_str(&eigen_table(model, tr, &mut eigen)?);
@@ -367,6 +371,7 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
         "fu_joint_space": Value::Object(fu_json),
         "beam": beam_json.remove("beam").unwrap_or(Value::Null),
         "robustness": robustness_json.remove("robustness").unwrap_or(Value::Null),
+        "frequency": frequency_json.remove("frequency").unwrap_or(Value::Null),
     });
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     // The numbers the docs quote from the run, against it (written before a `--check` failure,

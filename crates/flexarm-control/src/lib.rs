@@ -217,6 +217,11 @@ pub trait Law<T: Real> {
     fn wants_joint_reference(&self) -> bool {
         false
     }
+    /// While `frozen`, holds the law's adapted parameters (its estimator) where they are; the rest
+    /// of the step runs as usual. A law that adapts nothing ignores it (the default). The
+    /// linearisation reads a frozen law's step (`flexarm_report::loops`): the loop with the
+    /// current estimate, as certainty equivalence has it. [`Law::reset`] unfreezes.
+    fn freeze_adaptation(&mut self, _frozen: bool) {}
     /// Computes the torque for the next period; allocation-free.
     fn step(&mut self, k: usize, y: &Measurement<T>, desired: &Desired<'_, T>) -> &DVector<T>;
     /// What happened in the last step.

@@ -162,6 +162,9 @@ impl<T: Real, L: Law<T>> Law<f64> for InScalar<T, L> {
     fn reset(&mut self) {
         self.law.reset();
     }
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.law.freeze_adaptation(frozen);
+    }
     fn wants_joint_reference(&self) -> bool {
         self.law.wants_joint_reference()
     }

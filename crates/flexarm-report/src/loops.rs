@@ -2,16 +2,19 @@
 //! (`flexarm_dynamics::linear`, dual numbers), the controller from its own step, and the margins
 //! of the loop broken at each plant input (`flexarm_timescale::lti`).
 //!
-//! **The controller's linear form** is read from the law itself, not from a formula: at sample
-//! `k` the law is reset, stepped `WARM_UP` times on the measurement `y0` of the plant's state
-//! there (the desired path held at sample `k`), then the measurement of one channel is moved by
-//! `+-eps` for one step and back; the difference of the torques over the next `HORIZON` steps,
-//! over `2 eps`, is that channel's impulse response. A law that is linear over a finite past
-//! (the composite law: `tau_k = L1 X_k + L2 X_(k-1)`; a PD servo: `tau_k = D_0 y_k`) is then a
-//! finite impulse response `tau_k = sum_j D_j y_(k-j)`, realised as a discrete state space whose
-//! state is the past measurements. An adaptive law is linearised with its estimator at its prior
-//! (as just after a reset); a law whose response has not died out within `HORIZON` steps is
-//! marked `truncated`.
+//! **The controller's linear form** is read from the law itself, not from a formula: the law is
+//! reset and replayed on the (ideal) measurements of the run's states up to sample `k`, with the
+//! run's reference, so that its internal state at `k` is the run's; its adaptation is then
+//! frozen ([`flexarm_control::Law::freeze_adaptation`]: an adaptive law keeps its current
+//! estimate, certainty equivalence), the measurement and the reference are held at `k`, and the
+//! measurement of one channel is moved by `+-eps` for one step; the difference of the torques
+//! over the next `HORIZON` steps, over `2 eps`, is that channel's impulse response. A law that is
+//! linear over a finite past (the composite law: `tau_k = L1 X_k + L2 X_(k-1)`; a PD servo:
+//! `tau_k = D_0 y_k`) is then a finite impulse response `tau_k = sum_j D_j y_(k-j)`, realised as a
+//! discrete state space whose state is the past measurements. A law whose response has not died
+//! out within `HORIZON` steps is marked `truncated` (its margins are those of the truncation).
+//! At the first samples (`k < WARM_UP`) the law has no past to replay: it is stepped `WARM_UP`
+//! times on the state at `k` first, as if the arm had rested there.
 //!
 //! The measurement is ideal (no noise, no tachometer dynamics) and the torque limits are left
 //! out: this is the small-signal loop about the run's state at `k`.
@@ -23,10 +26,10 @@ use flexarm_sim::{Case, Trace, reduced::DeltaMap};
 use flexarm_timescale::lti::{self, Loop, Margins, StateSpace};
 use nalgebra::{DMatrix, DVector};
 
-/// Steps on the nominal measurement before the probe.
-pub const WARM_UP: usize = 4;
 /// Steps of the impulse response read after the probe.
 pub const HORIZON: usize = 48;
+/// Steps at rest before the probe when the sample has less past than this.
+pub const WARM_UP: usize = 4;
 /// The probe's size on a channel of magnitude `|y|`: `EPS (1 + |y|)`.
 pub const EPS: f64 = 1e-6;
 
@@ -42,6 +45,10 @@ pub struct ControllerForm {
     pub tail: f64,
     /// Whether the response was still alive at the horizon (`tail > 1e-6`).
     pub truncated: bool,
+    /// The largest difference between the replayed law's torques before `k` and the run's
+    /// (N m): zero up to rounding for a run with ideal sensors and no torque limits; the run's
+    /// noise and limits are not replayed.
+    pub replay_residual: f64,
 }
 
 impl ControllerForm {
@@ -123,12 +130,42 @@ fn set(y: &mut Measurement<f64>, i: usize, v: f64) {
     }
 }
 
-/// The linear form of `case`'s controller at sample `k` about the measurement `y0` (see the
-/// module docs). Refused for a law that commands voltages or reads the wrist sensor.
-pub fn controller_form(case: &mut Case, k: usize, y0: &Measurement<f64>) -> Result<ControllerForm, String> {
+/// The linear form of `case`'s controller at sample `k` of its run `trace` (see the module docs):
+/// the law replayed on the run's states up to `k`, its adaptation frozen there, then probed.
+/// Refused for a law that commands voltages or reads the wrist sensor.
+pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<ControllerForm, String> {
+    if k >= trace.len() {
+        return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
+    }
     let reference = case.reference().map_err(|e| e.to_string())?;
+    let plant = case.plant_model().map_err(|e| e.to_string())?;
+    let map = match case.plant() {
+        Some(p) => DeltaMap::link_sums(case.model(), p).map_err(|e| e.to_string())?,
+        None => DeltaMap::identity(case.model().m()),
+    };
     let design = case.model().clone();
     let n = design.n();
+    let nv = plant.nv();
+    let ys: Vec<Measurement<f64>> = (0..=k)
+        .map(|s| {
+            let x = DVector::from_column_slice(&trace.x[s * nv..(s + 1) * nv]);
+            let v = DVector::from_column_slice(&trace.v[s * nv..(s + 1) * nv]);
+            measure(&plant, &map, &x, &v)
+        })
+        .collect();
+    let last = reference.samples().saturating_sub(1);
+    let desired_at = |s: usize| {
+        let s = s.min(last);
+        let mut joint = JointDesired::zeros(n);
+        let has = reference.joint_at(s, &mut joint);
+        (
+            DVector::from_column_slice(reference.pd(s as isize - 1)),
+            DVector::from_column_slice(reference.pd(s as isize)),
+            DVector::from_column_slice(reference.pd(s as isize + 1)),
+            has.then_some(joint),
+        )
+    };
+    let replay: Vec<_> = (0..=k).map(desired_at).collect();
     let ctrl = case.controller_mut();
     if ctrl.command() != flexarm_control::Command::Torque {
         return Err(format!(
@@ -142,37 +179,44 @@ pub fn controller_form(case: &mut Case, k: usize, y0: &Measurement<f64>) -> Resu
             ctrl.name()
         ));
     }
-    let kk = k.min(reference.samples().saturating_sub(1));
-    let (pp, p0, pn) = (
-        DVector::from_column_slice(reference.pd(kk as isize - 1)),
-        DVector::from_column_slice(reference.pd(kk as isize)),
-        DVector::from_column_slice(reference.pd(kk as isize + 1)),
-    );
-    let mut joint = JointDesired::zeros(n);
-    let has_joint = reference.joint_at(kk, &mut joint);
-    let desired = Desired { next: &pn, now: &p0, prev: &pp, joint: has_joint.then_some(&joint) };
+    let y0 = &ys[k];
     let ny = y0.q.len() + y0.delta.len() + y0.p.len() + y0.qdot.len();
-    let base = k.saturating_sub(WARM_UP);
-    let probe_at = base + WARM_UP;
-    let mut response = |c: usize, h: f64| -> Vec<DVector<f64>> {
+    let mut replay_residual: f64 = 0.0;
+    // Before the law has a past (k < WARM_UP), it rests at the state of k for WARM_UP steps.
+    let rest = k < WARM_UP;
+    let probe_at = if rest { WARM_UP } else { k };
+    let mut response = |c: usize, h: f64, check: bool| -> Vec<DVector<f64>> {
         ctrl.reset();
+        let (pp, p0, pn, j) = &replay[k];
+        let d = Desired { next: pn, now: p0, prev: pp, joint: j.as_ref() };
+        if rest {
+            for s in 0..WARM_UP {
+                ctrl.step(s, y0, &d);
+            }
+        } else {
+            for (s, (pp, p0, pn, j)) in replay.iter().enumerate().take(k) {
+                let d = Desired { next: pn, now: p0, prev: pp, joint: j.as_ref() };
+                let tau = ctrl.step(s, &ys[s], &d);
+                if check {
+                    for i in 0..n {
+                        replay_residual = replay_residual.max((tau[i] - trace.tau[s * n + i]).abs());
+                    }
+                }
+            }
+        }
+        ctrl.freeze_adaptation(true);
         let mut y = y0.clone();
         let mut out = Vec::with_capacity(HORIZON + 1);
-        for s in base..=probe_at + HORIZON {
-            if c < ny {
-                set(&mut y, c, get(y0, c) + if s == probe_at { h } else { 0.0 });
-            }
-            let tau = ctrl.step(s, &y, &desired).clone_owned();
-            if s >= probe_at {
-                out.push(tau);
-            }
+        for s in probe_at..=probe_at + HORIZON {
+            set(&mut y, c, get(y0, c) + if s == probe_at { h } else { 0.0 });
+            out.push(ctrl.step(s, &y, &d).clone_owned());
         }
         out
     };
     let mut taps = vec![DMatrix::<f64>::zeros(n, ny); HORIZON + 1];
     for c in 0..ny {
         let h = EPS * (1.0 + get(y0, c).abs());
-        let (up, down) = (response(c, h), response(c, -h));
+        let (up, down) = (response(c, h, c == 0), response(c, -h, false));
         for j in 0..=HORIZON {
             let col = (&up[j] - &down[j]) / (2.0 * h);
             taps[j].set_column(c, &col);
@@ -186,7 +230,7 @@ pub fn controller_form(case: &mut Case, k: usize, y0: &Measurement<f64>) -> Resu
     let tail = taps[HORIZON].norm() / big;
     let last = taps.iter().rposition(|t| t.norm() > 1e-9 * big).unwrap_or(0);
     taps.truncate(last + 1);
-    Ok(ControllerForm { channels: channels(&design), taps, tail, truncated: tail > 1e-6 })
+    Ok(ControllerForm { channels: channels(&design), taps, tail, truncated: tail > 1e-6, replay_residual })
 }
 
 /// The plant's measurement matrix: `y = C_y s` for the channels of [`ControllerForm`], on the
@@ -257,8 +301,7 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
     let x = DVector::from_column_slice(&trace.x[k * nv..(k + 1) * nv]);
     let v = DVector::from_column_slice(&trace.v[k * nv..(k + 1) * nv]);
     let tau = DVector::from_column_slice(&trace.tau[k * n..(k + 1) * n]);
-    let y0 = measure(&plant, &map, &x, &v);
-    let form = controller_form(case, k, &y0)?;
+    let form = controller_form(case, trace, k)?;
     let lin = linearise_named(&plant, &x, &v, &tau, &["end_point"]).map_err(|e| e.to_string())?;
     let T = case.scenario().T;
     let Cy = measurement_matrix(&plant, &map, &lin.C);

@@ -39,6 +39,8 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) excitation_at: alloc::vec::Vec<usize>,
     /// The estimator of `Theta = [E, -T E c]`.
     pub rls: Rls<T>,
+    /// While set, the estimator is not updated ([`crate::Law::freeze_adaptation`]).
+    pub(super) frozen: bool,
     pub(super) fast_ws: FastWorkspace<T>,
     pub(super) K1_hat: DMatrix<T>,
     pub(super) K2_hat: DMatrix<T>,
@@ -157,6 +159,7 @@ impl<T: Real> AdaptiveCore<T> {
             excitation_table: DVector::from_vec(table),
             excitation_at,
             rls,
+            frozen: false,
             projection: robust.projection,
             filter_a: lit(filter_a),
             yf: DMatrix::zeros(N, order),

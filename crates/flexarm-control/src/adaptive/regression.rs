@@ -56,9 +56,11 @@ impl<T: Real> AdaptiveCore<T> {
             self.subtract_reference();
             self.filter_regression();
             // phi_k = [T tau; -T K_s eps - K_d Delta eps; 1]: the constant one is the estimator's.
-            self.last_rls = self.rls.update_affine(&self.phi, &self.y);
-            self.report.estimator_reset = self.last_rls.reset;
-            self.report.estimator_rejected = self.last_rls.rejected;
+            if !self.frozen {
+                self.last_rls = self.rls.update_affine(&self.phi, &self.y);
+                self.report.estimator_reset = self.last_rls.reset;
+                self.report.estimator_rejected = self.last_rls.rejected;
+            }
         }
     }
 

@@ -247,7 +247,12 @@ impl<T: Real> Law<f64> for Adaptive<T> {
             }
             None => self.prior_ready = false,
         }
+        self.core.frozen = false;
         self.report = StepReport::default();
+    }
+
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.core.frozen = frozen;
     }
 
     fn step(&mut self, k: usize, y: &Measurement<f64>, d: &Desired<'_, f64>) -> &DVector<f64> {
