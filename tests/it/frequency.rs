@@ -72,6 +72,8 @@ fn discrete_responses_and_loops_match_their_formulas() {
         Some(T),
     )
     .unwrap();
+    // A static gain (no state) has its gain as its response at every frequency.
+    assert_eq!(K.response(1.0)[(0, 0)], nalgebra::Complex::new(k, 0.0));
     let lp = Loop::new(d.clone(), K).unwrap();
     let p = lp.poles();
     assert!((p[0].0 - (a + b * k)).abs() < 1e-14);
@@ -278,4 +280,35 @@ fn the_adaptive_law_frozen_at_its_estimate_has_a_finite_linear_form() {
     assert!(!la.form.truncated && la.form.taps.len() <= 3, "{:?}", la.form);
     assert!(la.form.replay_residual < 1e-9);
     assert!(la.spectral_radius < 1.0);
+}
+
+/// Ho-Kalman on responses with known realisations: a leaky integrator `g a^(j-1)` (and the pure
+/// integrator, `a = 1`) comes out with one state and its pole `a`; the sum of two such responses
+/// (2 inputs, 1 output) with two states and both poles; every tap reproduced.
+#[test]
+fn ho_kalman_recovers_known_realisations() {
+    use flexarm_report::loops::ho_kalman;
+    for a in [0.9, 1.0] {
+        let g = 0.7;
+        let mut taps = vec![DMatrix::from_element(1, 1, 0.5)];
+        taps.extend((1..=48).map(|j| DMatrix::from_element(1, 1, g * f64::powi(a, j - 1))));
+        let (s, err) = ho_kalman(&taps, 0.01);
+        assert_eq!(s.nx(), 1, "a = {a}");
+        assert!((s.A[(0, 0)] - a).abs() < 1e-10 && err < 1e-10, "a = {a}: {:?}, {err}", s.A);
+        assert_eq!(s.D[(0, 0)], 0.5);
+    }
+    let taps: Vec<DMatrix<f64>> = (0..=48)
+        .map(|j| {
+            if j == 0 {
+                DMatrix::zeros(1, 2)
+            } else {
+                DMatrix::from_row_slice(1, 2, &[f64::powi(0.5, j - 1), -2.0 * f64::powi(0.95, j - 1)])
+            }
+        })
+        .collect();
+    let (s, err) = ho_kalman(&taps, 0.01);
+    assert_eq!(s.nx(), 2);
+    let mut p: Vec<f64> = s.poles().iter().map(|z| z.0).collect();
+    p.sort_by(f64::total_cmp);
+    assert!((p[0] - 0.5).abs() < 1e-8 && (p[1] - 0.95).abs() < 1e-8 && err < 1e-9, "{p:?} {err}");
 }

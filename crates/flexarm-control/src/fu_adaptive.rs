@@ -107,6 +107,8 @@ impl ControllerConfig for MracConfig {
 /// Dubowsky & DesForges' model-referenced adaptive control, generic over the scalar.
 #[derive(Clone, Debug)]
 pub struct Mrac<T: Real = f64> {
+    /// While set, the adapted coefficients are held ([`Law::freeze_adaptation`]).
+    frozen: bool,
     model: Model,
     period: f64,
     data: Data<T>,
@@ -147,6 +149,7 @@ impl<T: Real> Mrac<T> {
         let zoh: Vec<(Matrix2<f64>, Vector2<f64>)> = (0..n).map(|i| second_order_zoh(a[i], b[i], T)).collect();
         let v = |s: &[f64]| DVector::from_iterator(n, s.iter().map(|&x| lit::<T>(x)));
         Mrac {
+            frozen: false,
             model: model.clone(),
             period: T,
             data: Data::new(model),
@@ -193,9 +196,13 @@ impl<T: Real> Law<T> for Mrac<T> {
     fn reset(&mut self) {
         self.target.restart();
         self.started = false;
+        self.frozen = false;
         self.report = StepReport::default();
         self.alpha.copy_from(&self.a);
         self.beta.copy_from(&self.b);
+    }
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.frozen = frozen;
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();
@@ -236,8 +243,10 @@ impl<T: Real> Law<T> for Mrac<T> {
             let eps = k2 * edd + k1 * ed + k0 * e;
             let alpha = self.alpha[i] + Tp * self.mu * eps * (k2 * udd + k1 * ud + k0 * u);
             let beta = self.beta[i] + Tp * self.mu * eps * (k2 * wdd + k1 * wd + k0 * w);
-            self.alpha[i] = if alpha < floor * a { floor * a } else { alpha };
-            self.beta[i] = if beta < floor * b { floor * b } else { beta };
+            if !self.frozen {
+                self.alpha[i] = if alpha < floor * a { floor * a } else { alpha };
+                self.beta[i] = if beta < floor * b { floor * b } else { beta };
+            }
             let kp = self.J_nom[i] / self.alpha[i];
             let kv = self.beta[i] * kp;
             self.tau[i] = kp * (r - xq) - kv * xd + g[i];
@@ -314,6 +323,8 @@ impl ControllerConfig for ArSelfTuningConfig {
 /// Koivo & Guo's AR self-tuning controller, generic over the scalar.
 #[derive(Clone, Debug)]
 pub struct ArSelfTuning<T: Real = f64> {
+    /// While set, the adapted coefficients are held ([`Law::freeze_adaptation`]).
+    frozen: bool,
     model: Model,
     period: f64,
     config: ArSelfTuningConfig,
@@ -362,6 +373,7 @@ impl<T: Real> ArSelfTuning<T> {
             prior.push(th);
         }
         ArSelfTuning {
+            frozen: false,
             model: model.clone(),
             period: T,
             config: config.clone(),
@@ -460,7 +472,11 @@ impl<T: Real> Law<T> for ArSelfTuning<T> {
     fn wants_joint_reference(&self) -> bool {
         true
     }
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.frozen = frozen;
+    }
     fn reset(&mut self) {
+        self.frozen = false;
         self.target.restart();
         self.started = false;
         self.report = StepReport::default();
@@ -498,9 +514,11 @@ impl<T: Real> Law<T> for ArSelfTuning<T> {
             // Identify with psi(k-1) and y(k) (5.8-13), (5.8-14).
             self.write_psi(i);
             self.obs[0] = y.q[i];
-            let step = self.rls[i].update(&self.psi, &self.obs);
-            if step.rejected {
-                self.report.estimator_rejected = true;
+            if !self.frozen {
+                let step = self.rls[i].update(&self.psi, &self.obs);
+                if step.rejected {
+                    self.report.estimator_rejected = true;
+                }
             }
             // Shift in y(k), u(k): psi(k).
             let uk = self.u_now[i];

@@ -274,6 +274,8 @@ pub fn discretise(A: &DMatrix<f64>, B: &DMatrix<f64>, T: f64, how: Discretisatio
 /// Lee & Chung's adaptive perturbation controller, generic over the scalar.
 #[derive(Clone, Debug)]
 pub struct AdaptivePerturbation<T: Real = f64> {
+    /// While set, the estimator is not updated ([`Law::freeze_adaptation`]).
+    frozen: bool,
     model: Model,
     period: f64,
     config: AdaptivePerturbationConfig,
@@ -320,6 +322,7 @@ impl<T: Real> AdaptivePerturbation<T> {
         };
         let rls_config = RlsConfig { forgetting: config.forgetting, p0: config.alpha, reset: ResetRule::Never, form };
         AdaptivePerturbation {
+            frozen: false,
             model: model.clone(),
             period: T,
             config: config.clone(),
@@ -413,7 +416,11 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
     fn wants_joint_reference(&self) -> bool {
         true
     }
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.frozen = frozen;
+    }
     fn reset(&mut self) {
+        self.frozen = false;
         self.target.restart();
         self.started = false;
         self.report = StepReport::default();
@@ -475,7 +482,7 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
         }
         // Identify with z(k-1) and dx(k) (5.8-32)-(5.8-34); the residual (5.8-29) is the one-step
         // prediction error of the estimates held before this update.
-        if self.started {
+        if self.started && !self.frozen {
             let step = self.rls.update(&self.z, &self.dx);
             if step.rejected {
                 self.report.estimator_rejected = true;

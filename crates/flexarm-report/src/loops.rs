@@ -12,7 +12,9 @@
 //! linear over a finite past (the composite law: `tau_k = L1 X_k + L2 X_(k-1)`; a PD servo:
 //! `tau_k = D_0 y_k`) is then a finite impulse response `tau_k = sum_j D_j y_(k-j)`, realised as a
 //! discrete state space whose state is the past measurements. A law whose response has not died
-//! out within `HORIZON` steps is marked `truncated` (its margins are those of the truncation).
+//! out within `HORIZON` steps (a law with an integrator) is marked `truncated` and realised from
+//! its Markov parameters by Ho-Kalman's method ([`ho_kalman`]), or refused when no realisation of
+//! order `<= HORIZON / 2` reproduces them.
 //! At the first samples (`k < WARM_UP`) the law has no past to replay: it is stepped `WARM_UP`
 //! times on the state at `k` first, as if the arm had rested there.
 //!
@@ -52,9 +54,23 @@ pub struct ControllerForm {
 }
 
 impl ControllerForm {
-    /// The discrete realisation (period `T`): state `[y_(k-1); ..; y_(k-d)]` restricted to the
-    /// channels that a delayed tap reads (a channel read only at the current sample adds no state).
-    pub fn state_space(&self, T: f64) -> StateSpace {
+    /// The discrete realisation (period `T`). A finite response: state `[y_(k-1); ..; y_(k-d)]`
+    /// restricted to the channels that a delayed tap reads (a channel read only at the current
+    /// sample adds no state). A response that has not died out ([`ControllerForm::truncated`]: a
+    /// law with an integrator, or one still adapting): the Ho-Kalman realisation of its Markov
+    /// parameters `D_1 ..` ([`ho_kalman`]), accepted when it reproduces every tap read to `1e-5`
+    /// of the largest; refused otherwise.
+    pub fn state_space(&self, T: f64) -> Result<StateSpace, String> {
+        if self.truncated {
+            let (ss, err) = ho_kalman(&self.taps, T);
+            if err > 1e-5 {
+                return Err(format!(
+                    "the controller's response has not died out after {HORIZON} steps and no realisation of order <= {} reproduces it (relative error {err:.1e}): a law still adapting, or not linear about this point",
+                    HORIZON / 2
+                ));
+            }
+            return Ok(ss);
+        }
         let (n, ny) = (self.taps[0].nrows(), self.taps[0].ncols());
         let d = self.taps.len() - 1;
         let big = self.taps.iter().map(|t| t.norm()).fold(0.0f64, f64::max);
@@ -76,8 +92,44 @@ impl ControllerForm {
                 C.set_column(j * nk + r, &self.taps[j + 1].column(c));
             }
         }
-        StateSpace { A, B, C, D: self.taps[0].clone(), T: Some(T) }
+        Ok(StateSpace { A, B, C, D: self.taps[0].clone(), T: Some(T) })
     }
+}
+
+/// The Ho-Kalman (eigensystem) realisation of an impulse response `D_0, D_1, ..` (Markov
+/// parameters, `n x ny` each): the block Hankel matrices `H = [D_(i+j+1)]` and
+/// `H' = [D_(i+j+2)]` (`r x r` blocks, `r = (len - 1) / 2`), `H = U S V^T` cut at the singular
+/// values above `1e-9` of the largest (order `q`), `A = S^-1/2 U^T H' V S^-1/2`, `B` the first
+/// `ny` columns of `S^1/2 V^T`, `C` the first `n` rows of `U S^1/2`, `D = D_0`. Returns the
+/// system and its largest error on the taps `D_1 ..` relative to the largest tap.
+pub fn ho_kalman(taps: &[DMatrix<f64>], T: f64) -> (StateSpace, f64) {
+    let (n, ny) = (taps[0].nrows(), taps[0].ncols());
+    let r = (taps.len() - 1) / 2;
+    let H = DMatrix::from_fn(r * n, r * ny, |i, j| taps[i / n + j / ny + 1][(i % n, j % ny)]);
+    let H1 = DMatrix::from_fn(r * n, r * ny, |i, j| taps.get(i / n + j / ny + 2).map_or(0.0, |t| t[(i % n, j % ny)]));
+    let svd = H.clone().svd(true, true);
+    let (U, Vt) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
+    let top = svd.singular_values.max();
+    let q = svd.singular_values.iter().filter(|v| **v > 1e-9 * top).count().max(1);
+    let sq: Vec<f64> = (0..q).map(|i| svd.singular_values[i].sqrt()).collect();
+    let Uq = DMatrix::from_fn(U.nrows(), q, |i, j| U[(i, j)]);
+    let Vq = DMatrix::from_fn(Vt.ncols(), q, |i, j| Vt[(j, i)]);
+    let inv = DMatrix::from_diagonal(&DVector::from_iterator(q, sq.iter().map(|v| 1.0 / v)));
+    let half = DMatrix::from_diagonal(&DVector::from_column_slice(&sq));
+    let A = &inv * Uq.transpose() * &H1 * &Vq * &inv;
+    let ctrb = &half * Vq.transpose();
+    let obsv = &Uq * &half;
+    let B = ctrb.columns(0, ny).into_owned();
+    let C = obsv.rows(0, n).into_owned();
+    let big = taps.iter().map(|t| t.amax()).fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
+    let mut err: f64 = 0.0;
+    let mut Ak = DMatrix::<f64>::identity(q, q);
+    for t in &taps[1..] {
+        let h = &C * &Ak * &B;
+        err = err.max((h - t).amax() / big);
+        Ak = &Ak * &A;
+    }
+    (StateSpace { A, B, C, D: taps[0].clone(), T: Some(T) }, err)
 }
 
 /// The measurement the controller takes of the plant at `x` (the design model's deflections
@@ -309,7 +361,7 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
     let cont = StateSpace::new(named.A.clone(), named.B.clone(), named.C.clone(), named.D.clone(), None)
         .map_err(|e| e.to_string())?;
     let g = lti::discretise(&cont, T).map_err(|e| e.to_string())?;
-    let lp = Loop::new(g, form.state_space(T)).map_err(|e| e.to_string())?;
+    let lp = Loop::new(g, form.state_space(T)?).map_err(|e| e.to_string())?;
     let poles = lp.poles();
     let spectral_radius = poles.iter().map(|p| p.0.hypot(p.1)).fold(0.0, f64::max);
     let w = grid(T);
@@ -502,7 +554,11 @@ pub fn margins_markdown(title: &str, la: &LoopAnalysis) -> String {
         la.spectral_radius,
         if la.spectral_radius < 1.0 { "stable" } else { "unstable: margins are of an unstable loop" },
         la.form.taps.len(),
-        if la.form.truncated { " (truncated: the response had not died out)" } else { "" }
+        if la.form.truncated {
+            format!(" (the response had not died out: realised with {} states)", la.lp.controller.nx())
+        } else {
+            String::new()
+        }
     );
     for (name, m) in &la.margins {
         s.push_str(&format!(

@@ -172,6 +172,9 @@ impl StateSpace {
     /// entries at a pole.
     pub fn transfer_at(&self, s: C64) -> DMatrix<C64> {
         let nx = self.nx();
+        if nx == 0 {
+            return self.D.map(|v| Complex::new(v, 0.0));
+        }
         let mut M = DMatrix::<C64>::from_fn(nx, nx, |i, j| Complex::new(-self.A[(i, j)], 0.0));
         for i in 0..nx {
             M[(i, i)] += s;
