@@ -166,3 +166,59 @@ pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Val
     );
     Ok(s)
 }
+
+/// One row of the table of every shipped scenario's loop at the start of its path: the text and
+/// the JSON, or why it has no linear loop.
+pub fn start_row(name: &str, case: &mut Case, tr: &flexarm_sim::Trace) -> (String, Value) {
+    match loops::loop_at(case, tr, 0) {
+        Ok(la) => {
+            let worst = |f: &dyn Fn(&flexarm_timescale::lti::Margins) -> Option<f64>| {
+                la.margins.iter().filter_map(|(_, m)| f(m)).min_by(|a, b| a.abs().total_cmp(&b.abs()))
+            };
+            let (gm, pm) = (worst(&|m| m.gain_margin_db), worst(&|m| m.phase_margin_deg));
+            let dm = la.margins.iter().filter_map(|(_, m)| m.delay_margin).min_by(|a, b| a.total_cmp(b));
+            let text = format!(
+                "| {name} | {} | {:.4} | {} | {} | {} | {:.2} | {}{} |",
+                tr.controller,
+                la.spectral_radius,
+                cell(gm, 1),
+                cell(pm, 1),
+                cell(dm.map(|d| d * 1e3), 2),
+                la.input_sensitivity_peak.0,
+                la.form.taps.len(),
+                if la.form.truncated {
+                    format!(" (realised, {} states)", la.lp.controller.nx())
+                } else {
+                    String::new()
+                }
+            );
+            let (_, mut j) = row(&la);
+            j["scenario"] = name.into();
+            (text, j)
+        }
+        Err(e) => (
+            format!("| {name} | {} | no linear loop: {e} | | | | | |", tr.controller),
+            json!({"scenario": name, "error": e}),
+        ),
+    }
+}
+
+/// The table of [`start_row`]s.
+pub fn shipped_table(rows: Vec<(String, Value)>, json_out: &mut serde_json::Map<String, Value>) -> String {
+    let mut s = String::from(
+        "
+### Every shipped scenario at the start of its path
+
+The loop of each scenario of the comparison table at t = 0 (its plant model, its controller read from its step). Margins: over the plant inputs, the gain and phase margins nearest 0 (dB, deg) and the smallest delay margin (ms). The paper's own cases are in the tables above. The switching laws (near-minimum-time, variable structure) are linearised on one side of their switching surface, which says little about them; at t = 0 an adaptive law's estimate is its prior (the AR self-tuning law's frozen loop is unstable there, though its run converges as it identifies).\n\n| scenario | controller | closed-loop radius | GM (dB) | PM (deg) | DM (ms) | input sensitivity peak | controller taps |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut js = Vec::new();
+    for (t, j) in rows {
+        s.push_str(&t);
+        s.push('\n');
+        js.push(j);
+    }
+    if let Some(Value::Object(f)) = json_out.get_mut("frequency") {
+        f.insert("shipped_at_start".into(), Value::Array(js));
+    }
+    s
+}

@@ -291,12 +291,14 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     let names = comparison_names(&root)?;
     let mut fu_runs = std::collections::BTreeMap::new();
     let mut beam_runs = std::collections::BTreeMap::new();
+    let mut shipped_loops = Vec::new();
     for (i, name) in names.iter().enumerate() {
         let file = root.join("models/scenarios").join(format!("{name}.ron"));
         eprint!("[comparison {}/{}] {:<40}", i + 1, names.len(), name);
         let t0 = Instant::now();
         let mut case = sim::Case::load(&file).with_context(|| format!("loading {}", file.display()))?;
         let (tr, controller_seconds) = case.run_timed().with_context(|| format!("running {name}"))?;
+        shipped_loops.push(crate::frequency::start_row(name, &mut case, &tr));
         let (sc, model, plant) = case.into_parts();
         let secs = t0.elapsed().as_secs_f64();
         eprintln!(" {} samples in {:.1} ms", tr.len(), secs * 1e3);
@@ -332,7 +334,8 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     let robustness_section = crate::robustness::study(&root, out, &mut robustness_json)?;
     eprintln!("[frequency] margins of the paper's laws, the beam plants, the arm's zeros");
     let mut frequency_json = serde_json::Map::new();
-    let frequency_section = crate::frequency::study(&root, out, &mut frequency_json)?;
+    let mut frequency_section = crate::frequency::study(&root, out, &mut frequency_json)?;
+    frequency_section.push_str(&crate::frequency::shipped_table(shipped_loops, &mut frequency_json));
     if let Some(Value::Object(b)) = beam_json.get_mut("beam") {
         b.extend(reduced_json);
     }
