@@ -312,3 +312,60 @@ fn ho_kalman_recovers_known_realisations() {
     p.sort_by(f64::total_cmp);
     assert!((p[0] - 0.5).abs() < 1e-8 && (p[1] - 0.95).abs() < 1e-8 && err < 1e-9, "{p:?} {err}");
 }
+
+/// The dc-motor stage (`loops::motor_stage`) against the simulator: on the paper's arm held at
+/// rest by its PD-servo scenario's motors (currents carrying gravity, `L_a > 0`), the exact
+/// zero-order hold of the augmented model equals the Jacobian of the simulator's one-sample map
+/// (`Plant::hold_voltage`, RK4 at T/100) by central differences, states `[x; x_dot; i]`, input
+/// the voltages.
+#[test]
+fn the_motor_stage_is_the_simulators_one_sample_map() {
+    let (sc, model) = crate::sim::load("bodur_sezer_2link_pd_servo");
+    let flexarm_sim::Actuator::DcMotors(motors) = &sc.actuator else { panic!("the scenario has dc motors") };
+    let (x, v, tau) = flexarm_dynamics::statics::rest_at(&model, &[-0.6, 1.4]);
+    let n = model.n();
+    let i0: Vec<f64> = (0..n).map(|j| tau[j] * motors[j].n / motors[j].K_a).collect();
+    let u0: Vec<f64> = (0..n).map(|j| motors[j].R_a * i0[j]).collect();
+    let lin = linearise_named(&model, &x, &v, &tau, &["end_point"]).unwrap();
+    let aug = flexarm_report::loops::motor_stage(lin, motors, &u0).unwrap();
+    assert_eq!(aug.inputs, ["v_q1", "v_q2"]);
+    assert_eq!(&aug.states[6..], ["i_q1", "i_q2"]);
+    let T = sc.T;
+    let c = StateSpace::new(aug.A.clone(), aug.B.clone(), aug.C.clone(), aug.D.clone(), None).unwrap();
+    let d = lti::discretise(&c, T).unwrap();
+    let nv = model.nv();
+    let nz = 2 * nv + n;
+    let step = |z: &DVector<f64>, u: &DVector<f64>| -> DVector<f64> {
+        let mut p = flexarm_sim::Plant::new(&model);
+        p.x.copy_from(&z.rows(0, nv));
+        p.v.copy_from(&z.rows(nv, nv));
+        p.current.copy_from(&z.rows(2 * nv, n));
+        p.hold_voltage(motors, u, T / 100.0, 100);
+        let mut out = DVector::zeros(nz);
+        out.rows_mut(0, nv).copy_from(&p.x);
+        out.rows_mut(nv, nv).copy_from(&p.v);
+        out.rows_mut(2 * nv, n).copy_from(&p.current);
+        out
+    };
+    let mut z0 = DVector::zeros(nz);
+    z0.rows_mut(0, nv).copy_from(&x);
+    z0.rows_mut(2 * nv, n).copy_from_slice(&i0);
+    let u0v = DVector::from_vec(u0.clone());
+    // At rest in equilibrium: the map keeps the state.
+    assert!((step(&z0, &u0v) - &z0).amax() < 1e-9);
+    let h = 1e-6;
+    for c in 0..nz + n {
+        let (mut zp, mut zm, mut up, mut um) = (z0.clone(), z0.clone(), u0v.clone(), u0v.clone());
+        if c < nz {
+            zp[c] += h;
+            zm[c] -= h;
+        } else {
+            up[c - nz] += h;
+            um[c - nz] -= h;
+        }
+        let col = (step(&zp, &up) - step(&zm, &um)) / (2.0 * h);
+        let want = if c < nz { d.A.column(c).into_owned() } else { d.B.column(c - nz).into_owned() };
+        let scale = 1.0 + want.amax();
+        assert!((&col - &want).amax() < 1e-5 * scale, "column {c}: {col} vs {want}");
+    }
+}

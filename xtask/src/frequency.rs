@@ -209,7 +209,7 @@ pub fn shipped_table(rows: Vec<(String, Value)>, json_out: &mut serde_json::Map<
         "
 ### Every shipped scenario at the start of its path
 
-The loop of each scenario of the comparison table at t = 0 (its plant model, its controller read from its step). Margins: over the plant inputs, the gain and phase margins nearest 0 (dB, deg) and the smallest delay margin (ms). The paper's own cases are in the tables above. The switching laws (near-minimum-time, variable structure) are linearised on one side of their switching surface, which says little about them; at t = 0 an adaptive law's estimate is its prior (the AR self-tuning law's frozen loop is unstable there, though its run converges as it identifies).\n\n| scenario | controller | closed-loop radius | GM (dB) | PM (deg) | DM (ms) | input sensitivity peak | controller taps |\n|---|---|---|---|---|---|---|---|\n",
+The loop of each scenario of the comparison table at t = 0 (its plant model, its controller read from its step). Margins: over the plant inputs, the gain and phase margins nearest 0 (dB, deg) and the smallest delay margin (ms). The paper's own cases are in the tables above. With dc motors the plant inputs are the armature voltages (`docs/linearisation.md`). The switching laws (near-minimum-time, variable structure) are linearised on one side of their switching surface, which says little about them; at t = 0 an adaptive law's estimate is its prior (the AR self-tuning law's frozen loop is unstable there, though its run converges as it identifies).\n\n| scenario | controller | closed-loop radius | GM (dB) | PM (deg) | DM (ms) | input sensitivity peak | controller taps |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut js = Vec::new();
     for (t, j) in rows {

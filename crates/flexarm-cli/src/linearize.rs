@@ -72,13 +72,8 @@ pub fn linearize(
             tr.divergence.as_ref().map_or(f64::NAN, |d| d.t)
         )));
     }
-    let plant = l.case.plant_model().map_err(|e| e.to_string())?;
-    let nv = plant.nv();
-    let n = plant.n();
-    let x = DVector::from_column_slice(&tr.x[k * nv..(k + 1) * nv]);
-    let v = DVector::from_column_slice(&tr.v[k * nv..(k + 1) * nv]);
-    let tau = DVector::from_column_slice(&tr.tau[k * n..(k + 1) * n]);
-    let lin = linearise_named(&plant, &x, &v, &tau, &names).map_err(|e| format!("--outputs: {e}"))?;
+    let n = l.model().n();
+    let (lin, x, v, tau) = loops::plant_at(&l.case, &tr, k, &names).map_err(|e| format!("--{e}"))?;
     let name = l.sc().name.clone();
     let dir = out_dir(out, &format!("{name}_linear"))?;
     write_open_loop(&dir, &format!("{name}: plant at t = {t} s"), &lin, &x, &v, &tau)?;

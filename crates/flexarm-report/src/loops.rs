@@ -24,7 +24,7 @@
 use flexarm_control::{Desired, JointDesired, Measurement};
 use flexarm_dynamics::linear::{NamedLinearisation, linearise_named};
 use flexarm_model::Model;
-use flexarm_sim::{Case, Trace, reduced::DeltaMap};
+use flexarm_sim::{Actuator, Case, DcMotor, Trace, VoltageCurve, reduced::DeltaMap};
 use flexarm_timescale::lti::{self, Loop, Margins, StateSpace};
 use nalgebra::{DMatrix, DVector};
 
@@ -219,12 +219,8 @@ pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<Contr
     };
     let replay: Vec<_> = (0..=k).map(desired_at).collect();
     let ctrl = case.controller_mut();
-    if ctrl.command() != flexarm_control::Command::Torque {
-        return Err(format!(
-            "{} commands armature voltages; its loop through the dc motors is not linearised",
-            ctrl.name()
-        ));
-    }
+    // A law that commands voltages runs only with the scenario's dc motors (the simulator refuses
+    // it otherwise): its loop goes through them ([`loop_at`]).
     if ctrl.needs_force_sensor() || ctrl.needs_environment() {
         return Err(format!(
             "{} reads the wrist force sensor; its loop through the contact is not linearised",
@@ -305,6 +301,133 @@ pub fn measurement_matrix(plant: &Model, map: &DeltaMap, C_p: &DMatrix<f64>) -> 
     C
 }
 
+/// The plant with the scenario's dc-motor stage (Fu eqs. 5.3-14 to 5.3-16) in front: inputs the
+/// armature voltages `v_<joint>` (held over `T`), the torque `K_a i / n`; a motor with `L_a > 0`
+/// adds its current `i_<joint>` as a state, `L_a di/dt = v - R_a i - K_b q_dot / n`; with `L_a = 0`
+/// the current is `(v - K_b q_dot / n) / R_a`. The drive's curve must be linear: its slope is 1,
+/// or 0 where the voltage `volts` at the point sits at the supply limit.
+pub fn motor_stage(lin: NamedLinearisation, motors: &[DcMotor], volts: &[f64]) -> Result<NamedLinearisation, String> {
+    let ns = lin.A.nrows();
+    let nv = ns / 2;
+    let n = motors.len();
+    let lag: Vec<usize> = (0..n).filter(|&j| motors[j].L_a > 0.0).collect();
+    let nz = ns + lag.len();
+    let mut A = DMatrix::zeros(nz, nz);
+    A.view_mut((0, 0), (ns, ns)).copy_from(&lin.A);
+    let mut B = DMatrix::zeros(nz, n);
+    for (j, mo) in motors.iter().enumerate() {
+        if !matches!(mo.curve, VoltageCurve::Linear) {
+            return Err(format!("motor {}: the drive's curve {:?} is not linearised (only Linear)", j + 1, mo.curve));
+        }
+        let g = if volts[j].abs() >= mo.V_max * (1.0 - 1e-12) { 0.0 } else { 1.0 };
+        let bj = lin.B.column(j).into_owned();
+        let (ka_n, kb_n) = (mo.K_a / mo.n, mo.K_b / mo.n);
+        match lag.iter().position(|&l| l == j) {
+            Some(z) => {
+                let r = ns + z;
+                A.view_mut((0, r), (ns, 1)).copy_from(&(&bj * ka_n));
+                A[(r, r)] = -mo.R_a / mo.L_a;
+                A[(r, nv + j)] = -kb_n / mo.L_a;
+                B[(r, j)] = g / mo.L_a;
+            }
+            None => {
+                // tau_j = K_a / n (g v - K_b q_dot / n) / R_a.
+                let mut col = A.view((0, nv + j), (ns, 1)).into_owned();
+                col -= &bj * (ka_n * kb_n / mo.R_a);
+                A.view_mut((0, nv + j), (ns, 1)).copy_from(&col);
+                B.view_mut((0, j), (ns, 1)).copy_from(&(&bj * (ka_n * g / mo.R_a)));
+            }
+        }
+    }
+    let mut C = DMatrix::zeros(lin.C.nrows(), nz);
+    C.view_mut((0, 0), (lin.C.nrows(), ns)).copy_from(&lin.C);
+    let joints: Vec<String> = lin.inputs.iter().map(|i| i.trim_start_matches("tau_").to_string()).collect();
+    let mut states = lin.states.clone();
+    states.extend(lag.iter().map(|&j| format!("i_{}", joints[j])));
+    Ok(NamedLinearisation {
+        states,
+        inputs: joints.iter().map(|j| format!("v_{j}")).collect(),
+        outputs: lin.outputs,
+        A,
+        B,
+        D: lin.D,
+        C,
+    })
+}
+
+/// A torque law's form through the drive (`DcMotor::voltage` with a linear curve): the voltage
+/// `R_a n / K_a tau + K_b / n q_dot` at the measured rate, so that the controller maps the
+/// measurement to voltages.
+pub fn through_drive(mut form: ControllerForm, motors: &[DcMotor]) -> ControllerForm {
+    let n = motors.len();
+    let ny = form.taps[0].ncols();
+    for (j, t) in form.taps.iter_mut().enumerate() {
+        for (i, mo) in motors.iter().enumerate() {
+            let s = mo.R_a * mo.n / mo.K_a;
+            for c in 0..ny {
+                t[(i, c)] *= s;
+            }
+            if j == 0 {
+                // The rate channels are the last n of the measurement.
+                t[(i, ny - n + i)] += mo.K_b / mo.n;
+            }
+        }
+    }
+    form
+}
+
+fn motors_of(case: &Case) -> Vec<DcMotor> {
+    match &case.scenario().actuator {
+        Actuator::DcMotors(m) => m.clone(),
+        Actuator::Ideal => Vec::new(),
+    }
+}
+
+/// The joint torque acting at sample `k` of the run: the command, or with dc motors that of the
+/// armature currents (`K_a i / n`).
+fn acting_torque(case: &Case, trace: &Trace, k: usize) -> DVector<f64> {
+    let n = trace.n;
+    let motors = motors_of(case);
+    if motors.is_empty() {
+        return DVector::from_column_slice(&trace.tau[k * n..(k + 1) * n]);
+    }
+    let nv = trace.n + trace.m;
+    DVector::from_fn(n, |j, _| {
+        let mo = &motors[j];
+        let i = if mo.L_a > 0.0 {
+            trace.current[k * n + j]
+        } else {
+            mo.static_current(trace.volts[k * n + j], trace.v[k * nv + j])
+        };
+        mo.joint_torque(i)
+    })
+}
+
+/// The plant a case runs on, linearised at sample `k` of its run with the outputs named in
+/// `outputs` (see `flexarm_dynamics::linear::UnknownOutput`), with the scenario's dc-motor stage
+/// when it has one ([`motor_stage`]); and the point: coordinates, rates, acting torque.
+pub fn plant_at(
+    case: &Case,
+    trace: &Trace,
+    k: usize,
+    outputs: &[&str],
+) -> Result<(NamedLinearisation, DVector<f64>, DVector<f64>, DVector<f64>), String> {
+    if k >= trace.len() {
+        return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
+    }
+    let plant = case.plant_model().map_err(|e| e.to_string())?;
+    let (n, nv) = (plant.n(), plant.nv());
+    let x = DVector::from_column_slice(&trace.x[k * nv..(k + 1) * nv]);
+    let v = DVector::from_column_slice(&trace.v[k * nv..(k + 1) * nv]);
+    let tau = acting_torque(case, trace, k);
+    let mut lin = linearise_named(&plant, &x, &v, &tau, outputs).map_err(|e| format!("outputs: {e}"))?;
+    let motors = motors_of(case);
+    if !motors.is_empty() {
+        lin = motor_stage(lin, &motors, &trace.volts[k * n..(k + 1) * n])?;
+    }
+    Ok((lin, x, v, tau))
+}
+
 /// The linearised loop of a case at one sample of its run.
 #[derive(Clone, Debug)]
 pub struct LoopAnalysis {
@@ -338,7 +461,8 @@ pub fn grid(T: f64) -> Vec<f64> {
 }
 
 /// [`LoopAnalysis`] of `case` at sample `k` of its run `trace` (the plant's state, rates and
-/// torque there).
+/// torque there).  With the scenario's dc motors the plant input is the armature voltage
+/// ([`motor_stage`]); a torque law's command goes through the drive ([`through_drive`]).
 pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis, String> {
     if k >= trace.len() {
         return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
@@ -352,12 +476,21 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
     let n = plant.n();
     let x = DVector::from_column_slice(&trace.x[k * nv..(k + 1) * nv]);
     let v = DVector::from_column_slice(&trace.v[k * nv..(k + 1) * nv]);
-    let tau = DVector::from_column_slice(&trace.tau[k * n..(k + 1) * n]);
-    let form = controller_form(case, trace, k)?;
+    let motors = motors_of(case);
+    let voltage_law = case.controller().command() == flexarm_control::Command::Voltage;
+    let tau = acting_torque(case, trace, k);
+    let mut form = controller_form(case, trace, k)?;
     let lin = linearise_named(&plant, &x, &v, &tau, &["end_point"]).map_err(|e| e.to_string())?;
     let T = case.scenario().T;
     let Cy = measurement_matrix(&plant, &map, &lin.C);
-    let named = NamedLinearisation { outputs: form.channels.clone(), D: DMatrix::zeros(Cy.nrows(), n), C: Cy, ..lin };
+    let mut named =
+        NamedLinearisation { outputs: form.channels.clone(), D: DMatrix::zeros(Cy.nrows(), n), C: Cy, ..lin };
+    if !motors.is_empty() {
+        named = motor_stage(named, &motors, &trace.volts[k * n..(k + 1) * n])?;
+        if !voltage_law {
+            form = through_drive(form, &motors);
+        }
+    }
     let cont = StateSpace::new(named.A.clone(), named.B.clone(), named.C.clone(), named.D.clone(), None)
         .map_err(|e| e.to_string())?;
     let g = lti::discretise(&cont, T).map_err(|e| e.to_string())?;
