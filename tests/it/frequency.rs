@@ -149,6 +149,12 @@ fn zeros_of_the_papers_arm_agree_with_the_zero_dynamics() {
     assert!(close(&qz, &zd, 1e-6), "{qz:?} vs {zd:?}");
     // Not square: refused.
     assert!(matches!(s.select(&[0], &[0, 1]).zeros(), Err(lti::LtiError::NotSquare { outputs: 1, inputs: 2 })));
+    // The bending moment at the spring (a strain-gauge channel): K_s times the deflection's row.
+    let mo = linearise_named(&model, &x, &v, &tau, &["moment.delta1", "delta1"]).unwrap();
+    assert_eq!(mo.outputs, ["moment.delta1", "delta1"]);
+    let ks = model.stiffness()[0];
+    assert!(mo.C.row(0).iter().zip(mo.C.row(1).iter()).all(|(a, b)| *a == ks * b) && ks > 0.0);
+    assert!(linearise_named(&model, &x, &v, &tau, &["moment.q1"]).is_err(), "an actuated joint has no spring");
     // An unknown output is refused naming it and the choices.
     let e = linearise_named(&model, &x, &v, &tau, &["elbow"]).unwrap_err();
     assert!(

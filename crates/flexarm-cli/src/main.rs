@@ -100,7 +100,7 @@ enum Command {
     /// The linear model of a model at a pose (open loop) or of a scenario at a time of its run (the plant, and the loop
     /// with its controller): ss.json, Bode and pole-zero figures (SVG + PNG); for a scenario, margins.json and margins.md.
     #[command(
-        after_help = "Example:\n  flexarm linearize models/bodur_sezer_2link.ron --pose 0,1.2 --outputs q1,q2,end_point --out out/lin\n  flexarm linearize models/scenarios/noncollocated.ron --at 1.0 --out out/lin_nc\n\nA model is linearised at rest at --pose (the actual joints; the deflections at their static equilibrium, gravity held by its static torque). A scenario is run, and its plant linearised at the state of the run at --at t (default 0); its controller's linear form is read from the controller's own step. Outputs: a coordinate's name (q1, delta1, or its URDF joint name), with _dot for its rate, end_point or end_point.x (default end_point)."
+        after_help = "Example:\n  flexarm linearize models/bodur_sezer_2link.ron --pose 0,1.2 --outputs q1,q2,end_point --out out/lin\n  flexarm linearize models/scenarios/noncollocated.ron --at 1.0 --out out/lin_nc\n\nA model is linearised at rest at --pose (the actual joints; the deflections at their static equilibrium, gravity held by its static torque). A scenario is run, and its plant linearised at the state of the run at --at t (default 0); its controller's linear form is read from the controller's own step. Outputs: a coordinate's name (q1, delta1, or its URDF joint name), with _dot for its rate, moment.<fictitious joint> (the bending moment K_s delta: a strain-gauge channel), end_point or end_point.x (default end_point)."
     )]
     Linearize {
         /// A model description (RON) or a scenario (RON).

@@ -127,6 +127,16 @@ fn output_rows(model: &Model, C_p: &DMatrix<f64>, name: &str) -> Result<Vec<(Str
     if let Some(c) = names.iter().position(|(j, _)| j == base).or_else(|| names.iter().position(|(_, k)| k == base)) {
         return Ok(vec![(name.to_string(), row(c, rate))]);
     }
+    // The bending moment at a fictitious joint, K_s delta: what a strain-gauge bridge at that
+    // station reads, up to its calibration (strain = M c / (E I)).
+    if let Some(j) = name.strip_prefix("moment.") {
+        let n = model.n();
+        if let Some(c) = names.iter().position(|(a, b)| a == j || b == j).filter(|&c| c >= n) {
+            let mut r = vec![0.0; 2 * nv];
+            r[c] = model.stiffness()[c - n];
+            return Ok(vec![(name.to_string(), r)]);
+        }
+    }
     if name == "end_point" {
         return Ok(labels
             .iter()
