@@ -11,13 +11,10 @@ use flexarm_sim::Scenario;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::{Duration, Instant};
 
-struct Rng(u64);
+struct Rng(flexarm_numeric::rng::XorShift64);
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n.max(1) as u64) as usize
@@ -126,7 +123,7 @@ pub(crate) fn campaign(cases: usize, seed: u64) -> Campaign {
     .iter()
     .map(|n| std::fs::read_to_string(root.join(format!("scenarios/{n}.ron"))).unwrap())
     .collect();
-    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut rng = Rng(flexarm_numeric::rng::XorShift64::new(seed));
     let mut c = Campaign::default();
     let trace = std::env::var("FLEXARM_FUZZ_TRACE").is_ok();
     let prev_hook = std::panic::take_hook();

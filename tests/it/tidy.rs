@@ -13,7 +13,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("flexarm-numeric", &[]),
     ("flexarm-opcount", &[]),
     ("flexarm-estimation", &["flexarm-numeric"]),
-    ("flexarm-model", &[]),
+    ("flexarm-model", &["flexarm-numeric"]),
     ("flexarm-dynamics", &["flexarm-numeric", "flexarm-opcount", "flexarm-model"]),
     ("flexarm-timescale", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics"]),
     (

@@ -341,7 +341,7 @@ pub struct ArSelfTuning<T: Real = f64> {
     started: bool,
     u_now: DVector<T>,
     u_next: DVector<T>,
-    rng: u64,
+    rng: flexarm_numeric::rng::XorShift64,
     report: StepReport,
     x: DVector<T>,
     diag: Vec<f64>,
@@ -390,7 +390,7 @@ impl<T: Real> ArSelfTuning<T> {
             started: false,
             u_now: DVector::zeros(n),
             u_next: DVector::zeros(n),
-            rng: 0x9E37_79B9_7F4A_7C15,
+            rng: flexarm_numeric::rng::XorShift64::new(1),
             report: StepReport::default(),
             x: DVector::zeros(model.nv()),
             diag: alloc::vec![0.0; n * p],
@@ -427,10 +427,7 @@ impl<T: Real> ArSelfTuning<T> {
     }
 
     fn dither(&mut self) -> f64 {
-        self.rng ^= self.rng << 13;
-        self.rng ^= self.rng >> 7;
-        self.rng ^= self.rng << 17;
-        if self.rng & 1 == 0 { 1.0 } else { -1.0 }
+        if self.rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 }
     }
 }
 
@@ -484,7 +481,7 @@ impl<T: Real> Law<T> for ArSelfTuning<T> {
             self.rls[i].set_theta(&self.prior[i]);
             self.rls[i].reset_covariance();
         }
-        self.rng = 0x9E37_79B9_7F4A_7C15;
+        self.rng = flexarm_numeric::rng::XorShift64::new(1);
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();

@@ -299,7 +299,7 @@ pub struct AdaptivePerturbation<T: Real = f64> {
     tau: DVector<T>,
     hand: DVector<T>,
     hand_d: DVector<T>,
-    rng: u64,
+    rng: flexarm_numeric::rng::XorShift64,
     report: StepReport,
     diag: alloc::vec::Vec<f64>,
 }
@@ -346,7 +346,7 @@ impl<T: Real> AdaptivePerturbation<T> {
             tau: DVector::zeros(n),
             hand: DVector::zeros(2 * n),
             hand_d: DVector::zeros(2 * n),
-            rng: 0x2545_F491_4F6C_DD1D,
+            rng: flexarm_numeric::rng::XorShift64::from_state(0x2545_F491_4F6C_DD1D),
             report: StepReport::default(),
             diag: alloc::vec![0.0; 2 * n * (3 * n + extra) + 2],
         }
@@ -363,10 +363,7 @@ impl<T: Real> AdaptivePerturbation<T> {
     }
 
     fn dither(&mut self) -> f64 {
-        self.rng ^= self.rng << 13;
-        self.rng ^= self.rng >> 7;
-        self.rng ^= self.rng << 17;
-        if self.rng & 1 == 0 { 1.0 } else { -1.0 }
+        if self.rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 }
     }
 }
 
@@ -426,7 +423,7 @@ impl<T: Real> Law<T> for AdaptivePerturbation<T> {
         self.report = StepReport::default();
         self.rls.set_theta(&self.prior);
         self.rls.reset_covariance();
-        self.rng = 0x2545_F491_4F6C_DD1D;
+        self.rng = flexarm_numeric::rng::XorShift64::from_state(0x2545_F491_4F6C_DD1D);
     }
     fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
         let n = self.model.n();

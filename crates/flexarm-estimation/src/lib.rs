@@ -513,11 +513,8 @@ mod tests {
 
     /// A seeded stream in (-1, 1).
     fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        }
+        let mut s = flexarm_numeric::rng::Lcg64::from_state(seed);
+        move || s.unit() * 2.0 - 1.0
     }
 
     /// `update_affine(phi)` is `update([phi; 1])` bit for bit: every form, with forgetting, resets

@@ -14,15 +14,8 @@ fn dv(v: &[f64]) -> DVector<f64> {
 
 /// A seeded vector in (-range, range) (splitmix64), the same stream as the integration crate's.
 fn pseudo_random(seed: u64, len: usize, range: f64) -> DVector<f64> {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
-    DVector::from_fn(len, |_, _| {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * range
-    })
+    let mut s = flexarm_numeric::rng::SplitMix64::new(seed);
+    DVector::from_fn(len, |_, _| s.signed() * range)
 }
 
 fn theta_true() -> DMatrix<f64> {

@@ -4,13 +4,10 @@
 use crate::{ResetRule, Rls, RlsConfig, RlsForm, Robust, batch_least_squares};
 use nalgebra::{DMatrix, DVector};
 
-/// A seeded stream in (-1, 1) (an LCG; the top bits).
+/// A seeded stream in [-1, 1) (`flexarm_numeric::rng::Lcg64`).
 fn stream(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    move || {
-        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
+    let mut s = flexarm_numeric::rng::Lcg64::new(seed);
+    move || s.unit() * 2.0 - 1.0
 }
 
 fn forgetting(gamma: f64) -> RlsConfig {

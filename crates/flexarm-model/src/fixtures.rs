@@ -83,17 +83,10 @@ pub fn spatial_rpr() -> Model {
     Model::from_strs(ron, urdf, Sources { ron: "rpr.ron", urdf: "rpr.urdf" }).expect("valid test arm")
 }
 
-/// A deterministic pseudo-random state in [-range, range] (splitmix64; seeded).
+/// A deterministic pseudo-random state in [-range, range) (`flexarm_numeric::rng::SplitMix64`; seeded).
 pub fn pseudo_random(seed: u64, len: usize, range: f64) -> DVector<f64> {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
-    DVector::from_fn(len, |_, _| {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * range
-    })
+    let mut s = flexarm_numeric::rng::SplitMix64::new(seed);
+    DVector::from_fn(len, |_, _| s.signed() * range)
 }
 
 /// A robot description written the way ROS packages publish them: a `world` link, a fixed `base`

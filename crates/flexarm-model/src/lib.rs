@@ -431,14 +431,8 @@ impl Model {
                 value: fraction,
             });
         }
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut uniform = || {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            let r = state.wrapping_mul(0x2545_F491_4F6C_DD1D);
-            ((r >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        let mut stream = flexarm_numeric::rng::XorShift64Star::new(seed);
+        let mut uniform = || stream.uniform();
         let mut out = self.clone();
         for body in &mut out.bodies {
             let scale = 1.0 + fraction * (2.0 * uniform() - 1.0);

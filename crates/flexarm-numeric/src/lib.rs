@@ -10,6 +10,7 @@
 extern crate alloc;
 
 mod lu;
+pub mod rng;
 
 /// Evaluates `$body` (written `|n| expr`) with `n` bound to a literal for the sizes 1 to 6 and to
 /// the run-time `$n` above them. Called on `#[inline(always)]` kernels, each small size is

@@ -233,11 +233,8 @@ mod tests {
 
     /// A seeded stream in [-0.5, 0.5) (Knuth's 64-bit LCG, the top 53 bits).
     fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        }
+        let mut s = crate::rng::Lcg64::from_state(seed);
+        move || s.unit() - 0.5
     }
 
     #[test]

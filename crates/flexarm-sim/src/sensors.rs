@@ -68,25 +68,21 @@ impl SensorConfig {
     }
 }
 
-/// A seeded Gaussian generator (xorshift64* and Box-Muller), allocation-free.
+/// A seeded Gaussian generator (xorshift64*, `flexarm_numeric::rng`, and Box-Muller), allocation-free.
 #[derive(Clone, Debug)]
 pub struct Rng {
-    state: u64,
+    stream: flexarm_numeric::rng::XorShift64Star,
     spare: Option<f64>,
 }
 
 impl Rng {
     /// A generator from a seed.
     pub fn new(seed: u64) -> Rng {
-        Rng { state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1, spare: None }
+        Rng { stream: flexarm_numeric::rng::XorShift64Star::new(seed), spare: None }
     }
     /// Uniform in (0, 1).
     pub fn uniform(&mut self) -> f64 {
-        self.state ^= self.state >> 12;
-        self.state ^= self.state << 25;
-        self.state ^= self.state >> 27;
-        let r = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        ((r >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        self.stream.uniform()
     }
     /// Standard normal.
     pub fn normal(&mut self) -> f64 {

@@ -124,12 +124,9 @@ impl Samples {
     }
 }
 
-/// SplitMix64: a seed-to-seed mixing function (Steele, Lea & Flood 2014).
+/// SplitMix64: a seed-to-seed mixing function (Steele, Lea & Flood 2014; `flexarm_numeric::rng`).
 fn splitmix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    flexarm_numeric::rng::splitmix64(x)
 }
 
 /// One run of a sweep.

@@ -249,11 +249,8 @@ mod tests {
     /// (square `E_ep` for m = n, the minimum-norm solve for m < n), on seeded blocks.
     #[test]
     fn fast_gains_equal_the_formula_for_square_and_wide_E_ep() {
-        let mut s = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut s = flexarm_numeric::rng::Lcg64::from_state(0x2545_f491_4f6c_dd1d);
+        let mut next = || s.unit() - 0.5;
         let (Tp, Z1, Z2) = (0.005, -1.4, 0.49);
         for (n, m) in [(1, 1), (2, 1), (2, 2), (3, 2), (3, 3), (6, 3), (6, 6)] {
             let E_ep = DMatrix::from_fn(m, n, |i, j| if i == j { 2.0 + next() } else { 0.3 * next() });

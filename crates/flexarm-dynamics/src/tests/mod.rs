@@ -117,11 +117,8 @@ fn z_axis_fast_paths_equal_the_general_path() {
         planar += usize::from(fast.planar);
         let nv = model.nv();
         // A seeded LCG: states in (-1.5, 1.5).
-        let mut s = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
-        };
+        let mut s = flexarm_numeric::rng::Lcg64::from_state(0x2545_f491_4f6c_dd1d);
+        let mut next = || (s.unit() - 0.5) * 3.0;
         let x = DVector::from_fn(nv, |_, _| next());
         let v = DVector::from_fn(nv, |_, _| next());
         let a = DVector::from_fn(nv, |_, _| next());

@@ -131,13 +131,8 @@ fn shipped_models_agree_with_dynibo() {
 /// A seeded random spatial chain: revolute, prismatic and fixed joints with tilted axes, rotated
 /// origins, inertial frames with `rpy` and `xyz`, full inertia tensors; one joint fictitious.
 fn random_chain(seed: u64, links: usize) -> (String, String) {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut u = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut s = flexarm_numeric::rng::XorShift64::new(seed);
+    let mut u = move || s.unit();
     let mut urdf = String::from("<robot name=\"rand\">\n  <link name=\"l0\"/>\n");
     let mut fictitious = String::new();
     let mut actuators = Vec::new();
@@ -236,11 +231,8 @@ fn crba_forms_agree() {
             Model::from_strs(&ron, &urdf, Sources { ron: "r", urdf: "r" }).unwrap(),
         ));
     }
-    let mut s = 0x0bad_5eed_u64;
-    let mut next = move || {
-        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
-    };
+    let mut s = flexarm_numeric::rng::Lcg64::from_state(0x0bad_5eed);
+    let mut next = move || (s.unit() - 0.5) * 3.0;
     let mut world_seen = 0;
     for (name, model) in &models {
         let mut chosen = Data::<f64>::new(model);
