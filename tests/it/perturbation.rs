@@ -278,7 +278,7 @@ fn the_orientation_rows_of_the_hand_state_equation_follow_5_7_7() {
     let Phi = phi(&q0, &mut d);
     let J6 = dy::frame_jacobian(&model, &mut d, &q0).clone();
     let Omega = J6.rows(3, 3) * &qd;
-    let derived = dy::ypr_rate_map(&nalgebra::Vector3::new(Phi[0], Phi[1], Phi[2])) * &Omega;
+    let derived = dy::orientation::ypr_rate_map(&nalgebra::Vector3::new(Phi[0], Phi[1], Phi[2])) * &Omega;
     assert!((derived - &fd).amax() < 1e-8, "S(Phi) Omega vs d Phi/dt {fd}");
     let (b, g) = (Phi[1], Phi[2]);
     let (wx, wy, wz) = (Omega[0], Omega[1], Omega[2]);

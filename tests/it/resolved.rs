@@ -4,9 +4,10 @@
 
 use crate::common::*;
 use crate::sim::load;
-use flexarm_control::resolved_motion::{Resolver, orientation_error};
+use flexarm_control::resolved_motion::Resolver;
 use flexarm_control::{ControllerSpec, Desired, Measurement};
 use flexarm_dynamics as dy;
+use flexarm_dynamics::orientation::orientation_error;
 use flexarm_sim::plant::Plant;
 use flexarm_sim::{self as sim};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -182,7 +183,7 @@ fn rmac_errors_follow_5_7_32() {
     let dq = J6.lu().solve(&twist).unwrap();
     let x0 = &q0 - dq;
     let xs = hold_task(&model, c.as_mut(), x0.as_slice(), &pd, T, 1600);
-    let R_d = flexarm_control::resolved_motion::ypr_rotation(&Vector3::new(pd[3], pd[4], pd[5]));
+    let R_d = flexarm_dynamics::orientation::ypr_rotation(&Vector3::new(pd[3], pd[4], pd[5]));
     let mut ep: Vec<Vec<f64>> = vec![Vec::new(); 3];
     let mut eo: Vec<Vec<f64>> = vec![Vec::new(); 3];
     for x in &xs {
@@ -500,7 +501,7 @@ fn rmfc_refuses_bad_parameters_and_scenarios() {
 /// the twist `h_x_dot` in hand axes (checked by finite differences of the pose).
 #[test]
 fn hand_frame_rates_move_the_hand_in_hand_axes() {
-    use flexarm_control::resolved_motion::hand_to_base;
+    use flexarm_dynamics::orientation::hand_to_base;
     let model = flexarm_model::sample::puma560();
     let mut data = dy::Data::new(&model);
     let q = dv(&puma_start());

@@ -124,11 +124,40 @@ fn render(summary: &Value, key: &str, fmt: &str) -> Result<String> {
             let t = s.strip_prefix("t = ").and_then(|r| r.split(' ').next());
             t.with_context(|| format!("`{key}` = `{s}` does not start with `t = `"))?.to_string()
         }
-        "pct1" => format!("{:.1}", num()? * 100.0),
+        f if digits(f, "pct").is_some() => format!("{:.*}", digits(f, "pct").unwrap_or(0), num()? * 100.0),
+        // A negative fraction written as a percentage "low" (a relative error below the truth).
+        f if digits(f, "lowpct").is_some() => format!("{:.*}", digits(f, "lowpct").unwrap_or(0), -num()? * 100.0),
+        "poly" => poly(v).with_context(|| format!("`{key}` is {v}, not a list of coefficients"))?,
+        // Metres (or any SI unit) written in milli- or micro-units.
+        f if digits(f, "milli").is_some() => format!("{:.*}", digits(f, "milli").unwrap_or(0), num()? * 1e3),
+        f if digits(f, "micro").is_some() => format!("{:.*}", digits(f, "micro").unwrap_or(0), num()? * 1e6),
         f if digits(f, "f").is_some() => format!("{:.*}", digits(f, "f").unwrap_or(0), num()?),
         f if digits(f, "e").is_some() => format!("{:.*e}", digits(f, "e").unwrap_or(0), num()?),
         other => bail!("`{key}`: unknown format `{other}`"),
     })
+}
+
+/// A fitted polynomial in `n` from its coefficients, lowest power first: `[-20, 140]` is
+/// `140n - 20`, `[0, -1, 7.5, 1.5]` is `1.5n^3 + 7.5n^2 - n` (zero terms left out).
+fn poly(v: &Value) -> Option<String> {
+    let c: Vec<f64> = v.as_array()?.iter().map(Value::as_f64).collect::<Option<_>>()?;
+    let mut out = String::new();
+    for (k, &a) in c.iter().enumerate().rev().filter(|(_, a)| **a != 0.0) {
+        let sign = if a < 0.0 { "-" } else { "+" };
+        out += &match (out.is_empty(), a < 0.0) {
+            (true, false) => String::new(),
+            (true, true) => "-".into(),
+            (false, _) => format!(" {sign} "),
+        };
+        let mag = if a.abs() == 1.0 && k > 0 { String::new() } else { format!("{}", a.abs()) };
+        out += &mag;
+        out += &match k {
+            0 => String::new(),
+            1 => "n".into(),
+            k => format!("n^{k}"),
+        };
+    }
+    Some(if out.is_empty() { "0".into() } else { out })
 }
 
 /// Compares (or rewrites) the quotes of every file in [`FILES`] under `root` against `summary`:
@@ -190,6 +219,7 @@ mod tests {
             "comparison": [{"scenario": "a", "x": 0.5}, {"scenario": "b", "x": 0.25}],
             "fu": {"runs": [{"plant": "p1", "modes": [85.31, 107.4]}]},
             "beam": {"rows": [{"N": 1, "r": 0.5}, {"N": 8, "r": 1.25}]},
+            "fits": {"a": [-20.0, 140.0], "b": [0.0, -1.0, 7.5, 1.5], "c": [2, 0, -1]},
         })
     }
 
@@ -200,6 +230,14 @@ mod tests {
         assert_eq!(render(&s, "cases.collocated.std", "e1").unwrap(), "1.9e-4");
         assert_eq!(render(&s, "cases.collocated.divergence", "t").unwrap(), "0.245");
         assert_eq!(render(&s, "comparison[b].x", "pct1").unwrap(), "25.0");
+        assert_eq!(render(&s, "comparison[b].x", "pct0").unwrap(), "25");
+        assert_eq!(render(&s, "cases.collocated.std", "milli2").unwrap(), "0.19");
+        assert_eq!(render(&s, "cases.collocated.std", "micro0").unwrap(), "187");
+        assert_eq!(render(&s, "fits.a", "poly").unwrap(), "140n - 20");
+        assert_eq!(render(&s, "fits.b", "poly").unwrap(), "1.5n^3 + 7.5n^2 - n");
+        assert_eq!(render(&s, "fits.c", "poly").unwrap(), "-n^2 + 2");
+        assert!(render(&s, "fu.runs", "poly").is_err());
+        assert_eq!(render(&s, "comparison[b].x", "lowpct2").unwrap(), "-25.00");
         assert!(render(&s, "comparison[c].x", "f2").unwrap_err().to_string().contains("no row"));
         assert_eq!(render(&s, "fu.runs[plant=p1].modes.1", "f1").unwrap(), "107.4");
         assert!(render(&s, "fu.runs[plant=p1].modes.2", "f1").is_err());
@@ -234,7 +272,10 @@ mod tests {
             let text = std::fs::read_to_string(root.join(file)).unwrap();
             for q in quotes(&text).unwrap() {
                 assert!(
-                    matches!(q.fmt.as_str(), "str" | "t" | "pct1") || q.fmt[1..].parse::<usize>().is_ok(),
+                    matches!(q.fmt.as_str(), "str" | "t" | "poly")
+                        || ["f", "e", "pct", "lowpct", "milli", "micro"]
+                            .iter()
+                            .any(|p| q.fmt.strip_prefix(p).is_some_and(|d| d.parse::<usize>().is_ok())),
                     "{file}: {q:?}"
                 );
                 n += 1;

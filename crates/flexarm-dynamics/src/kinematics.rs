@@ -146,28 +146,6 @@ pub(crate) fn local_placements<T: Real>(data: &mut Data<T>, x: &DVector<T>) {
     }
 }
 
-/// Yaw-pitch-roll `(alpha, beta, gamma)` of `R = Rz(gamma) Ry(beta) Rx(alpha)`, Fu et al. eq. (5.7-2).
-pub fn yaw_pitch_roll<T: Real>(R: &Matrix3<T>) -> Vector3<T> {
-    let alpha = R[(2, 1)].atan2(R[(2, 2)]);
-    let beta = (-R[(2, 0)]).atan2((R[(0, 0)] * R[(0, 0)] + R[(1, 0)] * R[(1, 0)]).sqrt());
-    let gamma = R[(1, 0)].atan2(R[(0, 0)]);
-    Vector3::new(alpha, beta, gamma)
-}
-
-/// `S(Phi)` of Fu et al. eq. (5.7-7): `Phi_dot = S(Phi) Omega`.
-pub fn ypr_rate_map<T: Real>(phi: &Vector3<T>) -> Matrix3<T> {
-    let (sb, cb) = phi.y.sin_cos();
-    let (sg, cg) = phi.z.sin_cos();
-    let z = T::zero();
-    #[rustfmt::skip]
-    let m = Matrix3::new(
-        cg,       sg,       z,
-        -sg * cb, cg * cb,  z,
-        cg * sb,  sg * sb,  cb,
-    ) / cb;
-    m
-}
-
 /// Task coordinates of the end point, `p = f(q, delta)` of eq. (2.3), into `data.p`.
 pub fn end_point<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DVector<T> {
     forward_kinematics(model, data, x);
@@ -192,7 +170,7 @@ fn write_task_point<T: Real>(model: &Model, data: &mut Data<T>) {
         }
         TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch => {
             data.p.fixed_rows_mut::<3>(0).copy_from(&e);
-            let phi = yaw_pitch_roll(&data.end_rot_world);
+            let phi = crate::orientation::yaw_pitch_roll(&data.end_rot_world);
             for r in 3..data.p.len() {
                 data.p[r] = phi[r - 3];
             }
@@ -245,8 +223,8 @@ pub fn jacobian<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T
     write_task_point(model, data);
     let ts = model.task_space();
     let S = if ts == TaskSpace::PositionYawPitchRoll || ts == TaskSpace::PositionYawPitch {
-        let phi = yaw_pitch_roll(&data.end_rot_world);
-        ypr_rate_map(&phi)
+        let phi = crate::orientation::yaw_pitch_roll(&data.end_rot_world);
+        crate::orientation::ypr_rate_map(&phi)
     } else {
         Matrix3::identity()
     };
@@ -360,8 +338,8 @@ pub fn jdot_v<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>,
         TaskSpace::Position => data.Jdv.fixed_rows_mut::<3>(0).copy_from(&a_e),
         TaskSpace::PositionYawPitchRoll | TaskSpace::PositionYawPitch => {
             // Phi_ddot = S (Omega_dot - B_dot Phi_dot), with Omega = B(Phi) Phi_dot (Fu eq. 5.7-6).
-            let phi = yaw_pitch_roll(&data.end_rot_world);
-            let S = ypr_rate_map(&phi);
+            let phi = crate::orientation::yaw_pitch_roll(&data.end_rot_world);
+            let S = crate::orientation::ypr_rate_map(&phi);
             let phid = S * w_p;
             let (sb, cb) = phi.y.sin_cos();
             let (sg, cg) = phi.z.sin_cos();

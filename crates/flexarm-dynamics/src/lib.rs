@@ -39,6 +39,7 @@ mod dynamics;
 mod ik;
 mod kinematics;
 pub mod linear;
+pub mod orientation;
 pub mod reference;
 mod small;
 pub mod statics;
@@ -53,9 +54,7 @@ pub use dynamics::{
     inverse_dynamics, kinetic_energy, potential_energy, rnea,
 };
 pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
-pub use kinematics::{
-    end_point, forward_kinematics, frame_jacobian, frame_jdot_v, jacobian, jdot_v, yaw_pitch_roll, ypr_rate_map,
-};
+pub use kinematics::{end_point, forward_kinematics, frame_jacobian, frame_jdot_v, jacobian, jdot_v};
 
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};

@@ -7,7 +7,8 @@
 //! point is needed; `run_scenario`, `run_scenario_with` and `run_reduced` remain for code that
 //! builds scenarios in memory.
 
-use crate::{Scenario, run_on};
+use crate::Scenario;
+use crate::closed_loop::run_on;
 use crate::{SimError, Trace, reduced, scenario};
 use flexarm_control::Controller;
 use flexarm_model::Model;
@@ -115,7 +116,7 @@ impl Case {
 
     /// The desired path as the controller reads it (the same [`crate::Reference`] a run builds).
     pub fn reference(&self) -> Result<crate::Reference, SimError> {
-        crate::reference_for(&self.model, &self.scenario, self.controller.as_ref())
+        crate::closed_loop::reference_for(&self.model, &self.scenario, self.controller.as_ref())
     }
 
     /// The model the plant is built from: the scenario's plant model (or the design model) with
