@@ -9,7 +9,7 @@ use crate::sim::load;
 use flexarm_control::computed_torque::ComputedTorqueConfig;
 use flexarm_control::scalar::InScalar;
 use flexarm_control::spec::LawConfig;
-use flexarm_control::{ControlError, ControllerSpec, Desired, Law, Measurement, Precision, StepReport};
+use flexarm_control::{Built, ControlError, ControllerSpec, Desired, Law, Measurement, Precision, StepReport};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
 use flexarm_numeric::Real;
@@ -215,16 +215,9 @@ struct PdGravity<T: Real> {
     kv: T,
     x: DVector<T>,
     tau: DVector<T>,
-    period: f64,
 }
 
 impl<T: Real> Law<T> for PdGravity<T> {
-    fn name(&self) -> &str {
-        "pd_gravity"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn reset(&mut self) {}
     fn wants_joint_reference(&self) -> bool {
         true
@@ -256,9 +249,8 @@ fn a_controller_in_one_file_runs_on_every_rigid_plant() {
             kv: 40.0,
             x: DVector::zeros(model.nv()),
             tau: DVector::zeros(n),
-            period: sc.T,
         };
-        let mut c = InScalar::new(law, n, model.m(), model.task_space().dim());
+        let mut c = Built::new(InScalar::new(law, n, model.m(), model.task_space().dim()), "pd_gravity", sc.T);
         let tr = sim::run(&model, &sc, &mut c).unwrap();
         assert_eq!(tr.controller, "pd_gravity");
         let last = tr.len() - 1;
@@ -445,16 +437,9 @@ fn divergence_is_detected_on_each_bound() {
     // A law that applies a scripted torque `torque(k)` to every joint.
     struct Scripted {
         tau: DVector<f64>,
-        period: f64,
         torque: fn(usize) -> f64,
     }
     impl Law<f64> for Scripted {
-        fn name(&self) -> &str {
-            "scripted"
-        }
-        fn period(&self) -> f64 {
-            self.period
-        }
         fn reset(&mut self) {}
         fn step(&mut self, k: usize, _y: &Measurement<f64>, _d: &Desired<'_, f64>) -> &DVector<f64> {
             self.tau.fill((self.torque)(k));
@@ -465,7 +450,7 @@ fn divergence_is_detected_on_each_bound() {
         }
     }
     let scripted = |period: f64, torque: fn(usize) -> f64| {
-        InScalar::new(Scripted { tau: DVector::zeros(2), period, torque }, 2, 1, 2)
+        Built::new(Scripted { tau: DVector::zeros(2), torque }, "scripted", period)
     };
     // A non-finite torque stops the run at once, without NaN rows after it.
     let (mut sc, model) = load("collocated");

@@ -18,7 +18,7 @@
 use crate::poles::Pole;
 use crate::reference::IkReference;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions};
 use flexarm_model::Model;
 use flexarm_numeric::{Real, lit};
@@ -39,6 +39,9 @@ pub struct CollocatedConfig {
 }
 
 impl ControllerConfig for CollocatedConfig {
+    fn variant_name(&self, _: &Model) -> Option<&'static str> {
+        self.static_compensation.then_some("collocated_static")
+    }
     const LEGACY_IK_SEED: bool = true;
     fn needs(&self) -> Needs {
         Needs { ik_seed: true, ..Needs::default() }
@@ -46,7 +49,7 @@ impl ControllerConfig for CollocatedConfig {
     fn validate(&self, _: &Model, T: f64, _: &[f64]) -> Result<(), ControlError> {
         spec::pole("controller.pole", self.pole, T)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Collocated::<S>::new(model, self, T, seed)))
     }
 }
@@ -218,14 +221,6 @@ impl<T: Real> Collocated<T> {
 }
 
 impl<T: Real> Law<T> for Collocated<T> {
-    fn name(&self) -> &str {
-        if self.config.static_compensation { "collocated_static" } else { "collocated" }
-    }
-
-    fn period(&self) -> f64 {
-        self.period
-    }
-
     fn reset(&mut self) {
         self.restart();
     }

@@ -13,7 +13,7 @@
 
 use crate::poles::Pole;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions, IkWorkspace};
 use flexarm_model::Model;
 use flexarm_numeric::{Real, lit};
@@ -66,6 +66,10 @@ fn is_one(v: &f64) -> bool {
 }
 
 impl ControllerConfig for CompositeConfig {
+    /// `composite_redefined` with a redefined output (`output_weight` < 1).
+    fn variant_name(&self, _: &Model) -> Option<&'static str> {
+        (self.output_weight != 1.0).then_some("composite_redefined")
+    }
     const LEGACY_IK_SEED: bool = true;
     fn needs(&self) -> Needs {
         Needs { ik_seed: true, ..Needs::default() }
@@ -90,7 +94,7 @@ impl ControllerConfig for CompositeConfig {
     fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
         Some((self.slow, self.fast))
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Composite::<S>::new(model, self, T, seed)?))
     }
 }
@@ -424,14 +428,6 @@ impl<T: Real> Composite<T> {
 }
 
 impl<T: Real> Law<T> for Composite<T> {
-    fn name(&self) -> &str {
-        if self.alpha == T::one() { "composite" } else { "composite_redefined" }
-    }
-
-    fn period(&self) -> f64 {
-        self.period
-    }
-
     fn reset(&mut self) {
         self.restart();
     }

@@ -15,7 +15,7 @@
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::reference::IkReference;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data, IkOptions};
 use flexarm_model::Model;
 use flexarm_numeric::{Real, lit};
@@ -45,6 +45,9 @@ fn stable(s: f64) -> Result<(), ControlError> {
 }
 
 impl ControllerConfig for ComputedTorqueConfig {
+    fn variant_name(&self, _: &Model) -> Option<&'static str> {
+        self.simplified.then_some("computed_torque_simplified")
+    }
     const LEGACY_IK_SEED: bool = true;
     fn needs(&self) -> Needs {
         Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
@@ -52,7 +55,7 @@ impl ControllerConfig for ComputedTorqueConfig {
     fn validate(&self, _: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
         stable(self.s)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| ComputedTorque::<S>::new(model, self, T, seed)))
     }
 }
@@ -69,7 +72,6 @@ impl ComputedTorqueConfig {
 pub struct ComputedTorque<T: Real = f64> {
     model: Model,
     config: ComputedTorqueConfig,
-    period: f64,
     data: Data<T>,
     reference: IkReference<T>,
     Tp: T,
@@ -97,7 +99,6 @@ impl<T: Real> ComputedTorque<T> {
         ComputedTorque {
             model: model.clone(),
             config: *config,
-            period: T,
             data: Data::new(model),
             reference: IkReference::new(model, ik_seed, config.ik),
             Tp: lit(T),
@@ -123,14 +124,6 @@ impl<T: Real> ComputedTorque<T> {
 }
 
 impl<T: Real> Law<T> for ComputedTorque<T> {
-    fn name(&self) -> &str {
-        if self.config.simplified { "computed_torque_simplified" } else { "computed_torque" }
-    }
-
-    fn period(&self) -> f64 {
-        self.period
-    }
-
     /// Yes: the driver's joint reference is exact for joint moves (its own IK is the fallback).
     fn wants_joint_reference(&self) -> bool {
         true
@@ -226,7 +219,7 @@ impl ControllerConfig for ComputedTorqueNeConfig {
     fn validate(&self, _: &Model, _: f64, _: &[f64]) -> Result<(), ControlError> {
         stable(self.s)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| ComputedTorqueNe::<S>::new(model, self, T, seed)))
     }
 }
@@ -242,7 +235,6 @@ impl ControllerConfig for ComputedTorqueNeConfig {
 #[derive(Clone, Debug)]
 pub struct ComputedTorqueNe<T: Real = f64> {
     model: Model,
-    period: f64,
     data: Data<T>,
     target: JointTarget<T>,
     kp: T,
@@ -264,7 +256,6 @@ impl<T: Real> ComputedTorqueNe<T> {
         let (n, nv) = (model.n(), model.nv());
         ComputedTorqueNe {
             model: model.clone(),
-            period: T,
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, config.rates),
             kp: lit(config.s * config.s),
@@ -280,12 +271,6 @@ impl<T: Real> ComputedTorqueNe<T> {
 }
 
 impl<T: Real> Law<T> for ComputedTorqueNe<T> {
-    fn name(&self) -> &str {
-        "computed_torque_ne"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

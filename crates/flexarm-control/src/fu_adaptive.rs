@@ -29,7 +29,7 @@
 
 use crate::joint_target::{JointTarget, Rates};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -99,7 +99,7 @@ impl ControllerConfig for MracConfig {
         }
         spec::positive("rate", self.rate, "")
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Mrac::<S>::new(model, self, T, seed)))
     }
 }
@@ -110,7 +110,6 @@ pub struct Mrac<T: Real = f64> {
     /// While set, the adapted coefficients are held ([`Law::freeze_adaptation`]).
     frozen: bool,
     model: Model,
-    period: f64,
     data: Data<T>,
     target: JointTarget<T>,
     Tp: T,
@@ -151,7 +150,6 @@ impl<T: Real> Mrac<T> {
         Mrac {
             frozen: false,
             model: model.clone(),
-            period: T,
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, config.rates),
             Tp: lit(T),
@@ -184,12 +182,6 @@ impl<T: Real> Mrac<T> {
 }
 
 impl<T: Real> Law<T> for Mrac<T> {
-    fn name(&self) -> &str {
-        "mrac"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }
@@ -315,7 +307,7 @@ impl ControllerConfig for ArSelfTuningConfig {
         per_joint("controller.gamma", &self.gamma, model.n(), |v| v >= 0.0, ">= 0 (5.8-16)")?;
         spec::amplitude("excitation", self.excitation)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| ArSelfTuning::<S>::new(model, self, T, seed)))
     }
 }
@@ -326,7 +318,6 @@ pub struct ArSelfTuning<T: Real = f64> {
     /// While set, the adapted coefficients are held ([`Law::freeze_adaptation`]).
     frozen: bool,
     model: Model,
-    period: f64,
     config: ArSelfTuningConfig,
     data: Data<T>,
     target: JointTarget<T>,
@@ -375,7 +366,6 @@ impl<T: Real> ArSelfTuning<T> {
         ArSelfTuning {
             frozen: false,
             model: model.clone(),
-            period: T,
             config: config.clone(),
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, Rates::Tachometer),
@@ -460,12 +450,6 @@ pub fn ar_prior(J: f64, f: f64, c: f64, T: f64, order: usize) -> DMatrix<f64> {
 }
 
 impl<T: Real> Law<T> for ArSelfTuning<T> {
-    fn name(&self) -> &str {
-        "ar_self_tuning"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

@@ -75,6 +75,7 @@ pub mod variable_structure;
 #[cfg(feature = "std")]
 pub use spec::{ControlError, ControllerConfig, ControllerSpec, LawConfig, Needs, Precision};
 
+use alloc::boxed::Box;
 use alloc::string::String;
 
 /// Whether `v` is its type's default (serde's `skip_serializing_if` of optional fields).
@@ -192,11 +193,11 @@ pub enum Command {
 
 /// A control law in its own scalar `T` (f64, f32, the counting scalar): what a controller file
 /// implements. [`scalar::InScalar`] puts it behind the f64 [`Controller`] interface.
+///
+/// A law has no name and no period of its own: the registry gives a built law both
+/// ([`Controller`], [`Built`]), from its config ([`spec::ControllerConfig::variant_name`]) and the
+/// scenario's `T`.
 pub trait Law<T: Real> {
-    /// Short name for reports.
-    fn name(&self) -> &str;
-    /// The sampling period `T` (s) the law was designed for.
-    fn period(&self) -> f64;
     /// What the output means (torques unless the law says otherwise).
     fn command(&self) -> Command {
         Command::Torque
@@ -236,10 +237,81 @@ pub trait Law<T: Real> {
     }
 }
 
-/// A sampled-data controller on the simulator's f64 interface: a [`Law`] in f64. It is one trait,
-/// not a second copy of the methods: every `Law<f64>` is a `Controller` (the blanket impl below),
-/// a law in another scalar becomes one through [`scalar::InScalar`], and the simulator holds a
-/// `Box<dyn Controller>`.
-pub trait Controller: Law<f64> {}
+/// A sampled-data controller on the simulator's f64 interface: a [`Law`] in f64 with the name and
+/// the period it was built with. The law's methods are written once, in [`Law`]; a law in another
+/// scalar runs in f64 through [`scalar::InScalar`]; the registry wraps the built law in [`Built`],
+/// and the simulator holds a `Box<dyn Controller>`.
+pub trait Controller: Law<f64> {
+    /// Short name for reports (a trace's `controller`, the comparison table's key).
+    fn name(&self) -> &str;
+    /// The sampling period `T` (s) the law was designed for.
+    fn period(&self) -> f64;
+}
 
-impl<C: Law<f64> + ?Sized> Controller for C {}
+/// A law with its name and period: what [`ControllerSpec::build`] returns, and how a law built by
+/// hand (not from a scenario's spec) enters the simulator.
+pub struct Built {
+    law: Box<dyn Law<f64>>,
+    name: alloc::borrow::Cow<'static, str>,
+    period: f64,
+}
+
+impl core::fmt::Debug for Built {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Built").field("name", &self.name).field("period", &self.period).finish()
+    }
+}
+
+impl Built {
+    /// `law`, named `name` in reports, designed for the period `period` (s).
+    pub fn new(law: impl Law<f64> + 'static, name: impl Into<alloc::borrow::Cow<'static, str>>, period: f64) -> Built {
+        Built::boxed(Box::new(law), name, period)
+    }
+
+    /// [`Built::new`] of a boxed law.
+    pub fn boxed(law: Box<dyn Law<f64>>, name: impl Into<alloc::borrow::Cow<'static, str>>, period: f64) -> Built {
+        Built { law, name: name.into(), period }
+    }
+}
+
+impl Law<f64> for Built {
+    fn command(&self) -> Command {
+        self.law.command()
+    }
+    fn needs_force_sensor(&self) -> bool {
+        self.law.needs_force_sensor()
+    }
+    fn needs_environment(&self) -> bool {
+        self.law.needs_environment()
+    }
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+    fn wants_joint_reference(&self) -> bool {
+        self.law.wants_joint_reference()
+    }
+    fn freeze_adaptation(&mut self, frozen: bool) {
+        self.law.freeze_adaptation(frozen);
+    }
+    fn step(&mut self, k: usize, y: &Measurement<f64>, desired: &Desired<'_, f64>) -> &DVector<f64> {
+        self.law.step(k, y, desired)
+    }
+    fn report(&self) -> StepReport {
+        self.law.report()
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        self.law.diagnostic_names()
+    }
+    fn diagnostics(&self) -> &[f64] {
+        self.law.diagnostics()
+    }
+}
+
+impl Controller for Built {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+}

@@ -19,7 +19,7 @@
 
 use crate::joint_target::Rates;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
@@ -61,7 +61,7 @@ impl ControllerConfig for NearMinTimeConfig {
         }
         Ok(())
     }
-    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| NearMinTime::<S>::new(model, self, T)))
     }
 }
@@ -115,7 +115,6 @@ pub fn bang_bang<T: Real>(z: T, zd: T, vp: T, vm: T, Tp: T) -> T {
 #[derive(Clone, Debug)]
 pub struct NearMinTime<T: Real = f64> {
     model: Model,
-    period: f64,
     rates: Rates,
     started: bool,
     q_prev: DVector<T>,
@@ -152,7 +151,6 @@ impl<T: Real> NearMinTime<T> {
         let vm: Vec<f64> = (0..n).map(|i| -config.u_max[i] - g[i]).collect();
         NearMinTime {
             model: model.clone(),
-            period: T,
             rates: config.rates,
             started: false,
             q_prev: DVector::zeros(n),
@@ -192,12 +190,6 @@ impl<T: Real> NearMinTime<T> {
 }
 
 impl<T: Real> Law<T> for NearMinTime<T> {
-    fn name(&self) -> &str {
-        "near_min_time"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn reset(&mut self) {
         self.started = false;
         self.latched.fill(false);

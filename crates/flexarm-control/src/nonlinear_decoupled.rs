@@ -15,7 +15,7 @@
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::Data;
 use flexarm_model::Model;
 use flexarm_numeric::{Real, lit};
@@ -60,7 +60,7 @@ impl ControllerConfig for NonlinearDecoupledConfig {
         spec::per_joint("controller.alpha1", &self.alpha1, n, |v| v > 0.0, "positive")?;
         spec::per_joint("controller.lambda", &self.lambda, n, |v| v != 0.0, "non-zero")
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| NonlinearDecoupled::<S>::new(model, self, T, seed)))
     }
 }
@@ -83,7 +83,6 @@ impl NonlinearDecoupledConfig {
 #[derive(Clone, Debug)]
 pub struct NonlinearDecoupled<T: Real = f64> {
     model: Model,
-    period: f64,
     input: DecoupledInput,
     data: Data<T>,
     target: JointTarget<T>,
@@ -112,7 +111,6 @@ impl<T: Real> NonlinearDecoupled<T> {
         let vec = |v: &[f64]| DVector::from_iterator(n, v.iter().map(|&x| lit(x)));
         NonlinearDecoupled {
             model: model.clone(),
-            period: T,
             input: config.input,
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, config.rates),
@@ -136,12 +134,6 @@ impl<T: Real> NonlinearDecoupled<T> {
 }
 
 impl<T: Real> Law<T> for NonlinearDecoupled<T> {
-    fn name(&self) -> &str {
-        "nonlinear_decoupled"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

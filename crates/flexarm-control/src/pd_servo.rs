@@ -25,7 +25,7 @@
 
 use crate::joint_target::{JointTarget, Rates};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Command, Controller, Desired, Law, Measurement, StepReport};
+use crate::{Command, Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data};
@@ -131,7 +131,7 @@ impl ControllerConfig for PdServoConfig {
     fn validate(&self, model: &Model, T: f64, seed: &[f64]) -> Result<(), ControlError> {
         self.design(model, T, seed).map(|_| ())
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         let design = self.design(model, T, seed)?;
         Ok(spec::in_precision!(p, model, |S| PdServo::<S>::new(model, self, design.clone(), T, seed)))
     }
@@ -314,7 +314,6 @@ impl PdServoDesign {
 pub struct PdServo<T: Real = f64> {
     model: Model,
     design: PdServoDesign,
-    period: f64,
     ff: bool,
     derivative: Derivative,
     data: Data<T>,
@@ -341,7 +340,6 @@ impl<T: Real> PdServo<T> {
         let m = &config.motors;
         PdServo {
             model: model.clone(),
-            period: T,
             ff: config.gravity_feedforward,
             derivative: config.derivative,
             data: Data::new(model),
@@ -368,12 +366,6 @@ impl<T: Real> PdServo<T> {
 }
 
 impl<T: Real> Law<T> for PdServo<T> {
-    fn name(&self) -> &str {
-        "pd_servo"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn command(&self) -> Command {
         Command::Voltage
     }

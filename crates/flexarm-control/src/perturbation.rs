@@ -24,7 +24,7 @@
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_estimation::{ResetRule, Rls, RlsConfig, RlsForm};
 use flexarm_model::{Model, TaskSpace};
@@ -197,13 +197,17 @@ impl AdaptivePerturbationConfig {
 }
 
 impl ControllerConfig for AdaptivePerturbationConfig {
+    /// `resolved_motion_adaptive` on the hand state.
+    fn variant_name(&self, _: &Model) -> Option<&'static str> {
+        (self.space == Space::Hand).then_some("resolved_motion_adaptive")
+    }
     fn needs(&self) -> Needs {
         Needs { ik_seed: true, joint_reference: true, ..Needs::default() }
     }
     fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
         AdaptivePerturbationConfig { space: Space::Joint, ..self.clone() }.check(model, ik_seed)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         let config = AdaptivePerturbationConfig { space: Space::Joint, ..self.clone() };
         Ok(spec::in_precision!(p, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, seed)))
     }
@@ -216,7 +220,7 @@ impl ControllerConfig for ResolvedMotionAdaptiveConfig {
     fn validate(&self, model: &Model, _: f64, ik_seed: &[f64]) -> Result<(), ControlError> {
         AdaptivePerturbationConfig { space: Space::Hand, ..self.0.clone() }.check(model, ik_seed)
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         let config = AdaptivePerturbationConfig { space: Space::Hand, ..self.0.clone() };
         Ok(spec::in_precision!(p, model, |S| AdaptivePerturbation::<S>::new(model, &config, T, seed)))
     }
@@ -277,7 +281,6 @@ pub struct AdaptivePerturbation<T: Real = f64> {
     /// While set, the estimator is not updated ([`Law::freeze_adaptation`]).
     frozen: bool,
     model: Model,
-    period: f64,
     config: AdaptivePerturbationConfig,
     data: Data<T>,
     target: JointTarget<T>,
@@ -324,7 +327,6 @@ impl<T: Real> AdaptivePerturbation<T> {
         AdaptivePerturbation {
             frozen: false,
             model: model.clone(),
-            period: T,
             config: config.clone(),
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, Rates::Tachometer),
@@ -401,15 +403,6 @@ pub fn initial_estimates_in(
 }
 
 impl<T: Real> Law<T> for AdaptivePerturbation<T> {
-    fn name(&self) -> &str {
-        match self.config.space {
-            Space::Joint => "adaptive_perturbation",
-            Space::Hand => "resolved_motion_adaptive",
-        }
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

@@ -144,12 +144,6 @@ impl<T: Real, L: Law<T>> InScalar<T, L> {
 }
 
 impl<T: Real, L: Law<T>> Law<f64> for InScalar<T, L> {
-    fn name(&self) -> &str {
-        self.law.name()
-    }
-    fn period(&self) -> f64 {
-        self.law.period()
-    }
     fn command(&self) -> crate::Command {
         self.law.command()
     }

@@ -25,7 +25,7 @@ use crate::pd_servo::PdServoConfig;
 use crate::perturbation::{AdaptivePerturbationConfig, ResolvedMotionAdaptiveConfig};
 use crate::resolved_motion::{RmacConfig, RmfcConfig, RmrcConfig};
 use crate::variable_structure::VariableStructureConfig;
-use crate::{Command, Controller};
+use crate::{Command, Controller, Law};
 use flexarm_model::Model;
 use flexarm_timescale::TimescaleError;
 use serde::de::{DeserializeOwned, EnumAccess, Visitor};
@@ -80,7 +80,25 @@ pub trait ControllerConfig: Clone + core::fmt::Debug + PartialEq + Serialize + D
         T: f64,
         ik_seed: &[f64],
         precision: Precision,
-    ) -> Result<Box<dyn Controller>, ControlError>;
+    ) -> Result<Box<dyn Law<f64>>, ControlError>;
+    /// The law's name in reports (a trace's `controller`, the comparison table's key) when the
+    /// config selects a variant of the law (`collocated_static`, `rmrc_redundant`); `None` (the
+    /// default) names it by its kind in snake_case (`PdServo` is `pd_servo`).
+    fn variant_name(&self, _model: &Model) -> Option<&'static str> {
+        None
+    }
+}
+
+/// `PdServo` -> `pd_servo`: a kind's name in reports.
+pub(crate) fn snake_case(kind: &str) -> String {
+    let mut out = String::with_capacity(kind.len() + 4);
+    for (i, c) in kind.chars().enumerate() {
+        if c.is_ascii_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.push(c.to_ascii_lowercase());
+    }
+    out
 }
 
 registry! {
@@ -228,5 +246,23 @@ impl ControllerSpec {
     pub fn build(&self, model: &Model, T: f64, ik_seed: &[f64]) -> Result<Box<dyn Controller>, ControlError> {
         self.validate(model, T, ik_seed)?;
         self.law.build_in(model, T, ik_seed, self.precision)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::snake_case;
+
+    #[test]
+    fn a_kind_is_named_in_snake_case() {
+        for (kind, name) in [
+            ("PdServo", "pd_servo"),
+            ("ComputedTorqueNe", "computed_torque_ne"),
+            ("Rmrc", "rmrc"),
+            ("ArSelfTuning", "ar_self_tuning"),
+            ("ResolvedMotionAdaptive", "resolved_motion_adaptive"),
+        ] {
+            assert_eq!(snake_case(kind), name);
+        }
     }
 }

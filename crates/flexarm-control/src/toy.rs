@@ -8,7 +8,7 @@
 
 use crate::joint_target::{JointTarget, Rates};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::string::String;
 use alloc::vec::Vec;
 use flexarm_dynamics::{self as dy, Data};
@@ -38,7 +38,7 @@ impl ControllerConfig for ToyConfig {
         spec::positive("kp", self.kp, "")?;
         spec::positive("kv", self.kv, "")
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Toy::<S>::new(model, self, T, seed)))
     }
 }
@@ -47,7 +47,6 @@ impl ControllerConfig for ToyConfig {
 #[derive(Clone, Debug)]
 pub struct Toy<T: Real = f64> {
     model: Model,
-    period: f64,
     data: Data<T>,
     target: JointTarget<T>,
     kp: T,
@@ -65,7 +64,6 @@ impl<T: Real> Toy<T> {
         let (n, nv) = (model.n(), model.nv());
         Toy {
             model: model.clone(),
-            period: T,
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, config.rates),
             kp: lit(config.kp),
@@ -80,12 +78,6 @@ impl<T: Real> Toy<T> {
 }
 
 impl<T: Real> Law<T> for Toy<T> {
-    fn name(&self) -> &str {
-        "toy"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

@@ -17,7 +17,7 @@
 
 use crate::joint_target::{JointTarget, Rates, rnea_with_damping};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -62,7 +62,7 @@ impl ControllerConfig for VariableStructureConfig {
         }
         Ok(())
     }
-    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, seed: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| VariableStructure::<S>::new(model, self, T, seed)))
     }
 }
@@ -71,7 +71,6 @@ impl ControllerConfig for VariableStructureConfig {
 #[derive(Clone, Debug)]
 pub struct VariableStructure<T: Real = f64> {
     model: Model,
-    period: f64,
     tracking: bool,
     data: Data<T>,
     target: JointTarget<T>,
@@ -101,7 +100,6 @@ impl<T: Real> VariableStructure<T> {
         let k: Vec<f64> = config.rho.iter().zip(&config.eta).map(|(r, e)| r + e).collect();
         VariableStructure {
             model: model.clone(),
-            period: T,
             tracking: config.tracking,
             data: Data::new(model),
             target: JointTarget::new(model, T, ik_seed, config.rates),
@@ -120,12 +118,6 @@ impl<T: Real> VariableStructure<T> {
 }
 
 impl<T: Real> Law<T> for VariableStructure<T> {
-    fn name(&self) -> &str {
-        "variable_structure"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn wants_joint_reference(&self) -> bool {
         true
     }

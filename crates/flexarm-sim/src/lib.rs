@@ -163,12 +163,11 @@ pub fn substeps(T: f64, h: f64) -> Result<usize, SimError> {
 
 /// Runs a scenario's closed loop with `controller` on `model`. Setup errors are `Err` (among them
 /// a controller designed for another sampling period); divergence is reported in the trace.
+///
+/// This is the entry for a controller built by hand (a law wrapped in
+/// [`flexarm_control::Built`]); a scenario's own controller runs through [`Case`].
 pub fn run(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
     scenario.validate(model)?;
-    run_validated(model, scenario, controller)
-}
-
-fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Controller) -> Result<Trace, SimError> {
     run_on(model, None, scenario, controller, &mut 0.0)
 }
 
@@ -176,10 +175,10 @@ fn run_validated(model: &Model, scenario: &Scenario, controller: &mut dyn Contro
 /// joints and end point, more fictitious joints): controllers on reduced models against plants
 /// discretised finely. The controller measures each link's total bending ([`reduced::DeltaMap`]);
 /// the reference is resolved on `model`; the scenario's `plant` variation applies to `plant`.
+///
+/// A convenience for a scenario built in memory: [`Case::new`] with the plant, then [`Case::run`].
 pub fn run_reduced(model: &Model, plant: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
-    scenario.validate(model)?;
-    let mut controller = scenario::build_validated(model, scenario)?;
-    run_on(model, Some(plant), scenario, controller.as_mut(), &mut 0.0)
+    Case::new(scenario.clone(), model.clone(), Some(plant.clone()))?.run()
 }
 
 /// [`run_scenario`] on `plant` when given ([`run_reduced`]), else on `model`: what
@@ -195,7 +194,8 @@ pub fn run_scenario_with(model: &Model, plant: Option<&Model>, scenario: &Scenar
     }
 }
 
-/// Builds the scenario's controller and runs it on `model` (the scenario is validated once).
+/// Builds the scenario's controller and runs it on `model` (the scenario is validated once): a
+/// convenience for a scenario built in memory, [`Case::new`] then [`Case::run`].
 pub fn run_scenario(model: &Model, scenario: &Scenario) -> Result<Trace, SimError> {
     if let Some(file) = &scenario.plant_model {
         return Err(SimError::BadField {
@@ -205,7 +205,5 @@ pub fn run_scenario(model: &Model, scenario: &Scenario) -> Result<Trace, SimErro
             ),
         });
     }
-    scenario.validate(model)?;
-    let mut controller = scenario::build_validated(model, scenario)?;
-    run_validated(model, scenario, controller.as_mut())
+    Case::new(scenario.clone(), model.clone(), None)?.run()
 }

@@ -223,34 +223,31 @@ impl Scenario {
             .expect("a scenario always serialises")
     }
 
-    /// Reads a scenario file and the model it names (relative to the scenario file).
+    /// Reads a scenario file and the model it names (relative to the scenario file), checked
+    /// and with its controller built once, as [`crate::Case::load`] does (this is that, the
+    /// controller dropped; prefer the case, which keeps it).
     pub fn load(path: impl AsRef<Path>) -> Result<(Scenario, Model), SimError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
-        Scenario::load_str(&text, path)
+        crate::Case::load(path).map(|c| {
+            let (sc, model, _) = c.into_parts();
+            (sc, model)
+        })
     }
 
     /// [`Scenario::load`] of the scenario text `text` standing for the file `path` (the model
     /// path is relative to it; errors name it): for a scenario edited in memory, e.g. by the
-    /// command line's `--set`.
+    /// command line's `--set`. [`crate::Case::load_str`], the controller dropped.
     pub fn load_str(text: &str, path: impl AsRef<Path>) -> Result<(Scenario, Model), SimError> {
-        let path = path.as_ref();
-        let sc = Scenario::from_ron(text, &path.display().to_string())?;
-        let model_path = path.parent().unwrap_or(Path::new(".")).join(&sc.model);
-        let model = Model::from_file(&model_path)?;
-        sc.validate(&model)?;
-        // The controller is built once here as well, so that its own checks (poles inside the
-        // unit circle, RLS settings, gains, the IK seed) refuse the file at load, not at run.
-        build_validated(&model, &sc)?;
-        Ok((sc, model))
+        crate::Case::load_str(text, path).map(|c| {
+            let (sc, model, _) = c.into_parts();
+            (sc, model)
+        })
     }
 
     /// [`Scenario::load`], and the plant model its `plant_model` names (checked against the
-    /// controller's model: the same actuated joints, deflections that map link by link).
+    /// controller's model: the same actuated joints, deflections that map link by link):
+    /// [`crate::Case::load`], the controller dropped.
     pub fn load_with_plant(path: impl AsRef<Path>) -> Result<(Scenario, Model, Option<Model>), SimError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
-        Scenario::load_with_plant_str(&text, path)
+        crate::Case::load(path).map(crate::Case::into_parts)
     }
 
     /// [`Scenario::load_with_plant`] of the scenario text `text` standing for the file `path`.
@@ -258,17 +255,7 @@ impl Scenario {
         text: &str,
         path: impl AsRef<Path>,
     ) -> Result<(Scenario, Model, Option<Model>), SimError> {
-        let path = path.as_ref();
-        let (sc, model) = Scenario::load_str(text, path)?;
-        let plant = match &sc.plant_model {
-            None => None,
-            Some(file) => {
-                let p = Model::from_file(path.parent().unwrap_or(Path::new(".")).join(file))?;
-                crate::reduced::DeltaMap::link_sums(&model, &p)?;
-                Some(p)
-            }
-        };
-        Ok((sc, model, plant))
+        crate::Case::load_str(text, path).map(crate::Case::into_parts)
     }
 
     /// Checks the scenario against itself and the model.

@@ -3,7 +3,7 @@
 
 use super::{AdaptiveConfig, AdaptiveCore, Pairing, RobustEstimation};
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::{format, string::String, vec, vec::Vec};
 use flexarm_dynamics::{self as dy, Data};
 use flexarm_model::Model;
@@ -13,6 +13,16 @@ use flexarm_timescale::TimescaleError;
 use nalgebra::{DMatrix, DVector};
 
 impl ControllerConfig for AdaptiveConfig {
+    /// The pairing (4.7) and the robust options in the name: `adaptive`, `adaptive_literal`,
+    /// `adaptive_robust`, `adaptive_literal_robust`.
+    fn variant_name(&self, _: &Model) -> Option<&'static str> {
+        match (self.pairing, self.robust.is_active()) {
+            (Pairing::Centred, false) => None,
+            (Pairing::Literal, false) => Some("adaptive_literal"),
+            (Pairing::Centred, true) => Some("adaptive_robust"),
+            (Pairing::Literal, true) => Some("adaptive_literal_robust"),
+        }
+    }
     const LEGACY_IK_SEED: bool = true;
     fn needs(&self) -> Needs {
         // The prior comes from the measured start, not from inverse kinematics.
@@ -34,7 +44,7 @@ impl ControllerConfig for AdaptiveConfig {
     fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
         Some((self.slow, self.fast))
     }
-    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(match p {
             Precision::F64 => Box::new(Adaptive::<f64>::new(model, self, T, None)?),
             Precision::F32 => Box::new(Adaptive::<f32>::new(model, self, T, None)?),
@@ -175,7 +185,6 @@ pub struct Adaptive<T: Real = f64> {
     pd: [DVector<T>; 3],
     tau: DVector<f64>,
     report: StepReport,
-    name: &'static str,
     /// Model-referenced estimation: the workspace, `Theta_m` in f64 and in `T`, and `x`.
     reference: Option<(ModelThetaWorkspace, DMatrix<f64>, DMatrix<T>, DVector<f64>)>,
     /// Diagnostics: `Theta` row-major, then the a-priori prediction error and the reset count.
@@ -206,12 +215,6 @@ impl<T: Real> Adaptive<T> {
             pd: [DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)],
             tau: DVector::zeros(n),
             report: StepReport::default(),
-            name: match (config.pairing, config.robust.is_active()) {
-                (Pairing::Centred, false) => "adaptive",
-                (Pairing::Literal, false) => "adaptive_literal",
-                (Pairing::Centred, true) => "adaptive_robust",
-                (Pairing::Literal, true) => "adaptive_literal_robust",
-            },
             diag: vec![0.0; (n + m) * (n + m + 1) + 2],
             reference: config.robust.model_reference.then(|| {
                 (
@@ -231,14 +234,6 @@ impl<T: Real> Adaptive<T> {
 }
 
 impl<T: Real> Law<f64> for Adaptive<T> {
-    fn name(&self) -> &str {
-        self.name
-    }
-
-    fn period(&self) -> f64 {
-        self.period
-    }
-
     fn reset(&mut self) {
         match &self.given_prior {
             Some(t0) => {

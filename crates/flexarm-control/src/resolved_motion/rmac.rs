@@ -3,7 +3,7 @@
 use super::{condition_bound, default_max_condition};
 use crate::joint_target::rnea_with_damping;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -44,7 +44,7 @@ impl ControllerConfig for RmacConfig {
         condition_bound(self.max_condition)?;
         spec::start_rank(model, ik_seed, self.max_condition)
     }
-    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Rmac::<S>::new(model, self, T)))
     }
 }
@@ -60,7 +60,6 @@ impl RmacConfig {
 #[derive(Clone, Debug)]
 pub struct Rmac<T: Real = f64> {
     model: Model,
-    period: f64,
     config: RmacConfig,
     data: Data<T>,
     lu: Lu<T>,
@@ -86,7 +85,6 @@ impl<T: Real> Rmac<T> {
         let (n, nv) = (model.n(), model.nv());
         Rmac {
             model: model.clone(),
-            period: T,
             config: *config,
             data: Data::new(model),
             lu: Lu::new(n),
@@ -109,12 +107,6 @@ impl<T: Real> Rmac<T> {
 }
 
 impl<T: Real> Law<T> for Rmac<T> {
-    fn name(&self) -> &str {
-        "rmac"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn reset(&mut self) {
         self.report = StepReport::default();
         self.diag = [0.0];

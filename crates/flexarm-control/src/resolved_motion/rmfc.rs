@@ -1,7 +1,7 @@
 //! Wu & Paul's resolved motion force control (Fu §5.7.3); see [the module](super).
 
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -88,7 +88,7 @@ impl ControllerConfig for RmfcConfig {
         }
         Ok(())
     }
-    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Rmfc::<S>::new(model, self, T)))
     }
 }
@@ -122,7 +122,6 @@ pub struct ForceConvergence {
 #[derive(Clone, Debug)]
 pub struct Rmfc<T: Real = f64> {
     model: Model,
-    period: f64,
     config: RmfcConfig,
     data: Data<T>,
     Tp: T,
@@ -148,7 +147,6 @@ impl<T: Real> Rmfc<T> {
         let m = config.mass;
         Rmfc {
             model: model.clone(),
-            period: T,
             config: config.clone(),
             data: Data::new(model),
             Tp: lit(T),
@@ -181,12 +179,6 @@ impl<T: Real> Rmfc<T> {
 }
 
 impl<T: Real> Law<T> for Rmfc<T> {
-    fn name(&self) -> &str {
-        "rmfc"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn needs_force_sensor(&self) -> bool {
         self.config.convergence.is_some()
     }

@@ -3,7 +3,7 @@
 use super::{condition_bound, default_max_condition, default_servo_pole, gain};
 use crate::joint_target::rnea_with_damping;
 use crate::spec::{self, ControlError, ControllerConfig, Needs, Precision, bad, per_joint};
-use crate::{Controller, Desired, Law, Measurement, StepReport};
+use crate::{Desired, Law, Measurement, StepReport};
 use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -88,6 +88,10 @@ impl RmrcConfig {
 }
 
 impl ControllerConfig for RmrcConfig {
+    /// `rmrc_redundant` on a task with fewer coordinates than joints (5.7-23).
+    fn variant_name(&self, model: &Model) -> Option<&'static str> {
+        (model.task_space().dim() < model.n()).then_some("rmrc_redundant")
+    }
     fn needs(&self) -> Needs {
         Needs { ik_seed: true, ..Needs::default() }
     }
@@ -139,7 +143,7 @@ impl ControllerConfig for RmrcConfig {
         condition_bound(self.max_condition)?;
         spec::start_rank(model, ik_seed, self.max_condition)
     }
-    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Controller>, ControlError> {
+    fn build(&self, model: &Model, T: f64, _: &[f64], p: Precision) -> Result<Box<dyn Law<f64>>, ControlError> {
         Ok(spec::in_precision!(p, model, |S| Rmrc::<S>::new(model, self, T)))
     }
 }
@@ -287,7 +291,6 @@ impl<T: Real> Resolver<T> {
 #[derive(Clone, Debug)]
 pub struct Rmrc<T: Real = f64> {
     model: Model,
-    period: f64,
     config: RmrcConfig,
     data: Data<T>,
     resolver: Resolver<T>,
@@ -335,7 +338,6 @@ impl<T: Real> Rmrc<T> {
         };
         Rmrc {
             model: model.clone(),
-            period: T,
             config: config.clone(),
             data: Data::new(model),
             resolver: Resolver::new(d, n, A_inv.map(lit), lit(config.damping)),
@@ -367,12 +369,6 @@ impl<T: Real> Rmrc<T> {
 }
 
 impl<T: Real> Law<T> for Rmrc<T> {
-    fn name(&self) -> &str {
-        if self.model.task_space().dim() < self.model.n() { "rmrc_redundant" } else { "rmrc" }
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
     fn reset(&mut self) {
         self.started = false;
         self.report = StepReport::default();

@@ -77,7 +77,7 @@ macro_rules! in_precision {
     ($precision:expr, $model:expr, |$S:ident| $make:expr) => {{
         use $crate::scalar::InScalar;
         let (n, m, dim) = ($model.n(), $model.m(), $model.task_space().dim());
-        let boxed: Box<dyn $crate::Controller> = match $precision {
+        let boxed: Box<dyn $crate::Law<f64>> = match $precision {
             $crate::Precision::F64 => {
                 type $S = f64;
                 Box::new(InScalar::<$S, _>::new($make, n, m, dim))

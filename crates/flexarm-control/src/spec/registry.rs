@@ -47,9 +47,19 @@ macro_rules! registry {
                 match self { $($(#[cfg($c)])? LawConfig::$name(c) => c.validate(model, T, ik_seed)),* }
             }
 
+            /// The law's name in reports: its config's variant name, or the kind in snake_case.
+            pub fn name(&self, model: &Model) -> alloc::borrow::Cow<'static, str> {
+                let (variant, kind) = match self {
+                    $($(#[cfg($c)])? LawConfig::$name(c) => (c.variant_name(model), stringify!($name))),*
+                };
+                variant.map_or_else(|| snake_case(kind).into(), alloc::borrow::Cow::Borrowed)
+            }
+
+            /// Builds the law and gives it its name and the period `T` ([`crate::Built`]).
             fn build_in(&self, model: &Model, T: f64, ik_seed: &[f64], p: Precision)
                 -> Result<Box<dyn Controller>, ControlError> {
-                match self { $($(#[cfg($c)])? LawConfig::$name(c) => c.build(model, T, ik_seed, p)),* }
+                let law = match self { $($(#[cfg($c)])? LawConfig::$name(c) => c.build(model, T, ik_seed, p)?),* };
+                Ok(Box::new(crate::Built::boxed(law, self.name(model), T)))
             }
 
             fn serialize_with<S: Serializer>(&self, common: &form::Common, s: S) -> Result<S::Ok, S::Error> {
