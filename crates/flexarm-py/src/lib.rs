@@ -14,6 +14,8 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use std::path::PathBuf;
+
+mod py_law;
 use std::sync::Arc;
 
 create_exception!(flexarm, FlexarmError, PyException, "Base class of flexarm's errors.");
@@ -466,6 +468,33 @@ pub struct PyScenario {
 }
 
 impl PyScenario {
+    /// `Scenario.run(controller=obj)`: the Python controller on the scenario's loop, named by
+    /// its class; it gets the joint reference when the scenario's own controller reads it.
+    fn run_python(&self, py: Python<'_>, obj: Py<PyAny>) -> PyResult<PyTrace> {
+        let case =
+            flexarm_sim::Case::new(self.sc.clone(), (*self.model).clone(), self.plant.as_ref().map(|p| (**p).clone()))
+                .map_err(scenario_err)?;
+        let name: String = obj.bind(py).get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "python".into());
+        let raised: py_law::Raised = Default::default();
+        let wants_joint = case.controller().wants_joint_reference();
+        let law = py_law::PyLaw::new(py, obj, self.model.n(), wants_joint, raised.clone())?;
+        let mut built = flexarm_control::Built::new(law, name, self.sc.T);
+        let result = case.run_with(&mut built);
+        let raised = raised.borrow_mut().take();
+        match (raised, result) {
+            (Some(e), Ok(tr)) => {
+                let trace = PyTrace { tr, sc: self.sc.clone(), model: self.model.clone(), controller_seconds: None };
+                e.value(py).setattr("trace", Py::new(py, trace)?)?;
+                Err(e)
+            }
+            (Some(e), Err(_)) => Err(e),
+            (None, result) => {
+                let tr = result.map_err(scenario_err)?;
+                Ok(PyTrace { tr, sc: self.sc.clone(), model: self.model.clone(), controller_seconds: None })
+            }
+        }
+    }
+
     fn from_text(path: PathBuf, text: String) -> PyResult<PyScenario> {
         let (sc, model, plant) = Scenario::load_with_plant_str(&text, &path).map_err(scenario_err)?;
         Ok(PyScenario { path, text, sc, model: Arc::new(model), plant: plant.map(Arc::new) })
@@ -542,8 +571,15 @@ impl PyScenario {
         })
         .map_err(ScenarioError::new_err)
     }
-    /// Runs the scenario (the GIL released): the recorded trace.
-    fn run(&self, py: Python<'_>) -> PyResult<PyTrace> {
+    /// Runs the scenario (the GIL released): the recorded trace. With `controller`, a Python
+    /// object with `step(k, measurement) -> tau` (and optionally `reset()`) runs in place of the
+    /// scenario's controller, the GIL held; its first exception stops the run and is raised with
+    /// the trace up to that sample as its `trace` attribute.
+    #[pyo3(signature = (controller = None))]
+    fn run(&self, py: Python<'_>, controller: Option<Py<PyAny>>) -> PyResult<PyTrace> {
+        if let Some(obj) = controller {
+            return self.run_python(py, obj);
+        }
         let (model, plant, sc) = (self.model.clone(), self.plant.clone(), self.sc.clone());
         let (tr, seconds) = py
             .detach(move || {

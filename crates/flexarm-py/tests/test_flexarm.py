@@ -234,6 +234,74 @@ def test_a_controller_in_a_users_loop_gives_the_simulators_torques(name):
     assert np.array_equal(now, tr.pd[5])
 
 
+class Wrapped:
+    """A Python controller that calls the scenario's built-in controller with the measurement it
+    is given: what `Scenario.run(controller=...)` promises it can do."""
+
+    def __init__(self, scenario):
+        self.inner = scenario.controller()
+        self.resets = 0
+
+    def reset(self):
+        self.resets += 1
+        self.inner.reset()
+
+    def step(self, k, m):
+        return self.inner.step(k, m.q, m.delta, m.p, m.qdot, m.wrench, m.desired, m.joint_desired)
+
+
+@pytest.mark.parametrize(
+    "name", ["collocated", "noncollocated", "adaptive", "puma560_3j_computed_torque", "puma560_rmfc", "adaptive_robust"]
+)
+def test_a_python_controller_in_the_loop_gives_the_built_in_run(name):
+    """The built-in law called from a Python controller in flexarm's loop gives the built-in run
+    bitwise: the same sample timing, measurement (sensor noise included), reference and plant."""
+    s = flexarm.Scenario.load(SCENARIOS / f"{name}.ron")
+    ref = s.run()
+    c = Wrapped(s)
+    tr = s.run(controller=c)
+    assert c.resets >= 1 and tr.controller == "Wrapped"
+    assert len(tr) == len(ref)
+    for a in ("x", "v", "tau", "p", "p_meas", "pd"):
+        assert np.array_equal(getattr(tr, a), getattr(ref, a)), f"{name}: {a}"
+
+
+def test_a_python_controller_that_raises_stops_the_run_with_its_exception_and_the_trace():
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron")
+    inner = Wrapped(s)
+
+    class Fails:
+        def reset(self):
+            inner.reset()
+
+        def step(self, k, m):
+            if k == 7:
+                raise RuntimeError("the user's controller fails at 7")
+            return inner.step(k, m)
+
+    with pytest.raises(RuntimeError, match="fails at 7") as e:
+        s.run(controller=Fails())
+    tr = e.value.trace
+    assert isinstance(tr, flexarm.Trace) and len(tr) == 8
+    assert np.isnan(tr.tau[7]).all() and np.isfinite(tr.tau[:7]).all()
+    # The samples before it are the built-in run's.
+    ref = s.run()
+    assert np.array_equal(tr.x, ref.x[:8])
+
+    class WrongSize:
+        def step(self, k, m):
+            return np.zeros(3)
+
+    with pytest.raises(ValueError, match="return value: expected shape \\(2,\\)"):
+        s.run(controller=WrongSize())
+
+    class NoStep:
+        pass
+
+    with pytest.raises(AttributeError, match="step"):
+        s.run(controller=NoStep())
+
+
 @pytest.mark.parametrize(
     "name, spec",
     [

@@ -83,6 +83,15 @@ impl Case {
         Ok((trace, seconds))
     }
 
+    /// Runs the case's scenario (its plant, sensors, actuator stage, torque limits and divergence
+    /// checks; on its own plant model when it names one) with another controller: one built by
+    /// hand or outside flexarm ([`flexarm_control::Built`]). It is reset first; its period must be
+    /// the scenario's, and what it declares it reads is checked as for the case's own.
+    pub fn run_with(&self, controller: &mut dyn Controller) -> Result<Trace, SimError> {
+        controller.reset();
+        run_on(&self.model, self.plant.as_ref(), &self.scenario, controller, &mut 0.0)
+    }
+
     /// The scenario.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario

@@ -224,9 +224,30 @@ class Scenario:
                 pc[k] = np.array(pc[k], dtype=float).reshape(len(pc[k]), -1)
         return d
 
-    def run(self) -> Trace:
-        """Runs the scenario (the GIL released while it runs)."""
-        return Trace(self._s.run())
+    def run(self, controller=None) -> Trace:
+        """Runs the scenario (the GIL released while it runs) and returns its trace.
+
+        With ``controller``, your own controller runs in the scenario's loop instead of the
+        scenario's: any object with ``step(k, measurement) -> tau`` (n torques) and optionally
+        ``reset()``, called before the run and, for a start at static equilibrium, before each
+        trial step of the equilibrium solve (a controller with state needs it). ``measurement`` has the attributes ``q``, ``delta``,
+        ``p``, ``qdot`` and ``wrench`` (numpy arrays; ``None`` where the scenario has no such
+        sensor), ``desired`` = (p^d_(k-1), p^d_k, p^d_(k+1)) and ``joint_desired`` = (q^d_(k-1),
+        q^d_k, q^d_(k+1), qdot^d_k, qddot^d_k) or ``None`` (given when the scenario's own
+        controller reads it, or the path is a joint move): exactly the arguments of
+        ``Controller.step``, so a built-in controller from ``controller()`` can be called inside.
+        The run uses the scenario's plant, sensors, actuator stage, torque limits and divergence
+        checks. An exception raised by ``step`` or ``reset`` stops the run and is raised again,
+        with the trace up to that sample as its ``trace`` attribute."""
+        if controller is None:
+            return Trace(self._s.run())
+        try:
+            return Trace(self._s.run(controller))
+        except Exception as e:
+            t = getattr(e, "trace", None)
+            if t is not None and not isinstance(t, Trace):
+                e.trace = Trace(t)
+            raise
 
     def controller(self) -> "Controller":
         """The scenario's controller (its spec on its controller model, at its T), for a user's own
