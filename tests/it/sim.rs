@@ -417,9 +417,9 @@ fn collocated_step_and_plant_step_allocate_nothing() {
 fn sensors_add_seeded_noise_and_quantisation() {
     use flexarm_sim::sensors::{Rng, measure};
     let cfg = sim::SensorConfig {
-        q: sim::Channel { noise_std: 0.0, quantum: 0.01 },
-        delta: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
-        p: sim::Channel { noise_std: 1e-3, quantum: 0.0 },
+        q: sim::Channel { quantum: 0.01, ..sim::Channel::ideal() },
+        delta: sim::Channel { noise_std: 1e-3, ..sim::Channel::ideal() },
+        p: sim::Channel { noise_std: 1e-3, ..sim::Channel::ideal() },
         seed: 42,
         qdot: sim::Channel::ideal(),
     };
@@ -429,8 +429,9 @@ fn sensors_add_seeded_noise_and_quantisation() {
         let mut rng = Rng::new(seed);
         let mut y = Measurement::zeros(2, 1, 2);
         let mut ys = Vec::new();
-        for _ in 0..2000 {
-            measure(&cfg, &mut rng, 2, &x, &x, &p, &mut y);
+        let mut lines = flexarm_sim::sensors::SensorState::new(&cfg, 2, 1, 2);
+        for k in 0..2000 {
+            measure(&cfg, &mut rng, &mut lines, k, 2, &x, &x, &p, &mut y);
             ys.push(y.clone());
         }
         ys
@@ -443,6 +444,93 @@ fn sensors_add_seeded_noise_and_quantisation() {
     let mean = e.iter().sum::<f64>() / e.len() as f64;
     let std = (e.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / e.len() as f64).sqrt();
     assert!(mean.abs() < 1e-4 && (std - 1e-3).abs() < 1e-4, "noise mean {mean:e}, std {std:e}");
+}
+
+/// A channel slower than the loop (`every`) and late (`latency`) delivers, at sample k, the sample
+/// it took at the last multiple of `every` at or before k - latency (the first before that); an
+/// encoder's counts set its quantum; the immediate channels are untouched. Allocation-free.
+#[test]
+fn slow_late_channels_and_encoders_deliver_what_a_real_sensor_would() {
+    use flexarm_sim::sensors::{Rng, SensorState, measure};
+    let counts = 4096.0;
+    let cfg = sim::SensorConfig {
+        q: sim::Channel { counts_per_rev: counts, ..sim::Channel::ideal() },
+        delta: sim::Channel::ideal(),
+        p: sim::Channel { every: 3, latency: 2, ..sim::Channel::ideal() },
+        seed: 1,
+        qdot: sim::Channel { latency: 1, ..sim::Channel::ideal() },
+    };
+    cfg.validate().unwrap();
+    let (mut rng, mut lines) = (Rng::new(1), SensorState::new(&cfg, 2, 1, 2));
+    let mut y = Measurement::zeros(2, 1, 2);
+    let step = std::f64::consts::TAU / counts;
+    for k in 0..40usize {
+        let t = k as f64;
+        let x = dv(&[0.3 + 0.01 * t, -0.2 - 0.003 * t, 0.001 * t]);
+        let v = dv(&[10.0 + t, 20.0 + t, 0.0]);
+        let p = dv(&[t, -t]);
+        let (count, _) = allocations(|| measure(&cfg, &mut rng, &mut lines, k, 2, &x, &v, &p, &mut y));
+        assert_eq!(count, 0);
+        // The camera: taken at 0, 3, 6, ...; delivered 2 periods late, held in between.
+        let want = if k < 2 { 0.0 } else { ((k - 2) / 3 * 3) as f64 };
+        assert_eq!(y.p.as_slice(), &[want, -want], "k = {k}");
+        // The tachometers one period late.
+        let wv = if k == 0 { 10.0 } else { 10.0 + t - 1.0 };
+        assert_eq!(y.qdot[0], wv, "k = {k}");
+        // The encoders: whole counts, within half a count of the truth.
+        for i in 0..2 {
+            let c = y.q[i] / step;
+            assert!((c - c.round()).abs() < 1e-9 && (y.q[i] - x[i]).abs() <= 0.5 * step + 1e-15);
+        }
+        assert_eq!(y.delta[0], x[2], "the ideal channel is immediate");
+    }
+    // Refusals name the channel and the field.
+    for (edit, field) in [
+        (sim::Channel { every: 0, ..sim::Channel::ideal() }, "p.every"),
+        (sim::Channel { latency: sim::sensors::MAX_LATENCY + 1, ..sim::Channel::ideal() }, "p.latency"),
+        (sim::Channel { counts_per_rev: -1.0, ..sim::Channel::ideal() }, "p.counts_per_rev"),
+        (
+            sim::Channel { counts_per_rev: 1.0, quantum: 0.1, ..sim::Channel::ideal() },
+            "p: give quantum or counts_per_rev",
+        ),
+    ] {
+        let bad = sim::SensorConfig { p: edit, ..cfg.clone() };
+        let e = bad.validate().unwrap_err();
+        assert!(e.starts_with(field), "{e}");
+    }
+}
+
+/// The end point measured by a camera slower than the loop and late: the composite law (3.10) +
+/// (3.15), which feeds back the measured end point, against the same run with immediate sensors.
+/// The options leave a run unchanged when at their defaults, and written explicitly.
+#[test]
+fn a_late_end_point_sensor_costs_the_composite_law_its_accuracy() {
+    let (sc, model) = crate::sim::load("noncollocated");
+    let base = sim::run_scenario(&model, &sc).unwrap();
+    let mut same = sc.clone();
+    same.sensors.p = sim::Channel { every: 1, latency: 0, ..same.sensors.p };
+    assert_eq!(sim::run_scenario(&model, &same).unwrap().x, base.x, "defaults written out change nothing");
+    let err = |tr: &sim::Trace| sim::RunMetrics::of(tr, &sc.trajectory, model.task_space());
+    let e0 = err(&base);
+    // (every, latency, the max error in % of the path that docs/models.md quotes).
+    let cases = [(1, 0, 1.67), (1, 1, 2.89), (1, 2, 62.55), (2, 0, 2.22), (4, 0, 3.83)];
+    let mut errs = Vec::new();
+    for (every, latency, quoted) in cases {
+        let mut s = sc.clone();
+        s.sensors.p = sim::Channel { every, latency, ..s.sensors.p };
+        let tr = sim::run_scenario(&model, &s).unwrap();
+        let m = err(&tr);
+        assert!(!m.diverged, "every {every}, latency {latency}: diverged");
+        assert!(
+            (m.max_pos_err_pct_of_path - quoted).abs() < 0.005,
+            "every {every}, latency {latency}: {}",
+            m.max_pos_err_pct_of_path
+        );
+        errs.push(m.max_pos_err_pct_of_path);
+    }
+    assert_eq!(errs[0], e0.max_pos_err_pct_of_path);
+    // Later and slower is worse.
+    assert!(errs[0] < errs[1] && errs[1] < errs[2] && errs[0] < errs[3] && errs[3] < errs[4], "{errs:?}");
 }
 
 #[test]

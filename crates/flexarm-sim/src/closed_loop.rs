@@ -60,7 +60,7 @@ pub(crate) fn run_on(
             trace.divergence = Some(Divergence { t, k, what });
             break;
         }
-        io.read(scenario, plant, &delta_map, &p_true, &tau_buf, n, &mut trace);
+        io.read(k, scenario, plant, &delta_map, &p_true, &tau_buf, n, &mut trace);
         let d = desired.view(reference.has_joint());
         let started = std::time::Instant::now();
         tau_buf.copy_from(controller.step(k, &io.y, &d));
@@ -302,6 +302,8 @@ struct Sensing {
     x_meas: DVector<f64>,
     v_meas: DVector<f64>,
     rng: sensors::Rng,
+    /// The delay lines of the channels slower than the loop or late.
+    lines: sensors::SensorState,
     y: Measurement<f64>,
     /// The load beyond the wrist sensor: the plant's payload.
     sensor_load: contact::Load,
@@ -323,6 +325,7 @@ impl Sensing {
             x_meas: DVector::zeros(n + m_c),
             v_meas: DVector::zeros(n + m_c),
             rng: sensors::Rng::new(scenario.sensors.seed),
+            lines: sensors::SensorState::new(&scenario.sensors, n, m_c, dim),
             y,
             sensor_load,
             w6: [0.0; 6],
@@ -335,6 +338,7 @@ impl Sensing {
     #[allow(clippy::too_many_arguments)]
     fn read(
         &mut self,
+        k: usize,
         scenario: &Scenario,
         plant: &mut Plant,
         delta_map: &reduced::DeltaMap,
@@ -347,7 +351,8 @@ impl Sensing {
         self.v_meas.rows_mut(0, n).copy_from(&plant.v.rows(0, n));
         delta_map.reduce(&plant.x.as_slice()[n..], &mut self.x_meas.as_mut_slice()[n..]);
         delta_map.reduce(&plant.v.as_slice()[n..], &mut self.v_meas.as_mut_slice()[n..]);
-        sensors::measure(&scenario.sensors, &mut self.rng, n, &self.x_meas, &self.v_meas, p_true, &mut self.y);
+        let (x, v) = (&self.x_meas, &self.v_meas);
+        sensors::measure(&scenario.sensors, &mut self.rng, &mut self.lines, k, n, x, v, p_true, &mut self.y);
         if let Some(fs) = &scenario.force_sensor {
             plant.wrench(tau_applied, &self.sensor_load, &mut self.w6);
             for (j, w) in self.w6.iter_mut().enumerate() {
