@@ -589,6 +589,14 @@ impl PyScenario {
             .map_err(scenario_err)?;
         Ok(PyTrace { tr, sc: self.sc.clone(), model: self.model.clone(), controller_seconds: Some(seconds) })
     }
+    /// The scenario's plant, sensors and actuator stage a sample at a time, for a user's own loop
+    /// (`Plant.reset`, `Plant.step(tau)`); `x0`, `v0`: an initial state in place of the scenario's.
+    #[pyo3(signature = (x0 = None, v0 = None))]
+    fn plant(&self, py: Python<'_>, x0: Option<Vec<f64>>, v0: Option<Vec<f64>>) -> PyResult<py_law::PyPlant> {
+        let nv = self.model.nv();
+        let given = x0.map(|x| (x, v0.unwrap_or_else(|| vec![0.0; nv])));
+        py_law::PyPlant::new(py, self.sc.clone(), self.model.clone(), self.plant.clone(), given)
+    }
     /// The scenario's controller, built on its (controller) model at its `T`, with the scenario's
     /// reference, for a user's own loop.
     fn controller(&self) -> PyResult<PyController> {
@@ -1046,6 +1054,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_class::<PyWorkspace>()?;
     m.add_class::<PyScenario>()?;
+    m.add_class::<py_law::PyPlant>()?;
     m.add_class::<PyTrace>()?;
     m.add_class::<PyController>()?;
     m.add_function(wrap_pyfunction!(time_run_in_rust, m)?)?;

@@ -266,6 +266,46 @@ def test_a_python_controller_in_the_loop_gives_the_built_in_run(name):
         assert np.array_equal(getattr(tr, a), getattr(ref, a)), f"{name}: {a}"
 
 
+@pytest.mark.parametrize("name", ["collocated", "adaptive", "puma560_3j_computed_torque", "puma560_rmfc", "adaptive_robust"])
+def test_a_plant_stepped_with_the_built_in_controllers_torques_gives_the_run(name):
+    """Your own loop around `Scenario.plant()`: stepped with the built-in controller's torques it
+    records the built-in run bitwise."""
+    s = flexarm.Scenario.load(SCENARIOS / f"{name}.ron")
+    ref = s.run()
+    plant, ctl = s.plant(), s.controller()
+    m = plant.reset()
+    while not plant.done:
+        m = plant.step(ctl.step(m.k, m.q, m.delta, m.p, m.qdot, m.wrench, m.desired, m.joint_desired))
+    tr = plant.trace()
+    assert tr.controller == "user" and len(tr) == len(ref) and plant.divergence is None
+    for a in ("x", "v", "tau", "p", "p_meas", "pd"):
+        assert np.array_equal(getattr(tr, a), getattr(ref, a)), f"{name}: {a}"
+    x, v = plant.state
+    assert x.shape == (plant.trace().n + plant.trace().m,) and plant.t == pytest.approx(len(ref) * s.T)
+    with pytest.raises(flexarm.ScenarioError, match="the run has ended"):
+        plant.step(np.zeros(tr.n))
+    # reset starts again (the sensor noise from its seed); a given start state is taken.
+    m0 = plant.reset()
+    assert plant.k == 0 and not plant.done and np.array_equal(m0.p, ref.p_meas[0])
+    with pytest.raises(ValueError, match="tau: expected shape"):
+        plant.step(np.zeros(tr.n + 1))
+
+
+def test_a_plant_from_a_given_state_and_a_diverging_loop():
+    s = flexarm.Scenario.load(SCENARIOS / "collocated.ron")
+    plant = s.plant(x0=[-0.8, 1.6, 0.0])
+    x, v = plant.state
+    assert np.array_equal(x, [-0.8, 1.6, 0.0]) and np.array_equal(v, np.zeros(3))
+    # A large constant torque throws the arm out: the plant ends the run and says why.
+    while not plant.done:
+        plant.step(np.array([400.0, 400.0]))
+    assert plant.divergence is not None and len(plant.trace()) < 1201
+    with pytest.raises(flexarm.ScenarioError, match="beyond|non-finite"):
+        plant.step(np.zeros(2))
+    with pytest.raises(flexarm.ScenarioError, match="initial"):
+        s.plant(x0=[0.0, 0.0])
+
+
 def test_a_python_controller_that_raises_stops_the_run_with_its_exception_and_the_trace():
     s = flexarm.Scenario.load(SCENARIOS / "collocated.ron")
     inner = Wrapped(s)

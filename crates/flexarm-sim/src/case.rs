@@ -92,6 +92,14 @@ impl Case {
         run_on(&self.model, self.plant.as_ref(), &self.scenario, controller, &mut 0.0)
     }
 
+    /// The case's loop a sample at a time, for a user's own controller loop: a static-equilibrium
+    /// start is found under the case's controller's first torque, as in [`Case::run`], and the
+    /// case's controller is reset. Stepped with the case's controller's torques it gives
+    /// [`Case::run`]'s trace bitwise.
+    pub fn stepper(&mut self) -> Result<crate::Stepper, SimError> {
+        crate::Stepper::start(&self.model, self.plant.as_ref(), &self.scenario, self.controller.as_mut())
+    }
+
     /// The scenario.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario

@@ -6,7 +6,7 @@
 
 use crate::{Divergence, Initial, Reference, Scenario, SimError, Trace};
 use crate::{actuator, contact, equilibrium, metrics, plant::Plant, reduced, sensors, substeps};
-use flexarm_control::{Command, Controller, Desired, JointDesired, Measurement, Needs};
+use flexarm_control::{Command, Controller, Desired, JointDesired, Measurement, Needs, StepReport};
 use flexarm_model::Model;
 use nalgebra::DVector;
 
@@ -19,84 +19,193 @@ pub(crate) fn run_on(
     controller: &mut dyn Controller,
     controller_seconds: &mut f64,
 ) -> Result<Trace, SimError> {
-    let subs = substeps(scenario.T, scenario.h)?;
-    let needs = check_run(scenario, controller)?;
-    let T = scenario.T;
-    let (n, m_c, dim) = (model.n(), model.m(), model.task_space().dim());
-    let delta_map = match plant_base {
-        Some(p) => reduced::DeltaMap::link_sums(model, p)?,
-        None => reduced::DeltaMap::identity(m_c),
-    };
+    let mut st = Stepper::start(model, plant_base, scenario, controller)?;
     let n_samples = scenario.samples();
-    let reference = reference_for(model, scenario, controller)?;
-    let mut plants = Plants::new(model, plant_base, scenario)?;
-    let m = plants.model.m();
-    let motors: &[actuator::DcMotor] = match &scenario.actuator {
-        actuator::Actuator::Ideal => &[],
-        actuator::Actuator::DcMotors(m) => m,
-    };
-    let voltage = needs.command == Command::Voltage;
-    let mut io = Sensing::new(scenario, n, m_c, dim);
-    let mut volts = DVector::zeros(n);
-    let mut desired = DesiredWindow::new(n, dim);
-    initial_state(&plants.model, scenario, controller, &reference, &delta_map, &mut desired, &mut plants.plant)?;
-    controller.reset();
-    let mut trace = start_trace(&plants.model, scenario, controller, &reference, !motors.is_empty());
-    let mut p_true = DVector::zeros(dim);
-    let mut tau_buf = DVector::zeros(n);
-    // The torque acting as the first sample is read: the arm at rest under its weight.
-    {
-        let mut data = flexarm_dynamics::Data::new(&plants.model);
-        tau_buf.copy_from(&flexarm_dynamics::gravity(&plants.model, &mut data, &plants.plant.x).rows(0, n));
-    }
-    for k in 0..n_samples {
-        let t = k as f64 * T;
-        plants.switch_at(k);
-        let plant = &mut plants.plant;
-        desired.load(&reference, k);
-        p_true.copy_from(plant.end_point());
-        // Divergence check on the state the controller is about to see.
-        if let Some(what) = diverged(plant, &p_true, n, m, &scenario.divergence) {
-            trace.divergence = Some(Divergence { t, k, what });
+    let mut tau = DVector::zeros(model.n());
+    while st.k < n_samples {
+        if !st.observe() {
             break;
         }
-        io.read(k, scenario, plant, &delta_map, &p_true, &tau_buf, n, &mut trace);
-        let d = desired.view(reference.has_joint());
+        let d = st.desired.view(st.reference.has_joint());
         let started = std::time::Instant::now();
-        tau_buf.copy_from(controller.step(k, &io.y, &d));
+        tau.copy_from(controller.step(st.k, &st.io.y, &d));
         *controller_seconds += started.elapsed().as_secs_f64();
-        let report = controller.report();
-        let finite = tau_buf.iter().all(|v| v.is_finite());
-        if finite && saturate(&mut tau_buf, &scenario.torque_limits) {
+        if !st.apply(&tau, controller.report(), controller.diagnostics()) {
+            break;
+        }
+    }
+    Ok(st.trace)
+}
+
+/// The scenario's plant with its sensors, actuator stage, torque limits and divergence checks, a
+/// sample at a time: [`Stepper::observe`] measures sample `k`, [`Stepper::apply`] applies a
+/// torque over the period and records the sample. [`run_on`] is this with the controller between;
+/// a user's own loop (Python's `flexarm.Plant`) steps it with its own torques, and gets the same
+/// run bitwise for the same torques.
+pub struct Stepper {
+    scenario: Scenario,
+    subs: usize,
+    n: usize,
+    delta_map: reduced::DeltaMap,
+    reference: Reference,
+    plants: Plants,
+    motors: Vec<actuator::DcMotor>,
+    voltage: bool,
+    io: Sensing,
+    volts: DVector<f64>,
+    desired: DesiredWindow,
+    p_true: DVector<f64>,
+    /// The torque acting: the last one applied (at the start the arm's weight, held at rest).
+    tau: DVector<f64>,
+    k: usize,
+    trace: Trace,
+}
+
+impl Stepper {
+    /// The loop of `scenario` on `plant_base` (or `model`), ready to measure sample 0: the checks of
+    /// a run, the plants, the initial state (a static equilibrium is found under `controller`'s
+    /// first torque, as in a run), `controller` reset, an empty trace.
+    pub(crate) fn start(
+        model: &Model,
+        plant_base: Option<&Model>,
+        scenario: &Scenario,
+        controller: &mut dyn Controller,
+    ) -> Result<Stepper, SimError> {
+        let subs = substeps(scenario.T, scenario.h)?;
+        let needs = check_run(scenario, controller)?;
+        let (n, m_c, dim) = (model.n(), model.m(), model.task_space().dim());
+        let delta_map = match plant_base {
+            Some(p) => reduced::DeltaMap::link_sums(model, p)?,
+            None => reduced::DeltaMap::identity(m_c),
+        };
+        let reference = reference_for(model, scenario, controller)?;
+        let mut plants = Plants::new(model, plant_base, scenario)?;
+        let motors: Vec<actuator::DcMotor> = match &scenario.actuator {
+            actuator::Actuator::Ideal => Vec::new(),
+            actuator::Actuator::DcMotors(m) => m.clone(),
+        };
+        let voltage = needs.command == Command::Voltage;
+        let io = Sensing::new(scenario, n, m_c, dim);
+        let mut desired = DesiredWindow::new(n, dim);
+        initial_state(&plants.model, scenario, controller, &reference, &delta_map, &mut desired, &mut plants.plant)?;
+        controller.reset();
+        let trace = start_trace(&plants.model, scenario, controller, &reference, !motors.is_empty());
+        let mut tau = DVector::zeros(n);
+        // The torque acting as the first sample is read: the arm at rest under its weight.
+        {
+            let mut data = flexarm_dynamics::Data::new(&plants.model);
+            tau.copy_from(&flexarm_dynamics::gravity(&plants.model, &mut data, &plants.plant.x).rows(0, n));
+        }
+        Ok(Stepper {
+            scenario: scenario.clone(),
+            subs,
+            n,
+            delta_map,
+            reference,
+            plants,
+            motors,
+            voltage,
+            io,
+            volts: DVector::zeros(n),
+            desired,
+            p_true: DVector::zeros(dim),
+            tau,
+            k: 0,
+            trace,
+        })
+    }
+
+    /// Measures sample `k` (the plant change, the reference window, the divergence check, the
+    /// sensors); false when the state has diverged (recorded in the trace: the run ends).
+    pub fn observe(&mut self) -> bool {
+        let (k, n) = (self.k, self.n);
+        let t = k as f64 * self.scenario.T;
+        self.plants.switch_at(k);
+        let plant = &mut self.plants.plant;
+        self.desired.load(&self.reference, k);
+        self.p_true.copy_from(plant.end_point());
+        // Divergence check on the state the controller is about to see.
+        let m = self.plants.model.m();
+        if let Some(what) = diverged(plant, &self.p_true, n, m, &self.scenario.divergence) {
+            self.trace.divergence = Some(Divergence { t, k, what });
+            return false;
+        }
+        self.io.read(k, &self.scenario, plant, &self.delta_map, &self.p_true, &self.tau, n, &mut self.trace);
+        true
+    }
+
+    /// Applies the command `tau` over the period from sample `k` (the torque limits, the drive, the
+    /// plant's hold), records the sample with the controller's `report` and `diagnostics`, and
+    /// moves to `k + 1`; false for a non-finite command (recorded as divergence: the run ends).
+    pub fn apply(&mut self, tau: &DVector<f64>, report: StepReport, diagnostics: &[f64]) -> bool {
+        let k = self.k;
+        let t = k as f64 * self.scenario.T;
+        self.tau.copy_from(tau);
+        let trace = &mut self.trace;
+        let finite = self.tau.iter().all(|v| v.is_finite());
+        if finite && saturate(&mut self.tau, &self.scenario.torque_limits) {
             trace.saturated += 1;
         }
+        let plant = &mut self.plants.plant;
         trace.t.push(t);
         trace.x.extend_from_slice(plant.x.as_slice());
         trace.v.extend_from_slice(plant.v.as_slice());
-        trace.p.extend_from_slice(p_true.as_slice());
-        trace.p_meas.extend_from_slice(io.y.p.as_slice());
-        trace.pd.extend_from_slice(desired.now.as_slice());
-        trace.tau.extend_from_slice(tau_buf.as_slice());
-        if !motors.is_empty() && finite {
-            drive(motors, voltage, k, &tau_buf, &io.y.qdot, plant, &mut volts, &mut trace);
+        trace.p.extend_from_slice(self.p_true.as_slice());
+        trace.p_meas.extend_from_slice(self.io.y.p.as_slice());
+        trace.pd.extend_from_slice(self.desired.now.as_slice());
+        trace.tau.extend_from_slice(self.tau.as_slice());
+        if !self.motors.is_empty() && finite {
+            drive(&self.motors, self.voltage, k, &self.tau, &self.io.y.qdot, plant, &mut self.volts, trace);
         }
-        if reference.has_joint() {
-            trace.qd.extend_from_slice(desired.joint.now.as_slice());
+        if self.reference.has_joint() {
+            trace.qd.extend_from_slice(self.desired.joint.now.as_slice());
         }
         trace.degraded.push(report.degraded);
         trace.estimator_reset.push(report.estimator_reset);
-        trace.diag.extend_from_slice(controller.diagnostics());
+        trace.diag.extend_from_slice(diagnostics);
         if !finite {
             trace.divergence = Some(Divergence { t, k, what: "controller returned a non-finite torque".into() });
-            break;
+            return false;
         }
-        if motors.is_empty() {
-            plant.hold(&tau_buf, scenario.h, subs);
+        if self.motors.is_empty() {
+            plant.hold(&self.tau, self.scenario.h, self.subs);
         } else {
-            plant.hold_voltage(motors, &volts, scenario.h, subs);
+            plant.hold_voltage(&self.motors, &self.volts, self.scenario.h, self.subs);
         }
+        self.k += 1;
+        true
     }
-    Ok(trace)
+
+    /// The sample the next [`Stepper::observe`] measures.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+    /// The measurement of the last [`Stepper::observe`].
+    pub fn measurement(&self) -> &Measurement<f64> {
+        &self.io.y
+    }
+    /// The reference window of the last [`Stepper::observe`] (with the joint part when the run
+    /// resolved one).
+    pub fn desired(&self) -> Desired<'_, f64> {
+        self.desired.view(self.reference.has_joint())
+    }
+    /// The plant: its state `x`, `v` (and the armature currents).
+    pub fn plant(&self) -> &Plant {
+        &self.plants.plant
+    }
+    /// The trace so far.
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+    /// The trace so far, named for a controller outside the registry (`controller`), without
+    /// diagnostics; for a user's own loop.
+    pub fn trace_mut(&mut self) -> &mut Trace {
+        &mut self.trace
+    }
+    /// The samples of the scenario's run.
+    pub fn samples(&self) -> usize {
+        self.scenario.samples()
+    }
 }
 
 /// Before the loop: the controller's period is the scenario's, and a controller built elsewhere

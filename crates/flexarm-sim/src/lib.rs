@@ -12,6 +12,7 @@
 pub mod actuator;
 pub mod case;
 mod closed_loop;
+pub use closed_loop::Stepper;
 pub mod contact;
 pub mod edit;
 mod equilibrium;

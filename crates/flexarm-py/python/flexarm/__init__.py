@@ -249,10 +249,48 @@ class Scenario:
                 e.trace = Trace(t)
             raise
 
+    def plant(self, x0=None, v0=None) -> "Plant":
+        """The scenario's plant, sensors, actuator stage, torque limits and divergence checks a
+        sample at a time, for your own loop: ``m = plant.reset()``, then ``m = plant.step(tau)``
+        each period (see ``Plant``). ``x0``, ``v0``: an initial state in place of the scenario's."""
+        return Plant(self._s.plant(x0, v0))
+
     def controller(self) -> "Controller":
         """The scenario's controller (its spec on its controller model, at its T), for a user's own
         loop: hardware or another simulator."""
         return Controller(self._s.controller())
+
+
+class Plant:
+    """A scenario's plant stepped from your own loop. ``reset(x0=None, v0=None)`` and
+    ``step(tau)`` return the measurement of the sample now due: ``q``, ``delta``, ``p``, ``qdot``,
+    ``wrench`` (numpy; ``None`` without the sensor), ``desired``, ``joint_desired`` (as
+    ``Scenario.run(controller=...)`` gives them) and ``k``. ``step`` applies ``tau`` over one
+    period with the scenario's torque limits, actuator stage, integrator and substeps. ``state``
+    is the true (x, v), ``t`` the time, ``done`` true after the last sample or a divergence
+    (``divergence``); ``trace()`` the run so far, equal bitwise to ``Scenario.run()`` when stepped
+    with the scenario's controller's torques."""
+
+    def __init__(self, native):
+        self._p = native
+
+    def reset(self, x0=None, v0=None):
+        return self._p.reset(x0, v0)
+
+    def measurement(self):
+        return self._p.measurement()
+
+    def step(self, tau):
+        return self._p.step(tau)
+
+    k = property(lambda self: self._p.k)
+    t = property(lambda self: self._p.t)
+    state = property(lambda self: self._p.state)
+    done = property(lambda self: self._p.done)
+    divergence = property(lambda self: self._p.divergence)
+
+    def trace(self) -> Trace:
+        return Trace(self._p.trace())
 
 
 class Controller:
