@@ -375,3 +375,20 @@ fn the_motor_stage_is_the_simulators_one_sample_map() {
         assert!((&col - &want).amax() < 1e-5 * scale, "column {c}: {col} vs {want}");
     }
 }
+
+/// A camera on the end point (sampled every 2 periods, one period late) is not in the linear
+/// model: the linearisation refuses the loop, naming the channel, rather than report the margins
+/// of immediate sensors; the same scenario with immediate sensors is linearised.
+#[test]
+fn a_slow_or_late_sensor_is_refused_by_the_linearisation() {
+    let mut case = flexarm_sim::Case::load(crate::sim::scenario_path("noncollocated_camera")).unwrap();
+    let tr = case.run().unwrap();
+    assert!(tr.divergence.is_none());
+    let e = flexarm_report::loops::loop_at(&mut case, &tr, 0).unwrap_err();
+    assert!(e.starts_with("sensors.p samples every 2 periods, 1 late"), "{e}");
+    let (mut sc, model, plant) = case.into_parts();
+    sc.sensors.p = flexarm_sim::Channel { every: 1, latency: 0, ..sc.sensors.p };
+    let mut immediate = flexarm_sim::Case::new(sc, model, plant).unwrap();
+    let tr = immediate.run().unwrap();
+    assert!(flexarm_report::loops::loop_at(&mut immediate, &tr, 0).is_ok());
+}

@@ -184,10 +184,20 @@ fn set(y: &mut Measurement<f64>, i: usize, v: f64) {
 
 /// The linear form of `case`'s controller at sample `k` of its run `trace` (see the module docs):
 /// the law replayed on the run's states up to `k`, its adaptation frozen there, then probed.
-/// Refused for a law that commands voltages or reads the wrist sensor.
+/// Refused for a law that commands voltages or reads the wrist sensor, and for a scenario whose
+/// sensors are slower than the loop or late (the linear loop assumes each sample measured at once).
 pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<ControllerForm, String> {
     if k >= trace.len() {
         return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
+    }
+    let sensors = &case.scenario().sensors;
+    for (name, ch) in [("q", &sensors.q), ("delta", &sensors.delta), ("p", &sensors.p), ("qdot", &sensors.qdot)] {
+        if !ch.is_immediate() {
+            return Err(format!(
+                "sensors.{name} samples every {} periods, {} late: the linear loop assumes immediate sensors (their hold and delay are not modelled)",
+                ch.every, ch.latency
+            ));
+        }
     }
     let reference = case.reference().map_err(|e| e.to_string())?;
     let plant = case.plant_model().map_err(|e| e.to_string())?;
