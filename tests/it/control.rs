@@ -7,12 +7,9 @@ use crate::common::*;
 use crate::registry::{known_scenarios, load_with_plant};
 use crate::sim::load;
 use flexarm_control::computed_torque::ComputedTorqueConfig;
-use flexarm_control::scalar::InScalar;
 use flexarm_control::spec::LawConfig;
 use flexarm_control::{Built, ControlError, ControllerSpec, Desired, Law, Measurement, Precision, StepReport};
 use flexarm_dynamics::{self as dy, Data};
-use flexarm_model::Model;
-use flexarm_numeric::Real;
 use flexarm_sim::{self as sim, Initial, Reference, SimError};
 use nalgebra::DVector;
 
@@ -202,60 +199,6 @@ fn run_refuses_a_controller_of_another_period() {
             assert_eq!((controller_T, scenario_T), (0.005, 0.002))
         }
         other => panic!("expected a period mismatch, got {other:?}"),
-    }
-}
-
-/// A controller added in one file: joint PD with gravity compensation, written once against `Law`
-/// for any scalar, using the joint reference and the tachometer channel. It needs no registry entry
-/// to run in the simulator (docs/ARCHITECTURE.md, "Adding a controller", lists the three places for one).
-struct PdGravity<T: Real> {
-    model: Model,
-    data: Data<T>,
-    kp: T,
-    kv: T,
-    x: DVector<T>,
-    tau: DVector<T>,
-}
-
-impl<T: Real> Law<T> for PdGravity<T> {
-    fn reset(&mut self) {}
-    fn wants_joint_reference(&self) -> bool {
-        true
-    }
-    fn step(&mut self, _k: usize, y: &Measurement<T>, d: &Desired<'_, T>) -> &DVector<T> {
-        let n = self.model.n();
-        self.x.rows_mut(0, n).copy_from(&y.q);
-        let g = dy::gravity(&self.model, &mut self.data, &self.x);
-        let j = d.joint.expect("the simulator provides the joint reference");
-        for i in 0..n {
-            self.tau[i] = g[i] + self.kp * (j.now[i] - y.q[i]) + self.kv * (j.qd[i] - y.qdot[i]);
-        }
-        &self.tau
-    }
-    fn report(&self) -> StepReport {
-        StepReport::default()
-    }
-}
-
-#[test]
-fn a_controller_in_one_file_runs_on_every_rigid_plant() {
-    for name in ["puma560_3j_computed_torque", "puma560_computed_torque"] {
-        let (sc, model) = load(name);
-        let n = model.n();
-        let law = PdGravity::<f64> {
-            model: model.clone(),
-            data: Data::new(&model),
-            kp: 400.0,
-            kv: 40.0,
-            x: DVector::zeros(model.nv()),
-            tau: DVector::zeros(n),
-        };
-        let mut c = Built::new(InScalar::new(law, n, model.m(), model.task_space().dim()), "pd_gravity", sc.T);
-        let tr = sim::run(&model, &sc, &mut c).unwrap();
-        assert_eq!(tr.controller, "pd_gravity");
-        let last = tr.len() - 1;
-        let e = (0..n).map(|i| tr.joint_error(last, i).unwrap().abs()).fold(0.0, f64::max);
-        assert!(e < 5e-3, "{name}: PD + gravity settles on the final pose, error {e} rad");
     }
 }
 

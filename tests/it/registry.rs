@@ -240,3 +240,30 @@ fn a_case_is_loaded_once_and_runs_like_the_older_entry_points() {
     let text = std::fs::read_to_string(&path).unwrap().replace("T: 0.005", "T: -0.005");
     assert!(flexarm_sim::Case::load_str(&text, &path).is_err());
 }
+
+/// The registry names each built law: its kind in snake_case, or the variant its config selects
+/// (the names of traces and of the comparison table, which summary.json keys).
+#[test]
+fn the_registry_names_each_law_by_its_kind_or_its_variant() {
+    for (scenario, name) in [
+        ("collocated", "collocated"),
+        ("collocated_static", "collocated_static"),
+        ("noncollocated", "composite"),
+        ("two_link_beam_arm_composite_fine", "composite_redefined"),
+        ("adaptive", "adaptive"),
+        ("adaptive_literal", "adaptive_literal"),
+        ("adaptive_robust", "adaptive_robust"),
+        ("computed_torque_simplified", "computed_torque_simplified"),
+        ("puma560_rmrc", "rmrc"),
+        ("puma560_position_rmrc_redundant", "rmrc_redundant"),
+        ("puma560_3j_adaptive_perturbation", "adaptive_perturbation"),
+        ("puma560_resolved_motion_adaptive", "resolved_motion_adaptive"),
+        ("puma560_pd_servo", "pd_servo"),
+        ("puma560_3j_ar_self_tuning", "ar_self_tuning"),
+    ] {
+        let case = flexarm_sim::Case::load(crate::sim::scenario_path(scenario)).unwrap();
+        assert_eq!(case.controller().name(), name, "{scenario}");
+        assert_eq!(case.controller().period(), case.scenario().T, "{scenario}");
+        assert_eq!(case.scenario().controller.law.name(case.model()), name, "{scenario}");
+    }
+}

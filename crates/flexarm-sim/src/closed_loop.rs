@@ -197,8 +197,8 @@ impl Stepper {
     pub fn trace(&self) -> &Trace {
         &self.trace
     }
-    /// The trace so far, named for a controller outside the registry (`controller`), without
-    /// diagnostics; for a user's own loop.
+    /// The trace so far, mutably: a user's own loop renames its `controller` and drops the
+    /// diagnostics' names it does not record.
     pub fn trace_mut(&mut self) -> &mut Trace {
         &mut self.trace
     }

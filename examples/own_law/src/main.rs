@@ -71,9 +71,9 @@ impl<T: Real> Law<T> for PdGravity<T> {
     }
 }
 
-/// The shipped scenario this example runs on.
-fn scenario() -> Result<(Scenario, Model), SimError> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/scenarios/puma560_3j_computed_torque.ron");
+/// A shipped scenario (its plant, sensors and reference; its own controller is not used).
+fn scenario(name: &str) -> Result<(Scenario, Model), SimError> {
+    let path = format!("{}/../../models/scenarios/{name}.ron", env!("CARGO_MANIFEST_DIR"));
     let (sc, model, _) = Case::load(path)?.into_parts();
     Ok((sc, model))
 }
@@ -86,7 +86,7 @@ fn run<T: Real + 'static>(sc: &Scenario, model: &Model, kp: f64, kv: f64) -> Res
 }
 
 fn main() -> Result<(), SimError> {
-    let (sc, model) = scenario()?;
+    let (sc, model) = scenario("puma560_3j_computed_torque")?;
     for (label, kp, kv) in [("pd_gravity", 400.0, 40.0), ("gravity only", 0.0, 0.0)] {
         let tr = run::<f64>(&sc, &model, kp, kv)?;
         let m = RunMetrics::of(&tr, &sc.trajectory, model.task_space());
@@ -104,7 +104,7 @@ mod tests {
 
     #[test]
     fn the_law_tracks_and_its_gains_matter() {
-        let (sc, model) = scenario().unwrap();
+        let (sc, model) = scenario("puma560_3j_computed_torque").unwrap();
         let tr = run::<f64>(&sc, &model, 400.0, 40.0).unwrap();
         assert_eq!(tr.controller, "pd_gravity");
         assert_eq!(tr.len(), sc.samples(), "the run goes to the end");
@@ -122,5 +122,17 @@ mod tests {
         let t32 = run::<f32>(&sc, &model, 400.0, 40.0).unwrap();
         let d = tr.x.iter().zip(&t32.x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(d < 1e-3, "f32 departs by {d}");
+    }
+
+    /// On both rigid PUMA plants PD with gravity feedforward settles on the final pose.
+    #[test]
+    fn the_law_settles_on_every_rigid_plant() {
+        for name in ["puma560_3j_computed_torque", "puma560_computed_torque"] {
+            let (sc, model) = scenario(name).unwrap();
+            let tr = run::<f64>(&sc, &model, 400.0, 40.0).unwrap();
+            let last = tr.len() - 1;
+            let e = (0..model.n()).map(|i| tr.joint_error(last, i).unwrap().abs()).fold(0.0, f64::max);
+            assert!(e < 5e-3, "{name}: PD + gravity settles on the final pose, error {e} rad");
+        }
     }
 }
