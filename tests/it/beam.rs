@@ -221,9 +221,112 @@ fn run_reduced_is_the_ordinary_run_on_the_same_model_and_maps_link_bending() {
     assert!((out[0] - 1.0).abs() < 1e-15);
     let two = two_link_beam_arm(2, 100.0, Some(2), 100.0).unwrap();
     let e = DeltaMap::link_sums(&p4, &two).unwrap_err().to_string();
-    assert!(e.contains("at most one per link"), "{e}");
+    assert!(e.contains("plant_model") && e.contains("positive multiple"), "{e}");
+    let three = two_link_beam_arm(3, 100.0, None, 0.0).unwrap();
+    let c2 = two_link_beam_arm(2, 100.0, None, 0.0).unwrap();
+    let e = DeltaMap::link_sums(&c2, &three).unwrap_err().to_string();
+    assert!(e.contains("plant_model") && e.contains("2 fictitious joints") && e.contains("the plant has 3"), "{e}");
     let tr = flexarm_sim::run_reduced(&c1, &p4, &sc).unwrap();
     assert!(tr.divergence.is_none() && tr.m == 4);
+}
+
+/// The chord rule (`BeamRule::Chord`): under a tip force the chain's tip deflection is the
+/// cantilever's `P L^3 / 3EI` for every N (Hencky's only converges to it), the one-segment root
+/// spring is `3EI/L`; and a two-segment chord design reads an eight-segment chord plant's static
+/// deflection through `DeltaMap::chords` as its own static deflection, exactly: both chains'
+/// segment ends lie on the same cubic.
+#[test]
+fn the_chord_rule_puts_the_segment_ends_on_the_beam_and_the_chord_map_reads_them() {
+    use flexarm_dynamics::{self as dy, Data};
+    use flexarm_sim::reduced::DeltaMap;
+    let (EI, rho_A, L, P): (f64, f64, f64, f64) = (5.0, 2.0, 1.2, 1.0);
+    // delta = K^-1 J_d^T P (tip force in +y), hub locked, small deflection.
+    let static_delta = |m: &Model| -> Vec<f64> {
+        let (n, mm) = (m.n(), m.m());
+        let mut d = Data::<f64>::new(m);
+        let J = dy::jacobian(m, &mut d, &DVector::zeros(m.nv())).clone();
+        (0..mm).map(|i| J[(1, n + i)] * P / m.stiffness()[i]).collect()
+    };
+    let tip = |m: &Model, delta: &[f64]| -> f64 {
+        let mut d = Data::<f64>::new(m);
+        let J = dy::jacobian(m, &mut d, &DVector::zeros(m.nv())).clone();
+        (0..m.m()).map(|i| J[(1, m.n() + i)] * delta[i]).sum()
+    };
+    let exact = P * L.powi(3) / (3.0 * EI);
+    for N in [1usize, 2, 3, 5, 8, 16] {
+        let chord = beam_on_hub(N, BeamRule::Chord, EI, rho_A, L, 0.0, 0.0).unwrap();
+        let y = tip(&chord, &static_delta(&chord));
+        assert!((y / exact - 1.0).abs() < 1e-12, "N = {N}: {y} vs {exact}");
+        let hencky = beam_on_hub(N, BeamRule::Hencky, EI, rho_A, L, 0.0, 0.0).unwrap();
+        let yh = tip(&hencky, &static_delta(&hencky));
+        assert!((yh / exact - 1.0).abs() > 1e-4, "Hencky is not exact at N = {N}");
+    }
+    let one = beam_on_hub(1, BeamRule::Chord, EI, rho_A, L, 0.0, 0.0).unwrap();
+    assert!((one.stiffness()[0] - 3.0 * EI / L).abs() < 1e-12);
+    let design = beam_on_hub(2, BeamRule::Chord, EI, rho_A, L, 0.0, 0.0).unwrap();
+    let plant = beam_on_hub(8, BeamRule::Chord, EI, rho_A, L, 0.0, 0.0).unwrap();
+    let map = DeltaMap::chords(&design, &plant).unwrap();
+    let mut read = [0.0; 2];
+    map.reduce(&static_delta(&plant), &mut read);
+    let own = static_delta(&design);
+    for j in 0..2 {
+        assert!((read[j] - own[j]).abs() < 1e-12 * own[j].abs(), "{read:?} vs {own:?}");
+    }
+    // The rows: Theta_0 = mean of the first four segment angles, Theta_1 of the last four.
+    assert_eq!(map.row(0), vec![1.0, 0.75, 0.5, 0.25, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(map.row(1), vec![0.0, 0.25, 0.5, 0.75, 1.0, 0.75, 0.5, 0.25]);
+}
+
+/// With the chord map, the design model's link-1 tip (the origin of joint q2) is the plant's to
+/// first order in the deflection, for any deflection (not only static ones): the design's
+/// segment ends lie on the plant's beam. Its tip *slope* is the last chord's, not the plant's, so
+/// the end point beyond it differs at first order (the test measures it); the total-bending map
+/// has the opposite trade (the slope, not the position).
+#[test]
+fn the_chord_map_puts_the_designs_link_tip_on_the_plants() {
+    use flexarm_dynamics::{self as dy, Data};
+    use flexarm_sim::reduced::DeltaMap;
+    let (_, design, _) =
+        flexarm_sim::Scenario::load_with_plant(crate::sim::scenario_path("two_link_beam_arm_composite_fine")).unwrap();
+    assert_eq!(design.name(), "two_link_beam_arm_two_segments");
+    let q2_origin = |m: &Model, x: &DVector<f64>| {
+        let i = m.bodies().iter().position(|b| b.joint == "q2").unwrap();
+        let mut d = Data::<f64>::new(m);
+        dy::forward_kinematics(m, &mut d, x);
+        (d.p_world[i], dy::end_point(m, &mut d, x).clone())
+    };
+    let mut rng = flexarm_numeric::rng::SplitMix64::new(30);
+    for N in [2usize, 4, 16] {
+        let plant = flexarm_model::generate::two_link_beam_arm(N, 100.0, None, 0.0).unwrap();
+        let map = DeltaMap::link_sums(&design, &plant).unwrap();
+        let mut gaps = Vec::new();
+        let shape: Vec<f64> = (0..plant.m()).map(|_| 0.5 + 0.5 * rng.signed()).collect();
+        for scale in [1e-3, 1e-4] {
+            let mut xp = DVector::zeros(plant.nv());
+            xp[0] = 0.3;
+            xp[1] = 1.1;
+            for i in 0..plant.m() {
+                xp[2 + i] = scale * shape[i];
+            }
+            let mut xd = DVector::zeros(design.nv());
+            xd[0] = xp[0];
+            xd[1] = xp[1];
+            let mut r = [0.0; 2];
+            map.reduce(&xp.as_slice()[2..], &mut r);
+            xd[2] = r[0];
+            xd[3] = r[1];
+            let (tp, ep) = q2_origin(&plant, &xp);
+            let (td, ed) = q2_origin(&design, &xd);
+            let gap = (tp - td).norm();
+            // Second order: 0.5 m x (scale x segments)^2 at most.
+            assert!(gap < 0.5 * (scale * N as f64).powi(2), "N = {N}, scale {scale}: {gap}");
+            gaps.push((ep - ed).norm() / scale);
+        }
+        // The end point beyond: first order where the plant's tip slope differs from the last chord.
+        if N > 2 {
+            assert!(gaps[0] > 1e-2 && (gaps[0] / gaps[1] - 1.0).abs() < 0.05, "N = {N}: {gaps:?}");
+        }
+    }
 }
 
 /// A controller that needs m <= n, built on a beam model with more segments than actuators, is

@@ -80,7 +80,7 @@ fn the_linear_loop_predicts_where_the_papers_composite_law_diverges() {
 /// is the paper's law bit for bit, and bad values are refused naming the field.
 #[test]
 fn the_spillover_safe_variant_is_stable_and_its_option_is_checked() {
-    let path = crate::sim::scenario_path("two_link_beam_arm_composite_fine");
+    let path = crate::sim::scenario_path("two_link_beam_arm_composite_redefined");
     let mut case = flexarm_sim::Case::load(&path).unwrap();
     let (slow, fast, alpha) = match &case.scenario().controller.law {
         flexarm_control::spec::LawConfig::Composite(c) => (c.slow, c.fast, c.output_weight),
@@ -115,4 +115,94 @@ fn the_spillover_safe_variant_is_stable_and_its_option_is_checked() {
         let e = e.to_string();
         assert!(e.contains("controller.output_weight") && e.contains(why), "{e}");
     }
+}
+
+/// The end-point error at the end of the run (after the hold).
+fn final_error(tr: &flexarm_sim::Trace) -> f64 {
+    let k = tr.len() - 1;
+    tr.error(k, 0).hypot(tr.error(k, 1))
+}
+
+/// The spillover-safe composite variant (two-segment chord design, chord map, fast poles at
+/// -150, washout): on the eight-segment plant it does not diverge and its max error is within
+/// the goal, 1.5x the paper's composite law on the one-segment plant (both runs here);
+/// its loop at the path's start, read from the law's own step, is stable on the damped plant;
+/// and the paper's law with the same design diverges (the washout and the design are what the
+/// variant adds).
+#[test]
+fn the_spillover_safe_composite_variant_tracks_within_the_goal_on_the_fine_plant() {
+    use flexarm_sim::metrics::RunMetrics;
+    let (paper, _) = crate::sim::load("noncollocated");
+    let one = two_link_beam_arm(1, 100.0, None, 0.0).unwrap();
+    let tr1 = flexarm_sim::run_reduced(&one, &one, &paper).unwrap();
+    let reference = RunMetrics::of(&tr1, &paper.trajectory, one.task_space()).max_pos_err_pct_of_path;
+    let mut case = flexarm_sim::Case::load(crate::sim::scenario_path("two_link_beam_arm_composite_fine")).unwrap();
+    assert_eq!(case.model().m(), 2);
+    assert_eq!(case.plant().unwrap().m(), 8);
+    let tr = case.run().unwrap();
+    assert!(tr.divergence.is_none());
+    let err = RunMetrics::of(&tr, &case.scenario().trajectory, case.model().task_space()).max_pos_err_pct_of_path;
+    println!("variant on 8 segments: {err:.3} % against the one-segment reference {reference:.3} %");
+    assert!(err <= 1.5 * reference, "{err} > 1.5 x {reference}");
+    // The loop at the start on the damped eight-segment plant: stable, the washout included.
+    let (sc, design, _) =
+        flexarm_sim::Scenario::load_with_plant(crate::sim::scenario_path("two_link_beam_arm_composite_fine")).unwrap();
+    let damped = flexarm_model::generate::two_link_beam_arm_damped(8, 100.0, None, 0.0, 0.01).unwrap();
+    let mut sc0 = sc.clone();
+    sc0.plant_model = None;
+    let mut dcase = flexarm_sim::Case::new(sc0.clone(), design.clone(), Some(damped)).unwrap();
+    let dtr = dcase.run().unwrap();
+    let la = flexarm_report::loops::loop_at(&mut dcase, &dtr, 0).unwrap();
+    assert!(la.spectral_radius < 1.0, "{}", la.spectral_radius);
+    // The paper's law (fast -60, no washout) on the same design and plant is unstable.
+    let text = std::fs::read_to_string(crate::sim::scenario_path("two_link_beam_arm_composite_fine")).unwrap();
+    let plain = text.replace(
+        "fast: Continuous(-150.0), parameters: DesiredTrajectory, washout: 2.0,",
+        "fast: Continuous(-60.0), parameters: DesiredTrajectory,",
+    );
+    assert_ne!(plain, text);
+    let tr_plain = flexarm_sim::Case::load_str(&plain, crate::sim::scenario_path("two_link_beam_arm_composite_fine"))
+        .unwrap()
+        .run()
+        .unwrap();
+    let err_plain =
+        RunMetrics::of(&tr_plain, &case.scenario().trajectory, case.model().task_space()).max_pos_err_pct_of_path;
+    assert!(tr_plain.divergence.is_some() || err_plain > 2.0 * err, "{err_plain} vs {err}");
+}
+
+/// The washout (composite and adaptive): at rest after a long hold, the static end-point offset
+/// that the fast gains make of the design's bending mismatch is removed (the two-segment design
+/// on the eight-segment plant); 0 is the paper's law bit for bit; a negative or non-finite corner
+/// is refused naming `controller.washout`.
+#[test]
+fn the_washout_removes_the_static_offset_and_is_checked() {
+    let path = crate::sim::scenario_path("two_link_beam_arm_composite_fine");
+    let text = std::fs::read_to_string(&path).unwrap().replace("hold_after: 2.0", "hold_after: 10.0");
+    let without = text.replace("washout: 2.0,", "washout: 0.0,");
+    assert_ne!(without, text);
+    let a = flexarm_sim::Case::load_str(&text, &path).unwrap().run().unwrap();
+    let b = flexarm_sim::Case::load_str(&without, &path).unwrap().run().unwrap();
+    let (ea, eb) = (final_error(&a), final_error(&b));
+    println!("end-point offset after a 10 s hold: {ea:.2e} m with the washout, {eb:.2e} m without");
+    assert!(eb > 5e-4 && ea < 0.2 * eb, "{ea} vs {eb}");
+    // 0 written out is the paper's law (composite and adaptive).
+    for (name, anchor) in [("noncollocated", "parameters: DesiredTrajectory,"), ("adaptive", "pairing: Centred,")] {
+        let here = crate::sim::scenario_path(name);
+        let t = std::fs::read_to_string(&here).unwrap();
+        let with = t.replace(anchor, &format!("{anchor} washout: 0.0,"));
+        assert_ne!(with, t);
+        let x = flexarm_sim::Case::load_str(&t, &here).unwrap().run().unwrap();
+        let y = flexarm_sim::Case::load_str(&with, &here).unwrap().run().unwrap();
+        assert_eq!(x.tau, y.tau, "{name}");
+        for bad in ["-1.0", "NaN", "inf"] {
+            let t2 = t.replace(anchor, &format!("{anchor} washout: {bad},"));
+            let Err(e) = flexarm_sim::Case::load_str(&t2, &here) else { panic!("{name}: washout {bad} accepted") };
+            let e = e.to_string();
+            assert!(e.contains("controller.washout") && e.contains("finite and >= 0"), "{e}");
+        }
+    }
+    // The adaptive variant with its washout on the eight-segment plant: no divergence.
+    let tr =
+        flexarm_sim::Case::load(crate::sim::scenario_path("two_link_beam_arm_adaptive_fine")).unwrap().run().unwrap();
+    assert!(tr.divergence.is_none());
 }

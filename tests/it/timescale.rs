@@ -155,6 +155,7 @@ fn composite_in_the_rigid_limit() {
                 fast: Pole::Continuous(fast),
                 parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
                 output_weight: 1.0,
+                washout: 0.0,
                 ik: flexarm_dynamics::IkOptions::standard(),
             })
         };
@@ -216,6 +217,7 @@ fn design_errors() {
             fast: Pole::Continuous(-60.0),
             parameters: flexarm_control::composite::ParameterSource::DesiredTrajectory,
             output_weight: 1.0,
+            washout: 0.0,
             ik: flexarm_dynamics::IkOptions::standard(),
         })
     };

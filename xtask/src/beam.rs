@@ -491,7 +491,7 @@ pub fn spillover_study(root: &Path, json_out: &mut serde_json::Map<String, Value
     use flexarm_sim::reduced::DeltaMap;
     const ZETA: f64 = 0.01;
     let (mut paper, _) = flexarm_sim::Scenario::load(root.join("models/scenarios/noncollocated.ron"))?;
-    let fine_name = "two_link_beam_arm_composite_fine";
+    let fine_name = "two_link_beam_arm_composite_redefined";
     let (fine, _) = flexarm_sim::Scenario::load(root.join(format!("models/scenarios/{fine_name}.ron")))?;
     let poles = |sc: &flexarm_sim::Scenario| match &sc.controller.law {
         LawConfig::Composite(c) => Ok((c.slow.z(sc.T), c.fast.z(sc.T), c.output_weight, c.slow, c.fast)),
@@ -561,6 +561,153 @@ pub fn spillover_study(root: &Path, json_out: &mut serde_json::Map<String, Value
     json_out.insert(
         "spillover".into(),
         json!({"rows": rows, "damping_zeta": ZETA, "fine_scenario": fine_name, "fine_output_weight": alpha}),
+    );
+    Ok(s)
+}
+
+/// The spillover-safe variants (issue 30): the composite and adaptive laws designed on link 1 as
+/// a beam of two segments by the chord rule, reading the plant's chords, with a washout on the
+/// fast control; run on the 2-16-segment plants of the reduced-model study (undamped, and with
+/// 1 % damping), beside the paper's laws designed on one segment. Reads `reduced_models` from
+/// `json_out` (the paper's laws' rows and the one-segment reference).
+pub fn spillover_safe_study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    use flexarm_model::generate::two_link_beam_arm_damped;
+    use flexarm_sim::metrics::RunMetrics;
+    const ZETA: f64 = 0.01;
+    const NS: [usize; 4] = [2, 4, 8, 16];
+    let variants = ["two_link_beam_arm_composite_fine", "two_link_beam_arm_adaptive_fine"];
+    let rows_in = json_out
+        .get("reduced_models")
+        .and_then(|r| r["rows"].as_array())
+        .cloned()
+        .context("the reduced-model study runs first")?;
+    let paper_row = |N: usize, c: &str| -> Value {
+        rows_in
+            .iter()
+            .find(|r| r["N"] == json!(N) && r["two_flexible"] == json!(false))
+            .map_or(Value::Null, |r| r[c].clone())
+    };
+    let reference = paper_row(1, "noncollocated")["max_err_pct"].as_f64().context("the one-segment composite row")?;
+    let goal = 1.5 * reference;
+    let mut s = format!(
+        "\n### Spillover-safe composite and adaptive control\n\nWhat fixes the divergence: design on link 1 as a beam of **two** segments (m = 2 = n, so the fast gains (3.8) still place every pole) by the **chord rule** (`BeamRule::Chord`: root (2EI/l)/(1 - l/(3L)), inner EI/l, so that under a tip force the segment ends lie on the beam; `models/two_link_beam_arm_two_segments.ron`), let the law read the plant's **chords** (`sim::reduced::DeltaMap`: its two rigid segments follow the chords of the plant's inner and outer halves, so that the design's segment ends lie on the plant's beam), place the fast poles where the design's second mode (about 10 Hz) is controlled (s = -150 composite, -120 adaptive; the paper's slow pole s = -20), and **wash out** the fast control's deflection error below 2 rad/s (`washout`: the fast gains act on the vibration, not on the two-segment model's static mismatch, which they would otherwise turn into an end-point offset). The adaptive variant adds the robust estimator of `adaptive_robust.ron` and a 5 N m excitation. Settings chosen on another path (a clockwise circle of radius 0.15 m about (0.55, 0.05), 3 s) over the 2-16-segment plants, with and without damping, the worst max error minimised; then this table's path run once. Goal (issue 30): no divergence, max error at most 1.5x the paper's composite law on the one-segment plant ({reference:.3} % x 1.5 = {goal:.3} %). Cells: max end-point error (% of the radius) / residual vibration (mrad) / peak |tau| (N m), or the divergence; *loop radius*: the closed loop at the path's start, read from the law's own step (`flexarm_report::loops::loop_at`, the washout and the estimator's state frozen included), the plant linearised exactly (the undamped plants' high modes sit on the unit circle).\n\n| plant (link 1) | paper's composite (one segment) | paper's adaptive (one segment) | `two_link_beam_arm_composite_fine` | loop radius | 1 % damping | loop radius | `two_link_beam_arm_adaptive_fine` | loop radius | 1 % damping | loop radius |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let cell = |v: &Value| -> String {
+        match v["diverged_at"].as_f64() {
+            Some(t) => format!("diverges at t = {t:.2} s"),
+            None => {
+                match (v["max_err_pct"].as_f64(), v["residual_vibration_mrad"].as_f64(), v["peak_abs_tau_nm"].as_f64())
+                {
+                    (Some(e), Some(r), Some(t)) => format!("{e:.2} / {r:.3} / {t:.0}"),
+                    (Some(e), Some(r), None) => format!("{e:.2} / {r:.3}"),
+                    _ => "-".into(),
+                }
+            }
+        }
+    };
+    let mut var_json: Vec<Value> = Vec::new();
+    let mut table: Vec<Vec<String>> = NS.iter().map(|_| Vec::new()).collect();
+    let mut worst: Vec<(f64, bool)> = Vec::new();
+    let mut traces8: Vec<(String, flexarm_sim::Trace)> = Vec::new();
+    for v in variants {
+        let (sc, design, _) = flexarm_sim::Scenario::load_with_plant(root.join(format!("models/scenarios/{v}.ron")))?;
+        let mut rows = Vec::new();
+        let (mut worst_err, mut any_div) = (0.0f64, false);
+        for (i, &N) in NS.iter().enumerate() {
+            for zeta in [0.0, ZETA] {
+                let plant = two_link_beam_arm_damped(N, 100.0, None, 0.0, zeta)?;
+                let mut sc = sc.clone();
+                sc.plant_model = None;
+                let mut case = flexarm_sim::Case::new(sc.clone(), design.clone(), Some(plant.clone()))?;
+                let tr = case.run()?;
+                let mt = RunMetrics::of(&tr, &sc.trajectory, plant.task_space());
+                let div = tr.divergence.as_ref().map(|d| d.t);
+                let radius = flexarm_report::loops::loop_at(&mut case, &tr, 0)
+                    .map(|la| la.spectral_radius)
+                    .map_err(anyhow::Error::msg)?;
+                let row = json!({"N": N, "damping_zeta": zeta, "max_err_pct": mt.max_pos_err_pct_of_path,
+                    "residual_vibration_mrad": mt.residual_vibration_rad * 1e3, "diverged_at": div,
+                    "peak_abs_tau_nm": mt.peak_abs_tau_nm, "loop_radius_at_start": radius, "within_goal": div.is_none() && mt.max_pos_err_pct_of_path <= goal});
+                table[i].push(cell(&row));
+                table[i].push(format!("{radius:.4}"));
+                worst_err = worst_err.max(mt.max_pos_err_pct_of_path);
+                any_div |= div.is_some();
+                if N == 8 && zeta == 0.0 {
+                    traces8.push((v.to_string(), tr));
+                }
+                rows.push(row);
+            }
+        }
+        worst.push((worst_err, any_div));
+        let controller = flexarm_sim::Case::new(sc.clone(), design.clone(), None)?.controller().name().to_string();
+        var_json.push(json!({"scenario": v, "controller": controller, "design_model": design.name(),
+            "worst_max_err_pct": worst_err, "diverged_anywhere": any_div, "rows": rows}));
+    }
+    for (i, &N) in NS.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {N} segments | {} | {} | {} |",
+            cell(&paper_row(N, "noncollocated")),
+            cell(&paper_row(N, "adaptive")),
+            table[i].join(" | ")
+        );
+    }
+    let peak_composite = var_json[0]["rows"]
+        .as_array()
+        .map_or(f64::NAN, |r| r.iter().filter_map(|r| r["peak_abs_tau_nm"].as_f64()).fold(0.0, f64::max));
+    let peak_adaptive8 = var_json[1]["rows"].as_array().map_or(f64::NAN, |r| {
+        r.iter().filter(|r| r["N"] == json!(8)).filter_map(|r| r["peak_abs_tau_nm"].as_f64()).fold(0.0, f64::max)
+    });
+    let verdict = |(w, d): (f64, bool)| {
+        format!(
+            "{}, worst max error {w:.2} % ({:.1}x the reference: goal {})",
+            if d { "diverges somewhere" } else { "diverges on no plant" },
+            w / reference,
+            if !d && w <= goal { "met" } else { "not met" }
+        )
+    };
+    let _ = writeln!(
+        s,
+        "\nComposite variant: {}. Adaptive variant: {}. Where the goal is missed: the composite variant on the two-segment plant, whose Hencky root spring is 20 % softer than the design's chord-rule one (the finer plants are closer to the beam, and there it is within the goal); the adaptive variant everywhere, its estimator projected within 3 % of a model that is itself off; it also has torque bursts (peak |tau| up to {:.0} N m on the eight-segment plant, against at most {:.0} N m for the composite variant on any plant), which a real drive would clip. The paper's laws designed on one segment diverge on all of these plants.",
+        verdict(worst[0]),
+        verdict(worst[1]),
+        peak_adaptive8,
+        peak_composite
+    );
+    // The end-point error on the eight-segment plant: the paper's composite law against the variants.
+    let mut panel = Panel::new(
+        "end-point error, link 1 in 8 segments (the paper's law clipped at 20 %)",
+        "t (s)",
+        "|e| (% of radius)",
+    );
+    let (sc0, _) = flexarm_sim::Scenario::load(root.join("models/scenarios/noncollocated.ron"))?;
+    let mut paper = sc0.clone();
+    paper.integrator = flexarm_sim::Integrator::ImplicitSprings;
+    let design1 = flexarm_model::generate::two_link_beam_arm(1, 100.0, None, 0.0)?;
+    let plant8 = flexarm_model::generate::two_link_beam_arm(8, 100.0, None, 0.0)?;
+    let tr_paper = flexarm_sim::run_reduced(&design1, &plant8, &paper)?;
+    let radius = 0.2;
+    let err = |tr: &flexarm_sim::Trace| -> Vec<f64> {
+        (0..tr.len()).map(|k| (tr.error(k, 0).hypot(tr.error(k, 1)) / radius * 100.0).min(20.0)).collect()
+    };
+    panel = panel.line(
+        "paper's composite, one-segment design (clipped at 20 %)",
+        &tr_paper.t,
+        &err(&tr_paper),
+        Style::Dotted,
+        "#b22222",
+    );
+    for ((name, tr), (style, color)) in traces8.iter().zip([(Style::Solid, "#1f4e9c"), (Style::Dashed, "black")]) {
+        panel = panel.line(name.trim_start_matches("two_link_beam_arm_"), &tr.t, &err(tr), style, color);
+    }
+    panel.vlines.push(sc0.trajectory.duration);
+    write_figure(out, "spillover_safe", "Spillover-safe variants on the eight-segment plant", &[panel], 760.0, 320.0)?;
+    s.push_str("\n![the end-point error on the eight-segment plant](spillover_safe.png)\n");
+    json_out.insert(
+        "spillover_safe".into(),
+        json!({"reference_max_err_pct": reference, "goal_max_err_pct": goal, "plants_N": NS, "damping_zeta": ZETA,
+            "selection": "clockwise circle, radius 0.15 m about (0.55, 0.05), 3 s; the 2-16-segment plants with and without 1 % damping; the worst max error minimised",
+            "variants": var_json}),
     );
     Ok(s)
 }

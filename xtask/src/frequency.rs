@@ -80,7 +80,7 @@ pub fn study(root: &Path, out: &Path, json_out: &mut serde_json::Map<String, Val
     // takes it (the static equilibrium of a shortened run).
     use flexarm_model::generate::two_link_beam_arm;
     let design = two_link_beam_arm(1, 100.0, None, 0.0)?;
-    let fine_name = "two_link_beam_arm_composite_fine";
+    let fine_name = "two_link_beam_arm_composite_redefined";
     let _ = write!(
         s,
         "\n### The composite law on the beam plants\n\nDesigned on the one-segment link, run on link 1 in N segments (`Case` with the plant model; the start of the path, from a run shortened to 0.5 s). *Radius* here is read from the law's own step; the spillover table above gets it from the design's formula (`composite_feedback`, last column). The formula freezes the coefficients at the plant's state and takes the law's gravity and velocity terms as constant; the law evaluates its coefficients along the desired path (`DesiredTrajectory`) and recomputes its gravity compensation from the measurement. On the paper's arm without gravity, with the parameters at the measured state, the two agree to 1e-10 (`tests/it/frequency.rs`); here they differ by the last column's amount and give the same verdict (stable or not) on every plant. `{fine_name}`: that scenario's design.\n\n| plant | law | closed-loop radius | tau_q1: GM / PM / DM | tau_q2: GM / PM / DM | input sensitivity peak | controller taps | radius by the formula, difference |\n|---|---|---|---|---|---|---|---|\n"

@@ -51,6 +51,22 @@ pub struct CompositeConfig {
     /// parameters.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub output_weight: f64,
+    /// Washout of the fast control's deflection error, corner `omega_w` (rad/s; not in the paper;
+    /// 0 = the paper's law, bit for bit). The fast control (3.15) drives `delta` to the model's
+    /// quasi-static deflection `eps_bar` of (3.5); on a plant whose static bending differs from the
+    /// design model's (a beam of more segments than the design's), `delta - eps_bar` does not
+    /// vanish at rest, and the fast gains, much larger than the slow ones, hold the end point off
+    /// by `K_f/K_s` times that residual. With a washout the law tracks the residual's low
+    /// frequencies, `b_k = b_(k-1) + g (delta_k - eps_bar_k - b_(k-1))` with
+    /// `g = omega_w T / (1 + omega_w T)` (the low-pass `s = -omega_w` mapped by the paper's
+    /// `z = 1/(1 - sT)`; `b` starts at the first residual), and regulates `delta` to `eps_bar + b`: the fast
+    /// control acts on the deflection's vibration above `omega_w` only, as the singular
+    /// perturbation argument of §3 has it, and the slow loop (3.10) sets the end point at rest.
+    /// A first-order high-pass, the classical washout filter (e.g. Franklin, Powell &
+    /// Emami-Naeini, *Feedback Control of Dynamic Systems*, on yaw dampers); `omega_w` well below
+    /// the first flexible mode. Finite and `>= 0`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub washout: f64,
     /// Inverse kinematics (desired-trajectory parameters; not in a scenario: the standard ones).
     #[serde(skip, default = "IkOptions::standard")]
     pub ik: IkOptions,
@@ -65,10 +81,22 @@ fn is_one(v: &f64) -> bool {
     *v == 1.0
 }
 
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 impl ControllerConfig for CompositeConfig {
-    /// `composite_redefined` with a redefined output (`output_weight` < 1).
+    /// `composite_redefined` with a redefined output (`output_weight` < 1), else
+    /// `composite_washout` with a washout.
     fn variant_name(&self, _: &Model) -> Option<&'static str> {
-        (self.output_weight != 1.0).then_some("composite_redefined")
+        if self.output_weight != 1.0 {
+            Some("composite_redefined")
+        } else if self.washout != 0.0 {
+            Some("composite_washout")
+        } else {
+            None
+        }
     }
     const LEGACY_IK_SEED: bool = true;
     fn needs(&self) -> Needs {
@@ -89,6 +117,10 @@ impl ControllerConfig for CompositeConfig {
                 ),
             ));
         }
+        let w = self.washout;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(spec::bad("controller.washout", format!("{w} must be finite and >= 0 (rad/s; 0: none)")));
+        }
         Ok(())
     }
     fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
@@ -107,6 +139,7 @@ impl CompositeConfig {
             fast: Pole::bodur_sezer_fast(),
             parameters: ParameterSource::DesiredTrajectory,
             output_weight: 1.0,
+            washout: 0.0,
             ik: IkOptions::standard(),
         }
     }
@@ -162,6 +195,10 @@ pub struct Composite<T: Real = f64> {
     p_rigid: DVector<T>,
     p_bend_des: DVector<T>,
     p_alpha: DVector<T>,
+    /// `g` of [`CompositeConfig::washout`], whether it is on, and the residual `b`.
+    washout_gain: T,
+    washout_on: bool,
+    bias: DVector<T>,
 }
 
 impl<T: Real> Composite<T> {
@@ -230,6 +267,9 @@ impl<T: Real> Composite<T> {
             p_rigid: DVector::zeros(n),
             p_bend_des: DVector::zeros(n),
             p_alpha: DVector::zeros(n),
+            washout_gain: lit(config.washout * T / (1.0 + config.washout * T)),
+            washout_on: config.washout > 0.0,
+            bias: DVector::zeros(m),
         })
     }
 
@@ -389,6 +429,7 @@ impl<T: Real> Composite<T> {
                 return &self.tau;
             }
         }
+        let first = !self.started;
         self.started = true;
         // Slow control (3.10).
         let A_pp = self.dm.A.view((0, 0), (n, n));
@@ -404,6 +445,14 @@ impl<T: Real> Composite<T> {
             self.eps_bar.copy_from(&y.delta);
         }
         self.tau.copy_from(&self.tau_bar);
+        if self.washout_on {
+            // The residual's low frequencies join the fast subsystem's target (washout).
+            for j in 0..m {
+                let r = y.delta[j] - self.eps_bar[j];
+                self.bias[j] = if first { r } else { self.bias[j] + self.washout_gain * (r - self.bias[j]) };
+                self.eps_bar[j] += self.bias[j];
+            }
+        }
         for j in 0..m {
             self.tmp_m[j] = y.delta[j] - self.eps_bar[j];
         }

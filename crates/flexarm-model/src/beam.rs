@@ -17,6 +17,12 @@
 //! half segment beyond it, `k = EI/(l/2) = 2EI/l` (Hencky's bar chain with the root's half
 //! segment; default, error of the modes `O(1/N^2)`). The naive rule `k = EI/l` everywhere
 //! ([`BeamRule::Uniform`]) makes the root twice too soft and converges only like `1/N`.
+//! [`BeamRule::Chord`] is for a reduced model that a controller is designed on: inner `EI/l`,
+//! the root `(2EI/l) / (1 - l/(3L))`, so that under a tip force every segment end lies on the
+//! cantilever's deflection `w(x) = F x^2 (3L - x) / (6EI)` exactly, for any `N` (the chain's
+//! segments are the beam's chords; with one segment the root spring is `3EI/L`, the tip
+//! stiffness of a cantilever). Under a tip moment Hencky's root is the exact one, so the two
+//! rules bracket the loads a link carries; both converge to the beam as `N` grows.
 //!
 //! **Damping** ([`BeamDamping`]): none, stiffness-proportional `K_d = beta K_s`, or `beta` chosen
 //! so that the first clamped-free mode of the uniform beam, `omega_1 = 1.8751^2 sqrt(EI/(rho_A
@@ -36,6 +42,9 @@ pub enum BeamRule {
     Hencky,
     /// `EI/l` at every joint (the naive rule, for comparison).
     Uniform,
+    /// Root `(2EI/l) / (1 - l/(3L))`, inner `EI/l`: the segment ends on the beam under a tip
+    /// force (for design models; see the module documentation).
+    Chord,
 }
 
 /// Structural damping of the generated springs.
@@ -289,6 +298,8 @@ pub(crate) fn expand(
         let (k_root_f, k_inner_f) = match b.rule {
             BeamRule::Hencky => (2.0, 1.0),
             BeamRule::Uniform => (1.0, 1.0),
+            // l/(3L) = 1/(3N).
+            BeamRule::Chord => (2.0 * (3 * b.segments) as f64 / (3 * b.segments - 1) as f64, 1.0),
         };
         let beta = match b.damping {
             BeamDamping::None => 0.0,

@@ -292,7 +292,7 @@ pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<Contr
 }
 
 /// The plant's measurement matrix: `y = C_y s` for the channels of [`ControllerForm`], on the
-/// plant's state `s = [x; x_dot]` (the design's deflections as sums of the plant's, `map`).
+/// plant's state `s = [x; x_dot]` (the design's deflections as combinations of the plant's, `map`).
 pub fn measurement_matrix(plant: &Model, map: &DeltaMap, C_p: &DMatrix<f64>) -> DMatrix<f64> {
     let (n, nv) = (plant.n(), plant.nv());
     let (mc, dim) = (map.groups.len(), C_p.nrows());
@@ -302,9 +302,9 @@ pub fn measurement_matrix(plant: &Model, map: &DeltaMap, C_p: &DMatrix<f64>) -> 
         C[(i, i)] = 1.0;
         C[(n + mc + dim + i, nv + i)] = 1.0;
     }
-    for (j, g) in map.groups.iter().enumerate() {
-        for &i in g {
-            C[(n + j, n + i)] = 1.0;
+    for (j, (g, w)) in map.groups.iter().zip(&map.weights).enumerate() {
+        for (&i, &w) in g.iter().zip(w) {
+            C[(n + j, n + i)] += w;
         }
     }
     C.view_mut((n + mc, 0), (dim, 2 * nv)).copy_from(C_p);

@@ -117,9 +117,9 @@ pub fn composite_on_plant(
         let mut top = C.view_mut((0, 0), (n, n));
         top += Jq * (1.0 - alpha);
     }
-    for (j, group) in map.groups.iter().enumerate() {
-        for &i in group {
-            C[(n + j, n + i)] = 1.0;
+    for (j, (g, w)) in map.groups.iter().zip(&map.weights).enumerate() {
+        for (&i, &w) in g.iter().zip(w) {
+            C[(n + j, n + i)] += w;
         }
     }
     let M = output_feedback_loop(&Phi, &Gamma, &C, &L1, &L2);

@@ -43,6 +43,10 @@ pub struct AdaptiveCore<T: Real> {
     pub(super) frozen: bool,
     pub(super) fast_ws: FastWorkspace<T>,
     pub(super) K1_hat: DMatrix<T>,
+    /// Washout (`AdaptiveConfig::washout`): on, its gain `g`, and the residual `b`.
+    washout_on: bool,
+    washout_gain: T,
+    bias: DVector<T>,
     pub(super) K2_hat: DMatrix<T>,
     pub(super) c_hat: DVector<T>,
     /// The factorisation of the last regular `E^e` (`A^e = (E^e)^-1` is applied by solves), and
@@ -172,6 +176,9 @@ impl<T: Real> AdaptiveCore<T> {
             hi: DMatrix::zeros(N, if robust.projection.is_some() { N + 1 } else { 0 }),
             fast_ws: FastWorkspace::new(n, m),
             K1_hat: DMatrix::zeros(n, m),
+            washout_on: config.washout > 0.0,
+            washout_gain: lit(config.washout * T / (1.0 + config.washout * T)),
+            bias: DVector::zeros(m),
             K2_hat: DMatrix::zeros(n, m),
             c_hat: DVector::zeros(N),
             lu: Lu::new(N),
@@ -400,6 +407,16 @@ impl<T: Real> AdaptiveCore<T> {
         }
         for j in 0..m {
             self.tmp_m[j] = (self.c_hat[n + j] + self.z[n + j]) * self.inv_K_s[j];
+        }
+        if self.washout_on {
+            // The residual eps - (quasi-static eps) = eps + tmp, its low frequencies joining the
+            // target (washout; b starts at the first residual).
+            for j in 0..m {
+                let r = eps[j] + self.tmp_m[j];
+                self.bias[j] =
+                    if self.samples == 0 { r } else { self.bias[j] + self.washout_gain * (r - self.bias[j]) };
+                self.tmp_m[j] -= self.bias[j];
+            }
         }
         // Then K1 eps_k + K2 eps_(k-1) + (K1 + K2) tmp.
         for j in 0..m {

@@ -216,6 +216,19 @@ pub struct AdaptiveConfig {
     /// bounded covariance); absent: the paper's estimator.
     #[cfg_attr(feature = "std", serde(default, skip_serializing_if = "RobustEstimation::is_inactive"))]
     pub robust: RobustEstimation,
+    /// Washout of the fast control's deflection error, corner `omega_w` (rad/s; not in the
+    /// paper; 0 = the paper's law, bit for bit): as [`crate::composite::CompositeConfig::washout`],
+    /// the law (4.8) regulates `eps` to its quasi-static value plus the low frequencies of the
+    /// residual, so that on a plant whose static bending differs from the model's the fast gains
+    /// no longer hold the end point off. Finite and `>= 0`.
+    #[cfg_attr(feature = "std", serde(default, skip_serializing_if = "is_zero"))]
+    pub washout: f64,
+}
+
+#[cfg(feature = "std")]
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl AdaptiveConfig {
@@ -231,6 +244,7 @@ impl AdaptiveConfig {
             pairing: Pairing::Centred,
             excitation: Some(Excitation::bodur_sezer_1993().amplitude),
             robust: RobustEstimation::default(),
+            washout: 0.0,
         }
     }
 

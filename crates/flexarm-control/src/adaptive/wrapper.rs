@@ -39,6 +39,10 @@ impl ControllerConfig for AdaptiveConfig {
         if !(self.reset_above > 0.0) {
             return Err(bad("controller.reset_above", format!("{} must be positive", self.reset_above)));
         }
+        let w = self.washout;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(bad("controller.washout", format!("{w} must be finite and >= 0 (rad/s; 0: none)")));
+        }
         spec::amplitude("excitation", self.excitation)
     }
     fn slow_fast_poles(&self) -> Option<(crate::poles::Pole, crate::poles::Pole)> {
