@@ -3,7 +3,8 @@
 //! Needs `cargo xtask bench-compare` run once (its venv `target/pinvenv` with Pinocchio, and the
 //! URDFs under `target/bench_compare`). Builds flexarm's Python package in release into that venv
 //! (maturin), adds Ray there, runs `crates/flexarm-py/bench/bench_python.py` and writes the
-//! results into docs/benchmarks.md.
+//! results into docs/benchmarks.md. `--controller-only`: only what a Python controller in the
+//! loop adds per sample, in the test venv `target/pyvenv` (no Pinocchio).
 
 use crate::bench_report::{cpu_model, replace_manual_subsection};
 use crate::project_root;
@@ -18,6 +19,48 @@ fn run(cmd: &mut Command) -> Result<String> {
         bail!("{cmd:?} failed:\n{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     }
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// The Python-controller subsection of docs/benchmarks.md from the script's `python_controller`.
+fn controller_section(j: &Value) -> String {
+    let c = &j["python_controller"];
+    let f = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+    let overhead = f("overhead_us_per_sample");
+    format!(
+        "### A Python controller in flexarm's loop (`cargo xtask bench-python`)\n\nMachine: {}. Python {}, flexarm's package built in release. What `Scenario.run(controller=obj)` adds per sample beyond the Python function itself, on the paper's arm ({} samples of `collocated.ron`'s plant and path, a joint PD written in numpy; median of 7 runs): the run {:.2} µs per sample, of which the plant's share {:.2} µs (the built-in run's wall time minus its controller steps, timed in Rust) and the function's own {:.2} µs (`obj.step(k, y)` called from Python); the rest, the measurement's conversion to numpy, the call and the torque's conversion back, is **{:.2} µs per sample** (goal <= 5 µs: {}).\n",
+        cpu_model(),
+        j["python"].as_str().unwrap_or("?"),
+        c["samples"],
+        f("run_us_per_sample"),
+        f("plant_us_per_sample"),
+        f("function_us"),
+        overhead,
+        if overhead <= 5.0 { "met" } else { "not met" },
+    )
+}
+
+/// `cargo xtask bench-python --controller-only`: the Python-controller overhead alone, in the
+/// test venv `target/pyvenv` (no Pinocchio needed).
+pub fn bench_python_controller() -> Result<()> {
+    let root = project_root();
+    let venv = root.join("target/pyvenv");
+    if !venv.join("bin/maturin").exists() {
+        bail!("run `cargo xtask test` first: it makes target/pyvenv");
+    }
+    let py = venv.join("bin/python");
+    eprintln!("[bench-python] flexarm (release) into {}", venv.display());
+    run(Command::new(venv.join("bin/maturin"))
+        .args(["develop", "--release", "-q"])
+        .current_dir(root.join("crates/flexarm-py"))
+        .env("VIRTUAL_ENV", &venv)
+        .env("PATH", format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default())))?;
+    let out =
+        run(Command::new(&py).arg(root.join("crates/flexarm-py/bench/bench_python.py")).arg("--controller-only"))?;
+    let j: Value = serde_json::from_str(out.lines().last().unwrap_or("")).context("the script's JSON")?;
+    let s = controller_section(&j);
+    replace_manual_subsection("### A Python controller in flexarm's loop (`cargo xtask bench-python`)", &s)?;
+    println!("{s}");
+    Ok(())
 }
 
 pub fn bench_python() -> Result<()> {
@@ -74,5 +117,8 @@ pub fn bench_python() -> Result<()> {
     );
     replace_manual_subsection("### flexarm from Python (`cargo xtask bench-python`)", &s)?;
     println!("{s}");
+    let c = controller_section(&j);
+    replace_manual_subsection("### A Python controller in flexarm's loop (`cargo xtask bench-python`)", &c)?;
+    println!("{c}");
     Ok(())
 }

@@ -11,7 +11,9 @@
 //! - `cargo xtask bench-scaling`: the scaling table of docs/benchmarks.md from `--bench scaling`.
 //! - `cargo xtask bench-compare [--rounds N]`: Pinocchio from PyPI timed on this machine beside
 //!   flexarm and dynibo (with `--rounds`, N rounds of all three, each kernel's best round kept).
-//! - `cargo xtask bench-python`: flexarm from Python beside Pinocchio's Python bindings, sweeps, Ray.
+//! - `cargo xtask bench-python [--controller-only]`: flexarm from Python beside Pinocchio's Python
+//!   bindings, sweeps, Ray, and what a Python controller in the loop adds per sample (alone:
+//!   `--controller-only`).
 //! - `cargo xtask fuzz [--cases N]`: the loaders and a short run under mutated inputs.
 //! - `cargo xtask latency [--steps N]`: per-step latency tails of every controller and the plant.
 
@@ -111,7 +113,11 @@ fn main() -> Result<()> {
             }
             bench_compare::bench_compare(rounds)
         }
-        Some("bench-python") => bench_python::bench_python(),
+        Some("bench-python") => match args.get(1).map(String::as_str) {
+            Some("--controller-only") => bench_python::bench_python_controller(),
+            None => bench_python::bench_python(),
+            Some(other) => anyhow::bail!("unknown option {other}; usage: cargo xtask bench-python [--controller-only]"),
+        },
         Some("fuzz") => {
             let (mut cases, mut seed) = (1_000_000usize, 1u64);
             let mut it = args[1..].iter();

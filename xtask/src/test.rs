@@ -4,7 +4,7 @@
 //! 1. The public descriptions of common arms (UR, Panda, Jaco, Z1, xArm7, SO-101; the
 //!    example-robot-data wheel from PyPI, its URDFs unpacked into `target/public-urdfs`; nothing of
 //!    it is committed) for the loader's oracle test (`FLEXARM_PUBLIC_URDFS`).
-//! 2. A virtual environment `target/pyvenv` with maturin, numpy, pytest, matplotlib, ray and python-control from
+//! 2. A virtual environment `target/pyvenv` with maturin, numpy, pytest, matplotlib, ray, python-control and gymnasium from
 //!    PyPI, and the Python package (`crates/flexarm-py`) built into it by `maturin develop`
 //!    (`FLEXARM_PYTHON`, for `tests/it/python.rs`, which runs its pytest suite and notebooks).
 //! 3. `cargo test --workspace ARGS` with both variables set.
@@ -18,8 +18,9 @@ use std::process::Command;
 
 /// The Python packages the suite needs in the venv (the tests and the tour's figures).
 /// python-control (`control`) checks the frequency analysis (issue 32) and is the optional
-/// dependency of `flexarm.to_control`.
-const PY_PACKAGES: [&str; 6] = ["maturin", "numpy", "pytest", "matplotlib", "ray", "control"];
+/// dependency of `flexarm.to_control`; gymnasium is `flexarm.gym`'s (its `check_env` runs in the
+/// suite).
+const PY_PACKAGES: [&str; 7] = ["maturin", "numpy", "pytest", "matplotlib", "ray", "control", "gymnasium"];
 
 fn status(cmd: &mut Command) -> Result<()> {
     let s = cmd.status().with_context(|| format!("cannot run {cmd:?}"))?;
@@ -79,7 +80,7 @@ fn python_package(root: &Path, py: &str) -> Result<std::path::PathBuf> {
     }
     let have = venv.join("bin/maturin").exists()
         && Command::new(&vpy)
-            .args(["-c", "import numpy, pytest, matplotlib, ray, control"])
+            .args(["-c", "import numpy, pytest, matplotlib, ray, control, gymnasium"])
             .output()
             .is_ok_and(|o| o.status.success());
     if !have {

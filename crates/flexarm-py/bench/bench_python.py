@@ -1,6 +1,7 @@
 """flexarm from Python, measured: per-call times of the mass matrix, RNEA and forward dynamics
 against Pinocchio's Python bindings on the same URDFs, a 6-s adaptive run from Python against the
-same run timed in Rust, and sweep throughput at 1 and 2 threads and through Ray (local).
+same run timed in Rust, sweep throughput at 1 and 2 threads and through Ray (local), and what
+the Python-controller path adds per sample (`--controller-only`: that alone, without Pinocchio).
 
 Run by `cargo xtask bench-python` (an interpreter with both flexarm and Pinocchio: the
 bench-compare venv under target/pinvenv, flexarm's sources on the path); prints one JSON object.
@@ -87,6 +88,53 @@ def adaptive_run():
     return {"python_s": statistics.median(py), "rust_s": statistics.median(rust), "ratio": statistics.median(py) / statistics.median(rust)}
 
 
+class _Pd:
+    """A joint PD with gravity held at the start: the Python controller of the overhead measurement."""
+
+    def __init__(self, tau0, q0):
+        self.tau0, self.q0 = np.asarray(tau0, dtype=float), np.asarray(q0, dtype=float)
+
+    def step(self, k, y):
+        return self.tau0 + 400.0 * (self.q0 - y.q) - 40.0 * y.qdot
+
+
+def python_controller():
+    """What the Python-controller path (`Scenario.run(controller=obj)`) adds per sample beyond the
+    Python function itself: (the run's time - the plant's share - the function's own time) / N.
+    The plant's share is the built-in run's time minus its controller steps' (timed in Rust: the
+    trace's `us_per_step`); the function's own time is `obj.step(k, y)` called from Python on one
+    measurement. The paper's arm (`collocated.ron`'s plant and path, started from the state its
+    static-equilibrium start finds, so that no run solves for it), median of REPS runs."""
+    path = ROOT / "models" / "scenarios" / "collocated.ron"
+    tr0 = flexarm.Scenario.load(path).run()
+    sc = flexarm.Scenario.load(path)
+    x0 = ", ".join(repr(float(v)) for v in tr0.x[0])
+    v0 = ", ".join("0.0" for _ in tr0.x[0])
+    sc.set("initial", f"Given(x: [{x0}], v: [{v0}])")
+    ctl = _Pd(tr0.tau[0], tr0.q[0])
+    builtin, ours = [], []
+    for _ in range(REPS):
+        t0 = time.perf_counter()
+        tr = sc.run()
+        builtin.append((time.perf_counter() - t0, tr.metrics["us_per_step"] * 1e-6 * len(tr)))
+        t0 = time.perf_counter()
+        mine = sc.run(controller=ctl)
+        ours.append(time.perf_counter() - t0)
+    N = len(mine)
+    assert mine.divergence is None and N == len(tr0)
+    plant = statistics.median(w - c for w, c in builtin) / N
+    y = sc.plant().reset()
+    fn = per_call(lambda: ctl.step(0, y), 20000)
+    run = statistics.median(ours) / N
+    return {
+        "samples": N,
+        "run_us_per_sample": run * 1e6,
+        "plant_us_per_sample": plant * 1e6,
+        "function_us": fn * 1e6,
+        "overhead_us_per_sample": (run - plant - fn) * 1e6,
+    }
+
+
 def sweeps():
     sc = flexarm.Scenario.load(ROOT / "models" / "scenarios" / "adaptive.ron")
     f = {"stiffness_scale": (0.7, 1.3), "tip_payload_kg": (0.0, 0.5)}
@@ -115,4 +163,17 @@ def sweeps():
 
 
 if __name__ == "__main__":
-    print(json.dumps({"kernels": kernels(), "adaptive_run": adaptive_run(), "sweep": sweeps(), "python": sys.version.split()[0]}))
+    if "--controller-only" in sys.argv:
+        print(json.dumps({"python_controller": python_controller(), "python": sys.version.split()[0]}))
+    else:
+        print(
+            json.dumps(
+                {
+                    "kernels": kernels(),
+                    "adaptive_run": adaptive_run(),
+                    "sweep": sweeps(),
+                    "python_controller": python_controller(),
+                    "python": sys.version.split()[0],
+                }
+            )
+        )

@@ -84,6 +84,11 @@ impl PyModel {
     fn stiffness(&self) -> Vec<f64> {
         self.inner.stiffness().to_vec()
     }
+    /// The diagonal of `B_qq` (n): the actuators' viscous damping, eq. (2.1) (N m s/rad).
+    #[getter]
+    fn damping(&self) -> Vec<f64> {
+        self.inner.damping().to_vec()
+    }
     #[getter]
     fn total_mass(&self) -> f64 {
         self.inner.total_mass()
@@ -547,6 +552,11 @@ impl PyScenario {
     #[getter]
     fn duration(&self) -> f64 {
         self.sc.trajectory.duration
+    }
+    /// Per-joint torque limits (N m); empty: unlimited.
+    #[getter]
+    fn torque_limits(&self) -> Vec<f64> {
+        self.sc.torque_limits.clone()
     }
     #[getter]
     fn model(&self) -> PyModel {

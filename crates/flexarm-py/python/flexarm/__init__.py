@@ -68,6 +68,7 @@ class Model:
     task_space = property(lambda self: self._m.task_space)
     coordinate_names = property(lambda self: list(self._m.coordinate_names))
     stiffness = property(lambda self: np.array(self._m.stiffness), doc="K_s of each fictitious joint.")
+    damping = property(lambda self: np.array(self._m.damping), doc="Diagonal of B_qq: each actuator's viscous damping.")
     total_mass = property(lambda self: self._m.total_mass)
 
     def summary(self, x=None) -> str:
@@ -185,6 +186,9 @@ class Scenario:
     T = property(lambda self: self._s.T, doc="Sampling period (s).")
     h = property(lambda self: self._s.h, doc="RK4 step (s).")
     duration = property(lambda self: self._s.duration, doc="Duration of the path (s).")
+    torque_limits = property(
+        lambda self: list(self._s.torque_limits), doc="Per-joint torque limits (N m); empty: unlimited."
+    )
     model = property(lambda self: Model(self._s.model))
 
     def to_ron(self) -> str:

@@ -20,6 +20,7 @@ class Model:
     task_space: str
     coordinate_names: List[str]
     stiffness: List[float]
+    damping: List[float]
     total_mass: float
     def summary(self, x: Optional[ArrayLike] = ...) -> str: ...
 
@@ -70,6 +71,7 @@ class Scenario:
     T: float
     h: float
     duration: float
+    torque_limits: List[float]
     model: Model
     def linearize_json(self, t: float) -> str: ...
     def run(self, controller: Optional[object] = ...) -> Trace: ...
