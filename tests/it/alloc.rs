@@ -50,3 +50,53 @@ fn the_counter_counts() {
     let (n, _) = allocations(|| 1 + 1);
     assert_eq!(n, 0);
 }
+
+/// The C ABI's step allocates nothing after the first sample (which, for the adaptive law, builds
+/// the prior from the measured start, as `every_branch_of_every_step_allocates_nothing` allows),
+/// on scenarios of the paper's arm: the handle made once, then the run's measurements stepped
+/// through `flexarm_controller_step` as a C host does, each command the run's.
+#[test]
+#[allow(unsafe_code)]
+fn the_c_abi_step_allocates_nothing() {
+    use flexarm_ffi::*;
+    for name in ["noncollocated", "adaptive", "collocated", "collocated_static", "computed_torque"] {
+        let path = crate::sim::scenario_path(name);
+        let mut case = flexarm_sim::Case::load(&path).unwrap();
+        let tr = case.run().unwrap();
+        let c = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
+        let mut h = std::ptr::null_mut();
+        // SAFETY: a valid path and out pointer.
+        assert_eq!(unsafe { flexarm_controller_load(c.as_ptr(), &mut h) }, FLEXARM_OK);
+        let (n, nv, dim) = (tr.n, tr.n + tr.m, tr.dim);
+        let mut u = vec![0.0; n];
+        let step = |k: usize, u: &mut [f64]| {
+            let x = &tr.x[k * nv..(k + 1) * nv];
+            // SAFETY: a live handle and arrays of its sizes.
+            let s = unsafe {
+                flexarm_controller_step(
+                    h,
+                    k,
+                    x.as_ptr(),
+                    x[n..].as_ptr(),
+                    tr.p_meas[k * dim..].as_ptr(),
+                    tr.v[k * nv..].as_ptr(),
+                    std::ptr::null(),
+                    u.as_mut_ptr(),
+                )
+            };
+            s == FLEXARM_OK && u == &tr.tau[k * n..(k + 1) * n]
+        };
+        assert!(step(0, &mut u), "{name}: the first command");
+        let (count, ok) = allocations(|| {
+            let mut ok = true;
+            for k in 1..tr.len() {
+                ok &= step(k, &mut u);
+            }
+            ok
+        });
+        assert!(ok, "{name}: the C ABI's commands are the run's");
+        assert_eq!(count, 0, "{name}: {count} allocations in {} steps", tr.len());
+        // SAFETY: the live handle, freed once.
+        unsafe { flexarm_controller_free(h) };
+    }
+}

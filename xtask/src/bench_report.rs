@@ -183,3 +183,33 @@ pub fn replace_manual_subsection(marker: &str, section: &str) -> Result<()> {
     }
     replace_section(&path, marker, "\n### ", section)
 }
+
+/// `cargo xtask bench-ffi`: runs the C ABI's criterion bench (`crates/flexarm-ffi/benches/ffi.rs`)
+/// and writes its subsection of docs/benchmarks.md from the medians criterion stored.
+pub fn bench_ffi() -> Result<()> {
+    let root = project_root();
+    let status = std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(["bench", "-p", "flexarm-ffi", "--bench", "ffi"])
+        .current_dir(&root)
+        .status()?;
+    anyhow::ensure!(status.success(), "cargo bench -p flexarm-ffi failed");
+    let group = "ffi_step_paper_arm_computed_torque";
+    let mut est = Vec::new();
+    collect_estimates(&root.join("target/criterion").join(group), &format!("{group}/"), &mut est)?;
+    let get = |k: &str| {
+        est.iter()
+            .find(|(n, _)| n == &format!("{group}/{k}"))
+            .map(|(_, v)| *v)
+            .context(format!("no criterion median for {k}"))
+    };
+    let (rust, c) = (get("rust_deployed")?, get("c_abi")?);
+    let overhead = c - rust;
+    let s = format!(
+        "### The C ABI's cost (`cargo xtask bench-ffi`)\n\nMachine: {}. Criterion medians of one control step of computed torque on the paper's arm (`models/scenarios/computed_torque.ron`, a cheap law so that the boundary shows), the same controller and measurement both ways: through `flexarm_sim::Deployed::step` in Rust {rust:.0} ns, through `flexarm_controller_step` (the C ABI: null checks, the copies of q, delta, p, qdot in and of the command out, `catch_unwind`) {c:.0} ns: **{overhead:.0} ns** for the boundary (goal <= 50 ns: {}). On this VM two medians of the same code move by several per cent between runs, so a difference this small is read as below the goal, not as its value.\n",
+        cpu_model(),
+        if overhead <= 50.0 { "met" } else { "not met" },
+    );
+    replace_manual_subsection("### The C ABI's cost (`cargo xtask bench-ffi`)", &s)?;
+    println!("{s}");
+    Ok(())
+}

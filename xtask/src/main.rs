@@ -11,6 +11,7 @@
 //! - `cargo xtask bench-scaling`: the scaling table of docs/benchmarks.md from `--bench scaling`.
 //! - `cargo xtask bench-compare [--rounds N]`: Pinocchio from PyPI timed on this machine beside
 //!   flexarm and dynibo (with `--rounds`, N rounds of all three, each kernel's best round kept).
+//! - `cargo xtask bench-ffi`: the C ABI's cost per step (flexarm-ffi's criterion bench).
 //! - `cargo xtask bench-python [--controller-only]`: flexarm from Python beside Pinocchio's Python
 //!   bindings, sweeps, Ray, and what a Python controller in the loop adds per sample (alone:
 //!   `--controller-only`).
@@ -113,6 +114,7 @@ fn main() -> Result<()> {
             }
             bench_compare::bench_compare(rounds)
         }
+        Some("bench-ffi") => bench_report::bench_ffi(),
         Some("bench-python") => match args.get(1).map(String::as_str) {
             Some("--controller-only") => bench_python::bench_python_controller(),
             None => bench_python::bench_python(),
@@ -148,6 +150,9 @@ fn main() -> Result<()> {
             );
             println!(
                 "       cargo xtask bench-report            write docs/benchmarks.md from target/criterion (run cargo bench first)"
+            );
+            println!(
+                "       cargo xtask bench-ffi               the C ABI's cost per step (criterion) into docs/benchmarks.md"
             );
             println!(
                 "       cargo xtask fuzz [--cases N]        structure-aware fuzzing of the loaders and runs (docs/testing.md)"

@@ -610,20 +610,8 @@ impl PyScenario {
     /// The scenario's controller, built on its (controller) model at its `T`, with the scenario's
     /// reference, for a user's own loop.
     fn controller(&self) -> PyResult<PyController> {
-        let ctl = flexarm_sim::build_controller(&self.model, &self.sc).map_err(scenario_err)?;
-        let samples = ((self.sc.trajectory.duration + self.sc.hold_after) / self.sc.T).round() as usize + 1;
-        let reference = if ctl.wants_joint_reference() || self.sc.trajectory.is_joint_space() {
-            flexarm_sim::Reference::resolve(
-                &self.model,
-                &self.sc.trajectory,
-                self.sc.T,
-                samples,
-                &self.sc.seed(&self.model),
-            )
-            .map_err(scenario_err)?
-        } else {
-            flexarm_sim::Reference::task_only(&self.model, &self.sc.trajectory, self.sc.T, samples)
-        };
+        let (ctl, reference) = flexarm_sim::Deployed::new(&self.model, &self.sc).map_err(scenario_err)?.into_parts();
+        let samples = reference.samples();
         Ok(PyController::new(ctl, &self.model, Some(reference), samples, self.sc.force_sensor.is_some()))
     }
     /// A seeded random sweep: `factors` as (name, lo, hi) with name one of stiffness_scale,
@@ -895,12 +883,9 @@ impl PyController {
             }
             None => {
                 let r = reference_at(&self.reference, self.samples, k)?;
-                let ki = k as isize;
-                self.pd[0].copy_from_slice(r.pd(ki - 1));
-                self.pd[1].copy_from_slice(r.pd(ki));
-                self.pd[2].copy_from_slice(r.pd(ki + 1));
+                let with_joint = flexarm_sim::deploy::desired_at(r, k, &mut self.pd, &mut self.joint);
                 if joint_desired.is_none() {
-                    has_joint = r.has_joint() && r.joint_at(k, &mut self.joint);
+                    has_joint = with_joint;
                 }
             }
         }

@@ -14,6 +14,7 @@ pub mod case;
 mod closed_loop;
 pub use closed_loop::Stepper;
 pub mod contact;
+pub mod deploy;
 pub mod edit;
 mod equilibrium;
 pub mod error;
@@ -28,6 +29,7 @@ pub mod trajectory;
 
 pub use actuator::{Actuator, DcMotor, VoltageCurve};
 pub use case::Case;
+pub use deploy::Deployed;
 pub use equilibrium::static_equilibrium;
 pub use error::SimError;
 pub use flexarm_control::{ControllerSpec, Precision};
