@@ -56,7 +56,8 @@ int main(int argc, char **argv) {
         }
         size_t k = (size_t)row[0];
         const double *q = row + 1, *delta = q + n, *p = delta + m, *qdot = p + dim;
-        s = flexarm_controller_step(c, k, q, m > 0 ? delta : NULL, p, qdot, NULL, u);
+        FlexarmMeasurement y = {q, n, delta, m, p, dim, qdot, n, NULL, 0};
+        s = flexarm_controller_step(c, k, &y, u, n);
         if (s != FLEXARM_OK) {
             rc = fail("step", s);
             break;

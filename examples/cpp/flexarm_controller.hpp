@@ -66,7 +66,8 @@ class Controller {
     /// One step (real-time safe: no allocation, no exception); FLEXARM_OK or a FLEXARM_ERR_* code.
     int step(std::size_t k, const double *q, const double *delta, const double *p, const double *qdot,
              double *command) noexcept {
-        return flexarm_controller_step(c_, k, q, m_ > 0 ? delta : nullptr, p, qdot, nullptr, command);
+        const FlexarmMeasurement y{q, n_, delta, m_, p, dim_, qdot, qdot != nullptr ? n_ : 0, nullptr, 0};
+        return flexarm_controller_step(c_, k, &y, command, n_);
     }
 
   private:

@@ -72,18 +72,19 @@ fn the_c_abi_step_allocates_nothing() {
         let step = |k: usize, u: &mut [f64]| {
             let x = &tr.x[k * nv..(k + 1) * nv];
             // SAFETY: a live handle and arrays of its sizes.
-            let s = unsafe {
-                flexarm_controller_step(
-                    h,
-                    k,
-                    x.as_ptr(),
-                    x[n..].as_ptr(),
-                    tr.p_meas[k * dim..].as_ptr(),
-                    tr.v[k * nv..].as_ptr(),
-                    std::ptr::null(),
-                    u.as_mut_ptr(),
-                )
+            let y = FlexarmMeasurement {
+                q: x.as_ptr(),
+                q_len: n,
+                delta: x[n..].as_ptr(),
+                delta_len: nv - n,
+                p: tr.p_meas[k * dim..].as_ptr(),
+                p_len: dim,
+                qdot: tr.v[k * nv..].as_ptr(),
+                qdot_len: n,
+                wrench: std::ptr::null(),
+                wrench_len: 0,
             };
+            let s = unsafe { flexarm_controller_step(h, k, &y, u.as_mut_ptr(), n) };
             s == FLEXARM_OK && u == &tr.tau[k * n..(k + 1) * n]
         };
         assert!(step(0, &mut u), "{name}: the first command");

@@ -33,7 +33,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
         "flexarm-py",
         &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim", "flexarm-report"],
     ),
-    ("flexarm-ffi", &["flexarm-control", "flexarm-sim"]),
+    ("flexarm-ffi", &["flexarm-model", "flexarm-control", "flexarm-sim"]),
     (
         "flexarm-cli",
         &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim", "flexarm-report"],

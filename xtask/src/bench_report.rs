@@ -205,7 +205,7 @@ pub fn bench_ffi() -> Result<()> {
     let (rust, c) = (get("rust_deployed")?, get("c_abi")?);
     let overhead = c - rust;
     let s = format!(
-        "### The C ABI's cost (`cargo xtask bench-ffi`)\n\nMachine: {}. Criterion medians of one control step of computed torque on the paper's arm (`models/scenarios/computed_torque.ron`, a cheap law so that the boundary shows), the same controller and measurement both ways: through `flexarm_sim::Deployed::step` in Rust {rust:.0} ns, through `flexarm_controller_step` (the C ABI: null checks, the copies of q, delta, p, qdot in and of the command out, `catch_unwind`) {c:.0} ns: **{overhead:.0} ns** for the boundary (goal <= 50 ns: {}). On this VM two medians of the same code move by several per cent between runs, so a difference this small is read as below the goal, not as its value.\n",
+        "### The C ABI's cost (`cargo xtask bench-ffi`)\n\nMachine: {}. Criterion medians of one control step of computed torque on the paper's arm (`models/scenarios/computed_torque.ron`, a cheap law so that the boundary shows), the same controller and measurement both ways: through `flexarm_sim::Deployed::step` in Rust {rust:.0} ns, through `flexarm_controller_step` (the C ABI: null and length checks, the copies of q, delta, p, qdot in and of the command out, `catch_unwind`) {c:.0} ns: **{overhead:.0} ns** for the boundary (goal <= 50 ns: {}). On this VM two medians of the same code move by several per cent between runs, so a difference this small is read as below the goal, not as its value.\n",
         cpu_model(),
         if overhead <= 50.0 { "met" } else { "not met" },
     );

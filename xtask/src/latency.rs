@@ -82,6 +82,55 @@ fn case(name: &str, steps: usize) -> Result<([f64; 5], [f64; 5], f64)> {
     Ok((quantiles(times), quantiles(pt), first))
 }
 
+/// The same replay through the C ABI (`flexarm_controller_step` of `flexarm-ffi`, the handle
+/// loaded from the scenario file as a C host loads it): median, p99, p99.9, max, count.
+#[allow(unsafe_code)]
+fn through_c_abi(name: &str, steps: usize) -> Result<[f64; 5]> {
+    use flexarm_ffi::*;
+    let file = project_root().join("models/scenarios").join(format!("{name}.ron"));
+    let (sc, model) = Scenario::load(&file)?;
+    let tr = sim::run_scenario(&model, &sc)?;
+    let (n, nv, dim) = (model.n(), model.nv(), model.task_space().dim());
+    let path = std::ffi::CString::new(file.to_str().context("a UTF-8 path")?)?;
+    let mut h = std::ptr::null_mut();
+    // SAFETY: a valid C string and out pointer.
+    anyhow::ensure!(
+        unsafe { flexarm_controller_load(path.as_ptr(), &mut h) } == FLEXARM_OK,
+        "loading {name} through the C ABI"
+    );
+    let mut u = vec![0.0; n];
+    let mut times = Vec::with_capacity(steps);
+    while times.len() < steps {
+        // SAFETY: the live handle.
+        unsafe { flexarm_controller_reset(h) };
+        for k in 0..tr.len() {
+            let x = &tr.x[k * nv..(k + 1) * nv];
+            let y = FlexarmMeasurement {
+                q: x.as_ptr(),
+                q_len: n,
+                delta: x[n..].as_ptr(),
+                delta_len: nv - n,
+                p: tr.p_meas[k * dim..].as_ptr(),
+                p_len: dim,
+                qdot: tr.v[k * nv..].as_ptr(),
+                qdot_len: n,
+                wrench: std::ptr::null(),
+                wrench_len: 0,
+            };
+            let t0 = Instant::now();
+            // SAFETY: the live handle and arrays of its sizes.
+            black_box(unsafe { flexarm_controller_step(h, k, &y, u.as_mut_ptr(), n) });
+            times.push(t0.elapsed().as_nanos() as f64);
+            if times.len() == steps {
+                break;
+            }
+        }
+    }
+    // SAFETY: the live handle, freed once.
+    unsafe { flexarm_controller_free(h) };
+    Ok(quantiles(times))
+}
+
 pub fn run(steps: usize) -> Result<()> {
     let mut s = String::from("### Step latency (`cargo xtask latency`)\n\n");
     let _ = writeln!(
@@ -113,6 +162,12 @@ pub fn run(steps: usize) -> Result<()> {
             p[2],
             p[3]
         );
+    }
+    s.push_str("\nThrough the C ABI (`flexarm_controller_step`, the handle loaded from the scenario file as a C host loads it; docs/embedding.md), the same replay:\n\n| scenario | median | p99 | p99.9 | max |\n|---|---|---|---|---|\n");
+    for name in ["computed_torque", "adaptive", "noncollocated"] {
+        let c = through_c_abi(name, steps)?;
+        eprintln!("[latency] {name:<32} through the C ABI: median {:.0} ns, p99.9 {:.0} ns", c[0], c[2]);
+        let _ = writeln!(s, "| {name} | {:.0} | {:.0} | {:.0} | {:.0} |", c[0], c[1], c[2], c[3]);
     }
     s.push_str("\nReading the tails. The plant period has no data-dependent branch, yet its p99.9 is several times its median: on this 2-core VM, interrupts and the other tenant put a floor of some tens of µs under the 0.1 % tail of anything that runs for microseconds, so a p99.9 / median above 2 for the µs-long steps (composite, plant) is the machine's before it is the code's. Code-caused outliers: the adaptive controller's first step after each reset computes its prior from the model (one step per replay of the run, 0.08 % of the calls, right at the p99.9 boundary); the collocated and composite steps solve inverse kinematics (the composite three times per sample), whose Newton iteration count varies along the path; the computed-torque step reads the simulator's joint reference and has no iteration, so its tail is the machine's alone. Isolated maxima: compare p99.9 across runs, not max.\n");
     crate::bench_report::replace_manual_subsection("### Step latency", &s)?;

@@ -43,18 +43,19 @@ fn bench(c: &mut Criterion) {
     g.bench_function("c_abi", |b| {
         b.iter(|| {
             // SAFETY: a live handle and arrays of the handle's sizes.
-            let s = unsafe {
-                flexarm_ffi::flexarm_controller_step(
-                    h,
-                    black_box(k),
-                    x.as_ptr(),
-                    delta.as_ptr(),
-                    p.as_ptr(),
-                    v.as_ptr(),
-                    std::ptr::null(),
-                    u.as_mut_ptr(),
-                )
+            let y = flexarm_ffi::FlexarmMeasurement {
+                q: x.as_ptr(),
+                q_len: n,
+                delta: delta.as_ptr(),
+                delta_len: m,
+                p: p.as_ptr(),
+                p_len: p.len(),
+                qdot: v.as_ptr(),
+                qdot_len: n,
+                wrench: std::ptr::null(),
+                wrench_len: 0,
             };
+            let s = unsafe { flexarm_ffi::flexarm_controller_step(h, black_box(k), &y, u.as_mut_ptr(), n) };
             black_box((s, u[0]))
         })
     });

@@ -28,8 +28,39 @@
 // An internal panic, caught at the boundary (a bug: please report it with the message).
 #define FLEXARM_ERR_PANIC 5
 
-// A scenario's controller with its reference (opaque to C).
+// An array's length is not the handle's size.
+#define FLEXARM_ERR_SIZE 6
+
+// The step needs a reference the handle does not have (a law built from a spec: use
+// `flexarm_controller_step_desired`; a joint-space law built from a spec has none).
+#define FLEXARM_ERR_REFERENCE 7
+
+// A controller, with its scenario's reference or none (opaque to C).
 typedef struct FlexarmController FlexarmController;
+
+// The measurement of one sample: the host's arrays and their lengths.
+typedef struct {
+  // Joint angles (n).
+  const double *q;
+  // Length of `q`.
+  size_t q_len;
+  // Deflections (m; may be null when m = 0).
+  const double *delta;
+  // Length of `delta`.
+  size_t delta_len;
+  // End point (dim).
+  const double *p;
+  // Length of `p`.
+  size_t p_len;
+  // Joint rates (n), or null with length 0: zero rates.
+  const double *qdot;
+  // Length of `qdot`.
+  size_t qdot_len;
+  // Wrist wrench (6) for a law with a force sensor, or null with length 0: none.
+  const double *wrench;
+  // Length of `wrench`.
+  size_t wrench_len;
+} FlexarmMeasurement;
 
 #ifdef __cplusplus
 extern "C" {
@@ -46,6 +77,22 @@ const char *flexarm_last_error(void);
 // # Safety
 // `scenario_path` is null or a NUL-terminated string; `out` is null or writable.
 int32_t flexarm_controller_load(const char *scenario_path, FlexarmController **out);
+
+// Builds a law from a controller spec (`spec_ron`: the RON of a scenario's `controller:` field,
+// e.g. `Collocated(pole: Continuous(-20.0), static_compensation: false)`) on the model file
+// `model_path` (a RON model description and its URDF) at the period `T` (s), with the IK seed
+// `ik_seed` (`ik_seed_len` = n values; null with length 0: the spec's seed, else zeros). The
+// handle has no reference: step it with [`flexarm_controller_step_desired`].
+//
+// # Safety
+// The strings are null or NUL-terminated; `ik_seed` is null or has `ik_seed_len` values; `out`
+// is null or writable.
+int32_t flexarm_controller_from_spec(const char *spec_ron,
+                                     const char *model_path,
+                                     double T,
+                                     const double *ik_seed,
+                                     size_t ik_seed_len,
+                                     FlexarmController **out);
 
 // Frees a handle of [`flexarm_controller_load`] (null: nothing).
 //
@@ -66,7 +113,8 @@ int32_t flexarm_controller_sizes(const FlexarmController *c, size_t *n, size_t *
 // `c` is null or a live handle.
 double flexarm_controller_period(const FlexarmController *c);
 
-// The number of samples of the scenario's reference (`k = 0 .. samples - 1`); 0 for a null handle.
+// The number of samples of the scenario's reference (`k = 0 .. samples - 1`); 0 for a null
+// handle or one built from a spec.
 //
 // # Safety
 // `c` is null or a live handle.
@@ -96,22 +144,55 @@ int32_t flexarm_controller_report(const FlexarmController *c,
                                   int32_t *estimator_reset,
                                   int32_t *estimator_rejected);
 
-// One control step at sample `k` (`0 <= k < samples`): the measurement `q` (n), `delta` (m),
-// `p` (dim), `qdot` (n; null: zero rates), `wrench` (6, for a scenario with a wrist sensor;
-// null: none) and the scenario's reference around `k`; writes the command (n) to `command`.
-// Allocation-free.
+// One control step at sample `k` (`0 <= k < samples`) from the measurement `meas` and the
+// scenario's reference around `k`; writes the command (`command_len` = n values). Allocation-free
+// when it succeeds.
 //
 // # Safety
-// `c` is null or a live handle; the non-null arrays have the lengths above; `command` is null or
-// has `n` writable doubles.
+// `c` is null or a live handle; `meas` is null or a measurement whose non-null arrays have their
+// lengths of readable doubles; `command` is null or has `command_len` writable doubles.
 int32_t flexarm_controller_step(FlexarmController *c,
                                 size_t k,
-                                const double *q,
-                                const double *delta,
-                                const double *p,
-                                const double *qdot,
-                                const double *wrench,
-                                double *command);
+                                const FlexarmMeasurement *meas,
+                                double *command,
+                                size_t command_len);
+
+// One control step at sample `k` with the desired end points given by the host: `pd_prev`,
+// `pd_now`, `pd_next` (p^d at k-1, k, k+1; `pd_len` = dim values each). For handles built from a
+// spec, and for a scenario's handle driven along another path. A joint-space law takes its joint
+// reference from the scenario (a spec-built one has none: `FLEXARM_ERR_REFERENCE`).
+// Allocation-free when it succeeds.
+//
+// # Safety
+// As [`flexarm_controller_step`]'s, and each desired point null or `pd_len` readable doubles.
+int32_t flexarm_controller_step_desired(FlexarmController *c,
+                                        size_t k,
+                                        const FlexarmMeasurement *meas,
+                                        const double *pd_prev,
+                                        const double *pd_now,
+                                        const double *pd_next,
+                                        size_t pd_len,
+                                        double *command,
+                                        size_t command_len);
+
+// The number of diagnostic values the controller reports after each step (0 for a null handle).
+//
+// # Safety
+// `c` is null or a live handle.
+size_t flexarm_controller_diagnostics_len(const FlexarmController *c);
+
+// The name of diagnostic `i` (owned by the handle, valid until it is freed); null when `i` is out
+// of range or the handle null.
+//
+// # Safety
+// `c` is null or a live handle.
+const char *flexarm_controller_diagnostic_name(const FlexarmController *c, size_t i);
+
+// Writes the diagnostics of the last step (`len` = [`flexarm_controller_diagnostics_len`] values).
+//
+// # Safety
+// `c` is null or a live handle; `out` is null or has `len` writable doubles.
+int32_t flexarm_controller_diagnostics(const FlexarmController *c, double *out, size_t len);
 
 #ifdef __cplusplus
 }  // extern "C"
