@@ -11,6 +11,7 @@ mod frequency;
 mod fu_adaptive;
 mod fu_joint;
 mod fuzz;
+mod metrics;
 mod model;
 mod opcount;
 mod perturbation;

@@ -153,7 +153,8 @@ fn lagrange_euler_is_quartic_and_rnea_linear_in_n() {
 /// control law) at or below the printed totals, additions and multiplications+divisions apart;
 /// the RLSE additions of the literal pairing equal to the printed ones, its multiplications below;
 /// inversion + control law (the same work as the paper's two rows, `A^e` applied by solves rather
-/// than formed) below the printed sum.
+/// than formed) below the printed sum; the measured totals pinned exactly, and the counted
+/// update accepted by the estimator (not rejected, which would count less).
 #[test]
 fn adaptive_step_counts_are_within_the_papers_table_2() {
     use flexarm_control::adaptive::{AdaptiveConfig, AdaptiveCore, Pairing, model_theta};
@@ -201,6 +202,8 @@ fn adaptive_step_counts_are_within_the_papers_table_2() {
                 })
                 .0;
                 let rls = measure(|| core.update_estimator(&p, &eps, &pd)).0;
+                // The counted sample's update ran and was accepted (a rejected update counts less).
+                assert!(!core.report.estimator_rejected, "({n}, {m}) k = {k}: the estimator rejected the sample");
                 let (inv, ok) = measure(|| core.invert_estimate());
                 let (ce, ok_ce) = measure(|| core.offset_estimate());
                 assert!(ok && ok_ce, "({n}, {m}): the estimate must be regular");
@@ -212,6 +215,19 @@ fn adaptive_step_counts_are_within_the_papers_table_2() {
         };
         let parts = run(Pairing::Centred);
         let (add, mul) = parts.iter().fold((0, 0), |(a, b), o| (a + o.add, b + o.mul_div()));
+        println!(
+            "({n}, {m}) whole step {add} / {mul}; parts {:?}",
+            parts.iter().map(|o| (o.add, o.mul_div())).collect::<Vec<_>>()
+        );
+        // The measured totals pinned (add / mul+div, as docs/benchmarks.md and reproduce's Table 2
+        // section report them): a change of the step's arithmetic shows here first.
+        let pinned = match (n, m) {
+            (2, 1) => (133, 165),
+            (3, 3) => (452, 555),
+            (5, 3) => (897, 1098),
+            _ => (2147, 2544),
+        };
+        assert_eq!((add, mul), pinned, "({n}, {m}) the measured whole-step counts moved");
         assert!(
             add <= p[6] && mul <= p[7],
             "({n}, {m}) whole step {add} / {mul} against the printed {} / {}",
