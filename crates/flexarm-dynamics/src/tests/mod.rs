@@ -99,6 +99,28 @@ fn z_axis_fast_paths_equal_the_general_path() {
     assert_eq!(d.bodies.iter().filter(|b| b.rot_z).count(), 2, "the pitched origin is not about z");
     assert!(!d.planar);
     models.push(("planar_3r, one origin pitched".into(), pitched));
+    // An origin tilted by 1e-9 rad about x, and one about y: cos(1e-9) is 1.0 exactly, so R_22 = 1
+    // and only the off-diagonal entries (1e-9) tell the tilt; the links beyond leave the plane by
+    // about 1e-9 m, which the planar path would drop (the oracle case of `about_z`: each of its
+    // conditions decides one of these or the pitched one).
+    for (axis, rpy) in [("x", "1e-9 0 0"), ("y", "0 1e-9 0")] {
+        let urdf = std::fs::read_to_string(dir.join("planar_3r.urdf"))
+            .unwrap()
+            .replace(r#"<origin xyz="1.0 0 0" rpy="0 0 0"/>"#, &format!(r#"<origin xyz="1.0 0 0" rpy="{rpy}"/>"#));
+        assert!(urdf.contains(rpy));
+        let tilted = Model::from_strs(
+            &std::fs::read_to_string(dir.join("planar_3r.ron")).unwrap(),
+            &urdf,
+            flexarm_model::Sources { ron: "<tilted>", urdf: "<tilted>" },
+        )
+        .unwrap();
+        let b = tilted.bodies().iter().find(|b| b.origin_rot != nalgebra::Matrix3::identity()).unwrap();
+        assert_eq!(b.origin_rot[(2, 2)], 1.0, "cos(1e-9) rounds to 1");
+        let d = crate::Data::<f64>::new(&tilted);
+        assert_eq!(d.bodies.iter().filter(|b| b.rot_z).count(), 2, "the origin tilted about {axis} is not about z");
+        assert!(!d.planar);
+        models.push((format!("planar_3r, one origin tilted by 1e-9 rad about {axis}"), tilted));
+    }
     // Spatial chains with joints about x, y and z and identity origins (the coordinate-axis path).
     for (n, m) in [(5, 3), (6, 6)] {
         models.push((format!("generate::chain({n}, {m})"), flexarm_model::generate::chain(n, m).unwrap()));
