@@ -339,6 +339,10 @@ const PUBLIC_ARMS: &[(&str, &str, &str, &str)] = &[
 #[test]
 fn public_arm_descriptions_load_and_agree_with_dynibo() {
     let Some(dir) = std::env::var_os("FLEXARM_PUBLIC_URDFS") else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but FLEXARM_PUBLIC_URDFS is not: the public descriptions would be skipped silently (run `cargo xtask test`)"
+        );
         println!(
             "FLEXARM_PUBLIC_URDFS is not set: the public descriptions are not checked here (cargo xtask test sets it)"
         );
