@@ -219,6 +219,7 @@ pub(crate) fn build(
         spring_damping,
         folded,
         beams: Vec::new(),
+        urdf_ignored: Vec::new(),
         locked: desc
             .locked
             .iter()

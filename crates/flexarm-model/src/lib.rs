@@ -25,6 +25,7 @@ pub mod beam;
 mod build;
 mod description;
 mod error;
+pub mod extensions;
 pub mod fixtures;
 pub mod generate;
 pub mod sample;
@@ -161,6 +162,7 @@ pub struct Model {
     folded: Vec<FoldedLink>,
     locked: Vec<Locked>,
     beams: Vec<beam::BeamInfo>,
+    urdf_ignored: Vec<String>,
 }
 
 /// A joint the description locked: treated as fixed at `position`.
@@ -277,6 +279,12 @@ impl Model {
     pub fn beams(&self) -> &[beam::BeamInfo] {
         &self.beams
     }
+    /// What the URDF had that flexarm ignored (tool extensions: attributes and elements of
+    /// undeclared namespace prefixes, `<gazebo>`, `<mujoco>`, `<transmission>`), with counts
+    /// (`extensions::strip`).
+    pub fn urdf_ignored(&self) -> &[String] {
+        &self.urdf_ignored
+    }
 
     /// A plain-text summary: the bodies in chain order with their joint, coordinate, kind,
     /// `K_s`/`K_d`, armature, damping and mass; then what was folded into each body (and the
@@ -363,6 +371,9 @@ impl Model {
             self.gravity.y,
             self.gravity.z
         );
+        if !self.urdf_ignored.is_empty() {
+            let _ = writeln!(s, "ignored in the URDF (not used by flexarm): {}", self.urdf_ignored.join(", "));
+        }
         for b in &self.beams {
             let _ = writeln!(
                 s,
@@ -495,14 +506,18 @@ impl Model {
         sources: Sources<'_>,
     ) -> Result<Model, ModelError> {
         check_joint_types(urdf_text)?;
-        let mut robot = urdf_rs::read_from_string(urdf_text)
+        let (text, ignored) = extensions::strip(urdf_text);
+        let mut robot = urdf_rs::read_from_string(&text)
             .map_err(|e| ModelError::Urdf { file: sources.urdf.to_string(), msg: e.to_string() })?;
-        if desc.beams.is_empty() {
-            return build(desc, &robot, sources);
-        }
-        let (expanded, beams) = beam::expand(desc, &mut robot, sources.ron)?;
-        let mut model = build(&expanded, &robot, sources)?;
-        model.beams = beams;
+        let mut model = if desc.beams.is_empty() {
+            build(desc, &robot, sources)?
+        } else {
+            let (expanded, beams) = beam::expand(desc, &mut robot, sources.ron)?;
+            let mut model = build(&expanded, &robot, sources)?;
+            model.beams = beams;
+            model
+        };
+        model.urdf_ignored = ignored;
         Ok(model)
     }
 }

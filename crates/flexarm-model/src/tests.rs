@@ -213,3 +213,56 @@ fn generated_chains() {
     assert!(generate::chain(4, 1).is_err());
     assert!(generate::chain(3, 4).is_err());
 }
+
+/// Published descriptions' tool extensions load, ignored and named in the summary: attributes
+/// of an undeclared `drake:` prefix (as a UR e-series description has on its `<limit>`s), a
+/// `<drake:...>` element, `<gazebo>`, `<mujoco>` and `<transmission>` blocks; the model equals the
+/// one without them. A declared prefix is kept and not reported; a really malformed file is still
+/// refused.
+#[test]
+fn urdf_tool_extensions_are_ignored_and_named() {
+    let (ron, urdf) = two_link();
+    let plain = load(&ron, &urdf).unwrap();
+    assert!(plain.urdf_ignored().is_empty());
+    let first_limit = urdf.find("<dynamics").expect("the arm has joint dynamics");
+    let mut ext = urdf.clone();
+    ext.insert_str(first_limit + "<dynamics".len(), r#" drake:acceleration="2.5""#);
+    let ext = ext.replacen(
+        "</robot>",
+        r#"<gazebo reference="link1"><material>Gazebo/Blue</material><self_collide>false</self_collide></gazebo>
+<mujoco><compiler meshdir="meshes" balanceinertia="true"/></mujoco>
+<transmission name="t1"><type>transmission_interface/SimpleTransmission</type></transmission>
+<drake:collision_filter_group name="g"><drake:member link="link1"/></drake:collision_filter_group>
+<!-- a comment with <gazebo> in it, left alone -->
+</robot>"#,
+        1,
+    );
+    assert!(ext.contains("drake:acceleration"));
+    let raw = urdf_rs::read_from_string(&ext);
+    assert!(raw.is_err(), "the parser alone refuses the unbound prefix");
+    let m = load(&ron, &ext).unwrap();
+    assert_eq!(m.bodies(), plain.bodies());
+    assert_eq!(m.damping(), plain.damping());
+    assert_eq!(
+        m.urdf_ignored(),
+        [
+            "attribute drake:acceleration (1)",
+            "element <drake:collision_filter_group> (1)",
+            "element <gazebo> (1)",
+            "element <mujoco> (1)",
+            "element <transmission> (1)",
+        ]
+    );
+    assert!(m.summary().contains("ignored in the URDF (not used by flexarm): attribute drake:acceleration (1)"));
+    // A declared prefix: kept for the parser (which accepts it), not reported.
+    let declared = ext.replacen("<robot ", r#"<robot xmlns:drake="http://drake.mit.edu" "#, 1);
+    assert!(declared.contains("xmlns:drake"));
+    let d = load(&ron, &declared).unwrap();
+    assert!(d.urdf_ignored().iter().all(|s| !s.contains("drake")), "{:?}", d.urdf_ignored());
+    // Really malformed: still refused, naming the file.
+    let broken = urdf.replacen("</robot>", "<link name=\"x\"></robot>", 1);
+    let e = load(&ron, &broken).unwrap_err().to_string();
+    assert!(e.contains("test.urdf"), "{e}");
+    // The stripper leaves a file without extensions byte for byte.
+    assert_eq!(crate::extensions::strip(&urdf).0, urdf);
+}
