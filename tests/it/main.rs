@@ -21,6 +21,7 @@ mod resolved;
 mod robust;
 mod sim;
 mod spillover;
+mod step_check;
 mod sweep;
 mod tidy;
 mod timescale;

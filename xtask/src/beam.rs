@@ -451,6 +451,9 @@ pub fn tube_study(
             } else {
                 let mut s2 = sc.clone();
                 s2.h = sc.h * f;
+                // 2h is above RK4's stable step, which the simulator now refuses at load; the
+                // override runs it to show what the check prevents.
+                s2.allow_unstable_step = f > 1.0;
                 flexarm_sim::run_scenario_with(model, plant.as_ref(), &s2)?
             };
             let mt = flexarm_sim::RunMetrics::of(&t, &sc.trajectory, model.task_space());
@@ -470,11 +473,21 @@ pub fn tube_study(
                 format!("changes it by {:.1e}", ((double - at_h) / at_h).abs())
             }
         ));
-        h_rows.push(json!({"scenario": name, "runs": errs}));
+        let fine = plant.as_ref().unwrap_or(model);
+        let mut x0 = DVector::zeros(fine.nv());
+        x0.rows_mut(0, fine.n()).copy_from_slice(&sc.seed(model));
+        let (h_stable, fastest) = flexarm_sim::step_check::rk4_stable_step(fine, &x0);
+        let _ = writeln!(
+            s,
+            "| | RK4's stable step at the start (`step_check`): {:.2} us (fastest mode {:.3e} rad/s) | | | |",
+            h_stable * 1e6,
+            fastest
+        );
+        h_rows.push(json!({"scenario": name, "runs": errs, "rk4_stable_h": h_stable, "fastest_mode_rad_s": fastest}));
     }
     let _ = writeln!(
         s,
-        "\n{}. Where 2h is unstable, the stiffness-proportional damping has given the finest segments large real eigenvalues, beyond RK4's stability interval, while |delta| and |p| stay inside the divergence bounds. The simulator does not check h against the plant's spectrum; choosing h is the scenario's job (`flexarm run --set h=...` repeats this check for any scenario).",
+        "\n{}. Where 2h is unstable, the stiffness-proportional damping has given the finest segments large real eigenvalues, beyond RK4's stability interval, while |delta| and |p| stay inside the divergence bounds. The simulator now checks h against the plant's spectrum at load (`flexarm_sim::step_check`: the largest h with |R(h lambda)| <= 1 for RK4's stability polynomial R on every stable mode of the plant linearised at the start) and refuses a step above it, naming `h` and the bound; the 2h runs here set `allow_unstable_step: true` to show what it prevents.",
         verdicts.join("; ")
     );
     json_out.insert("puma_tubes".into(), json!({"models": models_json, "runs": rows, "step_check": h_rows}));

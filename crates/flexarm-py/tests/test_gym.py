@@ -94,3 +94,36 @@ def test_bad_settings_are_refused():
     env = fgym.make_env(SCENARIOS / "noncollocated.ron")
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(2))
+
+
+def test_a_random_episode_and_the_built_in_controller_wrapper():
+    # A random-action episode runs to its end (truncated) or a divergence (terminated).
+    env = fgym.make_env(SCENARIOS / "noncollocated.ron")
+    env.action_space.seed(7)
+    env.reset(seed=7)
+    steps = 0
+    while True:
+        _, r, terminated, truncated, _ = env.step(env.action_space.sample())
+        steps += 1
+        assert np.isfinite(r)
+        if terminated or truncated:
+            break
+    assert steps <= 1201
+    # The built-in law through the wrapper with action 0 records the built-in run bitwise; a
+    # residual action changes it.
+    s = flexarm.Scenario.load(SCENARIOS / "adaptive.ron")
+    builtin = s.run()
+    w = fgym.BuiltInController(fgym.make_env(s, action_bound=1e6))
+    w.reset()
+    zero = np.zeros(2)
+    while True:
+        _, _, terminated, truncated, _ = w.step(zero)
+        assert not terminated
+        if truncated:
+            break
+    tr = w.unwrapped.trace()
+    assert np.array_equal(tr.x, builtin.x) and np.array_equal(tr.tau, builtin.tau)
+    w.reset()
+    w.step(np.array([5.0, 0.0]))
+    w.step(zero)
+    assert not np.array_equal(w.unwrapped.trace().tau[:2], builtin.tau[:2])

@@ -63,7 +63,9 @@ impl Case {
             reduced::DeltaMap::link_sums(&model, p)?;
         }
         let controller = scenario::build_validated(&model, &scenario)?;
-        Ok(Case { scenario, model, plant, controller })
+        let case = Case { scenario, model, plant, controller };
+        crate::step_check::check(&case.scenario, &case.plant_model()?)?;
+        Ok(case)
     }
 
     /// Runs the closed loop from the controller's state just after construction (it is reset

@@ -24,6 +24,7 @@ pub mod reduced;
 pub mod reference;
 pub mod scenario;
 pub mod sensors;
+pub mod step_check;
 pub mod sweep;
 pub mod trajectory;
 

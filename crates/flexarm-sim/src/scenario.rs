@@ -100,6 +100,10 @@ pub struct Scenario {
     /// A change of the plant during the run (a payload picked up mid-path); None: no change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant_change: Option<PlantChange>,
+    /// Run an RK4 step `h` above the plant's stable bound anyway (`step_check`: without it such a
+    /// scenario is refused at load, naming `h` and the bound).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_unstable_step: bool,
 }
 
 /// A rigid payload fixed to the end frame.

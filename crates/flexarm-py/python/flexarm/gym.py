@@ -40,7 +40,7 @@ except ImportError as e:  # pragma: no cover - exercised only without the option
 
 from . import Scenario
 
-__all__ = ["FlexarmEnv", "make_env", "models_dir"]
+__all__ = ["FlexarmEnv", "BuiltInController", "make_env", "models_dir"]
 
 ENV_ID = "flexarm/BodurSezer-v0"
 
@@ -138,6 +138,27 @@ class FlexarmEnv(gym.Env):
         if self._plant is None:
             raise RuntimeError("call reset() first")
         return self._plant.trace()
+
+
+class BuiltInController(gym.Wrapper):
+    """The scenario's own controller in the loop, the agent's action added to its command: a
+    residual policy (action 0 is the built-in law's run, bit for bit). The action space is the
+    wrapped environment's; the sum is clipped to it as any action is."""
+
+    def __init__(self, env: FlexarmEnv):
+        super().__init__(env)
+        self._ctl = env.unwrapped._scenario.controller()
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        out = self.env.reset(seed=seed, options=options)
+        self._ctl = self.env.unwrapped._scenario.controller()
+        self._ctl.reset()
+        return out
+
+    def step(self, action):
+        m = self.env.unwrapped._meas
+        tau = self._ctl.step(m.k, m.q, m.delta, m.p, m.qdot, m.wrench, m.desired, m.joint_desired)
+        return self.env.step(np.asarray(tau, dtype=np.float64) + np.asarray(action, dtype=np.float64))
 
 
 def make_env(scenario: Union[Scenario, str], **kwargs) -> FlexarmEnv:
