@@ -11,10 +11,32 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// The directory of the cdylib cargo built beside this test (target/<profile>).
+/// The directory of this test's profile (target/<profile>), where `cargo build` puts the cdylib.
 fn lib_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     exe.parent().unwrap().parent().unwrap().to_path_buf()
+}
+
+/// Builds the cdylib in this test's profile and target directory (`cargo test` builds only the
+/// rlib the tests link): `cargo build -p flexarm-ffi --lib`, which reuses everything the tests
+/// already compiled, so that the C hosts link the library of these very sources.
+fn build_cdylib() {
+    let dir = lib_dir();
+    let profile = dir.file_name().unwrap().to_string_lossy().into_owned();
+    let target = dir.parent().unwrap();
+    let mut cmd = Command::new(env!("CARGO"));
+    cmd.args(["build", "-q", "-p", "flexarm-ffi", "--lib"]).arg("--target-dir").arg(target).current_dir(root());
+    match profile.as_str() {
+        "debug" => {}
+        "release" => {
+            cmd.arg("--release");
+        }
+        other => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    let status = cmd.status().expect("running cargo build for the cdylib");
+    assert!(status.success(), "cargo build -p flexarm-ffi --lib failed");
 }
 
 /// The measurements of the scenario's run, one line per sample, and its torques.
@@ -92,6 +114,7 @@ fn replay(exe: &Path, scenario: &str, meas: &Path) -> Vec<Vec<f64>> {
 
 #[test]
 fn the_c_and_cpp_hosts_step_the_simulators_law_bit_for_bit() {
+    build_cdylib();
     assert!(
         lib_dir().join(format!("{}flexarm_ffi{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)).exists()
     );
