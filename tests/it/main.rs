@@ -13,6 +13,7 @@ mod fu_joint;
 mod fuzz;
 mod metrics;
 mod model;
+mod observer;
 mod opcount;
 mod perturbation;
 mod python;

@@ -27,7 +27,17 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "flexarm-timescale",
         ],
     ),
-    ("flexarm-sim", &["flexarm-numeric", "flexarm-model", "flexarm-dynamics", "flexarm-control"]),
+    (
+        "flexarm-sim",
+        &[
+            "flexarm-numeric",
+            "flexarm-opcount",
+            "flexarm-estimation",
+            "flexarm-model",
+            "flexarm-dynamics",
+            "flexarm-control",
+        ],
+    ),
     ("flexarm-report", &["flexarm-model", "flexarm-dynamics", "flexarm-timescale", "flexarm-control", "flexarm-sim"]),
     (
         "flexarm-py",

@@ -26,6 +26,8 @@ extern crate alloc;
 
 use nalgebra::{DMatrix, DVector, RealField};
 
+pub mod kalman;
+
 /// Which gain normalisation (4.6) uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RlsForm {
@@ -552,3 +554,6 @@ mod tests {
 
 #[cfg(test)]
 mod robust_tests;
+
+#[cfg(test)]
+mod kalman_tests;

@@ -184,11 +184,17 @@ fn set(y: &mut Measurement<f64>, i: usize, v: f64) {
 
 /// The linear form of `case`'s controller at sample `k` of its run `trace` (see the module docs):
 /// the law replayed on the run's states up to `k`, its adaptation frozen there, then probed.
-/// Refused for a law that commands voltages or reads the wrist sensor, and for a scenario whose
-/// sensors are slower than the loop or late (the linear loop assumes each sample measured at once).
+/// Refused for a law that commands voltages or reads the wrist sensor, for a scenario whose
+/// sensors are slower than the loop or late (the linear loop assumes each sample measured at once),
+/// and for one with an observer (its filter is not linearised).
 pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<ControllerForm, String> {
     if k >= trace.len() {
         return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
+    }
+    if case.scenario().observer.is_some() {
+        return Err(
+            "the scenario's observer sits between the sensors and the law: its estimator's dynamics are not in the linear loop (not linearised)".into(),
+        );
     }
     let sensors = &case.scenario().sensors;
     for (name, ch) in [("q", &sensors.q), ("delta", &sensors.delta), ("p", &sensors.p), ("qdot", &sensors.qdot)] {

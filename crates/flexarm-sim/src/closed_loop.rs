@@ -20,6 +20,24 @@ pub(crate) fn run_on(
     controller_seconds: &mut f64,
 ) -> Result<Trace, SimError> {
     let mut st = Stepper::start(model, plant_base, scenario, controller)?;
+    // The scenario's observer goes in front of the law, after the start (the static equilibrium is
+    // the law's own, under ideal measurements); the trace names its estimate among the diagnostics.
+    let mut observed;
+    let controller: &mut dyn Controller = match crate::observer::for_scenario(model, scenario)? {
+        Some(obs) => {
+            observed = crate::observer::Observed::new(
+                controller,
+                obs,
+                &scenario.torque_limits,
+                scenario.force_sensor.is_some(),
+            );
+            let trace = st.trace_mut();
+            trace.diag_names = flexarm_control::Law::diagnostic_names(&observed);
+            trace.diag.reserve(scenario.samples() * trace.diag_names.len());
+            &mut observed
+        }
+        None => controller,
+    };
     let n_samples = scenario.samples();
     let mut tau = DVector::zeros(model.n());
     while st.k < n_samples {

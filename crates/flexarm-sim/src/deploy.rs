@@ -52,6 +52,10 @@ impl Deployed {
     /// reference.
     pub fn new(model: &Model, sc: &Scenario) -> Result<Deployed, SimError> {
         let mut ctl = crate::build_controller(model, sc)?;
+        // The scenario's observer is part of the controller a host runs.
+        if let Some(obs) = crate::observer::for_scenario(model, sc)? {
+            ctl = Box::new(crate::observer::Observed::new(ctl, obs, &sc.torque_limits, sc.force_sensor.is_some()));
+        }
         let reference = reference_for(model, sc, ctl.wants_joint_reference())?;
         let (n, m, dim) = (model.n(), model.m(), model.task_space().dim());
         let mut y = Measurement::zeros(n, m, dim);

@@ -19,6 +19,7 @@ pub mod edit;
 mod equilibrium;
 pub mod error;
 pub mod metrics;
+pub mod observer;
 pub mod plant;
 pub mod reduced;
 pub mod reference;

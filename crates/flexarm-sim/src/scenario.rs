@@ -104,6 +104,10 @@ pub struct Scenario {
     /// scenario is refused at load, naming `h` and the bound).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub allow_unstable_step: bool,
+    /// A state observer between the sensors and the controller ([`crate::observer`]): the
+    /// controller reads its estimate instead of the raw measurement. None: the raw measurement.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observer: Option<crate::observer::ObserverSpec>,
 }
 
 /// A rigid payload fixed to the end frame.
@@ -383,6 +387,15 @@ impl Scenario {
         }
         if let Some(f) = &self.force_sensor {
             f.validate().or_else(|reason| bad("force_sensor", reason))?;
+        }
+        if let Some(o) = &self.observer {
+            o.validate(&self.sensors, self.T).or_else(|(field, reason)| bad(&field, reason))?;
+            if !self.actuator.is_ideal() {
+                return bad(
+                    "observer",
+                    "the observer predicts with the applied joint torque: with dc motors it is not known (use ideal actuators)".into(),
+                );
+            }
         }
         // What the law declares it reads and commands, before anything is built.
         self.check_needs(&self.controller.needs(), self.controller.kind())

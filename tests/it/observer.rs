@@ -1,0 +1,213 @@
+//! The state observer (`flexarm_sim::observer`, issue 30): refusals by field, the estimate against
+//! the true state, the innovations' whiteness on a plant the filter models exactly, the same law
+//! through `Deployed` (a host's loop) bitwise, and no allocation per step.
+
+use crate::alloc::allocations;
+use crate::sim::scenario_path;
+use flexarm_control::Law;
+use flexarm_sim::observer::{Observed, for_scenario};
+use flexarm_sim::{Case, Deployed, Scenario, edit};
+
+fn text(name: &str) -> String {
+    std::fs::read_to_string(scenario_path(name)).unwrap()
+}
+
+fn load(t: &str) -> Result<Case, String> {
+    Case::load_str(t, scenario_path("noncollocated_robust")).map_err(|e| e.to_string())
+}
+
+#[test]
+fn bad_observer_settings_are_refused_by_field() {
+    let base = text("noncollocated_robust");
+    let cases = [
+        ("observer", "Some(Kalman((accel_std_q: -1.0, accel_std_delta: 1.0)))", "observer.accel_std_q"),
+        ("observer", "Some(Kalman((accel_std_q: 0.1, accel_std_delta: NaN)))", "observer.accel_std_delta"),
+        ("observer", "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0, channels: [])))", "observer.channels"),
+        ("observer", "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0, channels: [Q, Q])))", "observer.channels"),
+        ("observer", "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0, channels: [Delta])))", "observer.channels"),
+        (
+            "observer",
+            "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0, noise_std: Some((q: -2e-4, delta: 0.0, p: 0.0)))))",
+            "observer.noise_std.q",
+        ),
+        (
+            "observer",
+            "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0, initial_rate_std: 0.0)))",
+            "observer.initial_rate_std",
+        ),
+        // An unstable error pole, and one that would oscillate.
+        ("observer", "Some(Luenberger((pole: Discrete(1.2))))", "observer.pole"),
+        ("observer", "Some(Luenberger((pole: Continuous(10.0))))", "observer.pole"),
+        ("observer", "Some(Luenberger((pole: Discrete(-0.5))))", "observer.pole"),
+    ];
+    for (path, value, field) in cases {
+        let t = edit::apply(&base, path, value).unwrap();
+        let e = load(&t).err().unwrap_or_else(|| panic!("{value} was accepted"));
+        assert!(e.contains(field), "{value}: {e}");
+    }
+    // A late channel the filter reads, and a slow one under the fixed Luenberger gain.
+    let late = edit::apply(&base, "sensors.p.latency", "2").unwrap();
+    let e = load(&late).err().unwrap();
+    assert!(e.contains("observer.channels") && e.contains("latency"), "{e}");
+    let slow = edit::apply(&base, "sensors.q.every", "2").unwrap();
+    let slow = edit::apply(&slow, "observer", "Some(Luenberger((pole: Discrete(0.8))))").unwrap();
+    let e = load(&slow).err().unwrap();
+    assert!(e.contains("observer.pole") && e.contains("every 2"), "{e}");
+    // With dc motors the applied torque is not known.
+    let motors = text("puma560_3j_computed_torque_dc_motor");
+    let motors = edit::apply(&motors, "observer", "Some(Kalman((accel_std_q: 0.1, accel_std_delta: 1.0)))").unwrap();
+    let e = Case::load_str(&motors, scenario_path("puma560_3j_computed_torque_dc_motor")).err().unwrap().to_string();
+    assert!(e.contains("observer") && e.contains("dc motors"), "{e}");
+    // The shipped file round-trips through the scenario format.
+    let (sc, _) = Scenario::load_str(&base, scenario_path("noncollocated_robust")).unwrap();
+    let (back, _) = Scenario::load_str(&sc.to_ron(), scenario_path("noncollocated_robust")).unwrap();
+    assert_eq!(back, sc);
+}
+
+/// The diagnostics' estimate columns of a run: `[x; v]` per sample.
+fn estimate(tr: &flexarm_sim::Trace) -> Vec<Vec<f64>> {
+    let first = tr.diag_names.iter().position(|n| n == "xhat.q1").expect("the estimate's columns");
+    let w = tr.diag_names.len();
+    let ns = tr.diag_names.len() - first;
+    (0..tr.len()).map(|k| tr.diag[k * w + first..k * w + first + ns].to_vec()).collect()
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), e| (s + e * e, n + 1));
+    (s / n as f64).sqrt()
+}
+
+/// On the nominal plant (the filter's model exactly) the estimate's error is a fraction of the
+/// sensors' noise, for the Kalman filter and the Luenberger observer, and with ideal sensors the
+/// Luenberger estimate converges to the state.
+#[test]
+fn the_estimate_is_closer_to_the_state_than_the_sensors() {
+    let base = text("noncollocated_robust");
+    let sigma = 2e-4;
+    for obs in ["kalman", "Some(Luenberger((pole: Discrete(0.8))))"] {
+        let t = if obs == "kalman" { base.clone() } else { edit::apply(&base, "observer", obs).unwrap() };
+        let mut case = load(&t).unwrap();
+        let tr = case.run().unwrap();
+        assert!(tr.divergence.is_none(), "{obs}");
+        let xh = estimate(&tr);
+        let nv = tr.n + tr.m;
+        // Positions after the first 0.1 s.
+        let err_q =
+            rms((20..tr.len()).flat_map(|k| (0..nv).map(move |i| (k, i))).map(|(k, i)| xh[k][i] - tr.x[k * nv + i]));
+        let limit = if obs == "kalman" { 0.5 } else { 0.9 };
+        assert!(err_q < limit * sigma, "{obs}: the estimate's rms error {err_q:.3e} against the noise {sigma:e}");
+        // The rates: differencing the raw positions would give sqrt(2) sigma / T = 0.057 rad/s.
+        let err_v = rms((20..tr.len())
+            .flat_map(|k| (0..nv).map(move |i| (k, i)))
+            .map(|(k, i)| xh[k][nv + i] - tr.v[k * nv + i]));
+        assert!(err_v < 0.5 * 2f64.sqrt() * sigma / tr.T, "{obs}: rates' rms error {err_v:.3e}");
+    }
+    let ideal = edit::apply(&base, "observer", "Some(Luenberger((pole: Discrete(0.8))))").unwrap();
+    let mut ideal = ideal;
+    for ch in ["q", "delta", "p"] {
+        ideal = edit::apply(&ideal, &format!("sensors.{ch}.noise_std"), "0.0").unwrap();
+    }
+    let tr = load(&ideal).unwrap().run().unwrap();
+    let xh = estimate(&tr);
+    let nv = tr.n + tr.m;
+    let k = tr.len() - 1;
+    let worst = (0..2 * nv)
+        .map(|i| (xh[k][i] - if i < nv { tr.x[k * nv + i] } else { tr.v[k * nv + i - nv] }).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "noise-free Luenberger estimate off by {worst:e} at the end");
+}
+
+/// On the nominal plant held at its start (the filter's model is the plant, the plant has no
+/// process noise and barely moves, so the extended filter is a linear one), with a filter designed
+/// for the sensors' real noise and almost no process noise, every channel's normalised innovations
+/// are white with unit variance (Mehra 1970's test). Designed for ten times the noise, they are not.
+#[test]
+fn innovations_are_white_on_a_plant_the_filter_models() {
+    let mut base = text("noncollocated_robust");
+    // A hold: a circle of zero turns (the end point stays at its start).
+    base = edit::apply(&base, "trajectory.path.turns", "0.0").unwrap();
+    base = edit::apply(&base, "trajectory.duration", "20.0").unwrap();
+    let run = |design: f64| {
+        let t = edit::apply(
+            &base,
+            "observer",
+            &format!("Some(Kalman((accel_std_q: 1e-4, accel_std_delta: 1e-4, noise_std: Some((q: {design:e}, delta: {design:e}, p: {design:e})))))"),
+        )
+        .unwrap();
+        let mut case = load(&t).unwrap();
+        let mut st = case.stepper().unwrap();
+        let (sc, model) = (case.scenario().clone(), case.model().clone());
+        let mut observed =
+            Observed::new(case.controller_mut(), for_scenario(&model, &sc).unwrap().unwrap(), &[], false);
+        let mut innov: Vec<Vec<f64>> = Vec::new();
+        let mut tau = nalgebra::DVector::zeros(model.n());
+        while st.k() < st.samples() && st.observe() {
+            let k = st.k();
+            tau.copy_from(observed.step(k, st.measurement(), &st.desired()));
+            let v = observed.observer().normalised_innovations();
+            if innov.is_empty() {
+                innov = vec![Vec::new(); v.len()];
+            }
+            if k >= 200 {
+                for (c, e) in v.iter().enumerate() {
+                    innov[c].push(*e);
+                }
+            }
+            assert!(st.apply(&tau, observed.report(), &[]));
+        }
+        innov
+    };
+    let good = run(2e-4);
+    assert_eq!(good.len(), 2 + 1 + 2, "q (2), delta (1) and p (2)");
+    for (c, e) in good.iter().enumerate() {
+        let n = e.len();
+        let bound = 3.0 / (n as f64).sqrt();
+        let rho = flexarm_estimation::kalman::autocorrelation(e, 10);
+        assert!(rho.iter().all(|r| r.abs() < bound), "channel {c}: {rho:?} beyond +-{bound:.3}");
+        let var = e.iter().map(|v| v * v).sum::<f64>() / n as f64;
+        assert!((var - 1.0).abs() < 0.1, "channel {c}: variance {var}");
+    }
+    let bad = run(2e-3);
+    let var = bad[0].iter().map(|v| v * v).sum::<f64>() / bad[0].len() as f64;
+    assert!(var < 0.2, "designed for ten times the noise, the innovations' variance {var} should be far below 1");
+}
+
+/// A host's loop (`Deployed`, which Python's `Scenario.controller()` and the C ABI wrap) runs the
+/// observer with the law: fed the run's raw measurements it gives the run's torques bitwise, and
+/// after the first sample it allocates nothing.
+#[test]
+fn the_observer_runs_with_the_law_in_a_hosts_loop() {
+    for name in ["noncollocated_robust", "adaptive_observer_robust"] {
+        let mut case = Case::load(scenario_path(name)).unwrap();
+        let tr = case.run().unwrap();
+        // The raw measurements of the run: the plant stepped with the run's torques.
+        let mut st = case.stepper().unwrap();
+        let (sc, model) = (case.scenario().clone(), case.model().clone());
+        let mut host = Deployed::new(&model, &sc).unwrap();
+        let n = model.n();
+        let mut raw = Vec::new();
+        for k in 0..tr.len() {
+            assert!(st.observe());
+            raw.push(st.measurement().clone());
+            let tau = nalgebra::DVector::from_column_slice(&tr.tau[k * n..(k + 1) * n]);
+            assert!(st.apply(
+                &tau,
+                Default::default(),
+                &tr.diag[k * tr.diag_names.len()..(k + 1) * tr.diag_names.len()]
+            ));
+        }
+        let mut step = |k: usize| {
+            let y = &raw[k];
+            host.y.q.copy_from(&y.q);
+            host.y.delta.copy_from(&y.delta);
+            host.y.p.copy_from(&y.p);
+            host.y.qdot.copy_from(&y.qdot);
+            host.step(k).unwrap().as_slice() == &tr.tau[k * n..(k + 1) * n]
+        };
+        assert!(step(0), "{name}: sample 0");
+        let (count, ok) = allocations(|| (1..tr.len()).all(&mut step));
+        assert!(ok, "{name}: the host's torques are the run's");
+        assert_eq!(count, 0, "{name}: {count} allocations");
+        assert_eq!(host.controller().diagnostics(), &tr.diag[(tr.len() - 1) * tr.diag_names.len()..]);
+    }
+}
