@@ -207,10 +207,8 @@ pub fn controller_form(case: &mut Case, trace: &Trace, k: usize) -> Result<Contr
     }
     let reference = case.reference().map_err(|e| e.to_string())?;
     let plant = case.plant_model().map_err(|e| e.to_string())?;
-    let map = match case.plant() {
-        Some(p) => DeltaMap::link_sums(case.model(), p).map_err(|e| e.to_string())?,
-        None => DeltaMap::identity(case.model().m()),
-    };
+    let map =
+        DeltaMap::for_scenario(case.model(), case.plant(), &case.scenario().sensors).map_err(|e| e.to_string())?;
     let design = case.model().clone();
     let n = design.n();
     let nv = plant.nv();
@@ -484,10 +482,8 @@ pub fn loop_at(case: &mut Case, trace: &Trace, k: usize) -> Result<LoopAnalysis,
         return Err(format!("sample {k} is past the run's end ({} samples)", trace.len()));
     }
     let plant = case.plant_model().map_err(|e| e.to_string())?;
-    let map = match case.plant() {
-        Some(p) => DeltaMap::link_sums(case.model(), p).map_err(|e| e.to_string())?,
-        None => DeltaMap::identity(case.model().m()),
-    };
+    let map =
+        DeltaMap::for_scenario(case.model(), case.plant(), &case.scenario().sensors).map_err(|e| e.to_string())?;
     let nv = plant.nv();
     let n = plant.n();
     let x = DVector::from_column_slice(&trace.x[k * nv..(k + 1) * nv]);

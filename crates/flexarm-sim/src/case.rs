@@ -59,9 +59,7 @@ impl Case {
     /// any) and builds its controller on the design model.
     pub fn new(scenario: Scenario, model: Model, plant: Option<Model>) -> Result<Case, SimError> {
         scenario.validate(&model)?;
-        if let Some(p) = &plant {
-            reduced::DeltaMap::link_sums(&model, p)?;
-        }
+        reduced::DeltaMap::for_scenario(&model, plant.as_ref(), &scenario.sensors)?;
         let controller = scenario::build_validated(&model, &scenario)?;
         let case = Case { scenario, model, plant, controller };
         crate::step_check::check(&case.scenario, &case.plant_model()?)?;

@@ -92,10 +92,7 @@ impl Stepper {
         let subs = substeps(scenario.T, scenario.h)?;
         let needs = check_run(scenario, controller)?;
         let (n, m_c, dim) = (model.n(), model.m(), model.task_space().dim());
-        let delta_map = match plant_base {
-            Some(p) => reduced::DeltaMap::link_sums(model, p)?,
-            None => reduced::DeltaMap::identity(m_c),
-        };
+        let delta_map = reduced::DeltaMap::for_scenario(model, plant_base, &scenario.sensors)?;
         let reference = reference_for(model, scenario, controller)?;
         let mut plants = Plants::new(model, plant_base, scenario)?;
         let motors: Vec<actuator::DcMotor> = match &scenario.actuator {

@@ -21,6 +21,18 @@
 //!   position and slope), the chords gave the smallest tracking error (docs/reproduction.md).
 //!   The plant's count about each axis must be a multiple of `k`.
 //!
+//! - **Strain gauges** ([`DeltaMap::strain_gauges`], `sensors.strain_gauges`): what a real arm
+//!   measures. The gauge of the controller's `delta_j` sits at a station along its link and reads
+//!   the bending moment there, i.e. the plant's spring nearest to the station (about the same
+//!   axis), `M_i = K_i delta_i`. It is calibrated as a gauge bridge is, by a static force `P` at the
+//!   link's tip, perpendicular to the straight link: then every spring carries `M = P (L - s)`
+//!   (`s` its distance from the link's root, `L` the link's length), so the plant's spring reads
+//!   `delta_i = P (L - s_i) / K_i` and the controller's model has `delta_j = P (L - s_j) / K_j`;
+//!   the reading `c_j delta_i` with `c_j = ((L - s_j) / K_j) / ((L - s_i) / K_i)` is the model's
+//!   deflection under any such load. Under any other shape (a vibration mode, gravity along a
+//!   moving arm) it is not: the gauge measures the moment at its station, not the model's
+//!   coordinate. One plant spring per gauge: no oracle of the plant's shape.
+//!
 //! The total-bending rule is kept for one spring per link (the reduced-model study of `cargo xtask
 //! reproduce` and its numbers); [`DeltaMap::chords`] applies the chord rule to any `k`, one spring
 //! included.
@@ -63,7 +75,120 @@ fn links_of(model: &Model) -> Vec<(usize, Option<usize>)> {
     out
 }
 
+/// Distance of each fictitious joint from its link's root (the preceding actual joint, or the base)
+/// along the chain, and the length of that link (to the next actual joint, or to the end point),
+/// indexed by fictitious coordinate.
+fn stations_of(model: &Model) -> Vec<(f64, f64)> {
+    let bodies = model.bodies();
+    let n = model.n();
+    let mut out = vec![(0.0, 0.0); model.m()];
+    // Cumulative distance along the chain, restarted at each actual joint.
+    let mut start = 0usize;
+    while start < bodies.len() {
+        let mut end = start + 1;
+        while end < bodies.len() && bodies[end].coord_kind != CoordKind::Actual {
+            end += 1;
+        }
+        // Bodies start..end form one link's run: its root body (an actual joint, or a fictitious
+        // one at the base) and the fictitious joints after it, at the root's distance 0.
+        let mut s = 0.0;
+        let mut at = Vec::new();
+        for (i, b) in bodies.iter().enumerate().take(end).skip(start) {
+            if i > start {
+                s += b.origin_pos.norm();
+            }
+            if b.coord_kind == CoordKind::Fictitious {
+                at.push((b.coord.0 - n, s));
+            }
+        }
+        let length = if end < bodies.len() {
+            s + bodies[end].origin_pos.norm()
+        } else {
+            s + model.end_point().offset.norm()
+        };
+        for (k, s) in at {
+            out[k] = (s, length);
+        }
+        start = end;
+    }
+    out
+}
+
 impl DeltaMap {
+    /// Strain gauges (see the module docs): the controller's `delta_j` read from the plant's spring
+    /// nearest to `stations[j]` (a fraction of the link's length from its root, in `[0, 1)`) about
+    /// the same axis in the same link, calibrated by a static tip force. `plant` may be `controller`
+    /// itself (a gauge on the one-model arm). Errors name `sensors.strain_gauges`.
+    pub fn strain_gauges(controller: &Model, plant: &Model, stations: &[f64]) -> Result<DeltaMap, SimError> {
+        let bad = |reason: String| SimError::BadField { field: "sensors.strain_gauges".into(), reason };
+        if stations.len() != controller.m() {
+            return Err(bad(format!(
+                "stations has {} entries: one per fictitious joint of the controller's model ({})",
+                stations.len(),
+                controller.m()
+            )));
+        }
+        if let Some(j) = stations.iter().position(|s| !(s.is_finite() && (0.0..1.0).contains(s))) {
+            return Err(bad(format!("stations[{j}] = {} must lie in [0, 1) (a fraction of the link)", stations[j])));
+        }
+        if controller.n() != plant.n() {
+            return Err(bad(format!("the plant has {} actuated joints, the model {}", plant.n(), controller.n())));
+        }
+        let (c, p) = (links_of(controller), links_of(plant));
+        let (cs, ps) = (stations_of(controller), stations_of(plant));
+        let axis = |model: &Model, k: usize| {
+            model.bodies().iter().find(|b| b.coord.0 == model.n() + k).map(|b| b.axis).unwrap_or_default()
+        };
+        let mut groups = Vec::with_capacity(controller.m());
+        let mut weights = Vec::with_capacity(controller.m());
+        for &(k, link) in &c {
+            let (s_j, length) = cs[k];
+            let at = stations[k] * length;
+            let ax = axis(controller, k);
+            let nearest = p
+                .iter()
+                .filter(|(i, l)| *l == link && axis(plant, *i).dot(&ax) > 1.0 - 1e-9)
+                .map(|(i, _)| *i)
+                .min_by(|&a, &b| (ps[a].0 - at).abs().total_cmp(&(ps[b].0 - at).abs()));
+            let Some(i) = nearest else {
+                return Err(bad(format!("delta_{}: the plant has no spring about its axis in its link", k + 1)));
+            };
+            let (s_i, length_p) = ps[i];
+            let (Kj, Ki) = (controller.stiffness()[k], plant.stiffness()[i]);
+            let (arm_j, arm_i) = (length - s_j, length_p - s_i);
+            if !(arm_j > 0.0 && arm_i > 0.0 && Kj > 0.0 && Ki > 0.0) {
+                return Err(bad(format!(
+                    "delta_{}: its spring or the plant's at the station is at the link's tip or has no stiffness, so a tip load does not calibrate it",
+                    k + 1
+                )));
+            }
+            groups.push((k, vec![i]));
+            weights.push((k, vec![(arm_j / Kj) / (arm_i / Ki)]));
+        }
+        let mut g = vec![Vec::new(); controller.m()];
+        let mut w = vec![Vec::new(); controller.m()];
+        for ((k, gi), (_, wi)) in groups.into_iter().zip(weights) {
+            g[k] = gi;
+            w[k] = wi;
+        }
+        Ok(DeltaMap { groups: g, weights: w, plant_m: plant.m() })
+    }
+
+    /// The map a scenario's controller reads its deflections through: strain gauges when the
+    /// sensors have them, else the reduced-model rule for a finer plant ([`DeltaMap::link_sums`]),
+    /// else the identity.
+    pub fn for_scenario(
+        controller: &Model,
+        plant: Option<&Model>,
+        sensors: &crate::SensorConfig,
+    ) -> Result<DeltaMap, SimError> {
+        match (&sensors.strain_gauges, plant) {
+            (Some(g), _) => DeltaMap::strain_gauges(controller, plant.unwrap_or(controller), &g.stations),
+            (None, Some(p)) => DeltaMap::link_sums(controller, p),
+            (None, None) => Ok(DeltaMap::identity(controller.m())),
+        }
+    }
+
     /// The identity: the same model for controller and plant.
     pub fn identity(m: usize) -> DeltaMap {
         DeltaMap { groups: (0..m).map(|j| vec![j]).collect(), weights: vec![vec![1.0]; m], plant_m: m }

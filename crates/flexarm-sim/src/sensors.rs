@@ -2,7 +2,8 @@
 //! quantisation (or an encoder's resolution), and each channel at its own rate and latency (a
 //! camera or laser tracker on the end point: `every`, `latency`). The tachometer channel `q_dot`
 //! (Fu §5.3.2) draws its noise after the other three, so adding it leaves their noise sequences
-//! unchanged. A channel at the control rate with no latency (the default) draws its noise every
+//! unchanged. A channel can carry a calibration error (`gain`) and an offset (`bias`), and the
+//! deflection channel can read the plant through strain gauges ([`StrainGauges`]). A channel at the control rate with no latency (the default) draws its noise every
 //! period, as before these options existed; a slower channel draws only when it samples.
 
 use flexarm_control::Measurement;
@@ -35,6 +36,20 @@ pub struct Channel {
     /// (before the first one arrives, the first sample is delivered). Default 0.
     #[serde(default, skip_serializing_if = "is_zero_usize")]
     pub latency: usize,
+    /// A calibration (scale) error: the reading is `gain * truth + bias + noise`, then quantised.
+    /// Default 1 (calibrated). E.g. a strain-gauge bridge calibrated to 2 % is `gain: 1.02`.
+    #[serde(default = "one_f64", skip_serializing_if = "is_one_f64")]
+    pub gain: f64,
+    /// A constant offset (the channel's units), e.g. a strain gauge's zero drift. Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub bias: f64,
+}
+
+fn one_f64() -> f64 {
+    1.0
+}
+fn is_one_f64(v: &f64) -> bool {
+    *v == 1.0
 }
 
 fn one() -> usize {
@@ -56,7 +71,7 @@ pub const MAX_LATENCY: usize = 10_000;
 impl Channel {
     /// A perfect channel.
     pub fn ideal() -> Channel {
-        Channel { noise_std: 0.0, quantum: 0.0, counts_per_rev: 0.0, every: 1, latency: 0 }
+        Channel { noise_std: 0.0, quantum: 0.0, counts_per_rev: 0.0, every: 1, latency: 0, gain: 1.0, bias: 0.0 }
     }
 
     /// The rounding step in use: `quantum`, or `2 pi / counts_per_rev` for an encoder.
@@ -85,6 +100,22 @@ pub struct SensorConfig {
     /// Joint tachometers (measured joint rates); ideal if absent.
     #[serde(default = "Channel::ideal")]
     pub qdot: Channel,
+    /// The deflection channel read through strain gauges ([`StrainGauges`]); absent: the
+    /// controller's coordinates themselves (or, on a finer plant, `crate::reduced`'s rule).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_gauges: Option<StrainGauges>,
+}
+
+/// Strain gauges on the flexible links (`crate::reduced::DeltaMap::strain_gauges`): the gauge of
+/// each of the controller's deflections at a station along its link, reading the bending moment
+/// there, calibrated by a static tip load. The `delta` channel's `gain`, `bias` and noise apply to
+/// the calibrated reading.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrainGauges {
+    /// For each fictitious joint of the controller's model, its gauge's station as a fraction of
+    /// the link's length from its root, in `[0, 1)`.
+    pub stations: Vec<f64>,
 }
 
 impl SensorConfig {
@@ -96,6 +127,7 @@ impl SensorConfig {
             p: Channel::ideal(),
             seed: 0,
             qdot: Channel::ideal(),
+            strain_gauges: None,
         }
     }
 
@@ -116,6 +148,12 @@ impl SensorConfig {
             }
             if ch.every == 0 {
                 return Err(format!("{name}.every = 0: a channel samples every 1 or more periods"));
+            }
+            if !(ch.gain.is_finite() && ch.gain > 0.0) {
+                return Err(format!("{name}.gain = {} must be finite and > 0", ch.gain));
+            }
+            if !ch.bias.is_finite() {
+                return Err(format!("{name}.bias = {} must be finite", ch.bias));
             }
             if ch.latency > MAX_LATENCY {
                 return Err(format!("{name}.latency = {} periods is beyond {MAX_LATENCY}", ch.latency));
@@ -156,8 +194,10 @@ impl Rng {
 
 fn apply(ch: &Channel, rng: &mut Rng, truth: &[f64], out: &mut [f64]) {
     let step = ch.step();
+    // Off (gain 1, bias 0), the reading is the truth bit for bit, as before these options.
+    let scaled = ch.gain != 1.0 || ch.bias != 0.0;
     for (o, &t) in out.iter_mut().zip(truth) {
-        let mut v = t;
+        let mut v = if scaled { ch.gain * t + ch.bias } else { t };
         if ch.noise_std > 0.0 {
             v += ch.noise_std * rng.normal();
         }
