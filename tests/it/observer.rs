@@ -211,3 +211,94 @@ fn the_observer_runs_with_the_law_in_a_hosts_loop() {
         assert_eq!(host.controller().diagnostics(), &tr.diag[(tr.len() - 1) * tr.diag_names.len()..]);
     }
 }
+
+/// A channel's calibration error and offset: the reading is `gain * truth + bias` (noise-free),
+/// and bad values are refused by field.
+#[test]
+fn a_channels_gain_and_bias_scale_and_shift_its_reading() {
+    let base = text("noncollocated");
+    let t = edit::apply(&base, "sensors.delta.gain", "1.02").unwrap();
+    let t = edit::apply(&t, "sensors.delta.bias", "1e-3").unwrap();
+    let t = edit::apply(&t, "sensors.q.bias", "-2e-4").unwrap();
+    let mut case = Case::load_str(&t, scenario_path("noncollocated")).unwrap();
+    let mut st = case.stepper().unwrap();
+    let n = case.model().n();
+    for _ in 0..50 {
+        assert!(st.observe());
+        let (x, y) = (st.plant().x.clone(), st.measurement().clone());
+        assert_eq!(y.delta[0], 1.02 * x[n] + 1e-3);
+        for i in 0..n {
+            assert_eq!(y.q[i], x[i] - 2e-4);
+        }
+        let tau = flexarm_control::Law::step(case.controller_mut(), st.k(), &y, &st.desired()).clone();
+        assert!(st.apply(&tau, Default::default(), &[]));
+    }
+    for (field, value, says) in [
+        ("sensors.delta.gain", "0.0", "delta.gain"),
+        ("sensors.q.gain", "NaN", "q.gain"),
+        ("sensors.p.bias", "inf", "p.bias"),
+    ] {
+        let t = edit::apply(&base, field, value).unwrap();
+        let e = Case::load_str(&t, scenario_path("noncollocated")).err().unwrap().to_string();
+        assert!(e.contains("sensors") && e.contains(says), "{field} = {value}: {e}");
+    }
+}
+
+/// Strain gauges read a design's static deflection under a tip force from the plant's bending
+/// moment at their stations: the plant's and design's static deflections computed independently
+/// (`K^-1 J^T P` through the end point's Jacobian) for beams of 1, 2 and 4 segments on a
+/// 16-segment plant, by the Hencky and chord rules, at several stations. Under another shape the
+/// reading is the moment at the station, not the model's coordinate (a test of the same map).
+#[test]
+fn strain_gauges_read_the_designs_static_deflection_from_the_plants_moment() {
+    use flexarm_dynamics::{self as dy, Data};
+    use flexarm_model::beam::BeamRule;
+    use flexarm_model::generate::beam_on_hub;
+    use flexarm_sim::reduced::DeltaMap;
+    let (EI, rho_A, L, P) = (5.0, 2.0, 1.2, 0.7);
+    let static_delta = |m: &flexarm_model::Model| -> Vec<f64> {
+        let mut d = Data::<f64>::new(m);
+        let J = dy::jacobian(m, &mut d, &nalgebra::DVector::zeros(m.nv())).clone();
+        (0..m.m()).map(|i| J[(1, m.n() + i)] * P / m.stiffness()[i]).collect()
+    };
+    for rule in [BeamRule::Hencky, BeamRule::Chord] {
+        let plant = beam_on_hub(16, rule, EI, rho_A, L, 0.0, 0.0).unwrap();
+        let plant_delta = static_delta(&plant);
+        for (k, stations) in [
+            (1usize, vec![0.0]),
+            (1, vec![0.4]),
+            (2, vec![0.0, 0.5]),
+            (2, vec![0.1, 0.7]),
+            (4, vec![0.0, 0.25, 0.5, 0.75]),
+        ] {
+            let design = beam_on_hub(k, rule, EI, rho_A, L, 0.0, 0.0).unwrap();
+            let map = DeltaMap::strain_gauges(&design, &plant, &stations).unwrap();
+            assert!(map.groups.iter().all(|g| g.len() == 1), "one plant spring per gauge");
+            let mut read = vec![0.0; k];
+            map.reduce(&plant_delta, &mut read);
+            let own = static_delta(&design);
+            for j in 0..k {
+                assert!((read[j] / own[j] - 1.0).abs() < 1e-12, "{rule:?}, {stations:?}: {read:?} vs {own:?}");
+            }
+        }
+    }
+    // One model for both: a gauge at the spring reads the spring.
+    let one = beam_on_hub(1, BeamRule::Hencky, EI, rho_A, L, 0.0, 0.0).unwrap();
+    assert_eq!(DeltaMap::strain_gauges(&one, &one, &[0.0]).unwrap(), DeltaMap::identity(1));
+    // Bending near the tip only is not a tip-load shape: the root gauge of a one-segment design
+    // sees none of it (the total-bending map would read all of it).
+    let plant = beam_on_hub(4, BeamRule::Hencky, EI, rho_A, L, 0.0, 0.0).unwrap();
+    let map = DeltaMap::strain_gauges(&one, &plant, &[0.0]).unwrap();
+    let mut read = [0.0];
+    map.reduce(&[0.0, 0.0, 0.0, 0.01], &mut read);
+    assert_eq!(read[0], 0.0);
+    // A uniform bending (the same angle at every spring): the calibration K_root / K_design = 4
+    // here, so the root gauge reads 4 x 0.01, the total bending, by coincidence of the Hencky rule.
+    map.reduce(&[0.01; 4], &mut read);
+    assert!((read[0] - 0.04).abs() < 1e-15, "{read:?}");
+    // Refusals name the field.
+    for (stations, says) in [(vec![], "one per fictitious joint"), (vec![1.0], "[0, 1)"), (vec![f64::NAN], "[0, 1)")] {
+        let e = DeltaMap::strain_gauges(&one, &plant, &stations).unwrap_err().to_string();
+        assert!(e.contains("sensors.strain_gauges") && e.contains(says), "{stations:?}: {e}");
+    }
+}

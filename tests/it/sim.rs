@@ -422,6 +422,7 @@ fn sensors_add_seeded_noise_and_quantisation() {
         p: sim::Channel { noise_std: 1e-3, ..sim::Channel::ideal() },
         seed: 42,
         qdot: sim::Channel::ideal(),
+        strain_gauges: None,
     };
     let x = dv(&[0.123456, 0.987654, 0.01]);
     let p = dv(&[0.7, 0.0]);
@@ -459,6 +460,7 @@ fn slow_late_channels_and_encoders_deliver_what_a_real_sensor_would() {
         p: sim::Channel { every: 3, latency: 2, ..sim::Channel::ideal() },
         seed: 1,
         qdot: sim::Channel { latency: 1, ..sim::Channel::ideal() },
+        strain_gauges: None,
     };
     cfg.validate().unwrap();
     let (mut rng, mut lines) = (Rng::new(1), SensorState::new(&cfg, 2, 1, 2));

@@ -724,3 +724,61 @@ pub fn spillover_safe_study(root: &Path, out: &Path, json_out: &mut serde_json::
     );
     Ok(s)
 }
+
+/// Strain gauges instead of the chord map (issue 30): the spillover-safe composite variant reading
+/// link 1's deflections from strain gauges at its design springs' stations (what a real arm can
+/// measure), raw and through an extended Kalman filter, beside the same variant reading the
+/// plant's chords (which no sensor gives), on the 2-16-segment plants (undamped, and with 1 %
+/// damping). Writes `strain_gauges` into `json_out` (new key) and reads `spillover_safe`'s goal.
+pub fn strain_gauge_study(root: &Path, json_out: &mut serde_json::Map<String, Value>) -> Result<String> {
+    use flexarm_model::generate::two_link_beam_arm_damped;
+    use flexarm_sim::metrics::RunMetrics;
+    const ZETA: f64 = 0.01;
+    const NS: [usize; 4] = [2, 4, 8, 16];
+    let variants = [
+        "two_link_beam_arm_composite_fine",
+        "two_link_beam_arm_composite_gauges",
+        "two_link_beam_arm_composite_gauges_kalman",
+    ];
+    let goal = json_out
+        .get("spillover_safe")
+        .and_then(|v| v["goal_max_err_pct"].as_f64())
+        .context("the spillover-safe study runs first")?;
+    let mut s = format!(
+        "\n### Strain gauges instead of the chord map\n\nThe spillover-safe composite variant reads the plant's chords, which no sensor gives. Here its deflections come from strain gauges on link 1, one at each design spring's station (the root and mid-link), each reading the plant's bending moment there, calibrated by a static tip load (`sensors.strain_gauges`, `flexarm_sim::reduced::DeltaMap::strain_gauges`; exact for a static tip load, a test). `two_link_beam_arm_composite_gauges.ron` is the variant with the gauges and nothing else changed; `two_link_beam_arm_composite_gauges_kalman.ron` adds an extended Kalman filter on the two-segment design (`observer`). Neither was tuned to this table. Cells: max end-point error (% of the radius), or the divergence; the goal is {goal:.3} %.\n\n| plant (link 1) | chords (the oracle) | 1 % damping | gauges | 1 % damping | gauges + Kalman filter | 1 % damping |\n|---|---|---|---|---|---|---|\n"
+    );
+    let mut cells: Vec<Vec<String>> = NS.iter().map(|_| Vec::new()).collect();
+    let mut var_json = Vec::new();
+    for v in variants {
+        let (sc, design, _) = flexarm_sim::Scenario::load_with_plant(root.join(format!("models/scenarios/{v}.ron")))?;
+        let mut rows = Vec::new();
+        for (i, &N) in NS.iter().enumerate() {
+            for zeta in [0.0, ZETA] {
+                let plant = two_link_beam_arm_damped(N, 100.0, None, 0.0, zeta)?;
+                let mut sc = sc.clone();
+                sc.plant_model = None;
+                let tr = flexarm_sim::Case::new(sc.clone(), design.clone(), Some(plant.clone()))?.run()?;
+                let mt = RunMetrics::of(&tr, &sc.trajectory, plant.task_space());
+                let div = tr.divergence.as_ref().map(|d| d.t);
+                cells[i].push(match div {
+                    Some(t) => format!("diverges at t = {t:.2} s"),
+                    None => format!("{:.2}", mt.max_pos_err_pct_of_path),
+                });
+                rows.push(json!({"N": N, "damping_zeta": zeta, "diverged_at": div,
+                    "max_err_pct": if div.is_none() { json!(mt.max_pos_err_pct_of_path) } else { Value::Null },
+                    "within_goal": div.is_none() && mt.max_pos_err_pct_of_path <= goal}));
+            }
+        }
+        let stations = sc.sensors.strain_gauges.as_ref().map(|g| g.stations.clone());
+        var_json.push(json!({"scenario": v, "stations": stations, "observer": sc.observer.is_some(), "rows": rows}));
+    }
+    for (i, &N) in NS.iter().enumerate() {
+        let _ = writeln!(s, "| {N} segments | {} |", cells[i].join(" | "));
+    }
+    s.push_str("\nWhat the chord map hid: measured as a real arm measures it, the variant's fast control sees the plant's higher modes, which the root and mid-link moments carry and the chords average out. The two-segment plant has no higher modes, and there the gauges do well; the filter keeps the law running on every plant, at a few times the error. docs/reproduction.md reads the table.\n");
+    json_out.insert(
+        "strain_gauges".into(),
+        json!({"goal_max_err_pct": goal, "plants_N": NS, "damping_zeta": ZETA, "variants": var_json}),
+    );
+    Ok(s)
+}

@@ -330,6 +330,8 @@ pub fn run(out: &Path, quotes: crate::quotes::Mode) -> Result<()> {
     beam_section.push_str(&crate::beam::spillover_study(&root, &mut reduced_json)?);
     eprintln!("[beam] spillover-safe variants: two-segment chord designs with a washout");
     beam_section.push_str(&crate::beam::spillover_safe_study(&root, out, &mut reduced_json)?);
+    eprintln!("[beam] strain gauges instead of the chord map");
+    beam_section.push_str(&crate::beam::strain_gauge_study(&root, &mut reduced_json)?);
     beam_section.push_str(&crate::beam::tube_study(&beam_runs, &mut reduced_json)?);
     eprintln!("[robustness] the paper's laws over {} plants with errors each", crate::robustness::SAMPLES);
     let mut robustness_json = serde_json::Map::new();

@@ -266,10 +266,13 @@ def test_a_python_controller_in_the_loop_gives_the_built_in_run(name):
         assert np.array_equal(getattr(tr, a), getattr(ref, a)), f"{name}: {a}"
 
 
-@pytest.mark.parametrize("name", ["collocated", "adaptive", "puma560_3j_computed_torque", "puma560_rmfc", "adaptive_robust"])
+@pytest.mark.parametrize(
+    "name", ["collocated", "adaptive", "puma560_3j_computed_torque", "puma560_rmfc", "adaptive_robust", "noncollocated_robust"]
+)
 def test_a_plant_stepped_with_the_built_in_controllers_torques_gives_the_run(name):
     """Your own loop around `Scenario.plant()`: stepped with the built-in controller's torques it
-    records the built-in run bitwise."""
+    records the built-in run bitwise. The plant gives the raw sensors; a scenario's observer
+    (`noncollocated_robust`: an extended Kalman filter) is part of `Scenario.controller()`."""
     s = flexarm.Scenario.load(SCENARIOS / f"{name}.ron")
     ref = s.run()
     plant, ctl = s.plant(), s.controller()
@@ -559,3 +562,26 @@ def test_state_space_helper_names_the_signals():
     s = flexarm.Dynamics(m).state_space([0.3, 1.2, 0.0], [0, 0, 0], [0, 0], outputs=["q1", "end_point"])
     assert isinstance(s, control.StateSpace)
     assert s.input_labels == ["tau_q1", "tau_q2"] and s.output_labels == ["q1", "end_point_x", "end_point_y"]
+
+
+def test_an_observer_scenario_reads_and_records_its_estimate():
+    """`noncollocated_robust`: the composite law behind an extended Kalman filter. The estimate is
+    in the diagnostics (`xhat.*`), within half the sensors' noise of the true coordinates; the raw
+    end-point reading stays in `p_meas`."""
+    s = flexarm.Scenario.load(SCENARIOS / "noncollocated_robust.ron")
+    tr = s.run()
+    names = list(tr.diag_names)
+    i = names.index("xhat.q1")
+    nv = tr.n + tr.m
+    assert names[i : i + 2 * nv] == ["xhat.q1", "xhat.q2", "xhat.delta1", "xhat.q1_dot", "xhat.q2_dot", "xhat.delta1_dot"]
+    est = tr.diag[20:, i : i + nv]
+    err = np.sqrt(np.mean((est - tr.x[20:]) ** 2))
+    raw = np.sqrt(np.mean((tr.p_meas - tr.p) ** 2))
+    assert 1.5e-4 < raw < 2.5e-4, raw
+    assert err < 0.5 * 2e-4, err
+    with pytest.raises(flexarm.ScenarioError, match="observer.accel_std_q"):
+        s.set("observer", "Some(Kalman((accel_std_q: -0.1, accel_std_delta: 1.0)))")
+    with pytest.raises(flexarm.ScenarioError, match="sensors.strain_gauges"):
+        s.set("sensors.strain_gauges", "Some((stations: [1.5]))")
+    s.set("observer", "Some(Luenberger((pole: Discrete(0.8))))")
+    assert s.run().divergence is None

@@ -101,11 +101,8 @@ fn stations_of(model: &Model) -> Vec<(f64, f64)> {
                 at.push((b.coord.0 - n, s));
             }
         }
-        let length = if end < bodies.len() {
-            s + bodies[end].origin_pos.norm()
-        } else {
-            s + model.end_point().offset.norm()
-        };
+        let length =
+            if end < bodies.len() { s + bodies[end].origin_pos.norm() } else { s + model.end_point().offset.norm() };
         for (k, s) in at {
             out[k] = (s, length);
         }
