@@ -505,3 +505,102 @@ fn implicit_springs_are_stable_and_second_order_on_a_fine_beam() {
     let (count, _) = crate::alloc::allocations(|| p.hold(&tau, 1e-3, 10));
     assert_eq!(count, 0);
 }
+
+/// The tip-body frequency equation (`clamped_tip_body_roots`) against results obtained otherwise:
+/// its limits (the clamped-free roots, the tip-mass equation `1 + c ch + mu x (c sh - s ch) = 0`
+/// and its tabulated first root 1.24792 at mu = 1), and the lumped limits of a heavy tip body on
+/// a light beam (a mass on the cantilever's tip stiffness `3EI/L^3`: `x^4 -> 3 / mu`; a rotary
+/// inertia on its tip rotation stiffness `EI/L`, the tip free to translate: `x^4 -> 1 / j`).
+#[test]
+fn the_tip_body_frequency_equation_has_its_limits() {
+    use flexarm_model::beam::clamped_tip_body_roots;
+    let cf = clamped_tip_body_roots(0.0, 0.0, 3);
+    for (r, e) in cf.iter().zip(CLAMPED_FREE_BETA_L) {
+        assert!((r - e).abs() < 1e-9, "clamped-free: {cf:?}");
+    }
+    for mu in [0.5f64, 1.0, 5.0, 12.0] {
+        for x in clamped_tip_body_roots(mu, 0.0, 3) {
+            let (s, c, sh, ch) = (x.sin(), x.cos(), x.sinh(), x.cosh());
+            let residual = (1.0 + c * ch + mu * x * (c * sh - s * ch)) / ch;
+            assert!(residual.abs() < 1e-9, "mu {mu}: x {x}, residual {residual:e}");
+        }
+    }
+    assert!((clamped_tip_body_roots(1.0, 0.0, 1)[0] - 1.24792).abs() < 1e-5);
+    let heavy = clamped_tip_body_roots(1e4, 0.0, 1)[0];
+    assert!((heavy.powi(4) * 1e4 / 3.0 - 1.0).abs() < 1e-3, "mu = 1e4: x^4 mu / 3 = {}", heavy.powi(4) * 1e4 / 3.0);
+    let spinning = clamped_tip_body_roots(0.0, 1e4, 1)[0];
+    assert!((spinning.powi(4) * 1e4 - 1.0).abs() < 1e-3, "j = 1e4: x^4 j = {}", spinning.powi(4) * 1e4);
+    // A tip body lowers every mode.
+    let loaded = clamped_tip_body_roots(2.0, 0.5, 3);
+    assert!(loaded.iter().zip(CLAMPED_FREE_BETA_L).all(|(l, f)| *l < f), "{loaded:?}");
+}
+
+/// A cantilever carrying a tip body (the paper's link: EI = 100 N m^2, rho_A = 20 kg/m, L = 0.5 m;
+/// tip mass ratios M/(rho_A L) 0-20, tip inertia ratios J/(rho_A L^3) 0.1-10), every clamped mode
+/// below 100 Hz against `clamped_tip_body_roots`: Hencky's chain converges only like 1/N where the
+/// tip rotates (fitted order <= 1.2, about 12 % high on mode 2 at N = 8), `HenckyTip` (the end
+/// correction: a half-segment spring at the free end) like 1/N^2 (order >= 1.8), within 1 % on
+/// mode 1 and 1.5 % on mode 2 at N = 8. Not within 1 % on every mode below 100 Hz at N = 8, the
+/// issue's goal: modes 3 and 4 (200 and 550 rad/s) are 4.6 % and 7.4 % low, as Hencky's chain is
+/// without a tip body (3.9 % on mode 3): eight segments resolve them that well.
+#[test]
+fn the_tip_body_rule_is_second_order_where_hencky_is_first() {
+    use flexarm_model::beam::clamped_tip_body_roots;
+    use flexarm_model::generate::beam_with_tip_body;
+    let (EI, rho_A, L): (f64, f64, f64) = (100.0, 20.0, 0.5);
+    let scale = (EI / (rho_A * L.powi(4))).sqrt();
+    let ns = [8usize, 16, 32];
+    let mut worst8 = [0.0f64; 4];
+    for mu in [0.0f64, 1.0, 5.0, 12.0, 20.0] {
+        for j in [0.1f64, 1.0, 10.0] {
+            let exact: Vec<f64> = clamped_tip_body_roots(mu, j, 8)
+                .iter()
+                .map(|x| x * x * scale)
+                .filter(|w| *w < 200.0 * std::f64::consts::PI)
+                .collect();
+            let errors = |rule: BeamRule| -> Vec<Vec<f64>> {
+                ns.iter()
+                    .map(|&N| {
+                        let m =
+                            beam_with_tip_body(N, rule, EI, rho_A, L, mu * rho_A * L, j * rho_A * L.powi(3)).unwrap();
+                        let md = modes(&m, &DVector::zeros(m.nv()), Joints::Locked).unwrap();
+                        exact.iter().zip(md.omega.iter()).map(|(e, w)| w / e - 1.0).collect()
+                    })
+                    .collect()
+            };
+            let order = |e: &[Vec<f64>], k: usize| {
+                let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
+                let ys: Vec<f64> = e.iter().map(|e| e[k].abs().ln()).collect();
+                let (mx, my) = (xs.iter().sum::<f64>() / 3.0, ys.iter().sum::<f64>() / 3.0);
+                -xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+                    / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+            };
+            let (hencky, tip) = (errors(BeamRule::Hencky), errors(BeamRule::HenckyTip));
+            for k in 0..exact.len() {
+                let (oh, ot) = (order(&hencky, k), order(&tip, k));
+                println!(
+                    "mu {mu} j {j} mode {} ({:.1} rad/s): Hencky {:+.4} order {oh:.2}; HenckyTip {:+.4} order {ot:.2}",
+                    k + 1,
+                    exact[k],
+                    hencky[0][k],
+                    tip[0][k]
+                );
+                assert!(ot >= 1.8, "HenckyTip, mu {mu} j {j} mode {}: order {ot}", k + 1);
+                if k >= 1 {
+                    // Where the tip rotates in the mode, Hencky is first order.
+                    assert!(oh <= 1.2, "Hencky, mu {mu} j {j} mode {}: order {oh}", k + 1);
+                }
+                worst8[k.min(3)] = worst8[k.min(3)].max(tip[0][k].abs());
+            }
+        }
+    }
+    println!("HenckyTip, worst |error| at N = 8 by mode: {worst8:.4?}");
+    assert!(worst8[0] < 0.01 && worst8[1] < 0.015, "{worst8:?}");
+    assert!(worst8[2] < 0.05 && worst8[3] < 0.08, "{worst8:?}");
+    // A point mass at the tip gives the tip spring no inertia: refused, naming the rule.
+    let e = beam_with_tip_body(8, BeamRule::HenckyTip, EI, rho_A, L, 5.0, 0.0).unwrap_err().to_string();
+    assert!(e.contains("rule") && e.contains("no rotary inertia"), "{e}");
+    // With no tip body Hencky's chain is second order (the clamped-free test); HenckyTip needs a body.
+    let e = beam_on_hub(8, BeamRule::HenckyTip, EI, rho_A, L, 0.0, 0.0).unwrap_err().to_string();
+    assert!(e.contains("rule"), "{e}");
+}

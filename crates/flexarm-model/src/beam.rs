@@ -45,6 +45,13 @@ pub enum BeamRule {
     /// Root `(2EI/l) / (1 - l/(3L))`, inner `EI/l`: the segment ends on the beam under a tip
     /// force (for design models; see the module documentation).
     Chord,
+    /// Hencky's chain with an end correction for a link that carries a body at its tip (the next
+    /// joint's motor and hub, a payload): a spring `2EI/l` at the free end too, for the half
+    /// segment there, so that a tip moment bends the chain by `M L / EI` as the beam (Hencky's
+    /// misses `M l / 2EI`: an error of order `1/N` in the modes where the tip body rotates). The
+    /// body beyond the tip needs rotary inertia about each bending axis (a point mass alone would
+    /// leave the tip spring without inertia: refused, use `Hencky`, which is second order then).
+    HenckyTip,
 }
 
 /// Structural damping of the generated springs.
@@ -296,7 +303,7 @@ pub(crate) fn expand(
         let I_across = ms * l * l / 12.0;
         let I = (nalgebra::Matrix3::identity() - u * u.transpose()) * I_across;
         let (k_root_f, k_inner_f) = match b.rule {
-            BeamRule::Hencky => (2.0, 1.0),
+            BeamRule::Hencky | BeamRule::HenckyTip => (2.0, 1.0),
             BeamRule::Uniform => (1.0, 1.0),
             // l/(3L) = 1/(3N).
             BeamRule::Chord => (2.0 * (3 * b.segments) as f64 / (3 * b.segments - 1) as f64, 1.0),
@@ -358,11 +365,65 @@ pub(crate) fn expand(
             }
             new_links.push(link(seg, ms, u * (l / 2.0), I));
         }
-        // Re-parent the link's children to the segment where they sit.
+        // HenckyTip: a node at the free end, its springs `2 stiff / l`, carrying what sits at the tip.
+        let tip_node = if b.rule == BeamRule::HenckyTip {
+            let Some(c) = end_child else {
+                return Err(bad("rule", "HenckyTip needs a child joint at the beam's tip (a body it carries)".into()));
+            };
+            let beyond = rotary_inertia_beyond(robot, c, &[a1, a2]);
+            if let Some(i) = beyond.iter().position(|&j| !(j > 1e-12)) {
+                return Err(bad(
+                    "rule",
+                    format!(
+                        "HenckyTip: the body beyond the tip has no rotary inertia about bending axis {} ({:.3e} kg m^2), so the tip spring would carry no inertia; use Hencky (second order without a tip moment)",
+                        i + 1,
+                        beyond[i]
+                    ),
+                ));
+            }
+            let mut planes: Vec<(&str, Vector3<f64>, f64)> = vec![("bend1", a1, b.EI)];
+            if let Some(EI2) = b.EI_2 {
+                planes.push(("bend2", a2, EI2));
+            }
+            if let Some(GJ) = b.GJ {
+                planes.push(("twist", u, GJ));
+            }
+            let mut prev = format!("{}_seg{}", b.link, N - 1);
+            for (pi, (tag, ax, stiff)) in planes.iter().enumerate() {
+                let child = format!("{}_tip_{tag}", b.link);
+                let name = format!("{}_{tag}_tip", b.link);
+                new_joints.push(spring(
+                    name.clone(),
+                    &prev,
+                    &child,
+                    if pi == 0 { u * l } else { Vector3::zeros() },
+                    *ax,
+                ));
+                let k = 2.0 * stiff / l;
+                desc.fictitious.push(FictitiousJoint { joint: name.clone(), stiffness: k, damping: beta * k });
+                joints.push(name);
+                new_links.push(link(child.clone(), 0.0, Vector3::zeros(), nalgebra::Matrix3::zeros()));
+                desc.massless_links.push(child.clone());
+                prev = child;
+            }
+            Some(prev)
+        } else {
+            None
+        };
+        // Re-parent the link's children to the segment where they sit (with a tip node, what sits
+        // at the tip goes on it).
         for &c in &children {
             let j = &mut robot.joints[c];
             let o = Vector3::from(j.origin.xyz.0);
             let along = o.dot(&u);
+            if let Some(tip) = &tip_node
+                && (along - length).abs() <= 1e-9 * (1.0 + length)
+            {
+                let local = o - u * length;
+                j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
+                j.parent.link = tip.clone();
+                continue;
+            }
             let s = ((along / l).floor().max(0.0) as usize).min(N - 1);
             let local = o - u * (s as f64 * l);
             j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
@@ -371,9 +432,14 @@ pub(crate) fn expand(
         if let (Some(c), Some(len)) = (end_child, b.length) {
             // A declared length moves the end joint to the beam's tip.
             let j = &mut robot.joints[c];
-            let local = u * (len - (N - 1) as f64 * l);
-            j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
-            j.parent.link = format!("{}_seg{}", b.link, N - 1);
+            if let Some(tip) = &tip_node {
+                j.origin.xyz = urdf_rs::Vec3([0.0; 3]);
+                j.parent.link = tip.clone();
+            } else {
+                let local = u * (len - (N - 1) as f64 * l);
+                j.origin.xyz = urdf_rs::Vec3([local.x, local.y, local.z]);
+                j.parent.link = format!("{}_seg{}", b.link, N - 1);
+            }
         }
         robot.links.extend(new_links);
         robot.joints.extend(new_joints);
@@ -390,6 +456,81 @@ pub(crate) fn expand(
         });
     }
     Ok((desc, infos))
+}
+
+/// The rotary inertia about each of `axes` (through the origin of joint `joint`, in the beam link's
+/// axes at zero joint angles) of everything beyond that joint: each link's inertia about its centre
+/// plus its mass times the squared distance of its centre from the axis.
+fn rotary_inertia_beyond(robot: &urdf_rs::Robot, joint: usize, axes: &[Vector3<f64>]) -> Vec<f64> {
+    use nalgebra::{Matrix3, Rotation3};
+    let rot = |rpy: [f64; 3]| *Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix();
+    let mut out = vec![0.0; axes.len()];
+    // (link, rotation and position of its frame in the joint's frame); the joint's own rotation
+    // (its origin's rpy) turns the joint frame relative to the beam link.
+    let j0 = &robot.joints[joint];
+    let R0 = rot(j0.origin.rpy.0);
+    let mut stack: Vec<(String, Matrix3<f64>, Vector3<f64>)> = vec![(j0.child.link.clone(), R0, Vector3::zeros())];
+    while let Some((name, R, p)) = stack.pop() {
+        if let Some(lk) = robot.links.iter().find(|l| l.name == name) {
+            let m = lk.inertial.mass.value;
+            let i = &lk.inertial.inertia;
+            let Ic = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            let Ri = R * rot(lk.inertial.origin.rpy.0);
+            let c = p + R * Vector3::from(lk.inertial.origin.xyz.0);
+            for (o, a) in out.iter_mut().zip(axes) {
+                let a = a.normalize();
+                let r_perp = c - a * c.dot(&a);
+                *o += (Ri.transpose() * a).dot(&(Ic * (Ri.transpose() * a))) + m * r_perp.norm_squared();
+            }
+        }
+        for j in robot.joints.iter().filter(|j| j.parent.link == name) {
+            stack.push((j.child.link.clone(), R * rot(j.origin.rpy.0), p + R * Vector3::from(j.origin.xyz.0)));
+        }
+    }
+    out
+}
+
+/// The first `count` roots `x = beta L` of the frequency equation of a uniform cantilever (clamped
+/// at `x = 0`) carrying at its free end a body of mass `M = mass_ratio rho_A L` (its centre at the
+/// tip) and rotary inertia `J = inertia_ratio rho_A L^3` about the bending axis. With
+/// `y = A (cos bx - cosh bx) + B (sin bx - sinh bx)` (clamped: `y(0) = y'(0) = 0`), the tip
+/// conditions `EI y''(L) = J omega^2 y'(L)` (the body's rotation) and `EI y'''(L) = -M omega^2
+/// y(L)` (its translation), with `omega^2 = b^4 EI / rho_A`, give for `(A, B)`
+/// `[[-(c + ch) + j x^3 (s + sh), -(s + sh) - j x^3 (c - ch)], [(s - sh) + mu x (c - ch), -(c + ch) + mu x (s - sh)]]`,
+/// whose determinant vanishes. Its limits: the clamped-free roots (`mu = j = 0`: `2 (1 + c ch)`)
+/// and the tip-mass equation `1 + c ch + mu x (c sh - s ch) = 0` (`j = 0`). Frequencies
+/// `omega = x^2 sqrt(EI / (rho_A L^4))`. Found by a sign scan (step 1e-3) and bisection on `x` in
+/// (0.01, 40); the determinant is scaled by `cosh^2 x` so that it stays finite.
+pub fn clamped_tip_body_roots(mass_ratio: f64, inertia_ratio: f64, count: usize) -> Vec<f64> {
+    let (mu, j) = (mass_ratio, inertia_ratio);
+    let det = |x: f64| {
+        let (s, c, sh, ch) = (x.sin(), x.cos(), x.sinh(), x.cosh());
+        let x3 = x * x * x;
+        let a11 = -(c + ch) + j * x3 * (s + sh);
+        let a12 = -(s + sh) - j * x3 * (c - ch);
+        let a21 = (s - sh) + mu * x * (c - ch);
+        let a22 = -(c + ch) + mu * x * (s - sh);
+        (a11 * a22 - a12 * a21) / (ch * ch)
+    };
+    let mut out = Vec::new();
+    let (mut x, dx) = (0.01, 1e-3);
+    let mut f = det(x);
+    while out.len() < count && x < 40.0 {
+        let x2 = x + dx;
+        let f2 = det(x2);
+        if f.signum() != f2.signum() {
+            let (mut a, mut b) = (x, x2);
+            let fa = f;
+            for _ in 0..100 {
+                let m = 0.5 * (a + b);
+                if det(m).signum() == fa.signum() { a = m } else { b = m }
+            }
+            out.push(0.5 * (a + b));
+        }
+        x = x2;
+        f = f2;
+    }
+    out
 }
 
 /// The first `count` roots `x = beta L` of the frequency equation of a uniform beam clamped to a

@@ -147,6 +147,40 @@ pub fn beam_on_hub(
     Model::from_strs(&ron, &urdf, Sources { ron: "<beam on hub>.ron", urdf: "<beam on hub>.urdf" })
 }
 
+/// A uniform cantilever carrying a tip body: [`beam_on_hub`]'s beam (hub `q1`, reflected inertia
+/// 1 kg m^2, to be locked for the clamped modes) with a body of mass `M` (kg, its centre at the
+/// beam's end) and rotary inertia `J` (kg m^2, about every axis through its centre) on a fixed
+/// joint at the tip, the end point there, no gravity: the test article of the tip-body rule
+/// ([`crate::beam::BeamRule::HenckyTip`], [`crate::beam::clamped_tip_body_roots`]).
+#[allow(non_snake_case)]
+pub fn beam_with_tip_body(
+    N: usize,
+    rule: crate::beam::BeamRule,
+    EI: f64,
+    rho_A: f64,
+    L: f64,
+    M: f64,
+    J: f64,
+) -> Result<Model, ModelError> {
+    let urdf = format!(
+        r#"<robot name="beam_with_tip_body">
+  <link name="base"/>
+  <joint name="q1" type="continuous"><parent link="base"/><child link="beam"/><axis xyz="0 0 1"/></joint>
+  <link name="beam"/>
+  <joint name="tip_mount" type="fixed"><parent link="beam"/><child link="tip_body"/><origin xyz="{L} 0 0"/></joint>
+  <link name="tip_body"><inertial><origin xyz="0 0 0"/><mass value="{M}"/><inertia ixx="{J}" ixy="0" ixz="0" iyy="{J}" iyz="0" izz="{J}"/></inertial></link>
+  <joint name="tip_joint" type="fixed"><parent link="tip_body"/><child link="tip"/><origin xyz="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>"#
+    );
+    let ron = format!(
+        r#"ModelDescription(name: "beam_with_tip_body", urdf: "beam_with_tip_body.urdf", end_point: (link: "tip"), task_space: PlanarXY,
+            gravity: (0.0, 0.0, 0.0), actuators: [(joint: "q1", reflected_inertia: 1.0)],
+            beams: [(link: "beam", segments: {N}, EI: {EI}, rho_A: Some({rho_A}), rule: {rule:?})])"#
+    );
+    Model::from_strs(&ron, &urdf, Sources { ron: "<beam with tip body>.ron", urdf: "<beam with tip body>.urdf" })
+}
+
 /// URDF and RON text of a long rigid chain of `n` revolute joints for scaling studies: joint
 /// axes cycling z, y, x, links uniform rods of length `1/n` m and mass `1/n` kg along x (radius
 /// 1 cm), joint origins at the previous link's end, task `Position` at the last link's end, no
