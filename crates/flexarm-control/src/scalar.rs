@@ -169,6 +169,24 @@ impl<T: Real, L: Law<T>> Law<f64> for InScalar<T, L> {
         if self.refused {
             return &self.io.tau;
         }
+        // In f64 the boundary is the identity: the law reads the caller's measurement and reference
+        // and its torque is returned as it is, without the copies (rates present; the wrench as
+        // given, six values or none, as `Measurement::wrench` promises a law).
+        if core::any::TypeId::of::<T>() == core::any::TypeId::of::<f64>()
+            && y.qdot.len() == y.q.len()
+            && (y.wrench.is_empty() || y.wrench.len() == 6)
+        {
+            let same = "T is f64";
+            fn as_t<'a, T: Real>(v: &'a DVector<f64>) -> &'a DVector<T> {
+                (v as &dyn core::any::Any).downcast_ref().expect("T is f64")
+            }
+            let any = as_t::<T>;
+            let joint = d.joint.map(|j| (j as &dyn core::any::Any).downcast_ref::<JointDesired<T>>().expect(same));
+            let d_t = Desired { next: any(d.next), now: any(d.now), prev: any(d.prev), joint };
+            let y_t: &Measurement<T> = (y as &dyn core::any::Any).downcast_ref().expect(same);
+            let out = self.law.step(k, y_t, &d_t);
+            return (out as &dyn core::any::Any).downcast_ref::<DVector<f64>>().expect(same);
+        }
         self.io.load(y, d);
         let out = self.law.step(k, &self.io.y, &self.io.desired());
         self.io.store(out)
