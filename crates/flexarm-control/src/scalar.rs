@@ -177,7 +177,7 @@ impl<T: Real, L: Law<T>> Law<f64> for InScalar<T, L> {
             && (y.wrench.is_empty() || y.wrench.len() == 6)
         {
             let same = "T is f64";
-            fn as_t<'a, T: Real>(v: &'a DVector<f64>) -> &'a DVector<T> {
+            fn as_t<T: Real>(v: &DVector<f64>) -> &DVector<T> {
                 (v as &dyn core::any::Any).downcast_ref().expect("T is f64")
             }
             let any = as_t::<T>;
