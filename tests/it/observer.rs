@@ -302,3 +302,60 @@ fn strain_gauges_read_the_designs_static_deflection_from_the_plants_moment() {
         assert!(e.contains("sensors.strain_gauges") && e.contains(says), "{stations:?}: {e}");
     }
 }
+
+/// The extended filter's covariance on the arm held still converges to the steady solution of the
+/// discrete Riccati equation of the arm linearised there, computed independently: `Phi = e^(A T)`
+/// exactly (`zero_order_hold` of `linearise`, not the filter's RK4 polynomial), the end point's
+/// rows from `linearise`'s `C_p`, the DARE by `dare_filter`'s doubling (not the filter's recursion).
+#[test]
+fn the_filters_steady_covariance_is_the_riccati_solution_of_the_linearised_arm() {
+    use flexarm_estimation::kalman::dare_filter;
+    let mut base = text("noncollocated_robust");
+    base = edit::apply(&base, "trajectory.path.turns", "0.0").unwrap();
+    base = edit::apply(&base, "trajectory.duration", "3.0").unwrap();
+    // Noise-free sensors: the plant stays exactly at its equilibrium, the linearisation point.
+    for ch in ["q", "delta", "p"] {
+        base = edit::apply(&base, &format!("sensors.{ch}.noise_std"), "0.0").unwrap();
+    }
+    let mut case = load(&base).unwrap();
+    let mut st = case.stepper().unwrap();
+    let (sc, model) = (case.scenario().clone(), case.model().clone());
+    let mut observed = Observed::new(case.controller_mut(), for_scenario(&model, &sc).unwrap().unwrap(), &[], false);
+    let mut tau = nalgebra::DVector::zeros(model.n());
+    while st.k() < 400 && st.observe() {
+        let k = st.k();
+        tau.copy_from(observed.step(k, st.measurement(), &st.desired()));
+        assert!(st.apply(&tau, observed.report(), &[]));
+    }
+    let P_filter = observed.observer().covariance().unwrap().clone();
+    // The independent solution at the state the filter last predicted from.
+    let nv = model.nv();
+    let s = observed.observer().estimate().clone();
+    let (x, v) = (s.rows(0, nv).into_owned(), s.rows(nv, nv).into_owned());
+    let lin = flexarm_dynamics::linear::linearise(&model, &x, &v, &tau);
+    let (Phi, _) = flexarm_dynamics::linear::zero_order_hold(&lin.A, &lin.B, sc.T);
+    let (n, m, dim) = (model.n(), model.m(), lin.C_p.nrows());
+    let mut H = nalgebra::DMatrix::zeros(n + m + dim, 2 * nv);
+    for i in 0..nv {
+        H[(i, i)] = 1.0;
+    }
+    H.view_mut((nv, 0), (dim, 2 * nv)).copy_from(&lin.C_p);
+    let R = nalgebra::DMatrix::from_diagonal_element(n + m + dim, n + m + dim, 4e-8);
+    let (T, aq, ad) = (sc.T, 0.1f64, 1.0f64);
+    let mut Q = nalgebra::DMatrix::zeros(2 * nv, 2 * nv);
+    for i in 0..nv {
+        let w = if i < n { aq * aq } else { ad * ad };
+        Q[(i, i)] = w * T.powi(4) / 4.0;
+        Q[(i, nv + i)] = w * T.powi(3) / 2.0;
+        Q[(nv + i, i)] = w * T.powi(3) / 2.0;
+        Q[(nv + i, nv + i)] = w * T * T;
+    }
+    let P_dare = dare_filter(&Phi, &H, &Q, &R, 80).expect("the DARE converges");
+    let rel = (&P_filter - &P_dare).norm() / P_dare.norm();
+    println!("|P_filter - P_dare| / |P_dare| = {rel:.3e}");
+    assert!(rel < 1e-3, "the filter's steady covariance is {rel:.3e} off the Riccati solution");
+    // Designed for another noise, it is not.
+    let R10 = &R * 100.0;
+    let P_other = dare_filter(&Phi, &H, &Q, &R10, 80).unwrap();
+    assert!((&P_filter - &P_other).norm() / P_other.norm() > 0.1);
+}

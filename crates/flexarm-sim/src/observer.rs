@@ -328,6 +328,14 @@ impl Observer {
         }
     }
 
+    /// The Kalman filter's covariance of [`Observer::estimate`] (None for Luenberger).
+    pub fn covariance(&self) -> Option<&DMatrix<f64>> {
+        match &self.gain {
+            Gain::Kalman { kf, .. } => Some(kf.covariance()),
+            Gain::Luenberger { .. } => None,
+        }
+    }
+
     /// The normalised innovations of the last correction (Kalman: one per scalar channel read, in
     /// the order of `channels`; empty for Luenberger).
     pub fn normalised_innovations(&self) -> &[f64] {
