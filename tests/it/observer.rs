@@ -102,6 +102,15 @@ fn the_estimate_is_closer_to_the_state_than_the_sensors() {
             .map(|(k, i)| xh[k][nv + i] - tr.v[k * nv + i]));
         assert!(err_v < 0.5 * 2f64.sqrt() * sigma / tr.T, "{obs}: rates' rms error {err_v:.3e}");
     }
+    // Torque limits that cut: the filter predicts with the torque the plant applies (clipped), so
+    // its estimate stays as close.
+    let limited = edit::apply(&base, "torque_limits", "[120.0, 30.0]").unwrap();
+    let tr = load(&limited).unwrap().run().unwrap();
+    assert!(tr.divergence.is_none() && tr.saturated > 20, "the limits cut on {} samples", tr.saturated);
+    let (xh, nv) = (estimate(&tr), tr.n + tr.m);
+    let err_q =
+        rms((20..tr.len()).flat_map(|k| (0..nv).map(move |i| (k, i))).map(|(k, i)| xh[k][i] - tr.x[k * nv + i]));
+    assert!(err_q < 0.5 * sigma, "with torque limits, the estimate's rms error {err_q:.3e}");
     let ideal = edit::apply(&base, "observer", "Some(Luenberger((pole: Discrete(0.8))))").unwrap();
     let mut ideal = ideal;
     for ch in ["q", "delta", "p"] {

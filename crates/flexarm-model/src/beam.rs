@@ -327,6 +327,14 @@ pub(crate) fn expand(
         // The hub: the beam link keeps its parent joint, loses its mass.
         robot.links[li].inertial = urdf_rs::Inertial::default();
         desc.massless_links.push(b.link.clone());
+        // Per node: plane 1, then plane 2 and torsion through massless gimbal links.
+        let mut planes: Vec<(&str, Vector3<f64>, f64)> = vec![("bend1", a1, b.EI)];
+        if let Some(EI2) = b.EI_2 {
+            planes.push(("bend2", a2, EI2));
+        }
+        if let Some(GJ) = b.GJ {
+            planes.push(("twist", u, GJ));
+        }
         let mut joints = Vec::new();
         let mut new_links = Vec::new();
         let mut new_joints = Vec::new();
@@ -335,14 +343,6 @@ pub(crate) fn expand(
             let kf = if s == 0 { k_root_f } else { k_inner_f };
             let origin = if s == 0 { Vector3::zeros() } else { u * l };
             let seg = format!("{}_seg{s}", b.link);
-            // Per node: plane 1, then plane 2 and torsion through massless gimbal links.
-            let mut planes: Vec<(&str, Vector3<f64>, f64)> = vec![("bend1", a1, b.EI)];
-            if let Some(EI2) = b.EI_2 {
-                planes.push(("bend2", a2, EI2));
-            }
-            if let Some(GJ) = b.GJ {
-                planes.push(("twist", u, GJ));
-            }
             for (pi, (tag, ax, stiff)) in planes.iter().enumerate() {
                 let last = pi + 1 == planes.len();
                 let child = if last { seg.clone() } else { format!("{}_node{s}_{tag}", b.link) };
@@ -380,13 +380,6 @@ pub(crate) fn expand(
                         beyond[i]
                     ),
                 ));
-            }
-            let mut planes: Vec<(&str, Vector3<f64>, f64)> = vec![("bend1", a1, b.EI)];
-            if let Some(EI2) = b.EI_2 {
-                planes.push(("bend2", a2, EI2));
-            }
-            if let Some(GJ) = b.GJ {
-                planes.push(("twist", u, GJ));
             }
             let mut prev = format!("{}_seg{}", b.link, N - 1);
             for (pi, (tag, ax, stiff)) in planes.iter().enumerate() {

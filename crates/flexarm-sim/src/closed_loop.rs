@@ -496,7 +496,7 @@ impl Sensing {
 }
 
 /// Clips each torque to its limit; true when one was cut.
-fn saturate(tau: &mut DVector<f64>, limits: &[f64]) -> bool {
+pub(crate) fn saturate(tau: &mut DVector<f64>, limits: &[f64]) -> bool {
     let mut cut = false;
     for (tau, &limit) in tau.iter_mut().zip(limits) {
         if tau.abs() > limit {

@@ -690,11 +690,7 @@ impl<C: Inner> Law<f64> for Observed<C> {
         self.diag.extend_from_slice(self.inner.get().diagnostics());
         self.diag.extend_from_slice(self.observer.estimate().as_slice());
         self.tau.copy_from(&self.cmd);
-        for (t, &l) in self.tau.iter_mut().zip(&self.limits) {
-            if t.abs() > l {
-                *t = t.signum() * l;
-            }
-        }
+        crate::closed_loop::saturate(&mut self.tau, &self.limits);
         self.observer.predict(&self.tau);
         &self.cmd
     }

@@ -75,6 +75,11 @@ fn links_of(model: &Model) -> Vec<(usize, Option<usize>)> {
     out
 }
 
+/// The joint axis of fictitious coordinate `k` (body axes).
+fn axis(model: &Model, k: usize) -> nalgebra::Vector3<f64> {
+    model.bodies().iter().find(|b| b.coord.0 == model.n() + k).map(|b| b.axis).unwrap_or_default()
+}
+
 /// Distance of each fictitious joint from its link's root (the preceding actual joint, or the base)
 /// along the chain, and the length of that link (to the next actual joint, or to the end point),
 /// indexed by fictitious coordinate.
@@ -133,11 +138,8 @@ impl DeltaMap {
         }
         let (c, p) = (links_of(controller), links_of(plant));
         let (cs, ps) = (stations_of(controller), stations_of(plant));
-        let axis = |model: &Model, k: usize| {
-            model.bodies().iter().find(|b| b.coord.0 == model.n() + k).map(|b| b.axis).unwrap_or_default()
-        };
-        let mut groups = Vec::with_capacity(controller.m());
-        let mut weights = Vec::with_capacity(controller.m());
+        let mut groups = vec![Vec::new(); controller.m()];
+        let mut weights = vec![Vec::new(); controller.m()];
         for &(k, link) in &c {
             let (s_j, length) = cs[k];
             let at = stations[k] * length;
@@ -159,16 +161,10 @@ impl DeltaMap {
                     k + 1
                 )));
             }
-            groups.push((k, vec![i]));
-            weights.push((k, vec![(arm_j / Kj) / (arm_i / Ki)]));
+            groups[k] = vec![i];
+            weights[k] = vec![(arm_j / Kj) / (arm_i / Ki)];
         }
-        let mut g = vec![Vec::new(); controller.m()];
-        let mut w = vec![Vec::new(); controller.m()];
-        for ((k, gi), (_, wi)) in groups.into_iter().zip(weights) {
-            g[k] = gi;
-            w[k] = wi;
-        }
-        Ok(DeltaMap { groups: g, weights: w, plant_m: plant.m() })
+        Ok(DeltaMap { groups, weights, plant_m: plant.m() })
     }
 
     /// The map a scenario's controller reads its deflections through: strain gauges when the
@@ -223,9 +219,6 @@ impl DeltaMap {
         }
         let c = links_of(controller);
         let p = links_of(plant);
-        let axis = |model: &Model, k: usize| {
-            model.bodies().iter().find(|b| b.coord.0 == model.n() + k).map(|b| b.axis).unwrap_or_default()
-        };
         let same_axis = |a: nalgebra::Vector3<f64>, b: nalgebra::Vector3<f64>| a.dot(&b) > 1.0 - 1e-9;
         let mut groups = vec![Vec::new(); controller.m()];
         let mut weights = vec![Vec::new(); controller.m()];
