@@ -30,12 +30,16 @@
 
 #![allow(non_snake_case)]
 
+#[cfg(feature = "load")]
 use crate::{FictitiousJoint, ModelDescription, ModelError};
+#[cfg(feature = "load")]
 use nalgebra::Vector3;
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// How the spring constants are chosen from `EI` (see the module documentation).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub enum BeamRule {
     /// Root `2EI/l`, inner `EI/l`: Hencky's bar chain with the root's half segment (default).
     #[default]
@@ -55,7 +59,8 @@ pub enum BeamRule {
 }
 
 /// Structural damping of the generated springs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub enum BeamDamping {
     /// No damping.
     #[default]
@@ -67,8 +72,9 @@ pub enum BeamDamping {
 }
 
 /// A URDF link declared as a beam.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct BeamSpec {
     /// The URDF link.
     pub link: String,
@@ -77,34 +83,35 @@ pub struct BeamSpec {
     /// Bending stiffness `E I` about `bending_axis` (N m^2).
     pub EI: f64,
     /// Bending stiffness about the second axis `axis x bending_axis` (N m^2): two bending planes.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub EI_2: Option<f64>,
     /// Torsional stiffness `G J` (N m^2): a third spring about the beam axis.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub GJ: Option<f64>,
     /// Mass per length (kg/m); or give `mass`; neither: the URDF link's mass spread uniformly.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub rho_A: Option<f64>,
     /// Total mass (kg).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub mass: Option<f64>,
     /// Length (m); `None`: the distance from the link's origin to its child joint.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub length: Option<f64>,
     /// Beam axis in the link frame; `None`: towards the child joint.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub axis: Option<(f64, f64, f64)>,
     /// Bending axis (the axis of the first springs) in the link frame, orthogonal to the beam.
-    #[serde(default = "z_axis")]
+    #[cfg_attr(feature = "serde", serde(default = "z_axis"))]
     pub bending_axis: (f64, f64, f64),
     /// Structural damping.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub damping: BeamDamping,
     /// Stiffness rule.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub rule: BeamRule,
 }
 
+#[cfg(feature = "serde")]
 fn z_axis() -> (f64, f64, f64) {
     (0.0, 0.0, 1.0)
 }
@@ -135,14 +142,17 @@ pub struct BeamInfo {
 /// The first three clamped-free roots `beta_n L` of `1 + cos x cosh x = 0`.
 pub const CLAMPED_FREE_BETA_L: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
 
+#[cfg(feature = "load")]
 fn v3(t: (f64, f64, f64)) -> Vector3<f64> {
     Vector3::new(t.0, t.1, t.2)
 }
 
+#[cfg(feature = "load")]
 fn pose(p: Vector3<f64>) -> urdf_rs::Pose {
     urdf_rs::Pose { xyz: urdf_rs::Vec3([p.x, p.y, p.z]), rpy: urdf_rs::Vec3([0.0; 3]) }
 }
 
+#[cfg(feature = "load")]
 fn spring(name: String, parent: &str, child: &str, origin: Vector3<f64>, axis: Vector3<f64>) -> urdf_rs::Joint {
     urdf_rs::Joint {
         name,
@@ -159,6 +169,7 @@ fn spring(name: String, parent: &str, child: &str, origin: Vector3<f64>, axis: V
     }
 }
 
+#[cfg(feature = "load")]
 fn link(name: String, mass: f64, com: Vector3<f64>, I: nalgebra::Matrix3<f64>) -> urdf_rs::Link {
     urdf_rs::Link {
         name,
@@ -179,6 +190,7 @@ fn link(name: String, mass: f64, com: Vector3<f64>, I: nalgebra::Matrix3<f64>) -
     }
 }
 
+#[cfg(feature = "load")]
 /// Replaces every beam link of `desc` in `robot` by its segments and springs; returns the
 /// description with the generated fictitious joints (and massless links) added, and the records.
 pub(crate) fn expand(
@@ -451,6 +463,7 @@ pub(crate) fn expand(
     Ok((desc, infos))
 }
 
+#[cfg(feature = "load")]
 /// The rotary inertia about each of `axes` (through the origin of joint `joint`, in the beam link's
 /// axes at zero joint angles) of everything beyond that joint: each link's inertia about its centre
 /// plus its mass times the squared distance of its centre from the axis.

@@ -3,6 +3,8 @@
 //! `[q; delta]` of eq. (2.1), and the physical checks of masses and inertia tensors.
 
 use crate::*;
+use nalgebra::Rotation3;
+use crate::builder::{MAX_LINK_MASS, MassProps, nonneg};
 use std::collections::BTreeMap;
 
 /// A rigid transform `(R, p)`: maps child coordinates `x` to `R x + p`.
@@ -25,14 +27,6 @@ impl Iso {
     }
 }
 
-/// Mass properties in some frame: mass, centre of mass, inertia about the COM.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct MassProps {
-    pub(crate) mass: f64,
-    pub(crate) com: Vector3<f64>,
-    pub(crate) inertia: Matrix3<f64>,
-}
-
 impl MassProps {
     /// Mass properties of a URDF link expressed in a frame where the link frame is `t`.
     fn of_link(link: &urdf_rs::Link, t: &Iso) -> MassProps {
@@ -47,62 +41,7 @@ impl MassProps {
         );
         MassProps { mass: i.mass.value, com: frame.p, inertia: frame.r * I_local * frame.r.transpose() }
     }
-    /// Combined mass properties (parallel-axis theorem).
-    pub(crate) fn merge(&self, other: &MassProps) -> MassProps {
-        let mass = self.mass + other.mass;
-        if mass <= 0.0 {
-            return MassProps { mass, com: self.com, inertia: self.inertia + other.inertia };
-        }
-        let com = (self.com * self.mass + other.com * other.mass) / mass;
-        let shift = |mp: &MassProps| {
-            let d = mp.com - com;
-            mp.inertia + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * mp.mass
-        };
-        MassProps { mass, com, inertia: shift(self) + shift(other) }
-    }
 }
-
-/// Checks that an inertia tensor is physically consistent: symmetric with principal moments
-/// `>= 0` satisfying the triangle inequalities `I_a + I_b >= I_c` (a slender rod's zero axial moment is valid).
-///
-/// With `degenerate_ok` (a link declared massless) only the non-negativity is checked: such a link
-/// is an idealised carrier of rotational inertia about its joint axis.
-pub fn check_inertia(link: &str, I: &Matrix3<f64>, degenerate_ok: bool) -> Result<(), ModelError> {
-    let bad = |reason: String| Err(ModelError::InconsistentInertia { link: link.to_string(), reason });
-    if I.iter().any(|v| !v.is_finite()) {
-        return bad("non-finite entry".into());
-    }
-    let eig = I.symmetric_eigenvalues();
-    let scale = eig.iter().fold(0.0_f64, |a, &b| a.max(b.abs()));
-    // Round-off of the eigen-solver and of the URDF's printed digits: relative 1e-9 of the largest moment.
-    let tol = 1e-9 * scale.max(f64::MIN_POSITIVE);
-    let (a, b, c) = (eig[0], eig[1], eig[2]);
-    if a < -tol || b < -tol || c < -tol {
-        return bad(format!("negative principal moment (principal moments {a:.6e}, {b:.6e}, {c:.6e})"));
-    }
-    if degenerate_ok {
-        return Ok(());
-    }
-    for (x, y, z) in [(a, b, c), (b, c, a), (c, a, b)] {
-        if x + y < z - tol {
-            return bad(format!(
-                "triangle inequality violated: {x:.6e} + {y:.6e} < {z:.6e} (no rigid body has this tensor; a published one kept on purpose goes in the description's `unchecked_inertia_links`)"
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn nonneg(joint: &str, field: &'static str, value: f64) -> Result<(), ModelError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ModelError::NegativeParameter { joint: joint.to_string(), field, value })
-    }
-}
-
-/// The largest mass accepted (kg): beyond it a value is a typo, not a robot link.
-pub(crate) const MAX_LINK_MASS: f64 = 1e6;
 
 /// Every number read from the URDF and the description is finite and in its physical range, and
 /// URDF names are unique.
@@ -665,23 +604,9 @@ struct Params {
 /// The coordinates of eq. (2.1): actual joints first (chain order), then fictitious (chain
 /// order); and each coordinate's armature, damping, and each spring's stiffness and damping.
 fn coordinates(bodies: &[Pending], roles: &Roles<'_>) -> Result<(Coords, Params), ModelError> {
-    let n = bodies.iter().filter(|b| !b.fictitious).count();
-    let m = bodies.len() - n;
-    let mut coord_of_body = Vec::with_capacity(bodies.len());
-    let mut body_of_coord = vec![BodyIdx(0); bodies.len()];
-    let (mut iq, mut id) = (0, n);
-    for (i, b) in bodies.iter().enumerate() {
-        let c = if b.fictitious {
-            id += 1;
-            id - 1
-        } else {
-            iq += 1;
-            iq - 1
-        };
-        coord_of_body.push(CoordIdx(c));
-        body_of_coord[c] = BodyIdx(i);
-    }
-    let coords = Coords { coord_of_body, body_of_coord, n, m };
+    let fictitious: Vec<bool> = bodies.iter().map(|b| b.fictitious).collect();
+    let coords = Coords::of_chain(&fictitious);
+    let (n, m) = (coords.n, coords.m);
     let mut p = Params {
         armature: vec![0.0; n + m],
         damping: vec![0.0; n],

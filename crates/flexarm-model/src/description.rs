@@ -4,37 +4,41 @@
 //! the actuators' reflected inertia and viscous damping, the end point and its task space,
 //! and gravity. See `docs/models.md` for the format.
 
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// A fictitious (spring) joint of eq. (2.2): `tau_delta = -K_s delta - K_d delta_dot`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct FictitiousJoint {
     /// URDF joint name (a revolute, continuous or prismatic joint).
     pub joint: String,
     /// Spring constant `K_s` (N m/rad, or N/m for a prismatic joint).
     pub stiffness: f64,
     /// Viscous damping `K_d` (N m s/rad, or N s/m).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub damping: f64,
 }
 
 /// An actuated joint's drive: reflected rotor inertia (added to the diagonal of `A_qq`) and viscous damping (`B_qq`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Actuator {
     /// URDF joint name.
     pub joint: String,
     /// Reflected actuator inertia at the joint (kg m^2, or kg for a prismatic joint).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub reflected_inertia: f64,
     /// Viscous damping at the joint (N m s/rad); `None` takes URDF `<dynamics damping>` (0 if absent).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub damping: Option<f64>,
 }
 
 /// The task-space coordinates of the end point, `p = f(q, delta)` of eq. (2.3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub enum TaskSpace {
     /// Planar `(x, y)` of the end point in the base frame (dimension 2).
     PlanarXY,
@@ -73,29 +77,31 @@ impl TaskSpace {
 }
 
 /// Where the end point sits: a point fixed in a link.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct EndPointSpec {
     /// URDF link that carries the end point.
     pub link: String,
     /// Offset of the end point in that link's frame (m).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub offset: (f64, f64, f64),
 }
 
 /// A model description as written in RON.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct ModelDescription {
     /// Model name.
     pub name: String,
     /// Path of the URDF, relative to the RON file.
     pub urdf: String,
     /// The fictitious joints `delta` (the rest of the moving joints are the actual joints `q`).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub fictitious: Vec<FictitiousJoint>,
     /// Drives of the actual joints; joints not listed have no reflected inertia and URDF damping.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub actuators: Vec<Actuator>,
     /// The end point.
     pub end_point: EndPointSpec,
@@ -104,25 +110,26 @@ pub struct ModelDescription {
     /// Gravity in the base frame (m/s^2).
     pub gravity: (f64, f64, f64),
     /// Links allowed to have zero mass (an idealisation, e.g. PUMA 560 link 1 in Corke's parameters).
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub massless_links: Vec<String>,
     /// Links whose published inertia tensor violates the triangle inequality and is kept as published
     /// (its principal moments must still be >= 0). Each entry is a deliberate, documented exception.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub unchecked_inertia_links: Vec<String>,
     /// Moving joints held fixed at a position (a gripper's fingers on a side branch, a frozen wrist
     /// joint on the chain): treated as fixed joints there, their subtrees folded.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[cfg_attr(feature = "serde", serde(default, skip_serializing_if = "Vec::is_empty"))]
     pub locked: Vec<LockedJoint>,
     /// Links declared as beams: each is replaced by rigid segments and spring fictitious joints
     /// generated from its beam properties (`crate::beam`).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[cfg_attr(feature = "serde", serde(default, skip_serializing_if = "Vec::is_empty"))]
     pub beams: Vec<crate::beam::BeamSpec>,
 }
 
 /// A joint held fixed at a position (rad or m).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct LockedJoint {
     /// The URDF joint.
     pub joint: String,

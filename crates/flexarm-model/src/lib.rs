@@ -22,24 +22,33 @@
 #![allow(non_snake_case)]
 
 pub mod beam;
+#[cfg(feature = "load")]
 mod build;
+pub mod builder;
 mod description;
 mod error;
+#[cfg(feature = "load")]
 pub mod extensions;
+#[cfg(feature = "load")]
 pub mod fixtures;
+#[cfg(feature = "load")]
 pub mod generate;
+#[cfg(feature = "load")]
 pub mod sample;
 
-#[cfg(test)]
+#[cfg(all(test, feature = "load"))]
 mod tests;
 
+#[cfg(feature = "load")]
 use std::path::Path;
 
-pub use build::check_inertia;
-use build::{MassProps, build};
+pub use builder::{ModelBuilder, check_inertia};
+use builder::MassProps;
+#[cfg(feature = "load")]
+use build::build;
 pub use description::{Actuator, EndPointSpec, FictitiousJoint, LockedJoint, ModelDescription, TaskSpace};
 pub use error::ModelError;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Kind of a moving joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,6 +118,22 @@ pub struct Coords {
 }
 
 impl Coords {
+    /// The numbering of eq. (2.1) for a chain whose bodies (from the base) are fictitious where
+    /// `fictitious` says: actual joints first, then fictitious, each in chain order.
+    pub(crate) fn of_chain(fictitious: &[bool]) -> Coords {
+        let n = fictitious.iter().filter(|f| !**f).count();
+        let m = fictitious.len() - n;
+        let mut coord_of_body = Vec::with_capacity(fictitious.len());
+        let mut body_of_coord = vec![BodyIdx(0); fictitious.len()];
+        let (mut iq, mut id) = (0, n);
+        for (i, &f) in fictitious.iter().enumerate() {
+            let c = if f { &mut id } else { &mut iq };
+            coord_of_body.push(CoordIdx(*c));
+            body_of_coord[*c] = BodyIdx(i);
+            *c += 1;
+        }
+        Coords { coord_of_body, body_of_coord, n, m }
+    }
     /// Number of actual joints `n`.
     pub fn n(&self) -> usize {
         self.n
@@ -479,6 +504,7 @@ impl Model {
         Ok(out)
     }
 
+    #[cfg(feature = "load")]
     /// Loads a model from a RON description file; its `urdf` path is relative to the RON file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
@@ -493,12 +519,14 @@ impl Model {
         )
     }
 
+    #[cfg(feature = "load")]
     /// Builds a model from RON text and the URDF text it names (no IO).
     pub fn from_strs(ron_text: &str, urdf_text: &str, sources: Sources<'_>) -> Result<Model, ModelError> {
         let desc = parse_description(ron_text, sources.ron)?;
         Model::from_description(&desc, urdf_text, sources)
     }
 
+    #[cfg(feature = "load")]
     /// Builds a model from a parsed description and URDF text (no IO).
     pub fn from_description(
         desc: &ModelDescription,
@@ -522,6 +550,7 @@ impl Model {
     }
 }
 
+#[cfg(feature = "load")]
 /// Names the joint of an unknown URDF joint type before the URDF parser reports it without a name.
 fn check_joint_types(urdf: &str) -> Result<(), ModelError> {
     const KNOWN: &[&str] = &["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical"];
@@ -544,10 +573,12 @@ fn check_joint_types(urdf: &str) -> Result<(), ModelError> {
     Ok(())
 }
 
+#[cfg(feature = "load")]
 fn read(path: &Path) -> Result<String, ModelError> {
     std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
 }
 
+#[cfg(feature = "load")]
 /// Parses a RON model description, reporting the line and column of a syntax error.
 pub fn parse_description(text: &str, file: &str) -> Result<ModelDescription, ModelError> {
     ron::from_str(text).map_err(|e: ron::error::SpannedError| ModelError::Ron {

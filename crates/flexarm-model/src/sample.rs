@@ -6,8 +6,8 @@ macro_rules! shipped {
     ($(#[$doc:meta])* $fn:ident, $name:literal) => {
         $(#[$doc])*
         pub fn $fn() -> Model {
-            let ron = include_str!(concat!("../../../models/", $name, ".ron"));
-            let urdf = include_str!(concat!("../../../models/", $name, ".urdf"));
+            let ron = include_str!(concat!("../models/", $name, ".ron"));
+            let urdf = include_str!(concat!("../models/", $name, ".urdf"));
             let sources = Sources { ron: concat!("models/", $name, ".ron"), urdf: concat!("models/", $name, ".urdf") };
             match Model::from_strs(ron, urdf, sources) {
                 Ok(model) => model,
@@ -43,16 +43,16 @@ shipped!(
 pub fn shipped_text(name: &str) -> Option<(&'static str, &'static str)> {
     Some(match name {
         "bodur_sezer_2link" => (
-            include_str!("../../../models/bodur_sezer_2link.ron"),
-            include_str!("../../../models/bodur_sezer_2link.urdf"),
+            include_str!("../models/bodur_sezer_2link.ron"),
+            include_str!("../models/bodur_sezer_2link.urdf"),
         ),
-        "planar_3r" => (include_str!("../../../models/planar_3r.ron"), include_str!("../../../models/planar_3r.urdf")),
-        "puma560" => (include_str!("../../../models/puma560.ron"), include_str!("../../../models/puma560.urdf")),
+        "planar_3r" => (include_str!("../models/planar_3r.ron"), include_str!("../models/planar_3r.urdf")),
+        "puma560" => (include_str!("../models/puma560.ron"), include_str!("../models/puma560.urdf")),
         "puma560_3j" => {
-            (include_str!("../../../models/puma560_3j.ron"), include_str!("../../../models/puma560_3j.urdf"))
+            (include_str!("../models/puma560_3j.ron"), include_str!("../models/puma560_3j.urdf"))
         }
         "puma560_flex" => {
-            (include_str!("../../../models/puma560_flex.ron"), include_str!("../../../models/puma560_flex.urdf"))
+            (include_str!("../models/puma560_flex.ron"), include_str!("../models/puma560_flex.urdf"))
         }
         _ => return None,
     })

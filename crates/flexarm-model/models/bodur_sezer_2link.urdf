@@ -1,0 +1,1 @@
+../../../models/bodur_sezer_2link.urdf

@@ -1,0 +1,1 @@
+../../../models/planar_3r.urdf

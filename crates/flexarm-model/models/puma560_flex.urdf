@@ -1,0 +1,1 @@
+../../../models/puma560_flex.urdf
