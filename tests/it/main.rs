@@ -15,6 +15,7 @@ mod metrics;
 mod model;
 mod observer;
 mod opcount;
+mod packaging;
 mod perturbation;
 mod python;
 mod registry;

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! `flexarm`: the command-line tool for a user's own arm.
 //!
 //! - `flexarm inspect MODEL.ron`: the model summary, inertia checks, static deflection, modes.
@@ -11,6 +15,8 @@
 //! Exit codes: 0 success, 1 a run diverged (outputs written up to the divergence), 2 bad input.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, non_snake_case, unreachable_pub)]
+// The argument docs are clap's --help text, where `<scenario name>` is a placeholder, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
 
 mod commands;
 mod inspect;

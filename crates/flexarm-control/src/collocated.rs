@@ -62,7 +62,7 @@ impl CollocatedConfig {
 }
 
 /// The collocated controller (5.3)-(5.4), generic over the scalar (f64 by default; the counting
-/// scalar measures its operations). [`Controller`] is implemented for `f64`.
+/// scalar measures its operations). [`Controller`](crate::Controller) is implemented for `f64`.
 #[derive(Clone, Debug)]
 pub struct Collocated<T: Real = f64> {
     model: Model,

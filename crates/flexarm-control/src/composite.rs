@@ -145,7 +145,7 @@ impl CompositeConfig {
     }
 }
 
-/// The composite controller, generic over the scalar (f64 by default; [`Controller`] is for f64).
+/// The composite controller, generic over the scalar (f64 by default; [`Controller`](crate::Controller) is for f64).
 #[derive(Clone, Debug)]
 pub struct Composite<T: Real = f64> {
     model: Model,

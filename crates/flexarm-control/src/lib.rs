@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! Controllers of flexible manipulators, Bodur & Sezer (1993) §§3-5.
 //!
 //! Every controller implements [`Controller`]: once per sampling period `T` it takes the sample
@@ -31,7 +35,7 @@
 //! - [`resolved_motion`]: Fu's resolved motion rate (5.7.1) and acceleration (5.7.2) control of the hand.
 //! - [`fu_adaptive`]: Fu's adaptive joint controllers: MRAC (5.8-1)-(5.8-8) and AR self-tuning (5.8-9)-(5.8-17).
 //! - [`joint_target`]: the joint reference and measured rates the Fu joint-space laws share.
-//! - [`reference`]: the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
+//! - [`reference`](mod@reference): the warm-started joint reference by inverse kinematics, shared by the joint-space laws.
 //! - [`scalar`]: a [`Law`] in any scalar behind the f64 [`Controller`] interface.
 //! - [`poles`]: pole specifications and the mapping `z = 1/(1 - sT)` used in §5.
 

@@ -243,6 +243,19 @@ impl ControllerSpec {
 
     /// Builds the controller for `model` at sampling period `T` (s); `ik_seed` (n entries) chooses
     /// the arm's branch for the controllers that solve inverse kinematics.
+    ///
+    /// ```
+    /// use flexarm_control::{ControlError, ControllerSpec, LawConfig, adaptive::AdaptiveConfig};
+    ///
+    /// let model = flexarm_model::sample::bodur_sezer_2link();
+    /// let spec = ControllerSpec::new(LawConfig::Adaptive(AdaptiveConfig::bodur_sezer_1993()));
+    /// let controller = spec.build(&model, 0.005, &[0.0, 1.0])?;
+    /// assert_eq!((controller.name(), controller.period()), ("adaptive", 0.005));
+    /// // A bad period is refused with the field named.
+    /// let err = spec.build(&model, -0.005, &[0.0, 1.0]).err().expect("a negative period");
+    /// assert_eq!(err.to_string(), "controller field T: -0.005 must be positive");
+    /// # Ok::<(), ControlError>(())
+    /// ```
     pub fn build(&self, model: &Model, T: f64, ik_seed: &[f64]) -> Result<Box<dyn Controller>, ControlError> {
         self.validate(model, T, ik_seed)?;
         self.law.build_in(model, T, ik_seed, self.precision)

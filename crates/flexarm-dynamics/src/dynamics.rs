@@ -134,6 +134,23 @@ pub fn gravity<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>
 /// Inertia matrix `A(q, delta)` of eq. (2.1) by the composite-rigid-body algorithm, into `data.A`.
 ///
 /// The reflected actuator inertias are added to the diagonal of `A_qq`.
+///
+/// ```
+/// use flexarm_dynamics::{Data, forward_dynamics, inertia, rnea};
+/// use nalgebra::DVector;
+///
+/// let model = flexarm_model::sample::bodur_sezer_2link();
+/// let mut data = Data::<f64>::new(&model); // sized once; no algorithm allocates after this
+/// let x = DVector::from_vec(vec![0.3, 1.0, 0.01]); // [q1, q2, delta1], eq. (2.1)'s order
+/// let A = inertia(&model, &mut data, &x).clone();
+/// assert!(A.clone().cholesky().is_some()); // symmetric positive definite
+/// // A x_ddot = rnea(x, 0, x_ddot) - rnea(x, 0, 0): the two algorithms agree.
+/// let (v, a) = (DVector::zeros(3), DVector::from_vec(vec![1.0, -2.0, 0.5]));
+/// let with_a = rnea(&model, &mut data, &x, &v, &a).clone();
+/// let without = rnea(&model, &mut data, &x, &v, &DVector::zeros(3)).clone();
+/// assert!((&A * &a - (with_a - without)).amax() < 1e-12);
+/// # let _ = forward_dynamics;
+/// ```
 pub fn inertia<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DMatrix<T> {
     check_sizes(model, data, x);
     local_placements(data, x);

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! Kinematics and dynamics of a flexible serial manipulator, Bodur & Sezer (1993) §2.
 //!
 //! The joint-space model (2.1)+(2.2),

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! Recursive least-squares estimation of a parameter matrix, `y_k = Theta phi_k`, with forgetting.
 //!
 //! Bodur & Sezer (1993) eqs. (4.5)-(4.6): minimise `J_k = sum_l gamma^(k-l) |y_l - Theta phi_l|^2` by

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! flexarm's C ABI: a scenario's controller, loaded from its file and stepped once per sample
 //! from a C or C++ host (a robot's real-time thread, a ros2_control hardware loop). The header is
 //! `include/flexarm.h` (cbindgen's output from this file; `tests/header.rs` regenerates it and

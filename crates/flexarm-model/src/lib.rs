@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! The robot description of a flexible serial manipulator (Bodur & Sezer 1993, §2).
 //!
 //! A flexible link is approximated by rigid sublinks joined by spring **fictitious joints**
@@ -506,6 +510,20 @@ impl Model {
 
     #[cfg(feature = "load")]
     /// Loads a model from a RON description file; its `urdf` path is relative to the RON file.
+    ///
+    /// ```
+    /// use flexarm_model::{Model, ModelError};
+    ///
+    /// let model = Model::from_file("models/bodur_sezer_2link.ron")?;
+    /// assert_eq!(model.name(), "bodur_sezer_2link");
+    /// assert_eq!(model.damping(), &[2.12, 0.43]); // B_qq, from the URDF's <dynamics damping>
+    /// // A missing file is an error naming it, not a panic.
+    /// match Model::from_file("models/no_such_arm.ron") {
+    ///     Err(ModelError::Io { path, .. }) => assert!(path.ends_with("no_such_arm.ron")),
+    ///     other => panic!("{other:?}"),
+    /// }
+    /// # Ok::<(), ModelError>(())
+    /// ```
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
         let ron_text = read(path)?;

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! The numeric vocabulary shared by flexarm's numerical crates: the scalar bound [`Real`], the
 //! constant helper [`lit`], and one allocation-free dense LU with partial pivoting, [`Lu`].
 //!

@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! A counting scalar: [`Counted`] wraps `f64`, implements nalgebra's `RealField`, and counts every
 //! arithmetic operation it performs, so that generic numerical code (dynamics, timescale,
 //! estimation, control) runs unchanged and reports its operation count, as the paper's Tables 1-2 do.

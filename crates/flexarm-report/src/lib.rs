@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! The outputs of a flexarm run, as data: figures (SVG text and PNG bytes), the trace CSV, and the
 //! comparison-table row (summary.json `comparison` and the report's markdown).
 //!

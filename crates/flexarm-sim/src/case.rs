@@ -35,6 +35,32 @@ impl std::fmt::Debug for Case {
 
 impl Case {
     /// Reads the scenario file, the model (and plant model) it names, checks and builds it.
+    ///
+    /// ```
+    /// use flexarm_sim::{Case, SimError};
+    /// # let dir = std::env::temp_dir().join(format!("flexarm-case-doc-{}", std::process::id()));
+    /// # std::fs::create_dir_all(&dir).unwrap();
+    /// # let (ron, urdf) = flexarm_model::sample::shipped_text("bodur_sezer_2link").unwrap();
+    /// # std::fs::write(dir.join("bodur_sezer_2link.ron"), ron).unwrap();
+    /// # std::fs::write(dir.join("bodur_sezer_2link.urdf"), urdf).unwrap();
+    /// # std::fs::write(dir.join("hold.ron"), r#"Scenario(name: "hold", model: "bodur_sezer_2link.ron",
+    /// #   trajectory: Trajectory(path: Line(from: [0.7, 0.2], to: [0.7, 0.25]), duration: 0.5, profile: Quintic),
+    /// #   controller: Collocated(pole: Continuous(-20.0), static_compensation: false, ik_seed: [0.0, 1.0]),
+    /// #   T: 0.005, h: 0.001, hold_after: 0.2,
+    /// #   sensors: SensorConfig(q: Channel(noise_std: 0.0, quantum: 0.0), delta: Channel(noise_std: 0.0, quantum: 0.0),
+    /// #     p: Channel(noise_std: 0.0, quantum: 0.0), seed: 1),
+    /// #   initial: StaticEquilibrium, divergence: DivergenceBounds(max_abs_delta: 1.0, max_abs_p: 5.0))"#).unwrap();
+    /// // `dir` holds hold.ron, a scenario whose `model:` is bodur_sezer_2link.ron beside it.
+    /// let mut case = Case::load(dir.join("hold.ron"))?;
+    /// let trace = case.run()?;
+    /// assert_eq!(trace.len(), 141); // samples 0..=140 over 0.7 s at T = 5 ms
+    /// assert!(trace.divergence.is_none());
+    /// // A scenario that names a missing model says which file it looked for.
+    /// let err = Case::load_str(r#"Scenario(name: "x", model: "nowhere.ron")"#, dir.join("x.ron")).unwrap_err();
+    /// assert!(err.to_string().contains("x.ron"), "{err}");
+    /// # std::fs::remove_dir_all(&dir).unwrap();
+    /// # Ok::<(), SimError>(())
+    /// ```
     pub fn load(path: impl AsRef<Path>) -> Result<Case, SimError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;

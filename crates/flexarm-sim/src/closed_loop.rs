@@ -57,7 +57,7 @@ pub(crate) fn run_on(
 
 /// The scenario's plant with its sensors, actuator stage, torque limits and divergence checks, a
 /// sample at a time: [`Stepper::observe`] measures sample `k`, [`Stepper::apply`] applies a
-/// torque over the period and records the sample. [`run_on`] is this with the controller between;
+/// torque over the period and records the sample. `run_on` (behind [`run`](crate::run)) is this with the controller between;
 /// a user's own loop (Python's `flexarm.Plant`) steps it with its own torques, and gets the same
 /// run bitwise for the same torques.
 pub struct Stepper {

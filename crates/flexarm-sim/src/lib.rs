@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! Sampled-data simulation of a flexible manipulator under a controller (Bodur & Sezer 1993, §5).
 //!
 //! The plant is the full model (2.1)+(2.2) integrated by classical RK4 at step `h`; the

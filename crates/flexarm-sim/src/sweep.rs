@@ -176,6 +176,30 @@ pub fn sample_scenario(base: &Scenario, factors: &[&Factor], values: &[f64], see
 
 /// Runs `base` (on `plant` when given, else on `model`) at every sample, in parallel on rayon's
 /// current pool; the rows in index order.
+///
+/// ```
+/// use flexarm_sim::sweep::{Factor, Samples, sweep};
+/// use flexarm_sim::{Scenario, SimError};
+///
+/// let base = Scenario::from_ron(r#"Scenario(name: "hold", model: "bodur_sezer_2link.ron",
+///   trajectory: Trajectory(path: Line(from: [0.7, 0.2], to: [0.7, 0.25]), duration: 0.5, profile: Quintic),
+///   controller: Collocated(pole: Continuous(-20.0), static_compensation: false, ik_seed: [0.0, 1.0]),
+///   T: 0.005, h: 0.001, hold_after: 0.2,
+///   sensors: SensorConfig(q: Channel(noise_std: 0.0, quantum: 0.0), delta: Channel(noise_std: 0.0, quantum: 0.0),
+///     p: Channel(noise_std: 0.0, quantum: 0.0), seed: 1),
+///   initial: StaticEquilibrium, divergence: DivergenceBounds(max_abs_delta: 1.0, max_abs_p: 5.0))"#, "hold.ron")?;
+/// let model = flexarm_model::sample::bodur_sezer_2link();
+/// // The plant's K_s at 0.8, 1.0 and 1.2 of the model's, crossed with two tip payloads.
+/// let samples = Samples::Grid(vec![(Factor::StiffnessScale, vec![0.8, 1.0, 1.2]), (Factor::TipPayload, vec![0.0, 0.5])]);
+/// let rows = sweep(&model, None, &base, &samples);
+/// assert_eq!(rows.len(), 6);
+/// assert_eq!(rows[1].values, [0.8, 0.5]); // the last factor varies fastest
+/// for row in &rows {
+///     let metrics = row.metrics.as_ref().expect("every run completes");
+///     assert!(metrics.max_pos_err_m.is_finite() && row.divergence.is_none());
+/// }
+/// # Ok::<(), SimError>(())
+/// ```
 pub fn sweep(model: &Model, plant: Option<&Model>, base: &Scenario, samples: &Samples) -> Vec<Row> {
     sweep_range(model, plant, base, samples, 0..samples.len())
 }

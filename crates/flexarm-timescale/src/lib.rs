@@ -1,3 +1,7 @@
+#![doc = include_str!("../README.md")]
+//!
+//! ## In detail
+//!
 //! The two-time-scale decomposition of the discrete cartesian model, Bodur & Sezer (1993) §3 and Appendix.
 //!
 //! The discrete model (2.7), with `Delta f_k = f_k - f_(k-1)`:

@@ -222,7 +222,7 @@ impl<T: Real> AdaptiveCore<T> {
         (self.lo, self.hi) = (lo, hi);
     }
 
-    /// The model's `Theta_m` for this sample ([`RobustEstimation::model_reference`]), before
+    /// The model's `Theta_m` for this sample ([`super::RobustEstimation::model_reference`]), before
     /// [`AdaptiveCore::step`]; at the first sample after a restart it also sizes the projection
     /// box. Allocation-free. Ignored unless the core was built model-referenced.
     pub fn set_reference(&mut self, theta_m: &DMatrix<T>) {
