@@ -106,14 +106,21 @@ fn each_requirement_on_a_local_crate_admits_its_version() {
     // Every library crate is required through the workspace table: one line each, all checked.
     assert!(checked >= 9, "only {checked} requirements found");
     // The check can fail: a requirement the version does not meet is caught.
-    assert_eq!(local_requirements(r#"flexarm-sim = { path = "x", version = "0.2.0" }"#), [("flexarm-sim".into(), "0.2.0".into())]);
+    assert_eq!(
+        local_requirements(r#"flexarm-sim = { path = "x", version = "0.2.0" }"#),
+        [("flexarm-sim".into(), "0.2.0".into())]
+    );
     assert!(!admits("0.2.0", "0.1.0") && !admits("0.1.1", "0.1.0") && !admits("1.0.0", "2.0.0"));
     assert!(admits("0.1.0", "0.1.3") && admits("=0.1.0", "0.1.0") && admits("1.2.0", "1.9.0"));
 }
 
 /// The members a user depends on: every one not marked `publish = false`.
 fn published() -> Vec<(String, PathBuf, String)> {
-    manifests().1.into_iter().filter(|(_, _, text)| field(text, "[package]", "publish").as_deref() != Some("false")).collect()
+    manifests()
+        .1
+        .into_iter()
+        .filter(|(_, _, text)| field(text, "[package]", "publish").as_deref() != Some("false"))
+        .collect()
 }
 
 #[test]
@@ -161,7 +168,8 @@ fn each_published_crate_has_registry_metadata_and_its_readme_as_front_page() {
 
 /// The crate names in `cargo tree`'s output (`name vX.Y.Z ...` per line), sorted, each once.
 fn tree_names(output: &str) -> Vec<String> {
-    let mut names: Vec<String> = output.lines().filter_map(|l| l.split_whitespace().next()).map(str::to_string).collect();
+    let mut names: Vec<String> =
+        output.lines().filter_map(|l| l.split_whitespace().next()).map(str::to_string).collect();
     names.sort();
     names.dedup();
     names
@@ -182,7 +190,17 @@ fn dynamics_without_default_features_pulls_what_its_readme_lists() {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .current_dir(root())
-        .args(["tree", "-p", "flexarm-dynamics", "--no-default-features", "-e", "normal", "--prefix", "none", "--offline"])
+        .args([
+            "tree",
+            "-p",
+            "flexarm-dynamics",
+            "--no-default-features",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "--offline",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "cargo tree: {}", String::from_utf8_lossy(&out.stderr));
@@ -195,7 +213,10 @@ fn dynamics_without_default_features_pulls_what_its_readme_lists() {
         assert!(!pulled.iter().any(|n| n == heavy), "{heavy} is pulled without default features");
     }
     // The comparison can fail: a list with an extra or a missing name differs.
-    assert_ne!(tree_names("a v1\nb v2 (*)\n"), readme_list("<!-- dependency-tree:begin -->\n- a\n<!-- dependency-tree:end -->"));
+    assert_ne!(
+        tree_names("a v1\nb v2 (*)\n"),
+        readme_list("<!-- dependency-tree:begin -->\n- a\n<!-- dependency-tree:end -->")
+    );
 }
 
 #[test]

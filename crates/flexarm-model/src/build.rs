@@ -2,9 +2,9 @@
 //! fictitious, fixed), fixed-joint folding by the parallel-axis theorem, the coordinates
 //! `[q; delta]` of eq. (2.1), and the physical checks of masses and inertia tensors.
 
+use crate::builder::{MAX_LINK_MASS, MassProps, nonneg};
 use crate::*;
 use nalgebra::Rotation3;
-use crate::builder::{MAX_LINK_MASS, MassProps, nonneg};
 use std::collections::BTreeMap;
 
 /// A rigid transform `(R, p)`: maps child coordinates `x` to `R x + p`.

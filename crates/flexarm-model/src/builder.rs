@@ -117,7 +117,14 @@ impl ModelBuilder {
 
     /// Appends an actuated joint with no rotor inertia or damping, its origin unrotated in the
     /// parent frame; its body is named `<name>_link`.
-    pub fn actual(self, name: &str, kind: JointKind, origin_pos: Vector3<f64>, axis: Vector3<f64>, inertial: Inertial) -> ModelBuilder {
+    pub fn actual(
+        self,
+        name: &str,
+        kind: JointKind,
+        origin_pos: Vector3<f64>,
+        axis: Vector3<f64>,
+        inertial: Inertial,
+    ) -> ModelBuilder {
         let role = Role::Actual { armature: 0.0, damping: 0.0 };
         self.joint(JointSpec {
             name: name.to_string(),

@@ -46,10 +46,10 @@ mod tests;
 #[cfg(feature = "load")]
 use std::path::Path;
 
-pub use builder::{ModelBuilder, check_inertia};
-use builder::MassProps;
 #[cfg(feature = "load")]
 use build::build;
+use builder::MassProps;
+pub use builder::{ModelBuilder, check_inertia};
 pub use description::{Actuator, EndPointSpec, FictitiousJoint, LockedJoint, ModelDescription, TaskSpace};
 pub use error::ModelError;
 use nalgebra::{Matrix3, Vector3};

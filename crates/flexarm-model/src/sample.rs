@@ -42,18 +42,13 @@ shipped!(
 /// The URDF and RON text of a shipped model, by name, for tests that edit them.
 pub fn shipped_text(name: &str) -> Option<(&'static str, &'static str)> {
     Some(match name {
-        "bodur_sezer_2link" => (
-            include_str!("../models/bodur_sezer_2link.ron"),
-            include_str!("../models/bodur_sezer_2link.urdf"),
-        ),
+        "bodur_sezer_2link" => {
+            (include_str!("../models/bodur_sezer_2link.ron"), include_str!("../models/bodur_sezer_2link.urdf"))
+        }
         "planar_3r" => (include_str!("../models/planar_3r.ron"), include_str!("../models/planar_3r.urdf")),
         "puma560" => (include_str!("../models/puma560.ron"), include_str!("../models/puma560.urdf")),
-        "puma560_3j" => {
-            (include_str!("../models/puma560_3j.ron"), include_str!("../models/puma560_3j.urdf"))
-        }
-        "puma560_flex" => {
-            (include_str!("../models/puma560_flex.ron"), include_str!("../models/puma560_flex.urdf"))
-        }
+        "puma560_3j" => (include_str!("../models/puma560_3j.ron"), include_str!("../models/puma560_3j.urdf")),
+        "puma560_flex" => (include_str!("../models/puma560_flex.ron"), include_str!("../models/puma560_flex.urdf")),
         _ => return None,
     })
 }
