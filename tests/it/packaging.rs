@@ -142,7 +142,7 @@ fn each_published_crate_has_registry_metadata_and_its_readme_as_front_page() {
         assert!(names.contains(&must), "{must} is published (not `publish = false`): {names:?}");
     }
     for (name, dir, text) in &crates {
-        for key in ["description", "readme", "keywords", "categories", "include"] {
+        for key in ["description", "readme", "documentation", "keywords", "categories", "include"] {
             assert!(field(text, "[package]", key).is_some(), "{name}: no `{key}` in [package]");
         }
         for key in ["license", "rust-version", "edition"] {

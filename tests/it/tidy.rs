@@ -115,7 +115,9 @@ fn library_sources_have_module_docs_and_do_not_print() {
     assert!(files.len() > 20);
     for f in files {
         let text = fs::read_to_string(&f).unwrap();
-        assert!(text.starts_with("//!"), "{} must start with a //! module doc", f.display());
+        // A crate root may open with its README as the front page (issue 33), then its own `//!`.
+        let body = text.strip_prefix("#![doc = include_str!(\"../README.md\")]\n").unwrap_or(&text);
+        assert!(body.starts_with("//!"), "{} must start with a //! module doc", f.display());
         // The command-line tool is an edge (like xtask): it prints.
         // Test modules (`tests.rs`, `*_tests.rs`, files under `src/tests/`) may print their measurements.
         let is_test = f.file_name().is_some_and(|n| n == "tests.rs" || n.to_string_lossy().ends_with("_tests.rs"))

@@ -5,7 +5,9 @@
 //!    example-robot-data wheel from PyPI, its URDFs unpacked into `target/public-urdfs`; nothing of
 //!    it is committed) for the loader's oracle test (`FLEXARM_PUBLIC_URDFS`).
 //! 2. A virtual environment `target/pyvenv` with maturin, numpy, pytest, matplotlib, ray, python-control and gymnasium from
-//!    PyPI, and the Python package (`crates/flexarm-py`) built into it by `maturin develop`
+//!    PyPI, and the Python package (`crates/flexarm-py`) as its user gets it: `maturin build --release`
+//!    writes one abi3 wheel, pip installs that file, an import smoke test runs outside the source
+//!    tree, and `maturin sdist` builds the source archive
 //!    (`FLEXARM_PYTHON`, for `tests/it/python.rs`, which runs its pytest suite and notebooks).
 //! 3. `cargo test --workspace ARGS` with both variables set.
 //!
@@ -87,16 +89,69 @@ fn python_package(root: &Path, py: &str) -> Result<std::path::PathBuf> {
         eprintln!("[xtask test] {} from PyPI", PY_PACKAGES.join(", "));
         status(Command::new(&vpy).args(["-m", "pip", "install", "--quiet"]).args(PY_PACKAGES))?;
     }
-    eprintln!("[xtask test] maturin develop (crates/flexarm-py)");
+    // The package as a user gets it: one abi3 wheel built in release, installed from the file
+    // (not `maturin develop`), then imported; and the sdist.
+    let wheels = root.join("target/wheels");
+    if wheels.exists() {
+        std::fs::remove_dir_all(&wheels).with_context(|| format!("removing {}", wheels.display()))?;
+    }
     let path = format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default());
-    status(
-        Command::new(venv.join("bin/maturin"))
-            .args(["develop", "--quiet"])
-            .current_dir(root.join("crates/flexarm-py"))
-            .env("VIRTUAL_ENV", &venv)
-            .env("PATH", path),
-    )?;
+    let maturin = |args: &[&str]| -> Result<()> {
+        eprintln!("[xtask test] maturin {} (crates/flexarm-py)", args.join(" "));
+        status(
+            Command::new(venv.join("bin/maturin"))
+                .args(args)
+                .arg("--out")
+                .arg(&wheels)
+                .current_dir(root.join("crates/flexarm-py"))
+                .env("VIRTUAL_ENV", &venv)
+                .env("PATH", &path),
+        )
+    };
+    maturin(&["build", "--release", "--quiet"])?;
+    let built = files_ending(&wheels, ".whl")?;
+    let [wheel] = built.as_slice() else { bail!("maturin build wrote {} wheels, not one: {built:?}", built.len()) };
+    let name = wheel.file_name().unwrap_or_default().to_string_lossy();
+    if !name.contains("-abi3-") {
+        bail!("{name} is not an abi3 wheel (one wheel for every CPython >= 3.9)");
+    }
+    eprintln!("[xtask test] pip install {name}");
+    status(Command::new(&vpy).args(["-m", "pip", "install", "--quiet", "--force-reinstall", "--no-deps"]).arg(wheel))?;
+    status(Command::new(&vpy).current_dir(&venv).args(["-c", IMPORT_SMOKE]))?;
+    maturin(&["sdist"])?;
+    let sdists = files_ending(&wheels, ".tar.gz")?;
+    if sdists.len() != 1 {
+        bail!("maturin sdist wrote {} source archives, not one: {sdists:?}", sdists.len());
+    }
     Ok(vpy)
+}
+
+/// The installed wheel, imported from outside the source tree: it is the installed file that
+/// loads, its native part answers, and a model it ships the loader for builds.
+const IMPORT_SMOKE: &str = r#"
+import flexarm, pathlib, sys
+where = pathlib.Path(flexarm.__file__).resolve()
+assert "site-packages" in where.parts, f"flexarm imported from {where}, not the installed wheel"
+shipped = where.parent / "models" / "scenarios" / "noncollocated.ron"
+assert shipped.is_file(), f"the wheel does not carry the models: no {shipped}"
+urdf = '<robot name="r"><link name="b"/><joint name="q1" type="revolute"><parent link="b"/><child link="l"/><axis xyz="0 0 1"/></joint><link name="l"><inertial><mass value="1"/><origin xyz="0.5 0 0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.08" iyz="0" izz="0.08"/></inertial></link></robot>'
+ron = 'ModelDescription(name: "r", urdf: "r.urdf", end_point: (link: "l", offset: (1.0, 0.0, 0.0)), task_space: PlanarXY, gravity: (0.0, 0.0, 0.0))'
+arm = flexarm.Model.from_strings(urdf, ron)
+M = flexarm.Dynamics(arm).mass_matrix([0.0])
+assert abs(M[0, 0] - (0.08 + 0.25)) < 1e-12, M
+print(f"[xtask test] import flexarm: {where.parent}, A = {M[0, 0]:.4f}", file=sys.stderr)
+"#;
+
+/// The files directly in `dir` whose names end in `suffix`.
+fn files_ending(dir: &Path, suffix: &str) -> Result<Vec<std::path::PathBuf>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry?.path();
+        if path.to_string_lossy().ends_with(suffix) {
+            out.push(path);
+        }
+    }
+    Ok(out)
 }
 
 pub fn run(python: bool, cargo_args: &[String]) -> Result<()> {

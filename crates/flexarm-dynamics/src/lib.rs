@@ -60,6 +60,12 @@ pub use dynamics::{
 pub use ik::{IkError, IkOptions, IkWorkspace, TaskPoint, inverse_kinematics};
 pub use kinematics::{end_point, forward_kinematics, frame_jacobian, frame_jdot_v, jacobian, jdot_v};
 
+/// The model crate, re-exported so that one dependency line gives a user the model types
+/// (`flexarm_dynamics::flexarm_model::ModelBuilder`) the algorithms take.
+pub use flexarm_model;
+/// nalgebra, re-exported: the vectors and matrices of every signature here, at the version used.
+pub use nalgebra;
+
 use flexarm_model::{JointKind, Model};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 

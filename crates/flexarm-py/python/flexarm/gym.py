@@ -22,7 +22,8 @@ stage, torque limits, integrator and divergence checks) as a Gymnasium 1.x ``Env
 
 The registered id ``flexarm/BodurSezer-v0`` is the paper's composite-control scenario
 (``models/scenarios/noncollocated.ron``: the two-link arm, the circle of §5.1) found in the
-directory ``FLEXARM_MODELS`` or the source checkout's ``models``.
+directory ``FLEXARM_MODELS``, else in the models the package ships (``flexarm/models``: the
+repository's ``models/``, copied into the wheel; a link to it in the source tree).
 """
 
 from __future__ import annotations
@@ -46,16 +47,15 @@ ENV_ID = "flexarm/BodurSezer-v0"
 
 
 def models_dir() -> str:
-    """The directory of flexarm's shipped models: ``FLEXARM_MODELS``, or the source checkout's."""
+    """The directory of flexarm's shipped models: ``FLEXARM_MODELS``, or the package's own."""
     env = os.environ.get("FLEXARM_MODELS")
     if env:
         return env
-    here = os.path.dirname(os.path.abspath(__file__))
-    guess = os.path.normpath(os.path.join(here, "..", "..", "..", "..", "models"))
-    if os.path.isdir(guess):
-        return guess
+    shipped = os.path.join(os.path.dirname(os.path.abspath(__file__)), "models")
+    if os.path.isdir(os.path.join(shipped, "scenarios")):
+        return shipped
     raise FileNotFoundError(
-        "flexarm's models directory was not found: set FLEXARM_MODELS to the repository's models/ directory"
+        f"flexarm's models directory was not found (not in {shipped}): set FLEXARM_MODELS to the repository's models/ directory"
     )
 
 
