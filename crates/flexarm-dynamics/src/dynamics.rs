@@ -136,7 +136,7 @@ pub fn gravity<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>
 /// The reflected actuator inertias are added to the diagonal of `A_qq`.
 ///
 /// ```
-/// use flexarm_dynamics::{Data, forward_dynamics, inertia, rnea};
+/// use flexarm_dynamics::{Data, inertia, rnea};
 /// use nalgebra::DVector;
 ///
 /// let model = flexarm_model::sample::bodur_sezer_2link();
@@ -149,7 +149,6 @@ pub fn gravity<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>
 /// let with_a = rnea(&model, &mut data, &x, &v, &a).clone();
 /// let without = rnea(&model, &mut data, &x, &v, &DVector::zeros(3)).clone();
 /// assert!((&A * &a - (with_a - without)).amax() < 1e-12);
-/// # let _ = forward_dynamics;
 /// ```
 pub fn inertia<'a, T: Real>(model: &Model, data: &'a mut Data<T>, x: &DVector<T>) -> &'a DMatrix<T> {
     check_sizes(model, data, x);
